@@ -1,0 +1,72 @@
+//! The command line (feature `cli`): the only place that prints.
+//!
+//! Each command lives in its own module with an `Args` struct and a `run` function.
+#![allow(missing_docs)]
+
+use clap::{Parser, Subcommand};
+use std::fmt;
+
+/// A failed command: its exit status and the one line for standard error.
+#[derive(Debug)]
+pub struct CliError {
+    pub status: i32,
+    pub message: String,
+}
+
+impl CliError {
+    /// Bad input (exit status 2), as SPEC §6 asks.
+    pub fn bad_input(message: impl Into<String>) -> Self {
+        Self {
+            status: 2,
+            message: message.into(),
+        }
+    }
+
+    /// A failure that is not the input's fault (exit status 1).
+    pub fn failure(message: impl Into<String>) -> Self {
+        Self {
+            status: 1,
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for CliError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "roadmap-monitor",
+    version,
+    about = "Roadmap quality metrics and convergence for sampling-based motion planners"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {}
+
+/// Runs the command line and returns the process exit status.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let status = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return status;
+        }
+    };
+    let result: Result<(), CliError> = match cli.command {};
+    match result {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!("roadmap-monitor: {}", e.message.replace('\n', " "));
+            e.status
+        }
+    }
+}
