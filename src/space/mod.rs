@@ -85,3 +85,8 @@ impl StateSpace for BoxesSpace {
         Some(self.signed_clearance(q))
     }
 }
+
+mod load;
+pub use load::{
+    builtin_scene_json, builtin_scene_names, load_scene, parse_scene, LoadSceneError, LoadedScene,
+};

@@ -1,0 +1,225 @@
+use super::{AlignedBox, BoxesSpace, StateSpace};
+use serde::Deserialize;
+use std::fmt;
+use std::sync::Arc;
+
+/// A scene ready to plan in: its name, the space, and a fingerprint that two processes
+/// can compare to check that they use the same scene.
+#[derive(Clone)]
+pub struct LoadedScene {
+    /// The built-in name, or the file path it was read from.
+    pub name: String,
+    /// The configuration space with its validity checker and local planner.
+    pub space: Arc<dyn StateSpace + Send + Sync>,
+    /// FNV-1a hash of the scene's canonical JSON text.
+    pub fingerprint: u64,
+    /// The boxes space, when the scene is one (the exact reference space).
+    pub boxes: Option<Arc<BoxesSpace>>,
+}
+
+impl fmt::Debug for LoadedScene {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("LoadedScene")
+            .field("name", &self.name)
+            .field("dimension", &self.space.state_dimension())
+            .field("fingerprint", &self.fingerprint)
+            .finish()
+    }
+}
+
+/// Why a scene could not be loaded: names the file (or built-in name), the field and what
+/// is wrong.
+///
+/// ```
+/// let err = roadmap_monitor::space::load_scene("no-such-scene").unwrap_err();
+/// assert!(err.to_string().contains("boxes-2d")); // lists the built-in names
+/// ```
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct LoadSceneError {
+    /// The file path or the name given.
+    pub source: String,
+    /// What is wrong, starting with the field when there is one.
+    pub message: String,
+}
+
+impl fmt::Display for LoadSceneError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.source, self.message)
+    }
+}
+
+impl std::error::Error for LoadSceneError {}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BoxesFile {
+    #[serde(rename = "type")]
+    _kind: String,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    #[serde(default)]
+    obstacles: Vec<AlignedBox>,
+}
+
+/// FNV-1a, 64 bits: a stable fingerprint across machines and versions.
+pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// The names of the built-in scenes.
+///
+/// ```
+/// assert!(roadmap_monitor::space::builtin_scene_names().contains(&"boxes-2d"));
+/// ```
+pub fn builtin_scene_names() -> Vec<&'static str> {
+    let mut names = vec!["boxes-2d", "boxes-4d"];
+    names.extend(extra_builtin_names());
+    names
+}
+
+fn extra_builtin_names() -> Vec<&'static str> {
+    Vec::new()
+}
+
+/// The JSON text of a built-in scene, or `None` for an unknown name.
+///
+/// ```
+/// assert!(roadmap_monitor::space::builtin_scene_json("boxes-2d").is_some());
+/// ```
+pub fn builtin_scene_json(name: &str) -> Option<String> {
+    match name {
+        // Two rooms joined by a narrow door, and a dead-end pocket.
+        "boxes-2d" => Some(
+            r#"{"type": "boxes", "lower": [0, 0], "upper": [1, 1], "obstacles": [
+  {"lower": [0.45, 0.0], "upper": [0.55, 0.45]},
+  {"lower": [0.45, 0.52], "upper": [0.55, 1.0]},
+  {"lower": [0.1, 0.7], "upper": [0.35, 0.75]},
+  {"lower": [0.7, 0.2], "upper": [0.75, 0.6]}
+]}"#
+            .to_string(),
+        ),
+        "boxes-4d" => Some(boxes_4d_json()),
+        _ => None,
+    }
+}
+
+/// A 4-D box with 30 obstacles placed by a fixed generator: the benchmark workload.
+fn boxes_4d_json() -> String {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let mut obstacles = Vec::new();
+    for _ in 0..30 {
+        let mut lower = Vec::new();
+        let mut upper = Vec::new();
+        for _ in 0..4 {
+            let centre: f64 = rng.random_range(0.0..1.0);
+            let half: f64 = rng.random_range(0.04..0.16);
+            lower.push(((centre - half).max(0.0) * 1000.0).round() / 1000.0);
+            upper.push(((centre + half).min(1.0) * 1000.0).round() / 1000.0);
+        }
+        obstacles.push(format!(
+            "{{\"lower\": {:?}, \"upper\": {:?}}}",
+            lower, upper
+        ));
+    }
+    format!(
+        "{{\"type\": \"boxes\", \"lower\": [0, 0, 0, 0], \"upper\": [1, 1, 1, 1], \"obstacles\": [{}]}}",
+        obstacles.join(", ")
+    )
+}
+
+/// Loads `--scene`: the name of a built-in scene, or the path of a scene file (SPEC §5).
+///
+/// # Errors
+///
+/// An unknown name that is not a readable file lists the built-in names; a bad file names
+/// its path, the field and what is wrong.
+///
+/// ```
+/// let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+/// assert_eq!(scene.space.state_dimension(), 2);
+/// # Ok::<(), roadmap_monitor::space::LoadSceneError>(())
+/// ```
+pub fn load_scene(arg: &str) -> Result<LoadedScene, LoadSceneError> {
+    if let Some(text) = builtin_scene_json(arg) {
+        return parse_scene(arg, &text);
+    }
+    let path = std::path::Path::new(arg);
+    if !path.exists() {
+        return Err(LoadSceneError {
+            source: arg.to_string(),
+            message: format!(
+                "no such file, and not a built-in scene (built-in: {})",
+                builtin_scene_names().join(", ")
+            ),
+        });
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| LoadSceneError {
+        source: arg.to_string(),
+        message: format!("cannot read: {e}"),
+    })?;
+    parse_scene(arg, &text)
+}
+
+/// Parses the JSON text of a scene; `source` names it in errors.
+///
+/// ```
+/// let s = roadmap_monitor::space::parse_scene("inline", r#"{"type": "boxes", "lower": [0], "upper": [1]}"#)?;
+/// assert_eq!(s.space.state_dimension(), 1);
+/// let err = roadmap_monitor::space::parse_scene("inline", r#"{"type": "boxes", "lower": [0], "upper": []}"#).unwrap_err();
+/// assert!(err.to_string().contains("upper"));
+/// # Ok::<(), roadmap_monitor::space::LoadSceneError>(())
+/// ```
+pub fn parse_scene(source: &str, text: &str) -> Result<LoadedScene, LoadSceneError> {
+    let fail = |message: String| LoadSceneError {
+        source: source.to_string(),
+        message,
+    };
+    let value: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| fail(format!("malformed JSON: {e}")))?;
+    let kind = value
+        .get("type")
+        .and_then(|t| t.as_str())
+        .ok_or_else(|| fail("type: missing or not a string".to_string()))?
+        .to_string();
+    let canonical = serde_json::to_string(&value).expect("a JSON value serializes");
+    let fingerprint = fnv1a(canonical.as_bytes());
+    match kind.as_str() {
+        "boxes" => {
+            let file: BoxesFile = serde_json::from_value(value).map_err(|e| fail(e.to_string()))?;
+            let space = BoxesSpace::new(file.lower, file.upper, file.obstacles)
+                .map_err(|e| fail(e.to_string()))?;
+            let space = Arc::new(space);
+            Ok(LoadedScene {
+                name: source.to_string(),
+                space: space.clone(),
+                fingerprint,
+                boxes: Some(space),
+            })
+        }
+        other => parse_other_scene(source, other, value, fingerprint).unwrap_or_else(|| {
+            Err(fail(format!(
+                "type: unknown scene type {other:?} (known: {})",
+                known_types().join(", ")
+            )))
+        }),
+    }
+}
+
+fn known_types() -> Vec<&'static str> {
+    vec!["boxes"]
+}
+
+fn parse_other_scene(
+    _source: &str,
+    _kind: &str,
+    _value: serde_json::Value,
+    _fingerprint: u64,
+) -> Option<Result<LoadedScene, LoadSceneError>> {
+    None
+}
