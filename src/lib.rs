@@ -7,14 +7,22 @@
 //! streams node and edge insertions.
 #![deny(missing_docs)]
 
+mod config;
+mod criteria;
 pub mod error;
 pub mod event;
+mod monitor;
+mod report;
 pub mod sampler;
 pub mod space;
 mod visibility;
 
+pub use config::{MonitorConfig, MonitorConfigBuilder, UsableBasis};
+pub use criteria::{CheckpointStats, Criterion, Verdict};
 pub use error::*;
 pub use event::Event;
+pub use monitor::Monitor;
+pub use report::{CheckpointDetails, CheckpointReport, Figures};
 pub use visibility::Visibility;
 
 #[cfg(feature = "cli")]

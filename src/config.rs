@@ -1,0 +1,322 @@
+//! The monitor's configuration: immutable once built.
+
+use crate::criteria::Criterion;
+use crate::error::{BuildError, ConfigurationError};
+use crate::sampler::{draw, Sampler};
+use serde::{Deserialize, Serialize};
+
+/// What the usable fraction `x` is a fraction of (SPEC §2).
+///
+/// ```
+/// use roadmap_monitor::UsableBasis;
+/// assert_eq!(UsableBasis::default(), UsableBasis::Largest);
+/// assert_eq!("total".parse::<UsableBasis>(), Ok(UsableBasis::Total));
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum UsableBasis {
+    /// The size of the largest component (the paper's definition).
+    #[default]
+    Largest,
+    /// The number of nodes (the paper's experiments).
+    Total,
+}
+
+impl std::str::FromStr for UsableBasis {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "largest" => Ok(Self::Largest),
+            "total" => Ok(Self::Total),
+            other => Err(format!("unknown usable basis {other:?} (largest or total)")),
+        }
+    }
+}
+
+impl std::fmt::Display for UsableBasis {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Largest => "largest",
+            Self::Total => "total",
+        })
+    }
+}
+
+/// Checks a configuration's dimension and values.
+pub(crate) fn check_configuration(q: &[f64], dimension: usize) -> Result<(), ConfigurationError> {
+    if q.len() != dimension {
+        return Err(ConfigurationError::WrongDimension {
+            expected: dimension,
+            got: q.len(),
+        });
+    }
+    match q.iter().position(|x| !x.is_finite()) {
+        Some(index) => Err(ConfigurationError::NotFinite { index }),
+        None => Ok(()),
+    }
+}
+
+/// Everything a [`Monitor`](crate::Monitor) is built from: dimension, usable fraction and
+/// basis, witnesses, and the convergence criterion. Immutable once built; make one with
+/// [`MonitorConfig::builder`].
+///
+/// # Example
+///
+/// ```
+/// use roadmap_monitor::{Criterion, MonitorConfig, UsableBasis};
+///
+/// let config = MonitorConfig::builder(2)
+///     .usable_fraction(0.05)
+///     .usable_basis(UsableBasis::Total)
+///     .witnesses(vec![vec![0.1, 0.1], vec![0.9, 0.9]])
+///     .criterion(Criterion::spec(4, 0.02, 0.1))
+///     .build()?;
+/// assert_eq!(config.witness_count(), 2);
+/// assert_eq!(config.witness(1), &[0.9, 0.9]);
+/// # Ok::<(), roadmap_monitor::BuildError>(())
+/// ```
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MonitorConfig {
+    dimension: usize,
+    usable_fraction: f64,
+    usable_basis: UsableBasis,
+    witnesses: Vec<f64>,
+    criterion: Criterion,
+}
+
+impl MonitorConfig {
+    /// A builder for a `dimension`-D monitor with the defaults: `x = 0.01`, basis
+    /// largest, no witnesses, [`Criterion::spec_default`].
+    ///
+    /// ```
+    /// let c = roadmap_monitor::MonitorConfig::builder(3).build()?;
+    /// assert_eq!(c.usable_fraction(), 0.01);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn builder(dimension: usize) -> MonitorConfigBuilder {
+        MonitorConfigBuilder {
+            dimension,
+            usable_fraction: 0.01,
+            usable_basis: UsableBasis::Largest,
+            witnesses: Ok(Vec::new()),
+            criterion: Criterion::spec_default(),
+        }
+    }
+
+    /// The dimension of configurations.
+    ///
+    /// ```
+    /// assert_eq!(roadmap_monitor::MonitorConfig::builder(3).build()?.dimension(), 3);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn dimension(&self) -> usize {
+        self.dimension
+    }
+
+    /// The usable fraction `x`.
+    ///
+    /// ```
+    /// assert_eq!(roadmap_monitor::MonitorConfig::builder(1).usable_fraction(0.5).build()?.usable_fraction(), 0.5);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn usable_fraction(&self) -> f64 {
+        self.usable_fraction
+    }
+
+    /// What `x` is a fraction of.
+    ///
+    /// ```
+    /// use roadmap_monitor::UsableBasis;
+    /// assert_eq!(roadmap_monitor::MonitorConfig::builder(1).build()?.usable_basis(), UsableBasis::Largest);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn usable_basis(&self) -> UsableBasis {
+        self.usable_basis
+    }
+
+    /// The number of witnesses `W`.
+    ///
+    /// ```
+    /// assert_eq!(roadmap_monitor::MonitorConfig::builder(1).build()?.witness_count(), 0);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn witness_count(&self) -> usize {
+        self.witnesses.len() / self.dimension
+    }
+
+    /// Witness `i` (panics when `i >= witness_count()`).
+    ///
+    /// ```
+    /// let c = roadmap_monitor::MonitorConfig::builder(1).witnesses(vec![vec![0.3]]).build()?;
+    /// assert_eq!(c.witness(0), &[0.3]);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn witness(&self, i: usize) -> &[f64] {
+        &self.witnesses[i * self.dimension..(i + 1) * self.dimension]
+    }
+
+    /// The witnesses in order.
+    ///
+    /// ```
+    /// let c = roadmap_monitor::MonitorConfig::builder(1).witnesses(vec![vec![0.3], vec![0.4]]).build()?;
+    /// assert_eq!(c.witnesses().count(), 2);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn witnesses(&self) -> impl ExactSizeIterator<Item = &[f64]> + '_ {
+        self.witnesses.chunks_exact(self.dimension)
+    }
+
+    /// The convergence criterion.
+    ///
+    /// ```
+    /// use roadmap_monitor::Criterion;
+    /// assert_eq!(roadmap_monitor::MonitorConfig::builder(1).build()?.criterion(), &Criterion::spec_default());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn criterion(&self) -> &Criterion {
+        &self.criterion
+    }
+
+    /// A builder starting from this config, to change some of it.
+    ///
+    /// ```
+    /// let a = roadmap_monitor::MonitorConfig::builder(2).build()?;
+    /// let b = a.to_builder().usable_fraction(0.2).build()?;
+    /// assert_eq!((a.dimension(), b.usable_fraction()), (2, 0.2));
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn to_builder(&self) -> MonitorConfigBuilder {
+        MonitorConfigBuilder {
+            dimension: self.dimension,
+            usable_fraction: self.usable_fraction,
+            usable_basis: self.usable_basis,
+            witnesses: Ok(self.witnesses().map(<[f64]>::to_vec).collect()),
+            criterion: self.criterion.clone(),
+        }
+    }
+}
+
+/// Builds a [`MonitorConfig`]; see there.
+#[derive(Clone, Debug)]
+pub struct MonitorConfigBuilder {
+    dimension: usize,
+    usable_fraction: f64,
+    usable_basis: UsableBasis,
+    witnesses: Result<Vec<Vec<f64>>, BuildError>,
+    criterion: Criterion,
+}
+
+impl MonitorConfigBuilder {
+    /// The usable fraction `x` in [0, 1] (default 0.01).
+    ///
+    /// ```
+    /// assert!(roadmap_monitor::MonitorConfig::builder(1).usable_fraction(f64::NAN).build().is_err());
+    /// ```
+    pub fn usable_fraction(mut self, x: f64) -> Self {
+        self.usable_fraction = x;
+        self
+    }
+
+    /// What `x` is a fraction of (default [`UsableBasis::Largest`]).
+    ///
+    /// ```
+    /// use roadmap_monitor::{MonitorConfig, UsableBasis};
+    /// assert_eq!(MonitorConfig::builder(1).usable_basis(UsableBasis::Total).build()?.usable_basis(), UsableBasis::Total);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn usable_basis(mut self, basis: UsableBasis) -> Self {
+        self.usable_basis = basis;
+        self
+    }
+
+    /// The witnesses, given.
+    ///
+    /// ```
+    /// let c = roadmap_monitor::MonitorConfig::builder(1).witnesses(vec![vec![0.5]]).build()?;
+    /// assert_eq!(c.witness_count(), 1);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn witnesses(mut self, witnesses: Vec<Vec<f64>>) -> Self {
+        self.witnesses = Ok(witnesses);
+        self
+    }
+
+    /// The witnesses, drawn now: `count` valid samples of `sampler` with `seed` (ChaCha8,
+    /// reproducible), with at most `1000 * count + 1000` attempts.
+    ///
+    /// ```
+    /// use roadmap_monitor::{MonitorConfig, space::BoxesSpace};
+    /// let c = MonitorConfig::builder(2).sample_witnesses(&BoxesSpace::unit(2), 50, 1).build()?;
+    /// assert_eq!(c.witness_count(), 50);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn sample_witnesses<S: Sampler + ?Sized>(
+        mut self,
+        sampler: &S,
+        count: usize,
+        seed: u64,
+    ) -> Self {
+        let attempts = 1000 * count as u64 + 1000;
+        self.witnesses = if sampler.dimension() != self.dimension {
+            Err(BuildError::SamplerDimension {
+                expected: self.dimension,
+                got: sampler.dimension(),
+            })
+        } else {
+            draw(sampler, count, seed, attempts).ok_or(BuildError::WitnessSampling {
+                requested: count,
+                attempts,
+            })
+        };
+        self
+    }
+
+    /// The convergence criterion (default [`Criterion::spec_default`]).
+    ///
+    /// ```
+    /// use roadmap_monitor::{Criterion, MonitorConfig};
+    /// let c = MonitorConfig::builder(1).criterion(Criterion::node_cap(9)).build()?;
+    /// assert!(c.criterion().is_limit());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn criterion(mut self, criterion: Criterion) -> Self {
+        self.criterion = criterion;
+        self
+    }
+
+    /// Checks everything and builds the config.
+    ///
+    /// # Errors
+    ///
+    /// [`BuildError`]: a dimension of 0, `x` outside [0, 1], a witness of the wrong
+    /// dimension or with a value that is not finite, a sampler that found too few valid
+    /// witnesses, or a criterion parameter out of range.
+    ///
+    /// ```
+    /// let err = roadmap_monitor::MonitorConfig::builder(2).witnesses(vec![vec![0.0]]).build().unwrap_err();
+    /// assert_eq!(err.to_string(), "witness 0: has 1 values, expected 2");
+    /// ```
+    pub fn build(self) -> Result<MonitorConfig, BuildError> {
+        if self.dimension == 0 {
+            return Err(BuildError::ZeroDimension);
+        }
+        if !(0.0..=1.0).contains(&self.usable_fraction) {
+            return Err(BuildError::UsableFraction(self.usable_fraction));
+        }
+        self.criterion.validate()?;
+        let witnesses = self.witnesses?;
+        let mut flat = Vec::with_capacity(witnesses.len() * self.dimension);
+        for (index, w) in witnesses.iter().enumerate() {
+            check_configuration(w, self.dimension)
+                .map_err(|error| BuildError::Witness { index, error })?;
+            flat.extend_from_slice(w);
+        }
+        Ok(MonitorConfig {
+            dimension: self.dimension,
+            usable_fraction: self.usable_fraction,
+            usable_basis: self.usable_basis,
+            witnesses: flat,
+            criterion: self.criterion,
+        })
+    }
+}

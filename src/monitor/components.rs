@@ -1,0 +1,135 @@
+//! The component layer: which nodes are connected.
+//!
+//! The metrics see components only through [`ComponentLayer`], so a fully dynamic layer
+//! (edge and node removal) can replace the insert-only union-find without touching them.
+
+use serde::{Deserialize, Serialize};
+
+/// Two components joined: `absorbed` is no longer a root, `kept` is the root of both.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Merge {
+    pub kept: u32,
+    pub absorbed: u32,
+}
+
+pub(crate) trait ComponentLayer {
+    /// Adds a node with the next index, alone in its component.
+    fn push(&mut self);
+    /// The root (representative) of `x`'s component.
+    fn find(&mut self, x: u32) -> u32;
+    /// Joins the components of `a` and `b`; `None` when already one.
+    fn union(&mut self, a: u32, b: u32) -> Option<Merge>;
+    /// Size of the component whose root is `root`.
+    fn size(&self, root: u32) -> u32;
+    /// Size of the largest component (0 when empty).
+    fn largest(&self) -> u32;
+    /// The roots of all components, in no particular order.
+    fn roots(&self) -> &[u32];
+}
+
+/// Union by size with path halving: amortized O(alpha(n)) per operation. The roots are
+/// kept in a list (with each root's position) so a checkpoint visits components, not nodes.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub(crate) struct UnionFind {
+    parent: Vec<u32>,
+    size: Vec<u32>,
+    roots: Vec<u32>,
+    root_position: Vec<u32>,
+    largest: u32,
+}
+
+impl ComponentLayer for UnionFind {
+    fn push(&mut self) {
+        let x = self.parent.len() as u32;
+        self.parent.push(x);
+        self.size.push(1);
+        self.root_position.push(self.roots.len() as u32);
+        self.roots.push(x);
+        self.largest = self.largest.max(1);
+    }
+
+    #[inline]
+    fn find(&mut self, mut x: u32) -> u32 {
+        loop {
+            let p = self.parent[x as usize];
+            if p == x {
+                return x;
+            }
+            let grandparent = self.parent[p as usize];
+            self.parent[x as usize] = grandparent;
+            x = grandparent;
+        }
+    }
+
+    #[inline]
+    fn union(&mut self, a: u32, b: u32) -> Option<Merge> {
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra == rb {
+            return None;
+        }
+        let (kept, absorbed) = if self.size[ra as usize] >= self.size[rb as usize] {
+            (ra, rb)
+        } else {
+            (rb, ra)
+        };
+        self.parent[absorbed as usize] = kept;
+        let size = self.size[kept as usize] + self.size[absorbed as usize];
+        self.size[kept as usize] = size;
+        self.largest = self.largest.max(size);
+        let at = self.root_position[absorbed as usize] as usize;
+        let last = self.roots.pop().expect("a root to remove");
+        if last != absorbed {
+            self.roots[at] = last;
+            self.root_position[last as usize] = at as u32;
+        }
+        Some(Merge { kept, absorbed })
+    }
+
+    fn size(&self, root: u32) -> u32 {
+        self.size[root as usize]
+    }
+
+    fn largest(&self) -> u32 {
+        self.largest
+    }
+
+    fn roots(&self) -> &[u32] {
+        &self.roots
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_roots_largest() {
+        let mut uf = UnionFind::default();
+        for _ in 0..6 {
+            uf.push();
+        }
+        assert!(uf.union(0, 1).is_some());
+        assert!(uf.union(2, 3).is_some());
+        assert!(uf.union(1, 0).is_none());
+        assert!(uf.union(3, 0).is_some());
+        assert_eq!(uf.roots().len(), 3);
+        let r = uf.find(2);
+        assert_eq!(uf.size(r), 4);
+        assert_eq!(uf.largest(), 4);
+        let mut roots = uf.roots().to_vec();
+        roots.sort();
+        assert_eq!(roots, {
+            let mut v = vec![r, 4, 5];
+            v.sort();
+            v
+        });
+    }
+}
+
+impl UnionFind {
+    /// Hints the cache about a coming `find(x)`.
+    #[inline]
+    pub(crate) fn prefetch(&self, x: u32) {
+        super::idmap::prefetch(&self.parent[x as usize]);
+    }
+}

@@ -1,0 +1,157 @@
+//! Planner ids (u64) to dense node indices (u32).
+//!
+//! While ids arrive as 0, 1, 2, ... (OMPL's vertex indices, most planners' counters) the
+//! map is the identity and costs nothing; the first other id turns it into an
+//! open-addressing table with the key inline, so that a lookup is one cache line.
+
+use serde::{Deserialize, Serialize};
+
+const EMPTY: u32 = u32::MAX;
+
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+struct Slot {
+    key: u64,
+    index: u32,
+}
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub(crate) struct IdMap {
+    /// Ids so far equal indices; `slots` is unused.
+    identity: bool,
+    len: u32,
+    slots: Vec<Slot>,
+    shift: u32,
+}
+
+#[inline]
+fn hash(key: u64, shift: u32) -> usize {
+    (key.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> shift) as usize
+}
+
+impl IdMap {
+    pub(crate) fn new() -> Self {
+        Self {
+            identity: true,
+            len: 0,
+            slots: Vec::new(),
+            shift: 64,
+        }
+    }
+
+    #[inline]
+    pub(crate) fn get(&self, id: u64) -> Option<u32> {
+        if self.identity {
+            return (id < self.len as u64).then_some(id as u32);
+        }
+        let mask = self.slots.len() - 1;
+        let mut at = hash(id, self.shift);
+        loop {
+            let slot = self.slots[at];
+            if slot.index == EMPTY {
+                return None;
+            }
+            if slot.key == id {
+                return Some(slot.index);
+            }
+            at = (at + 1) & mask;
+        }
+    }
+
+    /// Hints the cache about a coming `get(id)`.
+    #[inline]
+    pub(crate) fn prefetch(&self, id: u64) {
+        if !self.identity && !self.slots.is_empty() {
+            prefetch(&self.slots[hash(id, self.shift)]);
+        }
+    }
+
+    /// Adds `id` with the next index; the caller has checked that it is absent.
+    pub(crate) fn push(&mut self, id: u64) {
+        let index = self.len;
+        if self.identity {
+            if id == index as u64 {
+                self.len += 1;
+                return;
+            }
+            self.identity = false;
+            self.rehash(((index as usize + 1) * 2).next_power_of_two().max(16));
+            for existing in 0..index {
+                self.place(existing as u64, existing);
+            }
+        } else if (index as usize + 1) * 2 > self.slots.len() {
+            self.rehash(self.slots.len() * 2);
+        }
+        self.place(id, index);
+        self.len += 1;
+    }
+
+    fn rehash(&mut self, capacity: usize) {
+        let old = std::mem::replace(
+            &mut self.slots,
+            vec![
+                Slot {
+                    key: 0,
+                    index: EMPTY
+                };
+                capacity
+            ],
+        );
+        self.shift = 64 - capacity.trailing_zeros();
+        for slot in old.into_iter().filter(|s| s.index != EMPTY) {
+            self.place(slot.key, slot.index);
+        }
+    }
+
+    fn place(&mut self, id: u64, index: u32) {
+        let mask = self.slots.len() - 1;
+        let mut at = hash(id, self.shift);
+        while self.slots[at].index != EMPTY {
+            at = (at + 1) & mask;
+        }
+        self.slots[at] = Slot { key: id, index };
+    }
+}
+
+#[inline(always)]
+pub(crate) fn prefetch<T>(item: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: prefetching is a hint; it reads nothing and cannot fault.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch(
+            item as *const T as *const i8,
+            std::arch::x86_64::_MM_HINT_T0,
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = item;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::IdMap;
+
+    #[test]
+    fn identity_then_table() {
+        let mut m = IdMap::new();
+        for i in 0..5 {
+            m.push(i);
+        }
+        assert_eq!(m.get(3), Some(3));
+        assert_eq!(m.get(5), None);
+        m.push(1 << 40);
+        for i in 0..5 {
+            m.push(1000 + i);
+        }
+        assert_eq!(m.get(1 << 40), Some(5));
+        assert_eq!(m.get(1002), Some(8));
+        assert_eq!(m.get(2), Some(2));
+        assert_eq!(m.get(7), None);
+        for i in 0..10_000u64 {
+            m.push(i.wrapping_mul(0x1234_5678_9abc_def1) | 1 << 63);
+        }
+        assert_eq!(
+            m.get(77u64.wrapping_mul(0x1234_5678_9abc_def1) | 1 << 63),
+            Some(10 + 77)
+        );
+    }
+}

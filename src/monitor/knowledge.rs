@@ -1,0 +1,80 @@
+//! What the monitor knows about node-to-node visibility, for revealing and trapped nodes.
+//!
+//! Visibility is static and symmetric, so a pair is asked at most once over a run. Each
+//! node `n` has a watermark `w_n`: every node with index below `w_n` has been compared
+//! with `n` (asked, or known visible by an edge, or known from the other side). Every
+//! visible answer is written on both nodes' lists. The pair `(n, m)` is known iff
+//! `m < w_n` or `n < w_m` or an edge joins them; it is visible iff an edge joins them or
+//! `m` is on `n`'s list.
+
+use super::edges::EdgeStore;
+use crate::visibility::Visibility;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub(crate) struct Knowledge {
+    watermark: Vec<u32>,
+    found: Vec<Vec<u32>>,
+    /// Scratch: `mark[m] == generation` iff `m` neighbours the node being scanned.
+    #[serde(skip)]
+    mark: Vec<u32>,
+    #[serde(skip)]
+    generation: u32,
+}
+
+impl Knowledge {
+    pub(crate) fn grow(&mut self, nodes: usize) {
+        self.watermark.resize(nodes, 0);
+        self.found.resize_with(nodes, Vec::new);
+        self.mark.resize(nodes, 0);
+    }
+
+    /// Whether `n` sees a node `m < end` with `target(m)`; asks the local planner only
+    /// about pairs not known yet, in index order, and stops at the first visible target.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn sees<V: Visibility>(
+        &mut self,
+        n: u32,
+        end: u32,
+        target: impl Fn(u32) -> bool,
+        edges: &EdgeStore,
+        configurations: &[f64],
+        dimension: usize,
+        visibility: &V,
+        calls: &mut u64,
+    ) -> bool {
+        if edges.neighbours(n).any(&target) || self.found[n as usize].iter().any(|&m| target(m)) {
+            return true;
+        }
+        let start = self.watermark[n as usize];
+        if start >= end {
+            return false;
+        }
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 {
+            self.mark.iter_mut().for_each(|m| *m = 0);
+            self.generation = 1;
+        }
+        for m in edges.neighbours(n) {
+            self.mark[m as usize] = self.generation;
+        }
+        let at = |i: u32| &configurations[i as usize * dimension..(i as usize + 1) * dimension];
+        for m in start..end {
+            if m == n || self.mark[m as usize] == self.generation || n < self.watermark[m as usize]
+            {
+                continue;
+            }
+            *calls += 1;
+            if visibility.visible(at(n), at(m)) {
+                self.found[n as usize].push(m);
+                self.found[m as usize].push(n);
+                if target(m) {
+                    self.watermark[n as usize] = m + 1;
+                    return true;
+                }
+            }
+        }
+        self.watermark[n as usize] = end;
+        false
+    }
+}

@@ -1,0 +1,756 @@
+//! The online monitor.
+
+mod components;
+mod edges;
+mod idmap;
+mod knowledge;
+mod witness;
+
+use crate::config::{check_configuration, MonitorConfig, UsableBasis};
+use crate::criteria::CheckpointStats;
+use crate::error::{
+    AddEdgeError, AddNodeError, BuildError, ConfigurationError, EventError, RemoveEdgeError,
+    RemoveNodeError,
+};
+use crate::event::Event;
+use crate::report::{CheckpointDetails, CheckpointReport, Figures};
+use crate::visibility::Visibility;
+use components::{ComponentLayer, UnionFind};
+use edges::EdgeStore;
+use idmap::IdMap;
+use knowledge::Knowledge;
+use serde::{Deserialize, Serialize};
+use witness::WitnessState;
+
+/// The most nodes a monitor indexes (indices are `u32`, one value is reserved).
+const MAX_NODES: usize = u32::MAX as usize - 1;
+
+#[inline]
+fn bit(bits: &[u64], i: u32) -> bool {
+    bits[(i / 64) as usize] >> (i % 64) & 1 == 1
+}
+
+/// What the last checkpoint left for [`Monitor::checkpoint_details`].
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+struct LastCheckpoint {
+    report: Option<CheckpointReport>,
+    revealing: Vec<u32>,
+    trapped: Vec<u32>,
+    covered: Vec<u64>,
+}
+
+/// Watches a growing roadmap and keeps the paper's metrics up to date.
+///
+/// A planner calls [`add_node`](Self::add_node) and [`add_edge`](Self::add_edge) as it
+/// builds its roadmap, [`checkpoint`](Self::checkpoint) after each batch, and
+/// [`converged`](Self::converged) to know whether to stop. Everything is incremental:
+///
+/// - `add_node` and `add_edge` cost O(1) amortized (a union-find with union by size and
+///   path halving; no visibility query is made on this path);
+/// - witness queries are deferred to the next read or checkpoint, when a node's edges are
+///   known, and grouped by component: a witness is never asked about a node whose
+///   component it already sees, and never twice about the same node;
+/// - revealing and trapped nodes are decided against the previous checkpoint's roadmap
+///   with node-to-node knowledge that persists, so a pair of nodes is asked at most once
+///   over the whole run; edges prove visibility for free.
+///
+/// Every figure equals a brute-force recomputation from SPEC.md's definitions (the
+/// property tests in `tests/` hold it to that).
+///
+/// Rejected calls return a typed error and leave the monitor exactly as before.
+///
+/// # Example
+///
+/// ```
+/// use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+///
+/// let space = BoxesSpace::unit(2);
+/// let config = MonitorConfig::builder(2)
+///     .witnesses(vec![vec![0.2, 0.2], vec![0.8, 0.8]])
+///     .build()?;
+/// let mut monitor = Monitor::new(config, &space)?;
+/// monitor.add_node(10, &[0.1, 0.1])?;
+/// monitor.add_node(11, &[0.9, 0.9])?;
+/// monitor.add_edge(10, 11)?;
+/// let report = monitor.checkpoint();
+/// assert_eq!(report.figures.coverage, 1.0);
+/// assert_eq!(report.figures.witness_queries, 1);
+/// assert!(!monitor.converged());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct Monitor<V> {
+    config: MonitorConfig,
+    visibility: V,
+    ids: Vec<u64>,
+    id_map: IdMap,
+    configurations: Vec<f64>,
+    components: UnionFind,
+    edges: EdgeStore,
+    witnesses: WitnessState,
+    knowledge: Knowledge,
+    /// Bit per node: in a usable component at the previous checkpoint.
+    previous_usable: Vec<u64>,
+    previous_nodes: u32,
+    history: Vec<CheckpointStats>,
+    oracle_calls: u64,
+    last: LastCheckpoint,
+}
+
+impl<V: Visibility> Monitor<V> {
+    /// A monitor for `config` that asks `visibility` (the local planner).
+    ///
+    /// # Errors
+    ///
+    /// [`BuildError::VisibilityDimension`] when the visibility knows a dimension other
+    /// than the config's; [`BuildError::Witness`] with
+    /// [`ConfigurationError::OutOfBounds`] for a witness outside the space's bounds.
+    ///
+    /// ```
+    /// use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// assert!(Monitor::new(MonitorConfig::builder(3).build()?, BoxesSpace::unit(2)).is_err());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn new(config: MonitorConfig, visibility: V) -> Result<Self, BuildError> {
+        if let Some(got) = visibility.dimension() {
+            if got != config.dimension() {
+                return Err(BuildError::VisibilityDimension {
+                    expected: config.dimension(),
+                    got,
+                });
+            }
+        }
+        if let Some(index) = config.witnesses().position(|w| !visibility.contains(w)) {
+            return Err(BuildError::Witness {
+                index,
+                error: ConfigurationError::OutOfBounds,
+            });
+        }
+        let points: Vec<f64> = config.witnesses().flatten().copied().collect();
+        let witnesses = WitnessState::new(points, config.dimension());
+        Ok(Self {
+            visibility,
+            ids: Vec::new(),
+            id_map: IdMap::new(),
+            configurations: Vec::new(),
+            components: UnionFind::default(),
+            edges: EdgeStore::default(),
+            witnesses,
+            knowledge: Knowledge::default(),
+            previous_usable: Vec::new(),
+            previous_nodes: 0,
+            history: Vec::new(),
+            oracle_calls: 0,
+            last: LastCheckpoint::default(),
+            config,
+        })
+    }
+
+    /// The configuration the monitor was built from.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+    /// assert_eq!(m.config().dimension(), 2);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn config(&self) -> &MonitorConfig {
+        &self.config
+    }
+
+    /// The local planner.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+    /// assert!(m.visibility().is_free(&[0.5, 0.5]));
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn visibility(&self) -> &V {
+        &self.visibility
+    }
+
+    /// Adds node `id` at configuration `q`. O(1) amortized; no visibility query.
+    ///
+    /// # Errors
+    ///
+    /// [`AddNodeError`]: the id exists already, `q` has the wrong dimension, a value that
+    /// is not finite, or lies outside the space's bounds. The monitor is unchanged.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig, AddNodeError, ConfigurationError};
+    /// let mut m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+    /// m.add_node(7, &[0.5, 0.5])?;
+    /// assert_eq!(
+    ///     m.add_node(8, &[0.5, f64::NAN]),
+    ///     Err(AddNodeError::Configuration { id: 8, error: ConfigurationError::NotFinite { index: 1 } })
+    /// );
+    /// assert_eq!(m.nodes(), 1);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn add_node(&mut self, id: u64, q: &[f64]) -> Result<(), AddNodeError> {
+        self.check_node(id, q)?;
+        let index = self.ids.len() as u32;
+        self.id_map.push(id);
+        self.ids.push(id);
+        self.configurations.extend_from_slice(q);
+        self.components.push();
+        self.edges.push_node();
+        self.witnesses.push_node(index);
+        Ok(())
+    }
+
+    fn check_node(&self, id: u64, q: &[f64]) -> Result<(), AddNodeError> {
+        let configuration = |error| AddNodeError::Configuration { id, error };
+        check_configuration(q, self.config.dimension()).map_err(configuration)?;
+        if !self.visibility.contains(q) {
+            return Err(configuration(ConfigurationError::OutOfBounds));
+        }
+        if self.id_map.get(id).is_some() {
+            return Err(AddNodeError::DuplicateId(id));
+        }
+        if self.ids.len() >= MAX_NODES {
+            return Err(AddNodeError::Full);
+        }
+        Ok(())
+    }
+
+    /// Adds the undirected edge between nodes `a` and `b`. Returns `false` when the edge
+    /// was already there (a repeated edge changes nothing). O(1) amortized; no visibility
+    /// query.
+    ///
+    /// # Errors
+    ///
+    /// [`AddEdgeError`]: an unknown endpoint or a self-loop. The monitor is unchanged.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+    /// m.add_node(0, &[0.1, 0.1])?;
+    /// m.add_node(1, &[0.2, 0.2])?;
+    /// assert!(m.add_edge(0, 1)?);
+    /// assert!(!m.add_edge(1, 0)?);
+    /// assert_eq!((m.edges(), m.components()), (1, 1));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    #[inline]
+    pub fn add_edge(&mut self, a: u64, b: u64) -> Result<bool, AddEdgeError> {
+        let ia = self.id_map.get(a).ok_or(AddEdgeError::UnknownNode(a))?;
+        let ib = self.id_map.get(b).ok_or(AddEdgeError::UnknownNode(b))?;
+        if ia == ib {
+            return Err(AddEdgeError::SelfLoop(a));
+        }
+        Ok(self.insert_edge(ia, ib))
+    }
+
+    #[inline]
+    fn insert_edge(&mut self, ia: u32, ib: u32) -> bool {
+        if !self.edges.insert(ia, ib) {
+            return false;
+        }
+        if let Some(merge) = self.components.union(ia, ib) {
+            self.witnesses.merge(merge);
+        }
+        true
+    }
+
+    /// Adds the edges from node `a` to each of `others`, as a planner does after
+    /// connecting a new node: faster than one call per edge (the lookups are prefetched).
+    /// Returns the number of edges that were new.
+    ///
+    /// # Errors
+    ///
+    /// [`AddEdgeError`] for the first bad endpoint; then no edge of the batch is added.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// for id in 0..4 { m.add_node(id, &[id as f64 / 4.0])?; }
+    /// assert_eq!(m.add_edges(3, &[0, 1, 1])?, 2);
+    /// assert!(m.add_edges(3, &[2, 9]).is_err());
+    /// assert_eq!(m.edges(), 2);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn add_edges(&mut self, a: u64, others: &[u64]) -> Result<u64, AddEdgeError> {
+        let ia = self.id_map.get(a).ok_or(AddEdgeError::UnknownNode(a))?;
+        for &b in others {
+            self.id_map.prefetch(b);
+        }
+        let mut resolved = [0u32; 32];
+        let mut added = 0;
+        for chunk_start in (0..others.len()).step_by(resolved.len()) {
+            let chunk = &others[chunk_start..(chunk_start + resolved.len()).min(others.len())];
+            for (slot, &b) in resolved.iter_mut().zip(chunk) {
+                let ib = self.id_map.get(b).ok_or(AddEdgeError::UnknownNode(b))?;
+                if ib == ia {
+                    return Err(AddEdgeError::SelfLoop(a));
+                }
+                *slot = ib;
+            }
+            if chunk_start == 0 && others.len() > resolved.len() {
+                // Validate the whole batch before the first effect.
+                for &b in &others[resolved.len()..] {
+                    let ib = self.id_map.get(b).ok_or(AddEdgeError::UnknownNode(b))?;
+                    if ib == ia {
+                        return Err(AddEdgeError::SelfLoop(a));
+                    }
+                }
+            }
+            for &ib in &resolved[..chunk.len()] {
+                self.components.prefetch(ib);
+            }
+            for &ib in &resolved[..chunk.len()] {
+                added += self.insert_edge(ia, ib) as u64;
+            }
+        }
+        Ok(added)
+    }
+
+    /// Removes an edge. Not supported by the insert-only component layer yet.
+    ///
+    /// # Errors
+    ///
+    /// [`RemoveEdgeError::UnknownNode`] or [`RemoveEdgeError::NoSuchEdge`] for what does
+    /// not exist, else [`RemoveEdgeError::Unsupported`]; the monitor is unchanged.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig, RemoveEdgeError};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// m.add_node(0, &[0.0])?;
+    /// assert_eq!(m.remove_edge(0, 1), Err(RemoveEdgeError::UnknownNode(1)));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn remove_edge(&mut self, a: u64, b: u64) -> Result<(), RemoveEdgeError> {
+        let ia = self.id_map.get(a).ok_or(RemoveEdgeError::UnknownNode(a))?;
+        let ib = self.id_map.get(b).ok_or(RemoveEdgeError::UnknownNode(b))?;
+        if ia == ib || !self.edges.contains(ia, ib) {
+            return Err(RemoveEdgeError::NoSuchEdge(a, b));
+        }
+        Err(RemoveEdgeError::Unsupported)
+    }
+
+    /// Removes a node and its edges. Not supported by the insert-only component layer yet.
+    ///
+    /// # Errors
+    ///
+    /// [`RemoveNodeError::UnknownNode`] for a node that does not exist, else
+    /// [`RemoveNodeError::Unsupported`]; the monitor is unchanged.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig, RemoveNodeError};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// assert_eq!(m.remove_node(3), Err(RemoveNodeError::UnknownNode(3)));
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn remove_node(&mut self, id: u64) -> Result<(), RemoveNodeError> {
+        self.id_map
+            .get(id)
+            .ok_or(RemoveNodeError::UnknownNode(id))?;
+        Err(RemoveNodeError::Unsupported)
+    }
+
+    /// Applies one event; a `checkpoint` event returns its report.
+    ///
+    /// # Errors
+    ///
+    /// [`EventError`] as the corresponding method; the monitor is unchanged.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Event, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// assert!(m.apply(&Event::Node { id: 0, q: vec![0.5] })?.is_none());
+    /// assert_eq!(m.apply(&Event::Checkpoint)?.unwrap().checkpoint, 1);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn apply(&mut self, event: &Event) -> Result<Option<CheckpointReport>, EventError> {
+        match event {
+            Event::Node { id, q } => self.add_node(*id, q)?,
+            Event::Edge { a, b } => {
+                self.add_edge(*a, *b)?;
+            }
+            Event::RemoveEdge { a, b } => self.remove_edge(*a, *b)?,
+            Event::RemoveNode { id } => self.remove_node(*id)?,
+            Event::Checkpoint => return Ok(Some(self.checkpoint())),
+        }
+        Ok(None)
+    }
+
+    /// Number of nodes. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// assert_eq!(m.nodes(), 0);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn nodes(&self) -> u64 {
+        self.ids.len() as u64
+    }
+
+    /// Number of distinct edges. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// assert_eq!(m.edges(), 0);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn edges(&self) -> u64 {
+        self.edges.count()
+    }
+
+    /// Number of connected components. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// m.add_node(0, &[0.0])?;
+    /// m.add_node(1, &[1.0])?;
+    /// assert_eq!(m.components(), 2);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn components(&self) -> u64 {
+        self.components.roots().len() as u64
+    }
+
+    /// Size of the largest component (0 when empty). O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// m.add_node(0, &[0.0])?;
+    /// assert_eq!(m.largest_component(), 1);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn largest_component(&self) -> u64 {
+        self.components.largest() as u64
+    }
+
+    /// Whether node `id` exists. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// m.add_node(4, &[0.0])?;
+    /// assert!(m.contains_node(4) && !m.contains_node(5));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn contains_node(&self, id: u64) -> bool {
+        self.id_map.get(id).is_some()
+    }
+
+    /// The configuration of node `id`, if it exists. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// m.add_node(4, &[0.25])?;
+    /// assert_eq!(m.configuration(4), Some(&[0.25][..]));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn configuration(&self, id: u64) -> Option<&[f64]> {
+        let d = self.config.dimension();
+        self.id_map
+            .get(id)
+            .map(|i| &self.configurations[i as usize * d..(i as usize + 1) * d])
+    }
+
+    /// Visibility queries made so far. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// assert_eq!(m.oracle_calls(), 0);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn oracle_calls(&self) -> u64 {
+        self.oracle_calls
+    }
+
+    /// Whether the criterion said converged at the last checkpoint. O(1): this is the
+    /// "converged yet?" a planner loop asks.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// assert!(!m.converged());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn converged(&self) -> bool {
+        self.last.report.as_ref().is_some_and(|r| r.converged)
+    }
+
+    /// Whether the criterion held at the last checkpoint (converged, or a limit such as a
+    /// node cap): the planner should stop. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Criterion, Monitor, MonitorConfig};
+    /// let config = MonitorConfig::builder(1).criterion(Criterion::node_cap(1)).build()?;
+    /// let mut m = Monitor::new(config, BoxesSpace::unit(1))?;
+    /// m.add_node(0, &[0.0])?;
+    /// m.checkpoint();
+    /// assert!(m.should_stop() && !m.converged());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn should_stop(&self) -> bool {
+        self.last
+            .report
+            .as_ref()
+            .is_some_and(|r| r.stopped_by.is_some())
+    }
+
+    /// The last checkpoint's report, if any. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// assert!(m.last_report().is_none());
+    /// m.checkpoint();
+    /// assert_eq!(m.last_report().unwrap().checkpoint, 1);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn last_report(&self) -> Option<&CheckpointReport> {
+        self.last.report.as_ref()
+    }
+
+    /// The figures each checkpoint so far gave the criterion, checkpoint 1 first.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// m.checkpoint();
+    /// assert_eq!(m.history().len(), 1);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn history(&self) -> &[CheckpointStats] {
+        &self.history
+    }
+
+    fn usable_threshold(&self) -> f64 {
+        let basis = match self.config.usable_basis() {
+            UsableBasis::Largest => self.components.largest() as u64,
+            UsableBasis::Total => self.nodes(),
+        };
+        self.config.usable_fraction() * basis as f64
+    }
+
+    fn evaluate_witnesses(&mut self) {
+        if self.witnesses.has_pending() {
+            self.oracle_calls += self.witnesses.evaluate(
+                &mut self.components,
+                &self.configurations,
+                self.config.dimension(),
+                &self.visibility,
+            );
+        }
+    }
+
+    /// The SPEC §2 figures of the roadmap now. Asks the witnesses about the nodes added
+    /// since the last read (each (witness, node) pair at most once over the run), then
+    /// costs O(components + usable components x witnesses / 64).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).usable_fraction(1.0).build()?, BoxesSpace::unit(1))?;
+    /// m.add_node(0, &[0.0])?;
+    /// m.add_node(1, &[0.5])?;
+    /// m.add_node(2, &[1.0])?;
+    /// m.add_edge(0, 1)?;
+    /// let f = m.figures();
+    /// assert_eq!((f.usable_components, f.largest_component), (1, 2));
+    /// assert!((f.efficiency - 2.0 / 3.0).abs() < 1e-12);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn figures(&mut self) -> Figures {
+        self.figures_and_coverage().0
+    }
+
+    fn figures_and_coverage(&mut self) -> (Figures, Vec<u64>) {
+        self.evaluate_witnesses();
+        let threshold = self.usable_threshold();
+        let components = &self.components;
+        let usable = |root: &u32| {
+            let size = components.size(*root);
+            size >= 1 && size as f64 >= threshold
+        };
+        let roots = components.roots();
+        let (mut usable_components, mut usable_nodes) = (0u64, 0u64);
+        for root in roots.iter().filter(|r| usable(r)) {
+            usable_components += 1;
+            usable_nodes += components.size(*root) as u64;
+        }
+        let w = self.witnesses.count() as u64;
+        let witness = if w > 0 {
+            Some(
+                self.witnesses
+                    .figures(roots.iter().copied().filter(|r| usable(r))),
+            )
+        } else {
+            None
+        };
+        let nodes = self.nodes();
+        let (connectable, queries, covered) = match witness {
+            Some(f) => (f.connectable, f.queries, f.covered),
+            None => (0, 0, Vec::new()),
+        };
+        let figures = Figures {
+            nodes,
+            edges: self.edges(),
+            components: roots.len() as u64,
+            usable_components,
+            largest_component: components.largest() as u64,
+            witnesses: w,
+            witness_connectable: connectable,
+            coverage: if w == 0 {
+                0.0
+            } else {
+                connectable as f64 / w as f64
+            },
+            witness_queries: queries,
+            connectivity: if w < 2 {
+                0.0
+            } else {
+                queries as f64 / (w * (w - 1) / 2) as f64
+            },
+            efficiency: if nodes == 0 {
+                0.0
+            } else {
+                usable_nodes as f64 / nodes as f64
+            },
+        };
+        (figures, covered)
+    }
+
+    /// Closes a checkpoint: the figures now, revealing and trapped nodes against the
+    /// roadmap at the previous checkpoint, and the criterion's verdict.
+    ///
+    /// Cost: the deferred witness queries, O(nodes) bookkeeping, and node-to-node queries
+    /// only for pairs never asked before (each pair at most once per run).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::{AlignedBox, BoxesSpace}, Monitor, MonitorConfig};
+    /// // A wall splits the square; x = 1 makes only the largest component usable.
+    /// let space = BoxesSpace::new(vec![0.0, 0.0], vec![1.0, 1.0],
+    ///     vec![AlignedBox::new(vec![0.45, 0.0], vec![0.55, 1.0])])?;
+    /// let mut m = Monitor::new(MonitorConfig::builder(2).usable_fraction(1.0).build()?, space)?;
+    /// m.add_node(0, &[0.1, 0.5])?;
+    /// m.add_node(1, &[0.2, 0.5])?;
+    /// m.add_edge(0, 1)?;
+    /// m.add_node(2, &[0.9, 0.5])?; // alone behind the wall, sees no usable component
+    /// let r = m.checkpoint();
+    /// assert_eq!((r.revealing, r.trapped), (2, 1));
+    /// assert_eq!(m.checkpoint_details().trapped, vec![2]);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn checkpoint(&mut self) -> CheckpointReport {
+        let (figures, covered) = self.figures_and_coverage();
+        let n = self.ids.len() as u32;
+        let nb = self.previous_nodes;
+        self.edges.sync_adjacency();
+        self.knowledge.grow(n as usize);
+        let threshold = self.usable_threshold();
+        let mut usable_now = vec![0u64; (n as usize).div_ceil(64)];
+        for i in 0..n {
+            let root = self.components.find(i);
+            let size = self.components.size(root);
+            if size as f64 >= threshold {
+                usable_now[(i / 64) as usize] |= 1 << (i % 64);
+            }
+        }
+        let previous = &self.previous_usable;
+        let in_previous = |m: u32| m < nb && bit(previous, m);
+        let (mut revealing, mut trapped) = (Vec::new(), Vec::new());
+        let dimension = self.config.dimension();
+        let mut calls = 0u64;
+        for i in 0..n {
+            let (in_a, in_b) = (bit(&usable_now, i), in_previous(i));
+            if in_a && !in_b {
+                if !self.knowledge.sees(
+                    i,
+                    nb,
+                    in_previous,
+                    &self.edges,
+                    &self.configurations,
+                    dimension,
+                    &self.visibility,
+                    &mut calls,
+                ) {
+                    revealing.push(i);
+                }
+            } else if !in_a && !in_b {
+                let target = |m: u32| bit(&usable_now, m) || in_previous(m);
+                if !self.knowledge.sees(
+                    i,
+                    n,
+                    target,
+                    &self.edges,
+                    &self.configurations,
+                    dimension,
+                    &self.visibility,
+                    &mut calls,
+                ) {
+                    trapped.push(i);
+                }
+            }
+        }
+        self.oracle_calls += calls;
+        self.previous_usable = usable_now;
+        self.previous_nodes = n;
+        self.history.push(CheckpointStats {
+            coverage: figures.coverage,
+            connectivity: figures.connectivity,
+            revealing: revealing.len() as u64,
+            new_nodes: (n - nb) as u64,
+            nodes: n as u64,
+        });
+        let verdict = self.config.criterion().evaluate(&self.history);
+        let report = CheckpointReport {
+            checkpoint: self.history.len() as u64,
+            figures,
+            revealing: revealing.len() as u64,
+            trapped: trapped.len() as u64,
+            new_nodes: (n - nb) as u64,
+            oracle_calls: self.oracle_calls,
+            converged: verdict.converged,
+            stopped_by: verdict.stopped_by,
+        };
+        self.last = LastCheckpoint {
+            report: Some(report.clone()),
+            revealing,
+            trapped,
+            covered,
+        };
+        report
+    }
+
+    /// The ids behind the last checkpoint's counts: revealing nodes, trapped nodes, and the
+    /// witnesses that see no usable component. Empty before the first checkpoint. Costs
+    /// O(revealing + trapped + witnesses); not for the hot path.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let config = MonitorConfig::builder(1).witnesses(vec![vec![0.5]]).build()?;
+    /// let mut m = Monitor::new(config, BoxesSpace::unit(1))?;
+    /// m.checkpoint();
+    /// assert_eq!(m.checkpoint_details().uncovered_witnesses, vec![0]);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn checkpoint_details(&self) -> CheckpointDetails {
+        if self.last.report.is_none() {
+            return CheckpointDetails::default();
+        }
+        let ids = |indices: &[u32]| indices.iter().map(|&i| self.ids[i as usize]).collect();
+        CheckpointDetails {
+            revealing: ids(&self.last.revealing),
+            trapped: ids(&self.last.trapped),
+            uncovered_witnesses: (0..self.witnesses.count())
+                .filter(|&w| {
+                    self.last
+                        .covered
+                        .get(w / 64)
+                        .is_none_or(|word| word >> (w % 64) & 1 == 0)
+                })
+                .collect(),
+        }
+    }
+}

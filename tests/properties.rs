@@ -1,0 +1,369 @@
+//! Property tests: over random `boxes` spaces (2-6 D), random event streams with
+//! checkpoints, random x and basis, every figure at every checkpoint equals the brute
+//! force of `common`, and rejected calls leave no trace.
+
+mod common;
+
+use common::Roadmap;
+use proptest::prelude::*;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use roadmap_monitor::space::BoxesSpace;
+use roadmap_monitor::{
+    AddEdgeError, AddNodeError, CheckpointReport, Criterion, Event, Monitor, MonitorConfig,
+    UsableBasis, Visibility,
+};
+use std::collections::HashSet;
+use std::sync::Mutex;
+
+/// Records every question asked, to check that none is asked twice.
+struct Recording<'a> {
+    space: &'a BoxesSpace,
+    asked: Mutex<HashSet<(Vec<u64>, Vec<u64>)>>,
+    repeated: Mutex<u64>,
+}
+
+impl Visibility for Recording<'_> {
+    fn visible(&self, p: &[f64], q: &[f64]) -> bool {
+        let key = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let (a, b) = (key(p), key(q));
+        let pair = if a <= b { (a, b) } else { (b, a) };
+        if !self.asked.lock().unwrap().insert(pair) {
+            *self.repeated.lock().unwrap() += 1;
+        }
+        self.space.visible(p, q)
+    }
+    fn contains(&self, q: &[f64]) -> bool {
+        self.space.contains(q)
+    }
+    fn dimension(&self) -> Option<usize> {
+        self.space.dimension_hint()
+    }
+}
+
+trait Hint {
+    fn dimension_hint(&self) -> Option<usize>;
+}
+impl Hint for BoxesSpace {
+    fn dimension_hint(&self) -> Option<usize> {
+        Some(self.dimension())
+    }
+}
+
+struct Case {
+    space: BoxesSpace,
+    witnesses: Vec<Vec<f64>>,
+    x: f64,
+    basis: UsableBasis,
+    window: usize,
+    eps: f64,
+    rho: f64,
+    events: Vec<Event>,
+    /// Events a correct monitor must refuse, with the position they are tried at.
+    garbage: Vec<(usize, Event)>,
+}
+
+fn make_case(seed: u64) -> Case {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let d = rng.random_range(2..=6usize);
+    let obstacles = rng.random_range(0..6usize);
+    let mut unit = || rng.random_range(0.0..1.0);
+    let space = common::random_space(d, obstacles, &mut unit);
+    let point = |rng: &mut ChaCha8Rng| {
+        (0..d)
+            .map(|_| rng.random_range(0.0..=1.0))
+            .collect::<Vec<f64>>()
+    };
+    let w = rng.random_range(0..10usize);
+    let witnesses = (0..w).map(|_| point(&mut rng)).collect();
+    let x =
+        [0.0, 0.01, 0.2, 0.35, 0.5, 1.0, rng.random_range(0.0..1.0)][rng.random_range(0..7usize)];
+    let basis = if rng.random_bool(0.5) {
+        UsableBasis::Largest
+    } else {
+        UsableBasis::Total
+    };
+    let window = rng.random_range(1..4usize);
+    let eps = [0.0, 0.01, 0.1, 0.5][rng.random_range(0..4usize)];
+    let rho = [0.0, 0.05, 0.5, 1.0][rng.random_range(0..4usize)];
+    let mut events = Vec::new();
+    let mut garbage = Vec::new();
+    let mut ids: Vec<(u64, Vec<f64>)> = Vec::new();
+    let length = rng.random_range(5..70usize);
+    let id_style = rng.random_range(0..3u8);
+    while events.len() < length {
+        let roll: f64 = rng.random_range(0.0..1.0);
+        if roll < 0.35 || ids.len() < 2 {
+            let id = match id_style {
+                0 => ids.len() as u64,
+                1 => rng.random_range(0..u64::MAX),
+                _ => ids.len() as u64 * 3 + 7,
+            };
+            if ids.iter().any(|(i, _)| *i == id) {
+                continue;
+            }
+            let q = point(&mut rng);
+            ids.push((id, q.clone()));
+            events.push(Event::Node { id, q });
+        } else if roll < 0.8 {
+            // Edges as a planner makes them (mostly between visible nodes), and some not.
+            let a = rng.random_range(0..ids.len());
+            let b = rng.random_range(0..ids.len());
+            if a == b {
+                continue;
+            }
+            if rng.random_bool(0.8) && !space.visible(&ids[a].1, &ids[b].1) {
+                continue;
+            }
+            events.push(Event::Edge {
+                a: ids[a].0,
+                b: ids[b].0,
+            });
+        } else {
+            events.push(Event::Checkpoint);
+        }
+        if rng.random_bool(0.15) {
+            let known = ids[rng.random_range(0..ids.len())].clone();
+            let bad = match rng.random_range(0..6u8) {
+                0 => Event::Node {
+                    id: known.0,
+                    q: point(&mut rng),
+                },
+                1 => Event::Edge {
+                    a: known.0,
+                    b: u64::MAX - 1,
+                },
+                2 => Event::Edge {
+                    a: known.0,
+                    b: known.0,
+                },
+                3 => Event::Node {
+                    id: u64::MAX - 2,
+                    q: vec![0.5; d + 1],
+                },
+                4 => {
+                    let mut q = point(&mut rng);
+                    q[d - 1] = f64::NAN;
+                    Event::Node {
+                        id: u64::MAX - 3,
+                        q,
+                    }
+                }
+                _ => {
+                    let mut q = point(&mut rng);
+                    q[0] = 1.5;
+                    Event::Node {
+                        id: u64::MAX - 4,
+                        q,
+                    }
+                }
+            };
+            garbage.push((events.len(), bad));
+        }
+    }
+    events.push(Event::Checkpoint);
+    Case {
+        space,
+        witnesses,
+        x,
+        basis,
+        window,
+        eps,
+        rho,
+        events,
+        garbage,
+    }
+}
+
+fn config(case: &Case) -> MonitorConfig {
+    MonitorConfig::builder(case.space.dimension())
+        .witnesses(case.witnesses.clone())
+        .usable_fraction(case.x)
+        .usable_basis(case.basis)
+        .criterion(Criterion::spec(case.window, case.eps, case.rho))
+        .build()
+        .unwrap()
+}
+
+fn check_case(seed: u64) {
+    let case = make_case(seed);
+    let recording = Recording {
+        space: &case.space,
+        asked: Mutex::new(HashSet::new()),
+        repeated: Mutex::new(0),
+    };
+    let mut monitor = Monitor::new(config(&case), &recording).unwrap();
+    let mut dirty = Monitor::new(config(&case), &case.space).unwrap();
+    let mut model = Roadmap::default();
+    let mut previous = Roadmap::default();
+    let mut history = Vec::new();
+    let mut garbage = case.garbage.iter().peekable();
+    for (at, event) in case.events.iter().enumerate() {
+        while let Some((_, bad)) = garbage.next_if(|(g, _)| *g == at) {
+            assert!(
+                dirty.apply(bad).is_err(),
+                "seed {seed}: accepted bad event {bad:?}"
+            );
+        }
+        let clean_report = monitor.apply(event).unwrap();
+        let dirty_report = dirty.apply(event).unwrap();
+        match event {
+            Event::Node { id, q } => model.nodes.push((*id, q.clone())),
+            Event::Edge { a, b } => model.add_edge(*a, *b),
+            _ => {}
+        }
+        let Some(report): Option<CheckpointReport> = clean_report else {
+            continue;
+        };
+        let dirty_report = dirty_report.unwrap();
+        let mut dirty_cmp = dirty_report.clone();
+        dirty_cmp.oracle_calls = report.oracle_calls;
+        assert_eq!(
+            report, dirty_report,
+            "seed {seed}: a rejected event left a trace"
+        );
+        let expected = common::figures(&case.space, &model, &case.witnesses, case.x, case.basis);
+        let f = &report.figures;
+        let got = common::Expected {
+            nodes: f.nodes,
+            edges: f.edges,
+            components: f.components,
+            usable_components: f.usable_components,
+            largest_component: f.largest_component,
+            witness_connectable: f.witness_connectable,
+            coverage: f.coverage,
+            witness_queries: f.witness_queries,
+            connectivity: f.connectivity,
+            efficiency: f.efficiency,
+        };
+        assert_eq!(
+            got, expected,
+            "seed {seed}: checkpoint {}",
+            report.checkpoint
+        );
+        let (revealing, trapped) =
+            common::revealing_trapped(&case.space, &model, &previous, case.x, case.basis);
+        assert_eq!(
+            (report.revealing, report.trapped),
+            (revealing, trapped),
+            "seed {seed}: checkpoint {} revealing/trapped",
+            report.checkpoint
+        );
+        assert_eq!(
+            report.new_nodes,
+            (model.nodes.len() - previous.nodes.len()) as u64
+        );
+        history.push((
+            expected.coverage,
+            expected.connectivity,
+            revealing,
+            report.new_nodes,
+        ));
+        let converged = common::converged(&history, case.window, case.eps, case.rho);
+        assert_eq!(
+            report.converged, converged,
+            "seed {seed}: converged at {}",
+            report.checkpoint
+        );
+        assert_eq!(
+            report.stopped_by.as_deref(),
+            converged.then_some("convergence")
+        );
+        assert_eq!(report.checkpoint as usize, history.len());
+        previous = model.clone();
+    }
+    assert_eq!(
+        *recording.repeated.lock().unwrap(),
+        0,
+        "seed {seed}: a question was asked twice"
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 300, .. ProptestConfig::default() })]
+    #[test]
+    fn every_figure_equals_the_brute_force(seed in any::<u64>()) {
+        check_case(seed);
+    }
+}
+
+#[test]
+fn fixed_seeds() {
+    for seed in 0..200 {
+        check_case(seed);
+    }
+}
+
+/// Random garbage thrown at the monitor: never a panic, and a refusal leaves no trace.
+#[test]
+fn garbage_never_panics() {
+    let space = BoxesSpace::unit(3);
+    let mut rng = ChaCha8Rng::seed_from_u64(99);
+    let config = MonitorConfig::builder(3)
+        .witnesses(vec![vec![0.5; 3]])
+        .build()
+        .unwrap();
+    let mut m = Monitor::new(config, &space).unwrap();
+    for _ in 0..20_000 {
+        let id = rng.random_range(0..40u64);
+        let len = rng.random_range(0..5usize);
+        let value = |rng: &mut ChaCha8Rng| match rng.random_range(0..6u8) {
+            0 => f64::NAN,
+            1 => f64::INFINITY,
+            2 => -1.0,
+            _ => rng.random_range(0.0..1.0),
+        };
+        let event = match rng.random_range(0..6u8) {
+            0 | 1 => Event::Node {
+                id,
+                q: (0..len).map(|_| value(&mut rng)).collect(),
+            },
+            2 | 3 => Event::Edge {
+                a: id,
+                b: rng.random_range(0..40u64),
+            },
+            4 => Event::RemoveEdge {
+                a: id,
+                b: rng.random_range(0..40u64),
+            },
+            _ => Event::Checkpoint,
+        };
+        let before = (m.nodes(), m.edges(), m.components());
+        if m.apply(&event).is_err() {
+            assert_eq!(before, (m.nodes(), m.edges(), m.components()));
+        }
+    }
+    assert!(m.nodes() > 0);
+}
+
+#[test]
+fn typed_errors_name_the_problem() {
+    let space = BoxesSpace::unit(2);
+    let mut m = Monitor::new(MonitorConfig::builder(2).build().unwrap(), &space).unwrap();
+    m.add_node(1, &[0.5, 0.5]).unwrap();
+    assert_eq!(
+        m.add_node(1, &[0.1, 0.1]),
+        Err(AddNodeError::DuplicateId(1))
+    );
+    assert_eq!(m.add_edge(1, 2), Err(AddEdgeError::UnknownNode(2)));
+    assert_eq!(m.add_edge(1, 1), Err(AddEdgeError::SelfLoop(1)));
+    let e = m.add_node(3, &[2.0, 0.5]).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "node 3: configuration lies outside the bounds of the space"
+    );
+    let e = m.add_node(3, &[0.5]).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "node 3: configuration has 1 values, expected 2"
+    );
+    assert!(MonitorConfig::builder(2)
+        .usable_fraction(-0.1)
+        .build()
+        .is_err());
+    let out = MonitorConfig::builder(2)
+        .witnesses(vec![vec![3.0, 0.0]])
+        .build()
+        .unwrap();
+    assert!(Monitor::new(out, &space).is_err());
+}
