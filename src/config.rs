@@ -2,7 +2,7 @@
 
 use crate::criteria::Criterion;
 use crate::error::{BuildError, ConfigurationError};
-use crate::sampler::{draw, Sampler};
+use crate::sampler::{Sampler, draw};
 use serde::{Deserialize, Serialize};
 
 /// What the usable fraction `x` is a fraction of (SPEC §2).

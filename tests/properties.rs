@@ -357,10 +357,12 @@ fn typed_errors_name_the_problem() {
         e.to_string(),
         "node 3: configuration has 1 values, expected 2"
     );
-    assert!(MonitorConfig::builder(2)
-        .usable_fraction(-0.1)
-        .build()
-        .is_err());
+    assert!(
+        MonitorConfig::builder(2)
+            .usable_fraction(-0.1)
+            .build()
+            .is_err()
+    );
     let out = MonitorConfig::builder(2)
         .witnesses(vec![vec![3.0, 0.0]])
         .build()

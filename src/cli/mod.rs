@@ -4,6 +4,10 @@
 #![allow(missing_docs)]
 
 use clap::{Parser, Subcommand};
+
+pub mod common;
+mod eval;
+mod replay;
 use std::fmt;
 
 /// A failed command: its exit status and the one line for standard error.
@@ -49,7 +53,12 @@ struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-enum Command {}
+enum Command {
+    /// The SPEC §2 figures of one roadmap.
+    Eval(eval::Args),
+    /// Replays an event stream; one report per checkpoint (SPEC §6).
+    Replay(replay::Args),
+}
 
 /// Runs the command line and returns the process exit status.
 pub fn main() -> i32 {
@@ -61,7 +70,10 @@ pub fn main() -> i32 {
             return status;
         }
     };
-    let result: Result<(), CliError> = match cli.command {};
+    let result: Result<(), CliError> = match cli.command {
+        Command::Eval(args) => eval::run(args),
+        Command::Replay(args) => replay::run(args),
+    };
     match result {
         Ok(()) => 0,
         Err(e) => {

@@ -6,7 +6,7 @@ mod idmap;
 mod knowledge;
 mod witness;
 
-use crate::config::{check_configuration, MonitorConfig, UsableBasis};
+use crate::config::{MonitorConfig, UsableBasis, check_configuration};
 use crate::criteria::CheckpointStats;
 use crate::error::{
     AddEdgeError, AddNodeError, BuildError, ConfigurationError, EventError, RemoveEdgeError,

@@ -88,5 +88,5 @@ impl StateSpace for BoxesSpace {
 
 mod load;
 pub use load::{
-    builtin_scene_json, builtin_scene_names, load_scene, parse_scene, LoadSceneError, LoadedScene,
+    LoadSceneError, LoadedScene, builtin_scene_json, builtin_scene_names, load_scene, parse_scene,
 };
