@@ -86,16 +86,17 @@ impl IdMap {
     }
 
     fn rehash(&mut self, capacity: usize) {
-        let old = std::mem::replace(
-            &mut self.slots,
-            vec![
-                Slot {
-                    key: 0,
-                    index: EMPTY
-                };
-                capacity
-            ],
+        let mut slots = Vec::with_capacity(capacity);
+        // Advise before the first touch, or the pages are already small ones.
+        advise_huge_pages(slots.spare_capacity_mut());
+        slots.resize(
+            capacity,
+            Slot {
+                key: 0,
+                index: EMPTY,
+            },
         );
+        let old = std::mem::replace(&mut self.slots, slots);
         self.shift = 64 - capacity.trailing_zeros();
         for slot in old.into_iter().filter(|s| s.index != EMPTY) {
             self.place(slot.key, slot.index);
@@ -110,6 +111,35 @@ impl IdMap {
         }
         self.slots[at] = Slot { key: id, index };
     }
+}
+
+/// Asks the kernel for transparent huge pages under a large table: its random probes then
+/// miss the TLB far less often (measured: the id lookups are the insert path's main cost).
+pub(crate) fn advise_huge_pages<T>(items: &[T]) {
+    #[cfg(target_os = "linux")]
+    {
+        const HUGE: usize = 2 << 20;
+        let bytes = std::mem::size_of_val(items);
+        if bytes < 2 * HUGE {
+            return;
+        }
+        let start = items.as_ptr() as usize;
+        let aligned = start.next_multiple_of(HUGE);
+        let end = (start + bytes) / HUGE * HUGE;
+        if end > aligned {
+            // SAFETY: the range lies inside the slice's allocation; MADV_HUGEPAGE only
+            // changes how the kernel backs it, never its contents.
+            unsafe {
+                libc::madvise(
+                    aligned as *mut libc::c_void,
+                    end - aligned,
+                    libc::MADV_HUGEPAGE,
+                );
+            }
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = items;
 }
 
 #[inline(always)]

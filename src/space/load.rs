@@ -108,28 +108,57 @@ pub fn builtin_scene_json(name: &str) -> Option<String> {
     }
 }
 
-/// A 4-D box with 30 obstacles placed by a fixed generator: the benchmark workload.
+/// A 4-D box with 30 obstacles, the benchmark workload: three chambers along the first
+/// axis divided by two walls, each with one small square hole, and 18 boxes placed by a
+/// fixed generator.
 fn boxes_4d_json() -> String {
     use rand::{RngExt, SeedableRng};
+    let mut obstacles: Vec<(Vec<f64>, Vec<f64>)> = Vec::new();
+    const HOLE: f64 = 0.025;
+    let walls = [
+        ((0.30, 0.38), [0.5, 0.5, 0.5]),
+        ((0.62, 0.70), [0.25, 0.75, 0.3]),
+    ];
+    for ((from, to), hole) in walls {
+        // The slab minus the hole: for each other axis, the part below and above it.
+        for axis in 1..4 {
+            for (lo, hi) in [(0.0, hole[axis - 1] - HOLE), (hole[axis - 1] + HOLE, 1.0)] {
+                let mut lower = vec![from, 0.0, 0.0, 0.0];
+                let mut upper = vec![to, 1.0, 1.0, 1.0];
+                lower[axis] = lo;
+                upper[axis] = hi;
+                // Earlier axes are already covered outside the hole.
+                for earlier in 1..axis {
+                    lower[earlier] = hole[earlier - 1] - HOLE;
+                    upper[earlier] = hole[earlier - 1] + HOLE;
+                }
+                obstacles.push((lower, upper));
+            }
+        }
+    }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
-    let mut obstacles = Vec::new();
-    for _ in 0..30 {
-        let mut lower = Vec::new();
-        let mut upper = Vec::new();
+    while obstacles.len() < 30 {
+        let (mut lower, mut upper) = (Vec::new(), Vec::new());
         for _ in 0..4 {
             let centre: f64 = rng.random_range(0.0..1.0);
-            let half: f64 = rng.random_range(0.04..0.16);
+            let half: f64 = rng.random_range(0.05..0.15);
             lower.push(((centre - half).max(0.0) * 1000.0).round() / 1000.0);
             upper.push(((centre + half).min(1.0) * 1000.0).round() / 1000.0);
         }
-        obstacles.push(format!(
-            "{{\"lower\": {:?}, \"upper\": {:?}}}",
-            lower, upper
-        ));
+        obstacles.push((lower, upper));
     }
+    let round = |v: &[f64]| {
+        v.iter()
+            .map(|x| (x * 1000.0).round() / 1000.0)
+            .collect::<Vec<_>>()
+    };
+    let listed: Vec<String> = obstacles
+        .iter()
+        .map(|(l, u)| format!("{{\"lower\": {:?}, \"upper\": {:?}}}", round(l), round(u)))
+        .collect();
     format!(
         "{{\"type\": \"boxes\", \"lower\": [0, 0, 0, 0], \"upper\": [1, 1, 1, 1], \"obstacles\": [{}]}}",
-        obstacles.join(", ")
+        listed.join(", ")
     )
 }
 
