@@ -93,13 +93,18 @@ fn extra_builtin_names() -> Vec<&'static str> {
 /// ```
 pub fn builtin_scene_json(name: &str) -> Option<String> {
     match name {
-        // Two rooms joined by a narrow door, and a dead-end pocket.
+        // Three rooms in a row, joined by narrow doors in two thick walls, with clutter.
         "boxes-2d" => Some(
             r#"{"type": "boxes", "lower": [0, 0], "upper": [1, 1], "obstacles": [
-  {"lower": [0.45, 0.0], "upper": [0.55, 0.45]},
-  {"lower": [0.45, 0.52], "upper": [0.55, 1.0]},
-  {"lower": [0.1, 0.7], "upper": [0.35, 0.75]},
-  {"lower": [0.7, 0.2], "upper": [0.75, 0.6]}
+  {"lower": [0.30, 0.0], "upper": [0.36, 0.60]},
+  {"lower": [0.30, 0.63], "upper": [0.36, 1.0]},
+  {"lower": [0.64, 0.0], "upper": [0.70, 0.20]},
+  {"lower": [0.64, 0.225], "upper": [0.70, 1.0]},
+  {"lower": [0.08, 0.15], "upper": [0.22, 0.25]},
+  {"lower": [0.10, 0.55], "upper": [0.18, 0.90]},
+  {"lower": [0.45, 0.35], "upper": [0.55, 0.45]},
+  {"lower": [0.78, 0.55], "upper": [0.92, 0.62]},
+  {"lower": [0.80, 0.75], "upper": [0.86, 1.0]}
 ]}"#
             .to_string(),
         ),
