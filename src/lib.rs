@@ -7,6 +7,7 @@
 //! streams node and edge insertions.
 #![deny(missing_docs)]
 
+pub mod compare;
 mod config;
 mod criteria;
 pub mod error;

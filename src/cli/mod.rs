@@ -6,6 +6,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod common;
+mod compare;
 mod eval;
 mod replay;
 use std::fmt;
@@ -58,6 +59,8 @@ enum Command {
     Eval(eval::Args),
     /// Replays an event stream; one report per checkpoint (SPEC §6).
     Replay(replay::Args),
+    /// The SPEC §3 figures of two roadmaps over the same scene.
+    Compare(compare::Args),
 }
 
 /// Runs the command line and returns the process exit status.
@@ -73,6 +76,7 @@ pub fn main() -> i32 {
     let result: Result<(), CliError> = match cli.command {
         Command::Eval(args) => eval::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Compare(args) => compare::run(args),
     };
     match result {
         Ok(()) => 0,

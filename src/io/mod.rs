@@ -1,11 +1,14 @@
-//! Readers for the SPEC §5 files: roadmaps, witnesses and JSON-lines event streams.
+//! Readers for the SPEC §5 files: roadmaps, witnesses and JSON-lines event streams, and
+//! OMPL's PlannerData GraphML export.
 //!
 //! Every error names the file, then the line (event streams) or the field (as a path such
 //! as `nodes[3].q[1]`), then what is wrong.
 
 mod files;
+mod graphml;
 
 pub use files::{
     EventLines, ReadError, RoadmapFile, RoadmapNode, parse_event_line, parse_roadmap,
     parse_witnesses, read_roadmap, read_witnesses,
 };
+pub use graphml::parse_graphml;
