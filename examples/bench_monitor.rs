@@ -86,6 +86,18 @@ fn events_throughput(nodes: u64) -> (f64, f64) {
     }
     let seconds = start.elapsed().as_secs_f64();
     let peak = resident_kib("VmHWM:");
+    if std::env::var_os("BENCH_VERBOSE").is_some() {
+        let smaps = std::fs::read_to_string("/proc/self/smaps_rollup").unwrap_or_default();
+        eprintln!(
+            "{}",
+            smaps
+                .lines()
+                .filter(|l| l.contains("AnonHuge") || l.starts_with("Rss"))
+                .collect::<Vec<_>>()
+                .join("; ")
+        );
+        eprintln!("events part: {seconds:.3} s");
+    }
     std::hint::black_box(monitor.components());
     let bytes_per_node = (peak.saturating_sub(before) * 1024) as f64 / nodes as f64;
     (events as f64 / seconds, bytes_per_node)

@@ -3,8 +3,64 @@
 //! Tells a sampling-based motion planner when its roadmap has stopped getting better.
 //!
 //! The metrics are those of Morales, Pearce, Vargas and Amato, *Metrics for Comparing
-//! C-Space Roadmaps* (TR05-012), kept up to date online and incrementally as a planner
-//! streams node and edge insertions.
+//! C-Space Roadmaps* (TR05-012): witness **coverage** and **connectivity**, **usable**
+//! components, **revealing** and **trapped** nodes, **efficiency**, and **convergence**.
+//! The paper recomputes them after each batch; a [`Monitor`] keeps them up to date online
+//! and incrementally as a planner streams node and edge insertions, at a cost
+//! proportional to what changed, and equal to a recomputation from the definitions.
+//!
+//! The vocabulary is a planner engineer's: the user implements [`Visibility`] (the local
+//! planner, OMPL's `MotionValidator`), builds an immutable [`MonitorConfig`], and composes
+//! stopping rules from [`Criterion`]s with `&` and `|` (OMPL's termination conditions).
+//!
+//! # Example
+//!
+//! ```
+//! use roadmap_monitor::space::{AlignedBox, BoxesSpace};
+//! use roadmap_monitor::{Criterion, Monitor, MonitorConfig};
+//!
+//! // The reference space of SPEC §4: a square with a wall that has a door.
+//! let space = BoxesSpace::new(
+//!     vec![0.0, 0.0],
+//!     vec![1.0, 1.0],
+//!     vec![
+//!         AlignedBox::new(vec![0.45, 0.0], vec![0.55, 0.4]),
+//!         AlignedBox::new(vec![0.45, 0.6], vec![0.55, 1.0]),
+//!     ],
+//! )?;
+//! let config = MonitorConfig::builder(2)
+//!     .sample_witnesses(&space, 50, 7)
+//!     .criterion(Criterion::spec_default() | Criterion::node_cap(10_000))
+//!     .build()?;
+//! let mut monitor = Monitor::new(config, &space)?;
+//!
+//! // A planner adds nodes and the edges its local planner found...
+//! monitor.add_node(1, &[0.2, 0.5])?;
+//! monitor.add_node(2, &[0.5, 0.5])?;
+//! monitor.add_node(3, &[0.8, 0.5])?;
+//! monitor.add_edge(1, 2)?;
+//! monitor.add_edge(2, 3)?;
+//! // ...and asks after each batch.
+//! let report = monitor.checkpoint();
+//! assert_eq!(report.figures.components, 1);
+//! assert_eq!(report.revealing, 3); // against the empty roadmap before it
+//! assert!(!monitor.converged()); // SPEC §3b needs k + 1 = 4 checkpoints at least
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # Features
+//!
+//! - `scene` (default): rigid and articulated robots among parry3d obstacles.
+//! - `ipc` (default): the iceoryx2 sidecar and its clients.
+//! - `cli` (default): the `roadmap-monitor` command.
+//!
+//! # Choices where SPEC.md is silent
+//!
+//! - Witnesses are compared by position; a witness equal to a node is still a witness
+//!   (it sees the node only if the local planner says so).
+//! - In [`compare`](compare::compare), a node of one roadmap and a node of the other are
+//!   the same node when they share id *and* configuration.
+//! - `add_edge` returns whether the edge was new; a repeated edge changes nothing.
 #![deny(missing_docs)]
 
 pub mod compare;
