@@ -10,6 +10,8 @@
 pub mod error;
 pub mod event;
 pub mod sampler;
+#[cfg(feature = "scene")]
+pub mod scene;
 pub mod space;
 mod visibility;
 

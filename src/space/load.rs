@@ -83,6 +83,9 @@ pub fn builtin_scene_names() -> Vec<&'static str> {
 }
 
 fn extra_builtin_names() -> Vec<&'static str> {
+    #[cfg(feature = "scene")]
+    return crate::scene::builtin_names();
+    #[cfg(not(feature = "scene"))]
     Vec::new()
 }
 
@@ -104,6 +107,9 @@ pub fn builtin_scene_json(name: &str) -> Option<String> {
             .to_string(),
         ),
         "boxes-4d" => Some(boxes_4d_json()),
+        #[cfg(feature = "scene")]
+        other => crate::scene::builtin_json(other),
+        #[cfg(not(feature = "scene"))]
         _ => None,
     }
 }
@@ -212,14 +218,24 @@ pub fn parse_scene(source: &str, text: &str) -> Result<LoadedScene, LoadSceneErr
 }
 
 fn known_types() -> Vec<&'static str> {
-    vec!["boxes"]
+    #[allow(unused_mut)]
+    let mut types = vec!["boxes"];
+    #[cfg(feature = "scene")]
+    types.extend(crate::scene::types());
+    types
 }
 
 fn parse_other_scene(
-    _source: &str,
-    _kind: &str,
-    _value: serde_json::Value,
-    _fingerprint: u64,
+    source: &str,
+    kind: &str,
+    value: serde_json::Value,
+    fingerprint: u64,
 ) -> Option<Result<LoadedScene, LoadSceneError>> {
-    None
+    #[cfg(feature = "scene")]
+    return crate::scene::parse_loaded(source, kind, value, fingerprint);
+    #[cfg(not(feature = "scene"))]
+    {
+        let _ = (source, kind, value, fingerprint);
+        None
+    }
 }

@@ -1,0 +1,428 @@
+//! Scene files of the robot types (`rigid-body`, `planar`, `chain`); see
+//! `docs/scene-format.md`.
+
+use super::geometry::Obstacle;
+use super::robot::{Joint, Part, PartShape, Robot, RobotKind, PLANAR_HALF_THICKNESS};
+use super::space::{LocalPlanner, SceneSpace};
+use super::Scene;
+use crate::space::{LoadSceneError, StateSpace};
+use serde::de::DeserializeOwned;
+use serde::Deserialize;
+use serde_json::Value;
+use std::sync::Arc;
+
+/// The `type`s of robot scenes.
+pub(crate) const TYPES: [&str; 3] = ["rigid-body", "planar", "chain"];
+
+/// Half-height of the slab over which planar obstacles are extruded.
+const PLANAR_SLAB: f64 = 1.0;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    #[serde(rename = "type")]
+    _kind: String,
+    #[serde(default)]
+    description: Option<String>,
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    robot: Value,
+    #[serde(default)]
+    obstacles: Vec<Value>,
+    #[serde(default)]
+    local_planner: Option<String>,
+    #[serde(default)]
+    resolution: Option<f64>,
+    #[serde(default)]
+    tolerance: Option<f64>,
+    #[serde(default)]
+    start: Option<Vec<f64>>,
+    #[serde(default)]
+    goal: Option<Vec<f64>>,
+    #[serde(default)]
+    waypoints: Vec<Vec<f64>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotFile {
+    parts: Vec<Value>,
+    #[serde(default)]
+    joints: Vec<Value>,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum RotationFile {
+    Angle(f64),
+    Vector(Vec<f64>),
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartFile {
+    shape: String,
+    #[serde(default)]
+    half_extents: Option<Vec<f64>>,
+    #[serde(default)]
+    radius: Option<f64>,
+    #[serde(default)]
+    half_length: Option<f64>,
+    #[serde(default)]
+    points: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    position: Option<Vec<f64>>,
+    #[serde(default)]
+    rotation: Option<RotationFile>,
+    #[serde(default)]
+    link: Option<usize>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct JointFile {
+    parent: usize,
+    position: Vec<f64>,
+    axis: Vec<f64>,
+    lower: f64,
+    upper: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObstacleFile {
+    shape: String,
+    #[serde(default)]
+    lower: Option<Vec<f64>>,
+    #[serde(default)]
+    upper: Option<Vec<f64>>,
+    #[serde(default)]
+    points: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    vertices: Option<Vec<Vec<f64>>>,
+    #[serde(default)]
+    triangles: Option<Vec<[u32; 3]>>,
+}
+
+type Fail = Box<dyn Fn(String) -> LoadSceneError>;
+
+fn from<T: DeserializeOwned>(value: Value, path: &str, fail: &Fail) -> Result<T, LoadSceneError> {
+    serde_json::from_value(value).map_err(|e| {
+        if path.is_empty() {
+            fail(e.to_string())
+        } else {
+            fail(format!("{path}: {e}"))
+        }
+    })
+}
+
+fn need<T>(v: Option<T>, path: &str, fail: &Fail) -> Result<T, LoadSceneError> {
+    v.ok_or_else(|| fail(format!("{path}: missing")))
+}
+
+fn fixed<const N: usize>(v: &[f64], path: &str, fail: &Fail) -> Result<[f64; N], LoadSceneError> {
+    if v.len() != N {
+        return Err(fail(format!(
+            "{path}: has {} values, expected {N}",
+            v.len()
+        )));
+    }
+    let mut out = [0.0; N];
+    out.copy_from_slice(v);
+    Ok(out)
+}
+
+fn lift(p: [f64; 2]) -> [f64; 3] {
+    [p[0], p[1], 0.0]
+}
+
+fn part(value: Value, path: &str, planar: bool, fail: &Fail) -> Result<Part, LoadSceneError> {
+    let f: PartFile = from(value, path, fail)?;
+    let pts = |p: &str| -> Result<Vec<[f64; 3]>, LoadSceneError> {
+        let points = need(f.points.as_ref(), &format!("{path}.{p}"), fail)?;
+        points
+            .iter()
+            .enumerate()
+            .map(|(i, q)| {
+                let at = format!("{path}.{p}[{i}]");
+                if planar {
+                    Ok(lift(fixed::<2>(q, &at, fail)?))
+                } else {
+                    fixed::<3>(q, &at, fail)
+                }
+            })
+            .collect()
+    };
+    let shape = match f.shape.as_str() {
+        "box" => {
+            let h = need(
+                f.half_extents.as_ref(),
+                &format!("{path}.half_extents"),
+                fail,
+            )?;
+            let at = format!("{path}.half_extents");
+            let h = if planar {
+                let h = fixed::<2>(h, &at, fail)?;
+                [h[0], h[1], PLANAR_HALF_THICKNESS]
+            } else {
+                fixed::<3>(h, &at, fail)?
+            };
+            PartShape::Box { half_extents: h }
+        }
+        "ball" => PartShape::Ball {
+            radius: need(f.radius, &format!("{path}.radius"), fail)?,
+        },
+        "capsule" => PartShape::Capsule {
+            half_length: need(f.half_length, &format!("{path}.half_length"), fail)?,
+            radius: need(f.radius, &format!("{path}.radius"), fail)?,
+        },
+        "convex" if !planar => PartShape::Convex {
+            points: pts("points")?,
+        },
+        "polygon" if planar => {
+            let mut points = Vec::new();
+            for p in pts("points")? {
+                points.push([p[0], p[1], -PLANAR_HALF_THICKNESS]);
+                points.push([p[0], p[1], PLANAR_HALF_THICKNESS]);
+            }
+            PartShape::Convex { points }
+        }
+        other => {
+            let known = if planar {
+                "box, ball, capsule, polygon"
+            } else {
+                "box, ball, capsule, convex"
+            };
+            return Err(fail(format!(
+                "{path}.shape: unknown shape {other:?} (known: {known})"
+            )));
+        }
+    };
+    let position = match &f.position {
+        None => [0.0; 3],
+        Some(p) if planar => lift(fixed::<2>(p, &format!("{path}.position"), fail)?),
+        Some(p) => fixed::<3>(p, &format!("{path}.position"), fail)?,
+    };
+    let rotation = match (&f.rotation, planar) {
+        (None, _) => [0.0; 3],
+        (Some(RotationFile::Angle(a)), true) => [0.0, 0.0, *a],
+        (Some(RotationFile::Vector(v)), false) => fixed::<3>(v, &format!("{path}.rotation"), fail)?,
+        (Some(_), true) => {
+            return Err(fail(format!(
+                "{path}.rotation: a planar part's rotation is one angle (radians)"
+            )))
+        }
+        (Some(_), false) => {
+            return Err(fail(format!(
+                "{path}.rotation: a rotation vector of 3 values (axis times angle, radians)"
+            )))
+        }
+    };
+    Ok(Part {
+        shape,
+        position,
+        rotation,
+        link: f.link.unwrap_or(0),
+    })
+}
+
+fn obstacle(
+    value: Value,
+    path: &str,
+    planar: bool,
+    fail: &Fail,
+) -> Result<Obstacle, LoadSceneError> {
+    let f: ObstacleFile = from(value, path, fail)?;
+    match (f.shape.as_str(), planar) {
+        ("box", false) => Ok(Obstacle::Box {
+            lower: fixed::<3>(
+                need(f.lower.as_ref(), &format!("{path}.lower"), fail)?,
+                &format!("{path}.lower"),
+                fail,
+            )?,
+            upper: fixed::<3>(
+                need(f.upper.as_ref(), &format!("{path}.upper"), fail)?,
+                &format!("{path}.upper"),
+                fail,
+            )?,
+        }),
+        ("box", true) => {
+            let lo = fixed::<2>(
+                need(f.lower.as_ref(), &format!("{path}.lower"), fail)?,
+                &format!("{path}.lower"),
+                fail,
+            )?;
+            let hi = fixed::<2>(
+                need(f.upper.as_ref(), &format!("{path}.upper"), fail)?,
+                &format!("{path}.upper"),
+                fail,
+            )?;
+            Ok(Obstacle::Box {
+                lower: [lo[0], lo[1], -PLANAR_SLAB],
+                upper: [hi[0], hi[1], PLANAR_SLAB],
+            })
+        }
+        ("convex", false) => {
+            let pts = need(f.points.as_ref(), &format!("{path}.points"), fail)?;
+            let points = pts
+                .iter()
+                .enumerate()
+                .map(|(i, p)| fixed::<3>(p, &format!("{path}.points[{i}]"), fail))
+                .collect::<Result<_, _>>()?;
+            Ok(Obstacle::Convex { points })
+        }
+        ("polygon", true) => {
+            let pts = need(f.points.as_ref(), &format!("{path}.points"), fail)?;
+            let polygon: Vec<[f64; 2]> = pts
+                .iter()
+                .enumerate()
+                .map(|(i, p)| fixed::<2>(p, &format!("{path}.points[{i}]"), fail))
+                .collect::<Result<_, _>>()?;
+            if polygon.len() < 3 {
+                return Err(fail(format!(
+                    "{path}.points: a polygon needs at least 3 points"
+                )));
+            }
+            Ok(Obstacle::extruded(&polygon, -PLANAR_SLAB, PLANAR_SLAB))
+        }
+        ("mesh", false) => {
+            let vs = need(f.vertices.as_ref(), &format!("{path}.vertices"), fail)?;
+            let vertices = vs
+                .iter()
+                .enumerate()
+                .map(|(i, p)| fixed::<3>(p, &format!("{path}.vertices[{i}]"), fail))
+                .collect::<Result<_, _>>()?;
+            let triangles = need(f.triangles.clone(), &format!("{path}.triangles"), fail)?;
+            Ok(Obstacle::Mesh {
+                vertices,
+                triangles,
+            })
+        }
+        (other, _) => {
+            let known = if planar {
+                "box, polygon"
+            } else {
+                "box, convex, mesh"
+            };
+            Err(fail(format!(
+                "{path}.shape: unknown obstacle shape {other:?} (known: {known})"
+            )))
+        }
+    }
+}
+
+/// Parses a robot scene (`type` one of [`TYPES`]) from its JSON value.
+pub(crate) fn parse_value(source: &str, value: Value) -> Result<Scene, LoadSceneError> {
+    let src = source.to_string();
+    let fail: Fail = Box::new(move |message| LoadSceneError {
+        source: src.clone(),
+        message,
+    });
+    let kind = match value.get("type").and_then(|t| t.as_str()) {
+        Some("rigid-body") => RobotKind::RigidBody,
+        Some("planar") => RobotKind::Planar,
+        Some("chain") => RobotKind::Chain,
+        _ => return Err(fail(format!("type: must be one of {}", TYPES.join(", ")))),
+    };
+    let planar = kind == RobotKind::Planar;
+    let file: SceneFile = from(value, "", &fail)?;
+    let robot_file: RobotFile = from(file.robot, "robot", &fail)?;
+    let parts = robot_file
+        .parts
+        .into_iter()
+        .enumerate()
+        .map(|(i, v)| part(v, &format!("robot.parts[{i}]"), planar, &fail))
+        .collect::<Result<Vec<_>, _>>()?;
+    if kind != RobotKind::Chain && !robot_file.joints.is_empty() {
+        return Err(fail(format!(
+            "robot.joints: only a chain has joints (type is {:?})",
+            kind.name()
+        )));
+    }
+    let mut joints = Vec::new();
+    for (i, v) in robot_file.joints.into_iter().enumerate() {
+        let path = format!("robot.joints[{i}]");
+        let j: JointFile = from(v, &path, &fail)?;
+        joints.push(Joint {
+            parent: j.parent,
+            position: fixed::<3>(&j.position, &format!("{path}.position"), &fail)?,
+            axis: fixed::<3>(&j.axis, &format!("{path}.axis"), &fail)?,
+            lower: j.lower,
+            upper: j.upper,
+        });
+    }
+    let robot = match kind {
+        RobotKind::RigidBody => Robot::rigid_body(parts),
+        RobotKind::Planar => Robot::planar(parts),
+        RobotKind::Chain => Robot::chain(parts, joints),
+    }
+    .map_err(|e| fail(format!("robot.{e}")))?;
+    let obstacles = file
+        .obstacles
+        .into_iter()
+        .enumerate()
+        .map(|(i, v)| obstacle(v, &format!("obstacles[{i}]"), planar, &fail))
+        .collect::<Result<Vec<_>, _>>()?;
+    let extent = file
+        .lower
+        .iter()
+        .zip(&file.upper)
+        .map(|(a, b)| (b - a).abs())
+        .fold(0.0, f64::max);
+    let resolution = file
+        .resolution
+        .unwrap_or(if extent > 0.0 { extent / 500.0 } else { 0.01 });
+    let tolerance = file.tolerance.unwrap_or(resolution / 20.0);
+    let planner = match file.local_planner.as_deref() {
+        None | Some("safe") => LocalPlanner::Safe { tolerance },
+        Some("discrete") => LocalPlanner::Discrete { resolution },
+        Some(other) => {
+            return Err(fail(format!(
+                "local_planner: unknown planner {other:?} (known: safe, discrete)"
+            )))
+        }
+    };
+    // Check both parameters even when only one is used.
+    if !(resolution > 0.0 && resolution.is_finite()) {
+        return Err(fail("resolution: must be positive and finite".into()));
+    }
+    if !(tolerance > 0.0 && tolerance.is_finite()) {
+        return Err(fail("tolerance: must be positive and finite".into()));
+    }
+    let space = SceneSpace::new(robot, obstacles, file.lower, file.upper, planner)
+        .map_err(|e| fail(e.to_string()))?;
+    let dim = space.state_dimension();
+    let check = |q: &Vec<f64>, path: String| -> Result<(), LoadSceneError> {
+        if q.len() != dim {
+            return Err(fail(format!(
+                "{path}: has {} values, expected {dim}",
+                q.len()
+            )));
+        }
+        if !crate::Visibility::contains(&space, q) {
+            return Err(fail(format!("{path}: lies outside the bounds")));
+        }
+        Ok(())
+    };
+    for (i, w) in file.waypoints.iter().enumerate() {
+        check(w, format!("waypoints[{i}]"))?;
+    }
+    let start = file.start.or_else(|| file.waypoints.first().cloned());
+    let goal = file.goal.or_else(|| file.waypoints.last().cloned());
+    if let Some(s) = &start {
+        check(s, "start".into())?;
+    }
+    if let Some(g) = &goal {
+        check(g, "goal".into())?;
+    }
+    Ok(Scene {
+        name: source.to_string(),
+        description: file.description.unwrap_or_default(),
+        space: Arc::new(space),
+        start,
+        goal,
+        waypoints: file.waypoints,
+        resolution,
+        tolerance,
+    })
+}

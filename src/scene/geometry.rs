@@ -1,0 +1,296 @@
+//! Obstacles: boxes, convex polyhedra and closed triangle meshes, in one structure that
+//! answers a robot part's pose quickly.
+
+use parry3d::math::{Pose, Vector};
+use parry3d::query::{self, PointQuery};
+use parry3d::shape::{Compound, Cuboid, Shape, SharedShape, TriMesh, TriMeshFlags};
+use std::collections::HashMap;
+
+/// One obstacle of a scene, in world coordinates (3-D; the planar robots see obstacles
+/// extruded along z, see [`Obstacle::extruded`]).
+///
+/// ```
+/// use roadmap_monitor::scene::Obstacle;
+/// let wall = Obstacle::Box { lower: [0.0, 0.0, 0.0], upper: [0.1, 1.0, 1.0] };
+/// assert_eq!(wall.bounds(), ([0.0, 0.0, 0.0], [0.1, 1.0, 1.0]));
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub enum Obstacle {
+    /// A closed axis-aligned box.
+    Box {
+        /// Lower corner.
+        lower: [f64; 3],
+        /// Upper corner.
+        upper: [f64; 3],
+    },
+    /// The convex hull of a set of points (at least 4, not all in one plane).
+    Convex {
+        /// The points.
+        points: Vec<[f64; 3]>,
+    },
+    /// A closed triangle mesh, solid inside: every edge must be shared by exactly two
+    /// triangles. Triangles may be wound either way as long as all are wound alike.
+    Mesh {
+        /// Vertex positions.
+        vertices: Vec<[f64; 3]>,
+        /// Vertex indices of each triangle.
+        triangles: Vec<[u32; 3]>,
+    },
+}
+
+impl Obstacle {
+    /// The axis-aligned bounding box, as (lower, upper).
+    ///
+    /// ```
+    /// use roadmap_monitor::scene::Obstacle;
+    /// let c = Obstacle::Convex { points: vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 3.0]] };
+    /// assert_eq!(c.bounds().1, [1.0, 2.0, 3.0]);
+    /// ```
+    pub fn bounds(&self) -> ([f64; 3], [f64; 3]) {
+        match self {
+            Obstacle::Box { lower, upper } => (*lower, *upper),
+            Obstacle::Convex { points: v } | Obstacle::Mesh { vertices: v, .. } => {
+                let mut lo = [f64::INFINITY; 3];
+                let mut hi = [f64::NEG_INFINITY; 3];
+                for p in v {
+                    for i in 0..3 {
+                        lo[i] = lo[i].min(p[i]);
+                        hi[i] = hi[i].max(p[i]);
+                    }
+                }
+                (lo, hi)
+            }
+        }
+    }
+
+    /// A 2-D obstacle (a box or a convex polygon of the plane) extruded along z over
+    /// `[z_lower, z_upper]`; this is how planar scenes store their obstacles.
+    ///
+    /// ```
+    /// use roadmap_monitor::scene::Obstacle;
+    /// let o = Obstacle::extruded(&[[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], -1.0, 1.0);
+    /// assert_eq!(o.bounds(), ([0.0, 0.0, -1.0], [1.0, 1.0, 1.0]));
+    /// ```
+    pub fn extruded(polygon: &[[f64; 2]], z_lower: f64, z_upper: f64) -> Obstacle {
+        let mut points = Vec::with_capacity(polygon.len() * 2);
+        for p in polygon {
+            points.push([p[0], p[1], z_lower]);
+            points.push([p[0], p[1], z_upper]);
+        }
+        Obstacle::Convex { points }
+    }
+}
+
+pub(crate) fn v3(p: [f64; 3]) -> Vector {
+    Vector::new(p[0] as f32, p[1] as f32, p[2] as f32)
+}
+
+/// Checks a mesh and returns its triangles wound outward, or what is wrong.
+pub(crate) fn check_mesh(
+    vertices: &[[f64; 3]],
+    triangles: &[[u32; 3]],
+) -> Result<Vec<[u32; 3]>, String> {
+    if triangles.len() < 4 {
+        return Err("a closed mesh needs at least 4 triangles".into());
+    }
+    let mut directed: HashMap<(u32, u32), usize> = HashMap::new();
+    for (i, t) in triangles.iter().enumerate() {
+        for &k in t {
+            if k as usize >= vertices.len() {
+                return Err(format!(
+                    "triangle {i} uses vertex {k}, there are {}",
+                    vertices.len()
+                ));
+            }
+        }
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            return Err(format!("triangle {i} repeats a vertex"));
+        }
+        for e in [(t[0], t[1]), (t[1], t[2]), (t[2], t[0])] {
+            if directed.insert(e, i).is_some() {
+                return Err(format!(
+                    "edge {}-{} is used twice in the same direction (triangle {i}): the mesh is not closed and consistently wound",
+                    e.0, e.1
+                ));
+            }
+        }
+    }
+    for (&(a, b), &i) in &directed {
+        if !directed.contains_key(&(b, a)) {
+            return Err(format!(
+                "edge {a}-{b} of triangle {i} belongs to one triangle only: the mesh is not closed"
+            ));
+        }
+    }
+    // Signed volume: positive when wound counter-clockwise seen from outside.
+    let mut volume = 0.0;
+    for t in triangles {
+        let [a, b, c] = t.map(|k| vertices[k as usize]);
+        volume += a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+            + a[2] * (b[0] * c[1] - b[1] * c[0]);
+    }
+    if volume.abs() < 1e-12 {
+        return Err("the mesh encloses no volume".into());
+    }
+    Ok(if volume > 0.0 {
+        triangles.to_vec()
+    } else {
+        triangles.iter().map(|t| [t[0], t[2], t[1]]).collect()
+    })
+}
+
+/// The obstacles of a scene, ready for queries: boxes and convex polyhedra in one
+/// parry `Compound` (a bounding-volume tree), closed meshes kept apart with
+/// pseudo-normals so that a point inside one can be told.
+pub(crate) struct World {
+    pub(crate) obstacles: Vec<Obstacle>,
+    solids: Option<Compound>,
+    meshes: Vec<TriMesh>,
+}
+
+impl World {
+    /// Builds the query structure; `Err((index, message))` names a bad obstacle.
+    pub(crate) fn new(obstacles: Vec<Obstacle>) -> Result<World, (usize, String)> {
+        let mut solids: Vec<(Pose, SharedShape)> = Vec::new();
+        let mut meshes = Vec::new();
+        for (i, o) in obstacles.iter().enumerate() {
+            match o {
+                Obstacle::Box { lower, upper } => {
+                    let mut half = [0.0f64; 3];
+                    let mut centre = [0.0f64; 3];
+                    for k in 0..3 {
+                        if !(lower[k].is_finite() && upper[k].is_finite()) {
+                            return Err((i, "a corner value is not finite".into()));
+                        }
+                        if lower[k] > upper[k] {
+                            return Err((i, format!("lower[{k}] exceeds upper[{k}]")));
+                        }
+                        half[k] = (upper[k] - lower[k]) / 2.0;
+                        centre[k] = (upper[k] + lower[k]) / 2.0;
+                    }
+                    solids.push((
+                        Pose::from_translation(v3(centre)),
+                        SharedShape::new(Cuboid::new(v3(half))),
+                    ));
+                }
+                Obstacle::Convex { points } => {
+                    if points.iter().flatten().any(|x| !x.is_finite()) {
+                        return Err((i, "points: a value is not finite".into()));
+                    }
+                    let pts: Vec<Vector> = points.iter().map(|p| v3(*p)).collect();
+                    let hull = SharedShape::convex_hull(&pts).ok_or((
+                        i,
+                        "points: the hull is degenerate (need 4 points not in one plane)"
+                            .to_string(),
+                    ))?;
+                    solids.push((Pose::IDENTITY, hull));
+                }
+                Obstacle::Mesh {
+                    vertices,
+                    triangles,
+                } => {
+                    if vertices.iter().flatten().any(|x| !x.is_finite()) {
+                        return Err((i, "vertices: a value is not finite".into()));
+                    }
+                    let tris = check_mesh(vertices, triangles)
+                        .map_err(|m| (i, format!("triangles: {m}")))?;
+                    let verts: Vec<Vector> = vertices.iter().map(|p| v3(*p)).collect();
+                    let mesh = TriMesh::with_flags(verts, tris, TriMeshFlags::ORIENTED)
+                        .map_err(|e| (i, format!("triangles: {e}")))?;
+                    meshes.push(mesh);
+                }
+            }
+        }
+        let solids = if solids.is_empty() {
+            None
+        } else {
+            Some(Compound::new(solids))
+        };
+        Ok(World {
+            obstacles,
+            solids,
+            meshes,
+        })
+    }
+
+    /// Whether a shape at `pose` meets an obstacle; `inner` is a point of the shape (world
+    /// coordinates) used to tell a shape wholly inside a closed mesh.
+    #[inline]
+    pub(crate) fn intersects(&self, pose: &Pose, shape: &dyn Shape, inner: Vector) -> bool {
+        if let Some(c) = &self.solids {
+            if query::intersection_test(pose, shape, &Pose::IDENTITY, c)
+                .map_or(true, |r| r.intersecting)
+            {
+                return true;
+            }
+        }
+        for m in &self.meshes {
+            if query::intersection_test(pose, shape, &Pose::IDENTITY, m)
+                .map_or(true, |r| r.intersecting)
+                || mesh_contains(m, inner)
+            {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Distance from a shape at `pose` to the nearest obstacle: 0 when touching or
+    /// penetrating (also when wholly inside a mesh). `f32::MAX` without obstacles.
+    #[inline]
+    pub(crate) fn distance(&self, pose: &Pose, shape: &dyn Shape, inner: Vector) -> f32 {
+        let mut best = f32::MAX;
+        if let Some(c) = &self.solids {
+            best = query::distance(pose, shape, &Pose::IDENTITY, c).map_or(0.0, |r| r.distance);
+        }
+        for m in &self.meshes {
+            if best <= 0.0 {
+                break;
+            }
+            if mesh_contains(m, inner) {
+                return 0.0;
+            }
+            let d = query::distance(pose, shape, &Pose::IDENTITY, m).map_or(0.0, |r| r.distance);
+            best = best.min(d);
+        }
+        best.max(0.0)
+    }
+
+    /// Signed distance: positive clearance, or minus the penetration depth.
+    pub(crate) fn signed_distance(&self, pose: &Pose, shape: &dyn Shape, inner: Vector) -> f32 {
+        let d = self.distance(pose, shape, inner);
+        if d > 0.0 {
+            return d;
+        }
+        let mut depth = 0.0f32;
+        if let Some(c) = &self.solids {
+            if let Ok(Some(ct)) = query::contact(pose, shape, &Pose::IDENTITY, c, 0.0) {
+                depth = depth.min(ct.dist);
+            }
+        }
+        for m in &self.meshes {
+            if mesh_contains(m, inner) {
+                let to_surface = m.distance_to_point(&Pose::IDENTITY, inner, false);
+                depth = depth.min(-to_surface);
+            } else if let Ok(Some(ct)) = query::contact(pose, shape, &Pose::IDENTITY, m, 0.0) {
+                depth = depth.min(ct.dist);
+            }
+        }
+        depth
+    }
+}
+
+#[inline]
+fn mesh_contains(m: &TriMesh, p: Vector) -> bool {
+    let aabb = m.local_aabb();
+    if p.x < aabb.mins.x
+        || p.y < aabb.mins.y
+        || p.z < aabb.mins.z
+        || p.x > aabb.maxs.x
+        || p.y > aabb.maxs.y
+        || p.z > aabb.maxs.z
+    {
+        return false;
+    }
+    m.contains_point(&Pose::IDENTITY, p)
+}
