@@ -1,7 +1,10 @@
 //! Obstacles: boxes, convex polyhedra and closed triangle meshes, in one structure that
 //! answers a robot part's pose quickly.
 
-use parry3d::math::{Pose, Vector};
+use parry3d::bounding_volume::{Aabb, BoundingVolume};
+#[cfg(test)]
+use parry3d::math::Rot3;
+use parry3d::math::{Mat3, Pose, Vector};
 use parry3d::query::{self, PointQuery};
 use parry3d::shape::{Compound, Cuboid, Shape, SharedShape, TriMesh, TriMeshFlags};
 use std::collections::HashMap;
@@ -81,6 +84,10 @@ impl Obstacle {
     }
 }
 
+/// Up to this many boxes and convex obstacles, a box part scans their bounding boxes
+/// instead of walking the tree.
+const LINEAR_SCAN: usize = 24;
+
 pub(crate) fn v3(p: [f64; 3]) -> Vector {
     Vector::new(p[0] as f32, p[1] as f32, p[2] as f32)
 }
@@ -145,6 +152,8 @@ pub(crate) fn check_mesh(
 pub(crate) struct World {
     pub(crate) obstacles: Vec<Obstacle>,
     solids: Option<Compound>,
+    /// Centre and half extents of each part of `solids` that is an axis-aligned box.
+    solid_boxes: Vec<Option<(Vector, Vector)>>,
     meshes: Vec<TriMesh>,
 }
 
@@ -201,6 +210,15 @@ impl World {
                 }
             }
         }
+        let solid_boxes = solids
+            .iter()
+            .map(|(pose, shape)| {
+                shape
+                    .as_cuboid()
+                    .map(|c| (pose.translation, c.half_extents))
+            })
+            .collect();
+        // parry panics on an empty compound.
         let solids = if solids.is_empty() {
             None
         } else {
@@ -209,18 +227,56 @@ impl World {
         Ok(World {
             obstacles,
             solids,
+            solid_boxes,
             meshes,
         })
     }
 
     /// Whether a shape at `pose` meets an obstacle; `inner` is a point of the shape (world
     /// coordinates) used to tell a shape wholly inside a closed mesh.
+    /// `half` is the half extents when the shape is a box: box-box pairs then take a
+    /// fast separating-axis test instead of parry's (which computes the separation).
     #[inline]
-    pub(crate) fn intersects(&self, pose: &Pose, shape: &dyn Shape, inner: Vector) -> bool {
+    pub(crate) fn intersects(
+        &self,
+        pose: &Pose,
+        shape: &dyn Shape,
+        inner: Vector,
+        half: Option<Vector>,
+    ) -> bool {
         if let Some(c) = &self.solids {
-            if query::intersection_test(pose, shape, &Pose::IDENTITY, c)
-                .map_or(true, |r| r.intersecting)
-            {
+            let hit = match half {
+                Some(h) => {
+                    let rot = Mat3::from_quat(pose.rotation);
+                    let abs = Mat3::from_cols(rot.x_axis.abs(), rot.y_axis.abs(), rot.z_axis.abs());
+                    let ext = abs * h;
+                    let aabb = Aabb::new(pose.translation - ext, pose.translation + ext);
+                    let narrow = |leaf: usize| match self.solid_boxes[leaf] {
+                        Some((centre, half_b)) => {
+                            obb_meets_aabb(pose.translation - centre, &rot, h, half_b)
+                        }
+                        None => {
+                            let (p, s) = &c.shapes()[leaf];
+                            query::intersection_test(pose, shape, p, &**s)
+                                .map_or(true, |r| r.intersecting)
+                        }
+                    };
+                    if c.aabbs().len() <= LINEAR_SCAN {
+                        // A few obstacles: a flat scan beats the tree walk.
+                        c.aabbs()
+                            .iter()
+                            .enumerate()
+                            .any(|(leaf, b)| b.intersects(&aabb) && narrow(leaf))
+                    } else {
+                        c.bvh()
+                            .leaves(|node| node.aabb().intersects(&aabb))
+                            .any(|leaf| narrow(leaf as usize))
+                    }
+                }
+                None => query::intersection_test(pose, shape, &Pose::IDENTITY, c)
+                    .map_or(true, |r| r.intersecting),
+            };
+            if hit {
                 return true;
             }
         }
@@ -280,6 +336,55 @@ impl World {
     }
 }
 
+/// Whether a box (centre `t` relative to the other box's centre, axes the columns of
+/// `rot`, half extents `a`) meets an axis-aligned box of half extents `b`: the 15 axes of
+/// the separating-axis test with early exit (Ericson, Real-Time Collision Detection,
+/// 4.4.1). Touching counts as meeting; a small epsilon on the rotation terms keeps
+/// near-parallel edges conservative.
+#[inline]
+pub(crate) fn obb_meets_aabb(t: Vector, rot: &Mat3, a: Vector, b: Vector) -> bool {
+    const EPS: f32 = 1e-6;
+    // Here the AABB plays Ericson's box A and the oriented box plays B:
+    // r[i][j] = component i of the oriented box's axis j.
+    let c = [rot.x_axis, rot.y_axis, rot.z_axis];
+    let r = |i: usize, j: usize| c[j][i];
+    let mut ar = [[0.0f32; 3]; 3];
+    for (i, row) in ar.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v = r(i, j).abs() + EPS;
+        }
+    }
+    let (ea, eb) = ([b.x, b.y, b.z], [a.x, a.y, a.z]);
+    let t = [t.x, t.y, t.z];
+    for i in 0..3 {
+        let rb = eb[0] * ar[i][0] + eb[1] * ar[i][1] + eb[2] * ar[i][2];
+        if t[i].abs() > ea[i] + rb {
+            return false;
+        }
+    }
+    for j in 0..3 {
+        let ra = ea[0] * ar[0][j] + ea[1] * ar[1][j] + ea[2] * ar[2][j];
+        let d = t[0] * r(0, j) + t[1] * r(1, j) + t[2] * r(2, j);
+        if d.abs() > ra + eb[j] {
+            return false;
+        }
+    }
+    // Cross products A_i x B_j.
+    for i in 0..3 {
+        let (i1, i2) = ((i + 1) % 3, (i + 2) % 3);
+        for j in 0..3 {
+            let (j1, j2) = ((j + 1) % 3, (j + 2) % 3);
+            let ra = ea[i1] * ar[i2][j] + ea[i2] * ar[i1][j];
+            let rb = eb[j1] * ar[i][j2] + eb[j2] * ar[i][j1];
+            let d = t[i2] * r(i1, j) - t[i1] * r(i2, j);
+            if d.abs() > ra + rb {
+                return false;
+            }
+        }
+    }
+    true
+}
+
 #[inline]
 fn mesh_contains(m: &TriMesh, p: Vector) -> bool {
     let aabb = m.local_aabb();
@@ -293,4 +398,47 @@ fn mesh_contains(m: &TriMesh, p: Vector) -> bool {
         return false;
     }
     m.contains_point(&Pose::IDENTITY, p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The fast box-box test agrees with parry's on random pairs away from touching.
+    #[test]
+    fn obb_test_matches_parry() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut hits = 0;
+        for _ in 0..20_000 {
+            let mut r = || rng.random_range(-1.0f32..1.0);
+            let a = Vector::new(r().abs() + 0.05, r().abs() + 0.05, r().abs() + 0.05);
+            let b = Vector::new(r().abs() + 0.05, r().abs() + 0.05, r().abs() + 0.05);
+            let t = Vector::new(r() * 2.0, r() * 2.0, r() * 2.0);
+            let q = Rot3::from_scaled_axis(Vector::new(r() * 3.0, r() * 3.0, r() * 3.0));
+            let pose = Pose::from_parts(t, q);
+            let d = query::distance(&pose, &Cuboid::new(a), &Pose::IDENTITY, &Cuboid::new(b))
+                .unwrap()
+                .distance;
+            let fast = obb_meets_aabb(t, &Mat3::from_quat(q), a, b);
+            if d > 1e-4 {
+                assert!(!fast, "separated by {d} but the fast test says they meet");
+            } else if d == 0.0 {
+                let deep = query::contact(
+                    &pose,
+                    &Cuboid::new(a),
+                    &Pose::IDENTITY,
+                    &Cuboid::new(b),
+                    0.0,
+                )
+                .unwrap()
+                .map_or(0.0, |c| c.dist);
+                if deep < -1e-4 {
+                    hits += 1;
+                    assert!(fast, "penetrating by {deep} but the fast test says apart");
+                }
+            }
+        }
+        assert!(hits > 1000);
+    }
 }

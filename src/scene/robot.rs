@@ -199,10 +199,13 @@ impl RobotKind {
 /// A part ready for queries.
 pub(crate) struct CompiledPart {
     pub(crate) link: usize,
-    pub(crate) local: Isometry3<f64>,
     pub(crate) shape: SharedShape,
+    /// The part's pose in its link frame, in parry's types.
+    pub(crate) local_f32: Pose,
+    /// Whether `local` is the identity.
+    pub(crate) local_identity: bool,
     /// A point inside the shape, in the part's frame.
-    pub(crate) inner: Vector3<f64>,
+    pub(crate) inner_f32: Vector,
     /// reach[0]: bound on the distance of the part's points from the base origin over all
     /// joint angles; reach[j + 1]: from joint j's origin (0 when j does not move it).
     pub(crate) reach: Vec<f64>,
@@ -240,7 +243,7 @@ impl std::fmt::Debug for Robot {
 
 pub(crate) fn quat(q: &UnitQuaternion<f64>) -> Rot3 {
     let c = q.coords;
-    Rot3::from_xyzw(c.x as f32, c.y as f32, c.z as f32, c.w as f32).normalize()
+    Rot3::from_xyzw(c.x as f32, c.y as f32, c.z as f32, c.w as f32)
 }
 
 pub(crate) fn pose(iso: &Isometry3<f64>) -> Pose {
@@ -451,9 +454,10 @@ impl Robot {
             reach[0] = acc;
             compiled.push(CompiledPart {
                 link: p.link,
-                local,
+                local_f32: pose(&local),
+                local_identity: p.position == [0.0; 3] && p.rotation == [0.0; 3],
                 shape,
-                inner,
+                inner_f32: v3([inner.x, inner.y, inner.z]),
                 reach,
             });
         }
@@ -537,10 +541,6 @@ impl Robot {
         self.base_weight
     }
 
-    pub(crate) fn compiled(&self) -> &[CompiledPart] {
-        &self.compiled
-    }
-
     /// Sampling bounds of each configuration value, given translation bounds.
     pub(crate) fn bounds(&self, lower: &[f64], upper: &[f64]) -> (Vec<f64>, Vec<f64>) {
         let mut lo = lower.to_vec();
@@ -602,9 +602,13 @@ impl Robot {
         self.link_poses(q, links);
         out.clear();
         for c in &self.compiled {
-            let iso = links[c.link] * c.local;
-            let inner = iso.transform_point(&nalgebra::Point3::from(c.inner));
-            out.push((pose(&iso), v3([inner.x, inner.y, inner.z])));
+            let link = pose(&links[c.link]);
+            let part = if c.local_identity {
+                link
+            } else {
+                link * c.local_f32
+            };
+            out.push((part, part * c.inner_f32));
         }
     }
 
@@ -741,6 +745,12 @@ impl Robot {
             out[4] = v.y;
             out[5] = v.z;
         }
+    }
+
+    /// The half extents of a part when it is a box.
+    #[inline]
+    pub(crate) fn half_extents(&self, i: usize) -> Option<Vector> {
+        self.compiled[i].shape.as_cuboid().map(|c| c.half_extents)
     }
 
     /// The shape of a compiled part, for rendering and queries.

@@ -332,10 +332,14 @@ impl SceneSpace {
     fn hits(&self, s: &mut Scratch, q: &[f64]) -> bool {
         let Scratch { links, poses, .. } = s;
         self.robot.part_poses(q, links, poses);
-        poses
-            .iter()
-            .enumerate()
-            .any(|(i, (pose, inner))| self.world.intersects(pose, self.robot.shape(i), *inner))
+        poses.iter().enumerate().any(|(i, (pose, inner))| {
+            self.world.intersects(
+                pose,
+                self.robot.shape(i),
+                *inner,
+                self.robot.half_extents(i),
+            )
+        })
     }
 
     /// Whether the robot at `q` meets an obstacle (bounds are not checked). Counted as a
