@@ -4,6 +4,9 @@
 #![allow(missing_docs)]
 
 use clap::{Parser, Subcommand};
+
+#[cfg(feature = "scene")]
+mod render;
 use std::fmt;
 
 /// A failed command: its exit status and the one line for standard error.
@@ -49,7 +52,11 @@ struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-enum Command {}
+enum Command {
+    /// Draw a scene (and a roadmap over it) as SVG.
+    #[cfg(feature = "scene")]
+    Render(render::Args),
+}
 
 /// Runs the command line and returns the process exit status.
 pub fn main() -> i32 {
@@ -61,7 +68,10 @@ pub fn main() -> i32 {
             return status;
         }
     };
-    let result: Result<(), CliError> = match cli.command {};
+    let result: Result<(), CliError> = match cli.command {
+        #[cfg(feature = "scene")]
+        Command::Render(args) => render::run(args),
+    };
     match result {
         Ok(()) => 0,
         Err(e) => {
