@@ -72,6 +72,8 @@ pub mod io;
 mod monitor;
 mod report;
 pub mod sampler;
+#[cfg(feature = "scene")]
+pub mod scene;
 pub mod space;
 mod visibility;
 

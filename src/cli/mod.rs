@@ -9,6 +9,8 @@ pub mod common;
 mod compare;
 mod eval;
 mod replay;
+#[cfg(feature = "scene")]
+mod render;
 use std::fmt;
 
 /// A failed command: its exit status and the one line for standard error.
@@ -61,6 +63,9 @@ enum Command {
     Replay(replay::Args),
     /// The SPEC §3 figures of two roadmaps over the same scene.
     Compare(compare::Args),
+    /// Draw a scene (and a roadmap over it) as SVG.
+    #[cfg(feature = "scene")]
+    Render(render::Args),
 }
 
 /// Runs the command line and returns the process exit status.
@@ -77,6 +82,8 @@ pub fn main() -> i32 {
         Command::Eval(args) => eval::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Compare(args) => compare::run(args),
+        #[cfg(feature = "scene")]
+        Command::Render(args) => render::run(args),
     };
     match result {
         Ok(()) => 0,
