@@ -193,6 +193,8 @@ pub enum AddNodeError {
         /// What is wrong.
         error: ConfigurationError,
     },
+    /// The id belongs to a removed node, which may come back only with its configuration.
+    ChangedConfiguration(u64),
     /// The roadmap holds the most nodes the monitor can index (2^32 - 2).
     Full,
 }
@@ -202,6 +204,10 @@ impl fmt::Display for AddNodeError {
         match self {
             Self::DuplicateId(id) => write!(f, "node {id} already exists"),
             Self::Configuration { id, error } => write!(f, "node {id}: configuration {error}"),
+            Self::ChangedConfiguration(id) => write!(
+                f,
+                "node {id} was removed and may come back only with its configuration"
+            ),
             Self::Full => write!(f, "the roadmap is full (2^32 - 2 nodes)"),
         }
     }
@@ -308,8 +314,6 @@ pub enum RemoveEdgeError {
     NoSuchEdge(u64, u64),
     /// An endpoint is not a node of the roadmap.
     UnknownNode(u64),
-    /// This monitor's component layer does not support removal.
-    Unsupported,
 }
 
 impl fmt::Display for RemoveEdgeError {
@@ -317,7 +321,6 @@ impl fmt::Display for RemoveEdgeError {
         match self {
             Self::NoSuchEdge(a, b) => write!(f, "there is no edge {a}-{b}"),
             Self::UnknownNode(id) => write!(f, "edge endpoint {id} is not a node"),
-            Self::Unsupported => write!(f, "edge removal is not supported yet"),
         }
     }
 }
@@ -335,15 +338,12 @@ impl std::error::Error for RemoveEdgeError {}
 pub enum RemoveNodeError {
     /// The node does not exist.
     UnknownNode(u64),
-    /// This monitor's component layer does not support removal.
-    Unsupported,
 }
 
 impl fmt::Display for RemoveNodeError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::UnknownNode(id) => write!(f, "node {id} does not exist"),
-            Self::Unsupported => write!(f, "node removal is not supported yet"),
         }
     }
 }

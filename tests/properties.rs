@@ -61,6 +61,7 @@ struct Case {
     events: Vec<Event>,
     /// Events a correct monitor must refuse, with the position they are tried at.
     garbage: Vec<(usize, Event)>,
+    removals: bool,
 }
 
 fn make_case(seed: u64) -> Case {
@@ -91,15 +92,36 @@ fn make_case(seed: u64) -> Case {
     let mut ids: Vec<(u64, Vec<f64>)> = Vec::new();
     let length = rng.random_range(5..70usize);
     let id_style = rng.random_range(0..3u8);
+    let removals = rng.random_bool(0.4);
+    let mut edges: Vec<(u64, u64)> = Vec::new();
+    let mut removed: Vec<(u64, Vec<f64>)> = Vec::new();
     while events.len() < length {
         let roll: f64 = rng.random_range(0.0..1.0);
+        if removals && roll < 0.08 && !edges.is_empty() {
+            let (a, b) = edges.swap_remove(rng.random_range(0..edges.len()));
+            events.push(Event::RemoveEdge { a: b, b: a });
+            continue;
+        }
+        if removals && roll < 0.12 && ids.len() > 2 {
+            let (id, q) = ids.swap_remove(rng.random_range(0..ids.len()));
+            edges.retain(|&(a, b)| a != id && b != id);
+            events.push(Event::RemoveNode { id });
+            removed.push((id, q));
+            continue;
+        }
+        if removals && roll < 0.14 && !removed.is_empty() {
+            let (id, q) = removed.swap_remove(rng.random_range(0..removed.len()));
+            ids.push((id, q.clone()));
+            events.push(Event::Node { id, q });
+            continue;
+        }
         if roll < 0.35 || ids.len() < 2 {
             let id = match id_style {
                 0 => ids.len() as u64,
                 1 => rng.random_range(0..u64::MAX),
                 _ => ids.len() as u64 * 3 + 7,
             };
-            if ids.iter().any(|(i, _)| *i == id) {
+            if ids.iter().chain(&removed).any(|(i, _)| *i == id) {
                 continue;
             }
             let q = point(&mut rng);
@@ -124,7 +146,19 @@ fn make_case(seed: u64) -> Case {
         }
         if rng.random_bool(0.15) {
             let known = ids[rng.random_range(0..ids.len())].clone();
-            let bad = match rng.random_range(0..6u8) {
+            let bad = match rng.random_range(0..9u8) {
+                6 => Event::RemoveNode { id: u64::MAX - 5 },
+                7 => Event::RemoveEdge {
+                    a: known.0,
+                    b: known.0,
+                },
+                8 if !removed.is_empty() => {
+                    let (id, q) = removed[0].clone();
+                    Event::Node {
+                        id,
+                        q: q.iter().map(|x| x * 0.5).collect(),
+                    }
+                }
                 0 => Event::Node {
                     id: known.0,
                     q: point(&mut rng),
@@ -172,6 +206,7 @@ fn make_case(seed: u64) -> Case {
         rho,
         events,
         garbage,
+        removals,
     }
 }
 
@@ -210,7 +245,9 @@ fn check_case(seed: u64) {
         match event {
             Event::Node { id, q } => model.nodes.push((*id, q.clone())),
             Event::Edge { a, b } => model.add_edge(*a, *b),
-            _ => {}
+            Event::RemoveEdge { a, b } => model.remove_edge(*a, *b),
+            Event::RemoveNode { id } => model.remove_node(*id),
+            Event::Checkpoint => {}
         }
         let Some(report): Option<CheckpointReport> = clean_report else {
             continue;
@@ -249,10 +286,12 @@ fn check_case(seed: u64) {
             "seed {seed}: checkpoint {} revealing/trapped",
             report.checkpoint
         );
-        assert_eq!(
-            report.new_nodes,
-            (model.nodes.len() - previous.nodes.len()) as u64
-        );
+        let new_nodes = model
+            .nodes
+            .iter()
+            .filter(|n| !previous.nodes.contains(n))
+            .count() as u64;
+        assert_eq!(report.new_nodes, new_nodes, "seed {seed}: new nodes");
         history.push((
             expected.coverage,
             expected.connectivity,
@@ -272,11 +311,14 @@ fn check_case(seed: u64) {
         assert_eq!(report.checkpoint as usize, history.len());
         previous = model.clone();
     }
-    assert_eq!(
-        *recording.repeated.lock().unwrap(),
-        0,
-        "seed {seed}: a question was asked twice"
-    );
+    // Removals rebuild the witness sightings (union-find cannot split), which asks again.
+    if !case.removals {
+        assert_eq!(
+            *recording.repeated.lock().unwrap(),
+            0,
+            "seed {seed}: a question was asked twice"
+        );
+    }
 }
 
 proptest! {
@@ -368,4 +410,37 @@ fn typed_errors_name_the_problem() {
         .build()
         .unwrap();
     assert!(Monitor::new(out, &space).is_err());
+}
+
+/// A pair known only through an edge is asked again once the edge is gone: node 0 was
+/// checked (trapped) while its edge to node 1 stood, so the pair was never asked; after the
+/// edge is removed and node 1 joins the usable component, node 0 sees it, so it is not
+/// trapped.
+#[test]
+fn knowledge_from_a_removed_edge_is_asked_again() {
+    use roadmap_monitor::space::AlignedBox;
+    let wall = AlignedBox::new(vec![0.45, 0.0], vec![0.55, 1.0]);
+    let space = BoxesSpace::new(vec![0.0, 0.0], vec![1.0, 1.0], vec![wall]).unwrap();
+    let config = MonitorConfig::builder(2)
+        .usable_fraction(1.0)
+        .build()
+        .unwrap();
+    let mut m = Monitor::new(config, &space).unwrap();
+    for (id, q) in [
+        (0, [0.1, 0.1]),
+        (1, [0.2, 0.2]),
+        (2, [0.8, 0.1]),
+        (3, [0.8, 0.5]),
+        (4, [0.8, 0.9]),
+    ] {
+        m.add_node(id, &q).unwrap();
+    }
+    for (a, b) in [(0, 1), (2, 3), (3, 4)] {
+        m.add_edge(a, b).unwrap();
+    }
+    assert_eq!(m.checkpoint().trapped, 2);
+    m.remove_edge(0, 1).unwrap();
+    m.add_edge(1, 2).unwrap(); // the planner claims it: an edge proves visibility
+    let report = m.checkpoint();
+    assert_eq!((report.trapped, report.figures.usable_components), (0, 1));
 }

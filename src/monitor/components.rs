@@ -25,6 +25,12 @@ pub(crate) trait ComponentLayer {
     fn largest(&self) -> u32;
     /// The roots of all components, in no particular order.
     fn roots(&self) -> &[u32];
+    /// Takes the singleton `x` out of the components (a removed node keeps its index).
+    fn retire(&mut self, x: u32);
+    /// Puts the retired singleton `x` back.
+    fn revive(&mut self, x: u32);
+    /// Builds the layer afresh for `nodes` indices and the given edges.
+    fn rebuild(&mut self, nodes: u32, edges: &mut dyn FnMut(&mut dyn FnMut(u32, u32)));
 }
 
 /// Union by size with path halving: amortized O(alpha(n)) per operation. The roots are
@@ -96,6 +102,41 @@ impl ComponentLayer for UnionFind {
     fn roots(&self) -> &[u32] {
         &self.roots
     }
+
+    fn retire(&mut self, x: u32) {
+        debug_assert!(self.parent[x as usize] == x && self.size[x as usize] == 1);
+        let at = self.root_position[x as usize] as usize;
+        if self.roots.get(at) != Some(&x) {
+            return; // already retired
+        }
+        let last = self.roots.pop().expect("a root to retire");
+        if last != x {
+            self.roots[at] = last;
+            self.root_position[last as usize] = at as u32;
+        }
+        self.largest = self
+            .roots
+            .iter()
+            .map(|&r| self.size[r as usize])
+            .max()
+            .unwrap_or(0);
+    }
+
+    fn revive(&mut self, x: u32) {
+        self.root_position[x as usize] = self.roots.len() as u32;
+        self.roots.push(x);
+        self.largest = self.largest.max(1);
+    }
+
+    fn rebuild(&mut self, nodes: u32, edges: &mut dyn FnMut(&mut dyn FnMut(u32, u32))) {
+        *self = UnionFind::default();
+        for _ in 0..nodes {
+            self.push();
+        }
+        edges(&mut |a, b| {
+            self.union(a, b);
+        });
+    }
 }
 
 #[cfg(test)]
@@ -123,6 +164,10 @@ mod tests {
             v.sort();
             v
         });
+        uf.retire(5);
+        assert_eq!(uf.roots().len(), 2);
+        uf.rebuild(3, &mut |f| f(0, 2));
+        assert_eq!((uf.roots().len(), uf.largest()), (2, 2));
     }
 }
 

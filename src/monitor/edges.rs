@@ -56,6 +56,8 @@ pub(crate) struct EdgeStore {
     stamp_owner: u32,
     /// Frozen blocks longer than `SCAN_LIMIT` that have been sorted for binary search.
     sorted: PairSet,
+    /// Stored edges that have been removed (and not added again); empty in insert-only runs.
+    removed: PairSet,
     count: u64,
     /// Neighbours not in a node's own block, appended by `sync_adjacency`.
     extra: Vec<Vec<u32>>,
@@ -91,6 +93,11 @@ impl EdgeStore {
     /// Whether the edge (`a`, `b`), `a != b`, is present.
     pub(crate) fn contains(&mut self, a: u32, b: u32) -> bool {
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        self.stored(lo, hi) && (self.removed.is_empty() || !self.removed.contains(&pack(lo, hi)))
+    }
+
+    /// Whether (`lo`, `hi`), `lo < hi`, is in the store (present or removed).
+    fn stored(&mut self, lo: u32, hi: u32) -> bool {
         if hi + 1 == self.nodes() {
             let block = self.block(hi);
             if block.len() <= SCAN_LIMIT {
@@ -106,6 +113,10 @@ impl EdgeStore {
     #[inline]
     pub(crate) fn insert(&mut self, a: u32, b: u32) -> bool {
         let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        if !self.removed.is_empty() && self.removed.remove(&pack(lo, hi)) {
+            self.count += 1;
+            return true;
+        }
         if hi + 1 == self.nodes() {
             let begin = self.start[hi as usize] as usize;
             if self.older.len() - begin < SCAN_LIMIT {
@@ -128,6 +139,34 @@ impl EdgeStore {
         }
         self.count += 1;
         true
+    }
+
+    /// Removes the present edge (`a`, `b`); `false` when it is not present.
+    pub(crate) fn remove(&mut self, a: u32, b: u32) -> bool {
+        if !self.contains(a, b) {
+            return false;
+        }
+        self.removed.insert(pack(a.min(b), a.max(b)));
+        self.count -= 1;
+        true
+    }
+
+    /// Calls `f(lo, hi)` for every present edge.
+    pub(crate) fn for_each(&self, mut f: impl FnMut(u32, u32)) {
+        let present =
+            |lo: u32, hi: u32| self.removed.is_empty() || !self.removed.contains(&pack(lo, hi));
+        for hi in 0..self.nodes() {
+            for &lo in self.block(hi) {
+                if present(lo, hi) {
+                    f(lo, hi);
+                }
+            }
+        }
+        for &(lo, hi) in &self.late_list {
+            if present(lo, hi) {
+                f(lo, hi);
+            }
+        }
     }
 
     fn stamp_block(&mut self, hi: u32) {
@@ -181,12 +220,15 @@ impl EdgeStore {
         self.synced_late = self.late_list.len();
     }
 
-    /// Every neighbour of `node` (after `sync_adjacency`).
+    /// Every present neighbour of `node` (after `sync_adjacency`).
     pub(crate) fn neighbours(&self, node: u32) -> impl Iterator<Item = u32> + '_ {
         self.block(node)
             .iter()
             .chain(self.extra[node as usize].iter())
             .copied()
+            .filter(move |&m| {
+                self.removed.is_empty() || !self.removed.contains(&pack(node.min(m), node.max(m)))
+            })
     }
 }
 
@@ -220,5 +262,16 @@ mod tests {
         n.sort();
         assert_eq!(n, vec![2, 99]);
         assert_eq!(e.neighbours(99).count(), 99);
+        // Removal, then the same edge again.
+        assert!(e.remove(99, 1));
+        assert!(!e.remove(1, 99));
+        assert!(!e.contains(1, 99));
+        assert_eq!(e.neighbours(1).collect::<Vec<_>>(), vec![2]);
+        let mut present = 0;
+        e.for_each(|_, _| present += 1);
+        assert_eq!((present, e.count()), (99, 99));
+        assert!(e.insert(1, 99));
+        assert!(!e.insert(99, 1));
+        assert_eq!(e.count(), 100);
     }
 }

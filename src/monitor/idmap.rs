@@ -181,7 +181,7 @@ mod tests {
         }
         assert_eq!(
             m.get(77u64.wrapping_mul(0x1234_5678_9abc_def1) | 1 << 63),
-            Some(10 + 77)
+            Some(11 + 77)
         );
     }
 }

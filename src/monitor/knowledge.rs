@@ -15,6 +15,8 @@ use serde::{Deserialize, Serialize};
 pub(crate) struct Knowledge {
     watermark: Vec<u32>,
     found: Vec<Vec<u32>>,
+    /// Pairs known only through an edge that has been removed since: asked again, once.
+    reask: Vec<Vec<u32>>,
     /// Scratch: `mark[m] == generation` iff `m` neighbours the node being scanned.
     #[serde(skip)]
     mark: Vec<u32>,
@@ -26,7 +28,49 @@ impl Knowledge {
     pub(crate) fn grow(&mut self, nodes: usize) {
         self.watermark.resize(nodes, 0);
         self.found.resize_with(nodes, Vec::new);
+        self.reask.resize_with(nodes, Vec::new);
         self.mark.resize(nodes, 0);
+    }
+
+    /// The edge (`a`, `b`) was removed: if the pair was known through it alone, it becomes
+    /// a question again.
+    pub(crate) fn edge_removed(&mut self, a: u32, b: u32) {
+        let (ia, ib) = (a as usize, b as usize);
+        if ia >= self.watermark.len() || ib >= self.watermark.len() {
+            return; // never compared: the scan will ask it
+        }
+        let known = b < self.watermark[ia] || a < self.watermark[ib];
+        if known && !self.found[ia].contains(&b) {
+            self.reask[ia].push(b);
+            self.reask[ib].push(a);
+        }
+    }
+
+    /// Asks the pairs of `n` that lost their edge, recording the visible ones.
+    fn settle_reasks<V: Visibility>(
+        &mut self,
+        n: u32,
+        configurations: &[f64],
+        dimension: usize,
+        visibility: &V,
+        calls: &mut u64,
+    ) {
+        let pending = std::mem::take(&mut self.reask[n as usize]);
+        let at = |i: u32| &configurations[i as usize * dimension..(i as usize + 1) * dimension];
+        for m in pending {
+            let other = &mut self.reask[m as usize];
+            if let Some(k) = other.iter().position(|&x| x == n) {
+                other.swap_remove(k);
+            }
+            if self.found[n as usize].contains(&m) {
+                continue;
+            }
+            *calls += 1;
+            if visibility.visible(at(n), at(m)) {
+                self.found[n as usize].push(m);
+                self.found[m as usize].push(n);
+            }
+        }
     }
 
     /// Whether `n` sees a node `m < end` with `target(m)`; asks the local planner only
@@ -43,6 +87,9 @@ impl Knowledge {
         visibility: &V,
         calls: &mut u64,
     ) -> bool {
+        if !self.reask[n as usize].is_empty() {
+            self.settle_reasks(n, configurations, dimension, visibility, calls);
+        }
         if edges.neighbours(n).any(&target) || self.found[n as usize].iter().any(|&m| target(m)) {
             return true;
         }

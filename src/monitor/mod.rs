@@ -20,6 +20,7 @@ use edges::EdgeStore;
 use idmap::IdMap;
 use knowledge::Knowledge;
 use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
 use witness::WitnessState;
 
 /// The most nodes a monitor indexes (indices are `u32`, one value is reserved).
@@ -89,6 +90,11 @@ pub struct Monitor<V> {
     edges: EdgeStore,
     witnesses: WitnessState,
     knowledge: Knowledge,
+    /// Indices of removed nodes (they keep their index and configuration, since they
+    /// still count as nodes of the previous checkpoint's roadmap). Empty in insert-only
+    /// runs, so the insert path never looks at it.
+    dead: HashSet<u32>,
+    dead_at_previous: HashSet<u32>,
     /// Bit per node: in a usable component at the previous checkpoint.
     previous_usable: Vec<u64>,
     previous_nodes: u32,
@@ -137,6 +143,8 @@ impl<V: Visibility> Monitor<V> {
             edges: EdgeStore::default(),
             witnesses,
             knowledge: Knowledge::default(),
+            dead: HashSet::new(),
+            dead_at_previous: HashSet::new(),
             previous_usable: Vec::new(),
             previous_nodes: 0,
             history: Vec::new(),
@@ -189,7 +197,12 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn add_node(&mut self, id: u64, q: &[f64]) -> Result<(), AddNodeError> {
-        self.check_node(id, q)?;
+        if let Some(index) = self.check_node(id, q)? {
+            self.dead.remove(&index);
+            self.components.revive(index);
+            self.witnesses.revive_node(index);
+            return Ok(());
+        }
         let index = self.ids.len() as u32;
         self.id_map.push(id);
         self.ids.push(id);
@@ -200,19 +213,42 @@ impl<V: Visibility> Monitor<V> {
         Ok(())
     }
 
-    fn check_node(&self, id: u64, q: &[f64]) -> Result<(), AddNodeError> {
+    /// Checks a new node; `Some(index)` when it is a removed node coming back.
+    fn check_node(&self, id: u64, q: &[f64]) -> Result<Option<u32>, AddNodeError> {
         let configuration = |error| AddNodeError::Configuration { id, error };
         check_configuration(q, self.config.dimension()).map_err(configuration)?;
         if !self.visibility.contains(q) {
             return Err(configuration(ConfigurationError::OutOfBounds));
         }
-        if self.id_map.get(id).is_some() {
-            return Err(AddNodeError::DuplicateId(id));
+        if let Some(index) = self.id_map.get(id) {
+            if !self.is_dead(index) {
+                return Err(AddNodeError::DuplicateId(id));
+            }
+            if self.configuration_at(index) != q {
+                return Err(AddNodeError::ChangedConfiguration(id));
+            }
+            return Ok(Some(index));
         }
         if self.ids.len() >= MAX_NODES {
             return Err(AddNodeError::Full);
         }
-        Ok(())
+        Ok(None)
+    }
+
+    #[inline]
+    fn is_dead(&self, index: u32) -> bool {
+        !self.dead.is_empty() && self.dead.contains(&index)
+    }
+
+    fn configuration_at(&self, index: u32) -> &[f64] {
+        let d = self.config.dimension();
+        &self.configurations[index as usize * d..(index as usize + 1) * d]
+    }
+
+    /// The index of a node that exists now.
+    #[inline]
+    fn live_index(&self, id: u64) -> Option<u32> {
+        self.id_map.get(id).filter(|&i| !self.is_dead(i))
     }
 
     /// Adds the undirected edge between nodes `a` and `b`. Returns `false` when the edge
@@ -235,8 +271,8 @@ impl<V: Visibility> Monitor<V> {
     /// ```
     #[inline]
     pub fn add_edge(&mut self, a: u64, b: u64) -> Result<bool, AddEdgeError> {
-        let ia = self.id_map.get(a).ok_or(AddEdgeError::UnknownNode(a))?;
-        let ib = self.id_map.get(b).ok_or(AddEdgeError::UnknownNode(b))?;
+        let ia = self.live_index(a).ok_or(AddEdgeError::UnknownNode(a))?;
+        let ib = self.live_index(b).ok_or(AddEdgeError::UnknownNode(b))?;
         if ia == ib {
             return Err(AddEdgeError::SelfLoop(a));
         }
@@ -272,7 +308,7 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn add_edges(&mut self, a: u64, others: &[u64]) -> Result<u64, AddEdgeError> {
-        let ia = self.id_map.get(a).ok_or(AddEdgeError::UnknownNode(a))?;
+        let ia = self.live_index(a).ok_or(AddEdgeError::UnknownNode(a))?;
         for &b in others {
             self.id_map.prefetch(b);
         }
@@ -281,7 +317,7 @@ impl<V: Visibility> Monitor<V> {
         for chunk_start in (0..others.len()).step_by(resolved.len()) {
             let chunk = &others[chunk_start..(chunk_start + resolved.len()).min(others.len())];
             for (slot, &b) in resolved.iter_mut().zip(chunk) {
-                let ib = self.id_map.get(b).ok_or(AddEdgeError::UnknownNode(b))?;
+                let ib = self.live_index(b).ok_or(AddEdgeError::UnknownNode(b))?;
                 if ib == ia {
                     return Err(AddEdgeError::SelfLoop(a));
                 }
@@ -290,7 +326,7 @@ impl<V: Visibility> Monitor<V> {
             if chunk_start == 0 && others.len() > resolved.len() {
                 // Validate the whole batch before the first effect.
                 for &b in &others[resolved.len()..] {
-                    let ib = self.id_map.get(b).ok_or(AddEdgeError::UnknownNode(b))?;
+                    let ib = self.live_index(b).ok_or(AddEdgeError::UnknownNode(b))?;
                     if ib == ia {
                         return Err(AddEdgeError::SelfLoop(a));
                     }
@@ -306,47 +342,96 @@ impl<V: Visibility> Monitor<V> {
         Ok(added)
     }
 
-    /// Removes an edge. Not supported by the insert-only component layer yet.
+    /// Removes the edge between `a` and `b` (a lazy PRM dropping an edge it found
+    /// invalid). Only present edges prove visibility: the pair becomes an ordinary question
+    /// for the local planner again, in every comparison.
+    ///
+    /// Cost: the component layer is union-find, which cannot split, so the components are
+    /// rebuilt (O(nodes + edges)) and the witnesses' sightings are evaluated again at the
+    /// next read. Exact, not yet fast.
     ///
     /// # Errors
     ///
-    /// [`RemoveEdgeError::UnknownNode`] or [`RemoveEdgeError::NoSuchEdge`] for what does
-    /// not exist, else [`RemoveEdgeError::Unsupported`]; the monitor is unchanged.
+    /// [`RemoveEdgeError::UnknownNode`] or [`RemoveEdgeError::NoSuchEdge`]; the monitor is
+    /// unchanged.
     ///
     /// ```
     /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig, RemoveEdgeError};
     /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
     /// m.add_node(0, &[0.0])?;
-    /// assert_eq!(m.remove_edge(0, 1), Err(RemoveEdgeError::UnknownNode(1)));
+    /// m.add_node(1, &[1.0])?;
+    /// m.add_edge(0, 1)?;
+    /// m.remove_edge(1, 0)?;
+    /// assert_eq!((m.edges(), m.components()), (0, 2));
+    /// assert_eq!(m.remove_edge(0, 1), Err(RemoveEdgeError::NoSuchEdge(0, 1)));
+    /// assert_eq!(m.remove_edge(0, 7), Err(RemoveEdgeError::UnknownNode(7)));
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn remove_edge(&mut self, a: u64, b: u64) -> Result<(), RemoveEdgeError> {
-        let ia = self.id_map.get(a).ok_or(RemoveEdgeError::UnknownNode(a))?;
-        let ib = self.id_map.get(b).ok_or(RemoveEdgeError::UnknownNode(b))?;
-        if ia == ib || !self.edges.contains(ia, ib) {
+        let ia = self.live_index(a).ok_or(RemoveEdgeError::UnknownNode(a))?;
+        let ib = self.live_index(b).ok_or(RemoveEdgeError::UnknownNode(b))?;
+        if ia == ib || !self.edges.remove(ia, ib) {
             return Err(RemoveEdgeError::NoSuchEdge(a, b));
         }
-        Err(RemoveEdgeError::Unsupported)
+        self.knowledge.edge_removed(ia, ib);
+        self.rebuild_components();
+        Ok(())
     }
 
-    /// Removes a node and its edges. Not supported by the insert-only component layer yet.
+    /// Removes node `id` and its edges (a planner pruning its roadmap). The id may come
+    /// back later with the same configuration (it is the same node again, without its
+    /// edges); with another configuration it is refused
+    /// ([`AddNodeError::ChangedConfiguration`]). A removed node still counts as a node of
+    /// the previous checkpoint's roadmap for revealing and trapped nodes.
+    ///
+    /// Cost: as [`remove_edge`](Self::remove_edge).
     ///
     /// # Errors
     ///
-    /// [`RemoveNodeError::UnknownNode`] for a node that does not exist, else
-    /// [`RemoveNodeError::Unsupported`]; the monitor is unchanged.
+    /// [`RemoveNodeError::UnknownNode`] for a node that does not exist; the monitor is
+    /// unchanged.
     ///
     /// ```
-    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig, RemoveNodeError};
+    /// # use roadmap_monitor::{space::BoxesSpace, AddNodeError, Monitor, MonitorConfig, RemoveNodeError};
     /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
-    /// assert_eq!(m.remove_node(3), Err(RemoveNodeError::UnknownNode(3)));
-    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// m.add_node(0, &[0.0])?;
+    /// m.add_node(1, &[1.0])?;
+    /// m.add_edge(0, 1)?;
+    /// m.remove_node(1)?;
+    /// assert_eq!((m.nodes(), m.edges()), (1, 0));
+    /// assert_eq!(m.remove_node(1), Err(RemoveNodeError::UnknownNode(1)));
+    /// assert_eq!(m.add_node(1, &[0.5]), Err(AddNodeError::ChangedConfiguration(1)));
+    /// m.add_node(1, &[1.0])?; // back, alone
+    /// assert_eq!((m.nodes(), m.components()), (2, 2));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn remove_node(&mut self, id: u64) -> Result<(), RemoveNodeError> {
-        self.id_map
-            .get(id)
+        let index = self
+            .live_index(id)
             .ok_or(RemoveNodeError::UnknownNode(id))?;
-        Err(RemoveNodeError::Unsupported)
+        self.edges.sync_adjacency();
+        let neighbours: Vec<u32> = self.edges.neighbours(index).collect();
+        for m in neighbours {
+            self.edges.remove(index, m);
+            self.knowledge.edge_removed(index, m);
+        }
+        self.dead.insert(index);
+        self.rebuild_components();
+        Ok(())
+    }
+
+    fn rebuild_components(&mut self) {
+        let edges = &self.edges;
+        self.components
+            .rebuild(self.ids.len() as u32, &mut |union| {
+                edges.for_each(|a, b| union(a, b))
+            });
+        for &d in &self.dead {
+            self.components.retire(d);
+        }
+        let dead = &self.dead;
+        self.witnesses
+            .reset((0..self.ids.len() as u32).filter(|i| !dead.contains(i)));
     }
 
     /// Applies one event; a `checkpoint` event returns its report.
@@ -384,7 +469,7 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
     pub fn nodes(&self) -> u64 {
-        self.ids.len() as u64
+        (self.ids.len() - self.dead.len()) as u64
     }
 
     /// Number of distinct edges. O(1).
@@ -436,7 +521,7 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn contains_node(&self, id: u64) -> bool {
-        self.id_map.get(id).is_some()
+        self.live_index(id).is_some()
     }
 
     /// The configuration of node `id`, if it exists. O(1).
@@ -449,10 +534,7 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn configuration(&self, id: u64) -> Option<&[f64]> {
-        let d = self.config.dimension();
-        self.id_map
-            .get(id)
-            .map(|i| &self.configurations[i as usize * d..(i as usize + 1) * d])
+        self.live_index(id).map(|i| self.configuration_at(i))
     }
 
     /// Visibility queries made so far. O(1).
@@ -651,6 +733,9 @@ impl<V: Visibility> Monitor<V> {
         let threshold = self.usable_threshold();
         let mut usable_now = vec![0u64; (n as usize).div_ceil(64)];
         for i in 0..n {
+            if self.is_dead(i) {
+                continue;
+            }
             let root = self.components.find(i);
             let size = self.components.size(root);
             if size as f64 >= threshold {
@@ -662,7 +747,15 @@ impl<V: Visibility> Monitor<V> {
         let (mut revealing, mut trapped) = (Vec::new(), Vec::new());
         let dimension = self.config.dimension();
         let mut calls = 0u64;
+        let mut new_nodes = 0u64;
+        let (dead, dead_at_previous) = (&self.dead, &self.dead_at_previous);
         for i in 0..n {
+            if !dead.is_empty() && dead.contains(&i) {
+                continue;
+            }
+            if i >= nb || (!dead_at_previous.is_empty() && dead_at_previous.contains(&i)) {
+                new_nodes += 1;
+            }
             let (in_a, in_b) = (bit(&usable_now, i), in_previous(i));
             if in_a && !in_b {
                 if !self.knowledge.sees(
@@ -696,12 +789,13 @@ impl<V: Visibility> Monitor<V> {
         self.oracle_calls += calls;
         self.previous_usable = usable_now;
         self.previous_nodes = n;
+        self.dead_at_previous = self.dead.clone();
         self.history.push(CheckpointStats {
             coverage: figures.coverage,
             connectivity: figures.connectivity,
             revealing: revealing.len() as u64,
-            new_nodes: (n - nb) as u64,
-            nodes: n as u64,
+            new_nodes,
+            nodes: self.nodes(),
         });
         let verdict = self.config.criterion().evaluate(&self.history);
         let report = CheckpointReport {
@@ -709,7 +803,7 @@ impl<V: Visibility> Monitor<V> {
             figures,
             revealing: revealing.len() as u64,
             trapped: trapped.len() as u64,
-            new_nodes: (n - nb) as u64,
+            new_nodes,
             oracle_calls: self.oracle_calls,
             converged: verdict.converged,
             stopped_by: verdict.stopped_by,

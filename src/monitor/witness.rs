@@ -59,6 +59,26 @@ impl WitnessState {
         }
     }
 
+    /// Forgets every sighting: the nodes in `alive` are evaluated again at the next read.
+    /// Used when a removal may have split components, whose sets cannot be split.
+    pub(crate) fn reset(&mut self, alive: impl Iterator<Item = u32>) {
+        if self.count == 0 {
+            return;
+        }
+        self.slot_of.iter_mut().for_each(|s| *s = NO_SLOT);
+        self.columns.iter_mut().for_each(Vec::clear);
+        self.free_slots.clear();
+        self.pending.clear();
+        self.pending.extend(alive);
+    }
+
+    /// Queues an existing index (a removed node added again) for evaluation.
+    pub(crate) fn revive_node(&mut self, index: u32) {
+        if self.count > 0 {
+            self.pending.push(index);
+        }
+    }
+
     /// Carries the absorbed component's witnesses over to the kept one.
     #[inline]
     pub(crate) fn merge(&mut self, merge: Merge) {

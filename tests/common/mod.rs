@@ -165,19 +165,29 @@ pub fn figures<V: Visibility>(
     }
 }
 
-/// Node-to-node visibility between a node of `a` and a node of `b`: the same node sees
-/// itself, an edge of either map proves visibility, else the oracle.
+/// Node-to-node visibility between a node of `a` (the roadmap now) and a node of `b` (the
+/// roadmap at the previous checkpoint): the same node sees itself, an edge present now
+/// proves visibility (SPEC §1: a removed edge proves nothing), else the oracle.
 fn nodes_see<V: Visibility>(
     space: &V,
     a: &Roadmap,
-    b: &Roadmap,
     n: &(u64, Vec<f64>),
     m: &(u64, Vec<f64>),
 ) -> bool {
+    let in_a = |x: &(u64, Vec<f64>)| a.nodes.iter().any(|y| y == x);
     (n.0 == m.0 && n.1 == m.1)
-        || a.has_edge(n.0, m.0)
-        || b.has_edge(n.0, m.0)
+        || (a.has_edge(n.0, m.0) && in_a(n) && in_a(m))
         || space.visible(&n.1, &m.1)
+}
+
+impl Roadmap {
+    pub fn remove_edge(&mut self, a: u64, b: u64) {
+        self.edges.remove(&(a.min(b), a.max(b)));
+    }
+    pub fn remove_node(&mut self, id: u64) {
+        self.nodes.retain(|(n, _)| *n != id);
+        self.edges.retain(|&(a, b)| a != id && b != id);
+    }
 }
 
 /// `(revealing_a_to_b, trapped_a_to_b)` by brute force.
@@ -194,7 +204,7 @@ pub fn revealing_trapped<V: Visibility>(
         map.nodes
             .iter()
             .zip(usable)
-            .any(|(m, &u)| u && nodes_see(space, a, b, n, m))
+            .any(|(m, &u)| u && nodes_see(space, a, n, m))
     };
     let mut revealing = 0;
     let mut trapped = 0;
