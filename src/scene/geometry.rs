@@ -5,6 +5,7 @@ use parry3d::bounding_volume::{Aabb, BoundingVolume};
 #[cfg(test)]
 use parry3d::math::Rot3;
 use parry3d::math::{Mat3, Pose, Vector};
+use parry3d::partitioning::{Bvh, BvhNode};
 use parry3d::query::{self, PointQuery};
 use parry3d::shape::{Compound, Cuboid, Shape, SharedShape, TriMesh, TriMeshFlags};
 use std::collections::HashMap;
@@ -297,7 +298,10 @@ impl World {
     pub(crate) fn distance(&self, pose: &Pose, shape: &dyn Shape, inner: Vector) -> f32 {
         let mut best = f32::MAX;
         if let Some(c) = &self.solids {
-            best = query::distance(pose, shape, &Pose::IDENTITY, c).map_or(0.0, |r| r.distance);
+            best = tree_distance(c.bvh(), pose, shape, |leaf| {
+                let (p, s) = &c.shapes()[leaf as usize];
+                convex_distance(&p.inv_mul(pose), &**s, shape)
+            });
         }
         for m in &self.meshes {
             if best <= 0.0 {
@@ -306,7 +310,9 @@ impl World {
             if mesh_contains(m, inner) {
                 return 0.0;
             }
-            let d = query::distance(pose, shape, &Pose::IDENTITY, m).map_or(0.0, |r| r.distance);
+            let d = tree_distance(m.bvh(), pose, shape, |leaf| {
+                convex_distance(pose, &m.triangle(leaf), shape)
+            });
             best = best.min(d);
         }
         best.max(0.0)
@@ -326,7 +332,7 @@ impl World {
         }
         for m in &self.meshes {
             if mesh_contains(m, inner) {
-                let to_surface = m.distance_to_point(&Pose::IDENTITY, inner, false);
+                let to_surface = m.distance_to_point(&Pose::IDENTITY, inner, false).abs();
                 depth = depth.min(-to_surface);
             } else if let Ok(Some(ct)) = query::contact(pose, shape, &Pose::IDENTITY, m, 0.0) {
                 depth = depth.min(ct.dist);
@@ -334,6 +340,39 @@ impl World {
         }
         depth
     }
+}
+
+/// Distance between two convex shapes by GJK (`pos12` places `b` in `a`'s frame).
+///
+/// Not parry's dispatcher: its cuboid-cuboid distance (`closest_points_cuboid_cuboid`,
+/// which picks closest features from the best separating axis) overestimated the
+/// distance by up to 0.19 for boxes 0.015 apart in our tests, which would let the safe
+/// planner step over a collision.
+fn convex_distance(pos12: &Pose, a: &dyn Shape, b: &dyn Shape) -> f32 {
+    match (a.as_support_map(), b.as_support_map()) {
+        (Some(sa), Some(sb)) => query::details::distance_support_map_support_map(pos12, sa, sb),
+        _ => query::distance(&Pose::IDENTITY, a, pos12, b).map_or(0.0, |r| r.distance),
+    }
+}
+
+/// Smallest distance from `shape` at `pose` to the leaves of a tree, best first.
+fn tree_distance(
+    bvh: &Bvh,
+    pose: &Pose,
+    shape: &dyn Shape,
+    leaf_distance: impl Fn(u32) -> f32,
+) -> f32 {
+    let aabb = shape.compute_aabb(pose);
+    let (shift, margin) = (-aabb.center(), aabb.half_extents());
+    bvh.find_best(
+        f32::MAX,
+        |node: &BvhNode, _| {
+            Aabb::new(node.mins() + shift - margin, node.maxs() + shift + margin)
+                .distance_to_origin()
+        },
+        |leaf, _| Some(leaf_distance(leaf)),
+    )
+    .map_or(f32::MAX, |(_, d)| d)
 }
 
 /// Whether a box (centre `t` relative to the other box's centre, axes the columns of
