@@ -675,3 +675,14 @@ fn render_command_writes_svg_and_refuses_bad_roadmaps() {
     assert_eq!(o.status.code(), Some(2));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_documented_example_is_a_valid_scene() {
+    let doc = include_str!("../docs/scene-format.md");
+    let start = doc.find("```json").unwrap() + "```json".len();
+    let end = start + doc[start..].find("```").unwrap();
+    let s = scene::parse("docs/scene-format.md", &doc[start..end]).unwrap();
+    assert_eq!(s.space().state_dimension(), 7);
+    assert!(s.space().is_valid(s.start().unwrap()));
+    assert!(s.space().is_valid(s.goal().unwrap()));
+}

@@ -138,6 +138,8 @@ struct Content {
     goal: Vec<Vec<[f64; 3]>>,
     /// Reference points of the waypoints.
     path: Vec<[f64; 3]>,
+    /// The bounds of the robot's reference point (or of the boxes space), per world axis.
+    bounds: ([f64; 3], [f64; 3]),
     /// Which configuration value gives each world axis (None: not drawn).
     coordinate_of_axis: [Option<usize>; 3],
 }
@@ -418,6 +420,11 @@ fn robot_content(s: &Scene) -> (Content, Vec<View>, String) {
         start: s.start().map(|q| robot_outline(s, q)).unwrap_or_default(),
         goal: s.goal().map(|q| robot_outline(s, q)).unwrap_or_default(),
         path: s.waypoints().iter().map(|q| reference(q)).collect(),
+        bounds: if planar {
+            ([lo[0], lo[1], 0.0], [hi[0], hi[1], 0.0])
+        } else {
+            ([lo[0], lo[1], lo[2]], [hi[0], hi[1], hi[2]])
+        },
         coordinate_of_axis: if planar {
             [Some(0), Some(1), None]
         } else {
@@ -464,6 +471,8 @@ fn boxes_content(b: &BoxesSpace) -> (Content, Vec<View>, String) {
         start: Vec::new(),
         goal: Vec::new(),
         path: Vec::new(),
+        // Nothing in a boxes space is a floor: no obstacle is left out.
+        bounds: ([f64::NEG_INFINITY; 3], [f64::INFINITY; 3]),
         coordinate_of_axis: [Some(0), if d > 1 { Some(1) } else { None }, None],
     };
     let views = vec![View {
@@ -521,6 +530,19 @@ fn draw(content: &Content, views: &[View], roadmap: Option<&Roadmap>, title: &st
             ));
             let grey = RGBColor(90, 90, 90).mix(0.35).filled();
             for o in &content.obstacles {
+                // A floor or ceiling seen from above covers the whole view: leave it out.
+                let covers = (0..2).all(|k| {
+                    let axis = if k == 0 { view.axes.0 } else { view.axes.1 };
+                    let (lo, hi) = o
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                            (a.min(p[axis]), b.max(p[axis]))
+                        });
+                    lo <= content.bounds.0[axis] && hi >= content.bounds.1[axis]
+                });
+                if covers {
+                    continue;
+                }
                 let p = polygon(o);
                 if p.len() >= 3 {
                     let _ = area.draw(&Polygon::new(p, grey));
