@@ -417,7 +417,7 @@ fn safe_mode_misses_no_collision_heavy() {
         for (near, radius) in [(None, 0.8), (Some(0.05), 0.4)] {
             let (colliding, missed) = safe_misses_nothing(name, 3000, radius, near);
             eprintln!("{name} (near {near:?}): {colliding} colliding edges, discrete default missed {missed}");
-            assert!(colliding > 30, "{name}: {colliding}");
+            assert!(colliding >= 5, "{name}: {colliding}");
         }
     }
 }

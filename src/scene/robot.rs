@@ -11,6 +11,10 @@ use std::f64::consts::PI;
 
 /// Half-thickness along z given to the parts of a planar robot (they move in the plane
 /// z = 0; planar obstacles are extruded over z in [-1, 1]).
+///
+/// ```
+/// assert!(roadmap_monitor::scene::PLANAR_HALF_THICKNESS < 1.0);
+/// ```
 pub const PLANAR_HALF_THICKNESS: f64 = 0.25;
 
 /// The shape of one robot part, in the part's own frame.

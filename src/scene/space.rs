@@ -295,7 +295,7 @@ impl SceneSpace {
     /// ```
     /// use roadmap_monitor::space::StateSpace;
     /// let s = roadmap_monitor::scene::builtin("hook-2d").unwrap();
-    /// s.space().is_valid(s.start());
+    /// s.space().is_valid(s.start().unwrap());
     /// assert_eq!(s.space().counts().validity_checks, 1);
     /// ```
     pub fn counts(&self) -> Counts {
@@ -311,7 +311,7 @@ impl SceneSpace {
     /// ```
     /// use roadmap_monitor::space::StateSpace;
     /// let s = roadmap_monitor::scene::builtin("hook-2d").unwrap();
-    /// s.space().is_valid(s.start());
+    /// s.space().is_valid(s.start().unwrap());
     /// s.space().reset_counts();
     /// assert_eq!(s.space().counts().validity_checks, 0);
     /// ```
@@ -347,7 +347,7 @@ impl SceneSpace {
     ///
     /// ```
     /// let s = roadmap_monitor::scene::builtin("maze-2d").unwrap();
-    /// assert!(!s.space().collides(s.start()));
+    /// assert!(!s.space().collides(s.start().unwrap()));
     /// ```
     pub fn collides(&self, q: &[f64]) -> bool {
         self.validity.fetch_add(1, Ordering::Relaxed);
