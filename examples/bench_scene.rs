@@ -111,6 +111,7 @@ fn main() {
     }
 
     let time = |planner: LocalPlanner| {
+        space.reset_counts();
         let started = cpu_ns(epoch);
         let answers: Vec<bool> = edges
             .iter()
@@ -119,7 +120,9 @@ fn main() {
         ((cpu_ns(epoch) - started) / EDGES as f64, answers)
     };
     let (edge_ns_discrete, discrete) = time(hook.discrete());
+    let per_edge_discrete = space.counts().validity_checks as f64 / EDGES as f64;
     let (edge_ns_safe, safe) = time(hook.safe());
+    let per_edge_safe = space.counts().distance_checks as f64 / EDGES as f64;
     let dense_resolution = hook.resolution() / 100.0;
     let (reference_ns, reference) = time(LocalPlanner::Discrete {
         resolution: dense_resolution,
@@ -153,6 +156,8 @@ fn main() {
                 "edge_ns_discrete": edge_ns_discrete,
                 "edge_ns_safe": edge_ns_safe,
                 "edge_ns_reference": reference_ns,
+                "validity_checks_per_edge_discrete": per_edge_discrete,
+                "distance_checks_per_edge_safe": per_edge_safe,
                 "resolution": hook.resolution(),
                 "tolerance": hook.tolerance(),
                 "reference_resolution": dense_resolution,
