@@ -686,3 +686,48 @@ fn the_documented_example_is_a_valid_scene() {
     assert!(s.space().is_valid(s.start().unwrap()));
     assert!(s.space().is_valid(s.goal().unwrap()));
 }
+
+/// Clearance agrees with the validity checker, and never overestimates: moving the robot
+/// by less than its clearance (a pure translation) cannot make it collide. The safe
+/// planner relies on this.
+#[test]
+fn clearance_agrees_with_validity_and_is_a_lower_bound() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    for name in ["hook", "serial-walls", "hook-2d", "maze"] {
+        let s = scene::builtin(name).unwrap();
+        let space = s.space();
+        let d = space.state_dimension();
+        let translations = if d == 3 { 2 } else { 3 };
+        let mut q = vec![0.0; d];
+        let (mut valid, mut invalid) = (0, 0);
+        for _ in 0..400 {
+            let ok = space.sample(&mut rng, &mut q);
+            let c = space.clearance(&q).unwrap();
+            if ok {
+                valid += 1;
+                assert!(c > -1e-4, "{name}: valid {q:?} has clearance {c}");
+                // Push the robot 0.95 c in a random direction.
+                let mut dir: Vec<f64> = (0..translations)
+                    .map(|_| rng.random_range(-1.0..1.0))
+                    .collect();
+                let n = dir.iter().map(|x| x * x).sum::<f64>().sqrt().max(1e-12);
+                dir.iter_mut().for_each(|x| *x *= 0.95 * c / n);
+                let mut moved = q.clone();
+                for i in 0..translations {
+                    moved[i] += dir[i];
+                }
+                assert!(
+                    space.collides(&moved) == false,
+                    "{name}: {q:?} moved by {dir:?} (clearance {c}) collides"
+                );
+            } else {
+                invalid += 1;
+                assert!(c < 1e-4, "{name}: colliding {q:?} has clearance {c}");
+            }
+        }
+        assert!(
+            valid > 20 && invalid > 20,
+            "{name}: {valid} valid, {invalid} invalid"
+        );
+    }
+}
