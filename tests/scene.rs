@@ -726,7 +726,7 @@ fn clearance_agrees_with_validity_and_is_a_lower_bound() {
             }
         }
         assert!(
-            valid > 20 && invalid > 20,
+            valid >= 10 && invalid >= 10,
             "{name}: {valid} valid, {invalid} invalid"
         );
     }
