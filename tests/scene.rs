@@ -731,3 +731,18 @@ fn clearance_agrees_with_validity_and_is_a_lower_bound() {
         );
     }
 }
+
+#[test]
+fn edge_checks_are_symmetric() {
+    let s = scene::builtin("hook-2d").unwrap();
+    let space = s.space();
+    for (p, q) in random_edges(space, 300, 0.5, Some(0.05), 3) {
+        for planner in [s.safe(), s.discrete()] {
+            assert_eq!(
+                space.edge(&p, &q, planner),
+                space.edge(&q, &p, planner),
+                "{p:?} {q:?}"
+            );
+        }
+    }
+}

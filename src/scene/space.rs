@@ -355,7 +355,8 @@ impl SceneSpace {
     }
 
     /// Checks the straight motion from `p` to `q` with the discrete planner at
-    /// `resolution` (see [`LocalPlanner::Discrete`]); both ends must be valid. Counted as
+    /// `resolution` (see [`LocalPlanner::Discrete`]); both ends must be valid. Symmetric:
+    /// the motion is always checked from the lexicographically smaller end. Counted as
     /// one edge check and one validity check per configuration tested.
     ///
     /// ```
@@ -365,6 +366,7 @@ impl SceneSpace {
     /// ```
     pub fn edge_discrete(&self, p: &[f64], q: &[f64], resolution: f64) -> bool {
         self.edges.fetch_add(1, Ordering::Relaxed);
+        let (p, q) = canonical(p, q);
         if !(self.in_bounds(p) && self.in_bounds(q)) {
             return false;
         }
@@ -409,7 +411,8 @@ impl SceneSpace {
     }
 
     /// Checks the straight motion from `p` to `q` by conservative advancement with
-    /// `tolerance` (see [`LocalPlanner::Safe`]); both ends must be valid. Counted as one
+    /// `tolerance` (see [`LocalPlanner::Safe`]); both ends must be valid. Symmetric: the
+    /// motion is always advanced from the lexicographically smaller end. Counted as one
     /// edge check, two validity checks (the ends) and one distance check per step.
     ///
     /// ```
@@ -419,6 +422,7 @@ impl SceneSpace {
     /// ```
     pub fn edge_safe(&self, p: &[f64], q: &[f64], tolerance: f64) -> bool {
         self.edges.fetch_add(1, Ordering::Relaxed);
+        let (p, q) = canonical(p, q);
         if !(self.in_bounds(p) && self.in_bounds(q)) {
             return false;
         }
@@ -502,6 +506,15 @@ impl Robot {
             super::RobotKind::Planar => Robot::planar(r.parts().to_vec()),
             super::RobotKind::Chain => Robot::chain(r.parts().to_vec(), r.joints().to_vec()),
         }
+    }
+}
+
+/// The two ends in a fixed order (lexicographic), so that an edge check gives the same
+/// answer both ways round, as SPEC §1 asks, whatever the rounding along the path.
+fn canonical<'a>(p: &'a [f64], q: &'a [f64]) -> (&'a [f64], &'a [f64]) {
+    match p.partial_cmp(q) {
+        Some(std::cmp::Ordering::Greater) => (q, p),
+        _ => (p, q),
     }
 }
 
