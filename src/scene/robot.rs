@@ -597,16 +597,39 @@ impl Robot {
     }
 
     /// The world pose of each part at `q` with a point inside it, in part order.
+    ///
+    /// In f32 with glam, parry's own types: this is the hot path of every check (one
+    /// sine and cosine in f32 for the base, one per joint).
     pub(crate) fn part_poses(
         &self,
         q: &[f64],
-        links: &mut Vec<Isometry3<f64>>,
+        links: &mut Vec<Pose>,
         out: &mut Vec<(Pose, Vector)>,
     ) {
-        self.link_poses(q, links);
+        links.clear();
+        let base = match self.kind {
+            RobotKind::Planar => Pose::from_parts(
+                Vector::new(q[0] as f32, q[1] as f32, 0.0),
+                Rot3::from_rotation_z(q[2] as f32),
+            ),
+            _ => Pose::from_parts(
+                Vector::new(q[0] as f32, q[1] as f32, q[2] as f32),
+                Rot3::from_scaled_axis(Vector::new(q[3] as f32, q[4] as f32, q[5] as f32)),
+            ),
+        };
+        links.push(base);
+        for (i, j) in self.joints.iter().enumerate() {
+            let a = self.axes[i];
+            let local = Pose::from_parts(
+                v3(j.position),
+                Rot3::from_axis_angle(v3([a.x, a.y, a.z]).normalize(), q[6 + i] as f32),
+            );
+            let parent = links[j.parent];
+            links.push(parent * local);
+        }
         out.clear();
         for c in &self.compiled {
-            let link = pose(&links[c.link]);
+            let link = links[c.link];
             let part = if c.local_identity {
                 link
             } else {

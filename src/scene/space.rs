@@ -6,7 +6,6 @@ use crate::error::SceneError;
 use crate::sampler::Sampler;
 use crate::space::StateSpace;
 use crate::visibility::Visibility;
-use nalgebra::Isometry3;
 use parry3d::math::{Pose, Vector};
 use rand_chacha::ChaCha8Rng;
 use std::cell::RefCell;
@@ -93,7 +92,7 @@ impl Counts {
 
 #[derive(Default)]
 struct Scratch {
-    links: Vec<Isometry3<f64>>,
+    links: Vec<Pose>,
     poses: Vec<(Pose, Vector)>,
     bounds: Vec<f64>,
     q: Vec<f64>,
