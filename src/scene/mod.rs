@@ -22,6 +22,17 @@
 //! `maze`, `serial-walls` and their planar analogues `hook-2d`, `maze-2d`,
 //! `serial-walls-2d`, each with a start, a goal and a hand-made free path between them.
 //!
+//! Collision queries: boxes and convex obstacles sit in one parry `Compound` (guarded:
+//! parry panics on an empty one); closed meshes are kept apart with pseudo-normals, and a
+//! part whose inner point lies inside a mesh collides (parry alone treats meshes as
+//! hollow). Box parts against box obstacles take a 15-axis separating-axis test with
+//! early exit; distances (clearance, safe planner) use GJK on each pair, not parry's
+//! cuboid-cuboid distance, which overestimated (see `LocalPlanner::Safe`). parry's
+//! nonlinear shape casts are not used: they are not conservative.
+//!
+//! `examples/bench_scene.rs` measures the speed on `hook`, `examples/prm_probe.rs` how far
+//! a basic PRM gets in each built-in scene.
+//!
 //! ```
 //! use roadmap_monitor::scene;
 //! use roadmap_monitor::space::StateSpace;

@@ -31,7 +31,9 @@ pub enum LocalPlanner {
         resolution: f64,
     },
     /// Conservative advancement: at each step, the distance `d` from every part to the
-    /// obstacles (parry distance queries) and a bound `m` on how far that part's points
+    /// obstacles (GJK on each part-obstacle pair near it: parry's dispatcher takes box-box
+    /// distances from the best separating axis, which overestimated, 0.20 for boxes 0.015
+    /// apart, and let an earlier version step over a collision) and a bound `m` on how far that part's points
     /// travel over the whole motion give a stretch `(d - tolerance / 2) / m` of the path
     /// parameter over which that part cannot touch anything; the motion advances by the
     /// shortest such stretch. A part closer than `tolerance` to an obstacle counts as a
