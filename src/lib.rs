@@ -11,6 +11,7 @@ mod config;
 mod criteria;
 pub mod error;
 pub mod event;
+pub mod log;
 mod monitor;
 mod report;
 pub mod sampler;

@@ -1,0 +1,310 @@
+//! The bytes of the binary event log (docs/log-format.md), shared by writer and reader.
+
+use crate::config::{MonitorConfig, UsableBasis};
+use crate::criteria::Criterion;
+use crate::event::Event;
+use serde::{Deserialize, Serialize};
+
+/// The first eight bytes of every binary event log. The leading 0x89 is no ASCII and no
+/// UTF-8 start byte, so a log can never be taken for JSON lines; the CR LF catches a
+/// transfer that rewrote line ends.
+pub const LOG_MAGIC: [u8; 8] = *b"\x89RMLOG\r\n";
+
+/// The format version this crate writes and reads.
+pub const LOG_VERSION: u16 = 1;
+
+/// The largest record payload a reader accepts (and the writer ever makes): 16 MiB.
+pub const MAX_RECORD_BYTES: u32 = 16 << 20;
+
+/// The largest header payload a reader accepts: 1 GiB (the header holds the witnesses).
+pub const MAX_HEADER_BYTES: u32 = 1 << 30;
+
+/// Bytes before the header payload: magic, version, flags, length, CRC32.
+pub(crate) const PREAMBLE_BYTES: usize = 8 + 2 + 2 + 4 + 4;
+
+/// Bytes before each record payload: length, CRC32.
+pub(crate) const FRAME_BYTES: usize = 8;
+
+/// The bincode configuration of every payload: bincode 2's standard (little endian,
+/// variable-length integers) with a limit, so that no length field makes the decoder
+/// claim more than a record can hold.
+pub(crate) fn bincode_config() -> bincode::config::Configuration<
+    bincode::config::LittleEndian,
+    bincode::config::Varint,
+    bincode::config::Limit<{ MAX_HEADER_BYTES as usize }>,
+> {
+    bincode::config::standard().with_limit::<{ MAX_HEADER_BYTES as usize }>()
+}
+
+/// What a log says about the run before its first event: everything a replay needs but
+/// the local planner itself (the scene is named, with its fingerprint, not embedded).
+///
+/// ```
+/// use roadmap_monitor::{log::LogHeader, MonitorConfig};
+/// let header = LogHeader::new(MonitorConfig::builder(2).build()?).with_scene("boxes-2d", 42);
+/// assert_eq!(header.scene.as_deref(), Some("boxes-2d"));
+/// assert_eq!(header.config.dimension(), 2);
+/// # Ok::<(), roadmap_monitor::BuildError>(())
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct LogHeader {
+    /// The monitor's configuration (dimension, usable fraction and basis, witnesses,
+    /// criterion).
+    pub config: MonitorConfig,
+    /// The scene as it was given (a built-in name or a file path), if known.
+    pub scene: Option<String>,
+    /// The scene's fingerprint ([`crate::space::LoadedScene::fingerprint`]), if known.
+    pub scene_fingerprint: Option<u64>,
+}
+
+impl LogHeader {
+    /// A header for `config`, with no scene named.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::LogHeader, MonitorConfig};
+    /// assert!(LogHeader::new(MonitorConfig::builder(1).build()?).scene.is_none());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn new(config: MonitorConfig) -> Self {
+        Self {
+            config,
+            scene: None,
+            scene_fingerprint: None,
+        }
+    }
+
+    /// The same header naming the scene `name` with `fingerprint`.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::LogHeader, MonitorConfig};
+    /// let h = LogHeader::new(MonitorConfig::builder(1).build()?).with_scene("s", 7);
+    /// assert_eq!(h.scene_fingerprint, Some(7));
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn with_scene(mut self, name: impl Into<String>, fingerprint: u64) -> Self {
+        self.scene = Some(name.into());
+        self.scene_fingerprint = Some(fingerprint);
+        self
+    }
+}
+
+/// A [`MonitorConfig`] in a form that is safe to decode from untrusted bytes: the
+/// criterion travels as JSON (serde_json bounds its nesting, bincode would recurse without
+/// bound), and the whole is rebuilt through the validating builder.
+#[derive(Serialize, Deserialize)]
+pub(crate) struct PortableConfig {
+    dimension: u64,
+    usable_fraction: f64,
+    usable_basis_total: bool,
+    witnesses: Vec<f64>,
+    criterion_json: String,
+}
+
+impl PortableConfig {
+    pub(crate) fn from_config(config: &MonitorConfig) -> Self {
+        Self {
+            dimension: config.dimension() as u64,
+            usable_fraction: config.usable_fraction(),
+            usable_basis_total: config.usable_basis() == UsableBasis::Total,
+            witnesses: config.witnesses().flatten().copied().collect(),
+            criterion_json: serde_json::to_string(config.criterion())
+                .unwrap_or_else(|_| String::from("null")),
+        }
+    }
+
+    /// The config back, validated; the error says which part is wrong.
+    pub(crate) fn into_config(self) -> Result<MonitorConfig, String> {
+        let dimension = usize::try_from(self.dimension)
+            .ok()
+            .filter(|&d| d >= 1)
+            .ok_or_else(|| format!("dimension {} is not a positive size", self.dimension))?;
+        if self.witnesses.len() % dimension != 0 {
+            return Err(format!(
+                "{} witness values do not make whole {dimension}-D witnesses",
+                self.witnesses.len()
+            ));
+        }
+        let criterion: Criterion =
+            serde_json::from_str(&self.criterion_json).map_err(|e| format!("criterion: {e}"))?;
+        let witnesses = self
+            .witnesses
+            .chunks_exact(dimension)
+            .map(<[f64]>::to_vec)
+            .collect();
+        MonitorConfig::builder(dimension)
+            .usable_fraction(self.usable_fraction)
+            .usable_basis(if self.usable_basis_total {
+                UsableBasis::Total
+            } else {
+                UsableBasis::Largest
+            })
+            .witnesses(witnesses)
+            .criterion(criterion)
+            .build()
+            .map_err(|e| e.to_string())
+    }
+}
+
+#[derive(Serialize, Deserialize)]
+pub(crate) struct HeaderBody {
+    pub(crate) config: PortableConfig,
+    pub(crate) scene: Option<String>,
+    pub(crate) scene_fingerprint: Option<u64>,
+}
+
+/// One event as the payload holds it: bincode's serde encoding of this enum. The writer
+/// encodes by hand ([`encode_event`]) to the same bytes; a test holds the two equal.
+#[derive(Serialize, Deserialize, Debug, PartialEq)]
+pub(crate) enum WireEvent {
+    Node { id: u64, q: Vec<f64> },
+    Edge { a: u64, b: u64 },
+    RemoveEdge { a: u64, b: u64 },
+    RemoveNode { id: u64 },
+    Checkpoint,
+}
+
+impl From<WireEvent> for Event {
+    fn from(wire: WireEvent) -> Self {
+        match wire {
+            WireEvent::Node { id, q } => Event::Node { id, q },
+            WireEvent::Edge { a, b } => Event::Edge { a, b },
+            WireEvent::RemoveEdge { a, b } => Event::RemoveEdge { a, b },
+            WireEvent::RemoveNode { id } => Event::RemoveNode { id },
+            WireEvent::Checkpoint => Event::Checkpoint,
+        }
+    }
+}
+
+pub(crate) const TAG_NODE: u8 = 0;
+pub(crate) const TAG_EDGE: u8 = 1;
+pub(crate) const TAG_REMOVE_EDGE: u8 = 2;
+pub(crate) const TAG_REMOVE_NODE: u8 = 3;
+pub(crate) const TAG_CHECKPOINT: u8 = 4;
+
+/// bincode 2's variable-length integer: below 251 one byte, else a marker byte and the
+/// value in 2, 4 or 8 little-endian bytes.
+#[inline]
+pub(crate) fn put_varint(out: &mut Vec<u8>, value: u64) {
+    if value < 251 {
+        out.push(value as u8);
+    } else if value <= u16::MAX as u64 {
+        out.push(251);
+        out.extend_from_slice(&(value as u16).to_le_bytes());
+    } else if value <= u32::MAX as u64 {
+        out.push(252);
+        out.extend_from_slice(&(value as u32).to_le_bytes());
+    } else {
+        out.push(253);
+        out.extend_from_slice(&value.to_le_bytes());
+    }
+}
+
+#[inline]
+pub(crate) fn encode_node(out: &mut Vec<u8>, id: u64, q: &[f64]) {
+    out.push(TAG_NODE);
+    put_varint(out, id);
+    put_varint(out, q.len() as u64);
+    for x in q {
+        out.extend_from_slice(&x.to_le_bytes());
+    }
+}
+
+#[inline]
+pub(crate) fn encode_pair(out: &mut Vec<u8>, tag: u8, a: u64, b: u64) {
+    out.push(tag);
+    put_varint(out, a);
+    put_varint(out, b);
+}
+
+/// Appends `event` to `out` exactly as `bincode::serde::encode_to_vec(WireEvent)` would.
+#[inline]
+pub(crate) fn encode_event(out: &mut Vec<u8>, event: &Event) {
+    match event {
+        Event::Node { id, q } => encode_node(out, *id, q),
+        Event::Edge { a, b } => encode_pair(out, TAG_EDGE, *a, *b),
+        Event::RemoveEdge { a, b } => encode_pair(out, TAG_REMOVE_EDGE, *a, *b),
+        Event::RemoveNode { id } => {
+            out.push(TAG_REMOVE_NODE);
+            put_varint(out, *id);
+        }
+        Event::Checkpoint => out.push(TAG_CHECKPOINT),
+    }
+}
+
+/// Decodes every event of one record payload, or says at which byte of it decoding failed.
+pub(crate) fn decode_events(payload: &[u8], out: &mut Vec<Event>) -> Result<(), (usize, String)> {
+    let mut at = 0;
+    while at < payload.len() {
+        match bincode::serde::decode_from_slice::<WireEvent, _>(&payload[at..], bincode_config()) {
+            Ok((event, used)) => {
+                out.push(event.into());
+                at += used;
+            }
+            Err(e) => return Err((at, e.to_string())),
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hand_encoding_is_bincode() {
+        let ids = [
+            0u64,
+            1,
+            250,
+            251,
+            65_535,
+            65_536,
+            u32::MAX as u64,
+            1 << 40,
+            u64::MAX,
+        ];
+        for &id in &ids {
+            let cases = [
+                (
+                    Event::Node {
+                        id,
+                        q: vec![0.5, -1.0, f64::MAX],
+                    },
+                    WireEvent::Node {
+                        id,
+                        q: vec![0.5, -1.0, f64::MAX],
+                    },
+                ),
+                (Event::Edge { a: id, b: 7 }, WireEvent::Edge { a: id, b: 7 }),
+                (
+                    Event::RemoveEdge { a: 3, b: id },
+                    WireEvent::RemoveEdge { a: 3, b: id },
+                ),
+                (Event::RemoveNode { id }, WireEvent::RemoveNode { id }),
+                (Event::Checkpoint, WireEvent::Checkpoint),
+            ];
+            for (event, wire) in cases {
+                let mut mine = Vec::new();
+                encode_event(&mut mine, &event);
+                let theirs = bincode::serde::encode_to_vec(&wire, bincode_config()).unwrap();
+                assert_eq!(mine, theirs, "{event:?}");
+                let mut back = Vec::new();
+                decode_events(&mine, &mut back).unwrap();
+                assert_eq!(back, vec![event]);
+            }
+        }
+    }
+
+    #[test]
+    fn portable_config_round_trip() {
+        let config = MonitorConfig::builder(2)
+            .usable_fraction(0.25)
+            .usable_basis(UsableBasis::Total)
+            .witnesses(vec![vec![0.1, 0.2], vec![0.3, 0.4]])
+            .criterion(Criterion::spec(2, 0.02, 0.1) | Criterion::node_cap(10))
+            .build()
+            .unwrap();
+        let back = PortableConfig::from_config(&config).into_config().unwrap();
+        assert_eq!(back, config);
+    }
+}

@@ -1,0 +1,48 @@
+//! Recording and replaying runs: the binary event log, and event files of either kind.
+//!
+//! A run recorded with a [`Recorder`] (or a [`RecordingMonitor`], which records what it
+//! is given) can be replayed, cut at any byte by a crash, and every whole record still
+//! reads back; a corrupted record is an error naming its byte offset and the records
+//! before it stand. The format is in `docs/log-format.md`: a versioned header holding the
+//! monitor's config and witnesses, then framed records (length, CRC32, bincode 2
+//! payload of one or more events).
+//!
+//! [`open_events`] reads SPEC §5 JSON lines and the binary log alike, telling them apart
+//! by the first byte.
+//!
+//! The core stays free of I/O: this module only wraps it.
+//!
+//! ```
+//! use roadmap_monitor::{log::{LogHeader, LogReader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+//!
+//! let config = MonitorConfig::builder(2).witnesses(vec![vec![0.5, 0.5]]).build()?;
+//! let recorder = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+//! let mut run = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(2))?, recorder);
+//! run.add_node(0, &[0.4, 0.4])?;
+//! let live = run.checkpoint()?;
+//! let (_, recorder) = run.into_parts();
+//! let bytes = recorder.finish()?;
+//!
+//! // Replay needs nothing but the log (and the local planner).
+//! let log = LogReader::new(&bytes[..])?.read_all();
+//! let mut monitor = Monitor::new(log.header.config.clone(), BoxesSpace::unit(2))?;
+//! let mut replayed = None;
+//! for event in &log.events {
+//!     replayed = monitor.apply(event)?.or(replayed);
+//! }
+//! assert_eq!(replayed, Some(live));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+mod format;
+mod reader;
+mod source;
+mod writer;
+
+pub(crate) use format::PortableConfig;
+pub use format::{LogHeader, LOG_MAGIC, LOG_VERSION, MAX_HEADER_BYTES, MAX_RECORD_BYTES};
+pub use reader::{LogError, LogReader, ReadLog};
+pub use source::{open_events, EventFormat, EventSource, EventsError, JsonlError, JsonlEvents};
+pub use writer::{
+    RecordError, Recorder, RecordingError, RecordingMonitor, SyncFile, DEFAULT_BATCH_BYTES,
+};

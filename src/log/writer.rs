@@ -1,0 +1,681 @@
+//! Writing the binary event log.
+
+use super::format::{
+    self, encode_event, encode_node, encode_pair, HeaderBody, LogHeader, PortableConfig,
+    FRAME_BYTES, LOG_MAGIC, LOG_VERSION, MAX_RECORD_BYTES, TAG_EDGE,
+};
+use crate::error::{AddEdgeError, AddNodeError, EventError};
+use crate::event::Event;
+use crate::report::CheckpointReport;
+use crate::visibility::Visibility;
+use crate::Monitor;
+use std::fmt;
+use std::fs::File;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+/// Events are gathered into one record until it holds this many bytes (or a checkpoint
+/// comes): large enough that framing and system calls cost nothing per event, small enough
+/// that a crash loses little.
+pub const DEFAULT_BATCH_BYTES: usize = 64 << 10;
+
+/// A failed write of the event log.
+#[derive(Debug)]
+pub enum RecordError {
+    /// Creating the log file failed.
+    Create {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: io::Error,
+    },
+    /// Writing (or flushing, or syncing) failed at this byte offset of the log.
+    Write {
+        /// Offset of the record being written.
+        offset: u64,
+        /// Why.
+        source: io::Error,
+    },
+    /// The header could not be encoded.
+    Header(String),
+}
+
+impl fmt::Display for RecordError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Create { path, source } => {
+                write!(
+                    f,
+                    "{}: cannot create the event log: {source}",
+                    path.display()
+                )
+            }
+            Self::Write { offset, source } => {
+                write!(f, "event log: write failed at byte {offset}: {source}")
+            }
+            Self::Header(why) => write!(f, "event log: cannot encode the header: {why}"),
+        }
+    }
+}
+
+impl std::error::Error for RecordError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Create { source, .. } | Self::Write { source, .. } => Some(source),
+            Self::Header(_) => None,
+        }
+    }
+}
+
+/// A file whose [`flush`](Write::flush) also asks the operating system to put the data on
+/// the disk (`File::sync_data`): what a [`Recorder`] does at each checkpoint then survives
+/// a power cut, not only a crash of the process.
+///
+/// ```
+/// use std::io::Write;
+/// let path = std::env::temp_dir().join("roadmap-monitor-doc-syncfile.bin");
+/// let mut file = roadmap_monitor::log::SyncFile::new(std::fs::File::create(&path)?);
+/// file.write_all(b"x")?;
+/// file.flush()?; // written and synced
+/// # std::fs::remove_file(&path)?;
+/// # Ok::<(), std::io::Error>(())
+/// ```
+#[derive(Debug)]
+pub struct SyncFile(File);
+
+impl SyncFile {
+    /// Wraps `file`.
+    ///
+    /// ```
+    /// # let path = std::env::temp_dir().join("roadmap-monitor-doc-syncfile2.bin");
+    /// let f = roadmap_monitor::log::SyncFile::new(std::fs::File::create(&path)?);
+    /// # drop(f); std::fs::remove_file(&path)?;
+    /// # Ok::<(), std::io::Error>(())
+    /// ```
+    pub fn new(file: File) -> Self {
+        Self(file)
+    }
+
+    /// The file.
+    ///
+    /// ```
+    /// # let path = std::env::temp_dir().join("roadmap-monitor-doc-syncfile3.bin");
+    /// let f = roadmap_monitor::log::SyncFile::new(std::fs::File::create(&path)?);
+    /// assert_eq!(f.file().metadata()?.len(), 0);
+    /// # std::fs::remove_file(&path)?;
+    /// # Ok::<(), std::io::Error>(())
+    /// ```
+    pub fn file(&self) -> &File {
+        &self.0
+    }
+}
+
+impl Write for SyncFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.0.write(buf)
+    }
+    fn write_all(&mut self, buf: &[u8]) -> io::Result<()> {
+        self.0.write_all(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.0.sync_data()
+    }
+}
+
+/// Writes a binary event log (docs/log-format.md) to any [`Write`]: the header at once,
+/// then events gathered into CRC-checked records.
+///
+/// A record is written when it reaches the batch size or at a checkpoint event; at a
+/// checkpoint the sink is also flushed (for a [`SyncFile`], synced to disk). So a process
+/// killed at any moment leaves a log whose every checkpoint that was flushed reads back
+/// whole. Cost per event: a few bytes appended to a buffer (no allocation once the buffer
+/// has grown); per record one `write_all` and a CRC32 over the payload.
+///
+/// The recorder does no I/O between records; [`flush`](Self::flush) writes the pending
+/// events as a record at once. Dropping a recorder writes its pending events too (errors
+/// are then lost: call `finish` to see them).
+///
+/// ```
+/// use roadmap_monitor::{log::{LogHeader, LogReader, Recorder}, Event, MonitorConfig};
+/// let header = LogHeader::new(MonitorConfig::builder(1).build()?);
+/// let mut recorder = Recorder::new(Vec::new(), &header)?;
+/// recorder.record(&Event::Node { id: 0, q: vec![0.5] })?;
+/// recorder.record(&Event::Checkpoint)?; // a record, flushed
+/// let bytes = recorder.finish()?;
+/// let log = LogReader::new(&bytes[..])?.read_all();
+/// assert_eq!(log.events, vec![Event::Node { id: 0, q: vec![0.5] }, Event::Checkpoint]);
+/// assert!(log.stop.is_none());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug)]
+pub struct Recorder<W: Write> {
+    sink: Option<W>,
+    /// The record being filled: the frame's 8 bytes, then the payload.
+    buffer: Vec<u8>,
+    batch_bytes: usize,
+    /// Bytes written to the sink so far.
+    offset: u64,
+    records: u64,
+    events: u64,
+}
+
+impl Recorder<SyncFile> {
+    /// Creates (or truncates) the log file at `path` and writes the header; every
+    /// checkpoint is then synced to disk.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordError::Create`] or [`RecordError::Write`] naming the path or offset.
+    ///
+    /// ```
+    /// use roadmap_monitor::{log::{LogHeader, Recorder}, MonitorConfig};
+    /// let path = std::env::temp_dir().join("roadmap-monitor-doc-create.rmlog");
+    /// let recorder = Recorder::create(&path, &LogHeader::new(MonitorConfig::builder(2).build()?))?;
+    /// recorder.finish()?;
+    /// # std::fs::remove_file(&path)?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn create(path: impl AsRef<Path>, header: &LogHeader) -> Result<Self, RecordError> {
+        let path = path.as_ref();
+        let file = File::create(path).map_err(|source| RecordError::Create {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::new(SyncFile::new(file), header)
+    }
+}
+
+impl<W: Write> Recorder<W> {
+    /// A recorder writing to `sink`; writes the header now.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordError::Write`] when the sink fails.
+    ///
+    /// ```
+    /// use roadmap_monitor::{log::{LogHeader, Recorder, LOG_MAGIC}, MonitorConfig};
+    /// let r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(2).build()?))?;
+    /// assert!(r.finish()?.starts_with(&LOG_MAGIC));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn new(mut sink: W, header: &LogHeader) -> Result<Self, RecordError> {
+        let body = HeaderBody {
+            config: PortableConfig::from_config(&header.config),
+            scene: header.scene.clone(),
+            scene_fingerprint: header.scene_fingerprint,
+        };
+        let payload = bincode::serde::encode_to_vec(&body, format::bincode_config())
+            .map_err(|e| RecordError::Header(e.to_string()))?;
+        let length = u32::try_from(payload.len())
+            .ok()
+            .filter(|&l| l <= format::MAX_HEADER_BYTES)
+            .ok_or_else(|| RecordError::Header(format!("{} bytes is too long", payload.len())))?;
+        let mut bytes = Vec::with_capacity(format::PREAMBLE_BYTES + payload.len());
+        bytes.extend_from_slice(&LOG_MAGIC);
+        bytes.extend_from_slice(&LOG_VERSION.to_le_bytes());
+        bytes.extend_from_slice(&0u16.to_le_bytes());
+        bytes.extend_from_slice(&length.to_le_bytes());
+        bytes.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+        bytes.extend_from_slice(&payload);
+        sink.write_all(&bytes)
+            .and_then(|()| sink.flush())
+            .map_err(|source| RecordError::Write { offset: 0, source })?;
+        let mut buffer = Vec::with_capacity(DEFAULT_BATCH_BYTES + 1024);
+        buffer.extend_from_slice(&[0; FRAME_BYTES]);
+        Ok(Self {
+            sink: Some(sink),
+            buffer,
+            batch_bytes: DEFAULT_BATCH_BYTES,
+            offset: bytes.len() as u64,
+            records: 0,
+            events: 0,
+        })
+    }
+
+    /// The same recorder gathering records of about `bytes` bytes (at least 1, at most
+    /// [`MAX_RECORD_BYTES`] less one event).
+    ///
+    /// ```
+    /// use roadmap_monitor::{log::{LogHeader, Recorder}, Event, MonitorConfig};
+    /// let header = LogHeader::new(MonitorConfig::builder(1).build()?);
+    /// let mut r = Recorder::new(Vec::new(), &header)?.with_batch_bytes(1);
+    /// r.record(&Event::Node { id: 0, q: vec![0.0] })?;
+    /// r.record(&Event::Node { id: 1, q: vec![1.0] })?;
+    /// assert_eq!(r.records(), 2); // one record per event
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn with_batch_bytes(mut self, bytes: usize) -> Self {
+        self.batch_bytes = bytes.clamp(1, MAX_RECORD_BYTES as usize / 2);
+        self
+    }
+
+    #[inline]
+    fn payload_len(&self) -> usize {
+        self.buffer.len() - FRAME_BYTES
+    }
+
+    #[inline]
+    fn after_event(&mut self) -> Result<(), RecordError> {
+        self.events += 1;
+        if self.payload_len() >= self.batch_bytes {
+            self.write_record()?;
+        }
+        Ok(())
+    }
+
+    /// Appends `event`; at a [`Event::Checkpoint`] writes the record and flushes the sink.
+    /// O(size of the event), amortized.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordError::Write`] when the sink fails; the events of the failed record are
+    /// dropped and the log ends before them.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder}, Event, MonitorConfig};
+    /// let mut r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// r.record(&Event::Checkpoint)?;
+    /// assert_eq!((r.events(), r.records()), (1, 1));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    #[inline]
+    pub fn record(&mut self, event: &Event) -> Result<(), RecordError> {
+        encode_event(&mut self.buffer, event);
+        if matches!(event, Event::Checkpoint) {
+            self.events += 1;
+            return self.flush();
+        }
+        self.after_event()
+    }
+
+    /// Appends a node event without building an [`Event`].
+    ///
+    /// # Errors
+    ///
+    /// As [`record`](Self::record).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder}, Event, MonitorConfig};
+    /// let mut r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// r.record_node(3, &[0.5])?;
+    /// assert_eq!(r.events(), 1);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    #[inline]
+    pub fn record_node(&mut self, id: u64, q: &[f64]) -> Result<(), RecordError> {
+        encode_node(&mut self.buffer, id, q);
+        self.after_event()
+    }
+
+    /// Appends one edge event per element of `others`, from `a`.
+    ///
+    /// # Errors
+    ///
+    /// As [`record`](Self::record).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder}, Event, MonitorConfig};
+    /// let mut r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// r.record_edges(3, &[1, 2])?;
+    /// assert_eq!(r.events(), 2);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    #[inline]
+    pub fn record_edges(&mut self, a: u64, others: &[u64]) -> Result<(), RecordError> {
+        if others.is_empty() {
+            return Ok(());
+        }
+        self.buffer.reserve(others.len() * 19);
+        for &b in others {
+            encode_pair(&mut self.buffer, TAG_EDGE, a, b);
+        }
+        self.events += others.len() as u64 - 1;
+        self.after_event()
+    }
+
+    fn write_record(&mut self) -> Result<(), RecordError> {
+        let length = self.payload_len();
+        if length == 0 {
+            return Ok(());
+        }
+        let crc = crc32fast::hash(&self.buffer[FRAME_BYTES..]);
+        self.buffer[..4].copy_from_slice(&(length as u32).to_le_bytes());
+        self.buffer[4..8].copy_from_slice(&crc.to_le_bytes());
+        let offset = self.offset;
+        let result = match self.sink.as_mut() {
+            Some(sink) => sink.write_all(&self.buffer),
+            None => Ok(()),
+        };
+        self.buffer.truncate(FRAME_BYTES);
+        result.map_err(|source| RecordError::Write { offset, source })?;
+        self.offset += (FRAME_BYTES + length) as u64;
+        self.records += 1;
+        Ok(())
+    }
+
+    /// Writes the pending events as a record and flushes the sink (a [`SyncFile`] syncs).
+    ///
+    /// # Errors
+    ///
+    /// [`RecordError::Write`] when writing or flushing fails.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder}, Event, MonitorConfig};
+    /// let mut r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// r.record(&Event::Node { id: 0, q: vec![0.5] })?;
+    /// assert_eq!(r.records(), 0);
+    /// r.flush()?;
+    /// assert_eq!(r.records(), 1);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.write_record()?;
+        let offset = self.offset;
+        match self.sink.as_mut() {
+            Some(sink) => sink
+                .flush()
+                .map_err(|source| RecordError::Write { offset, source }),
+            None => Ok(()),
+        }
+    }
+
+    /// Bytes written to the sink so far (header included; pending events not).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder}, MonitorConfig};
+    /// let r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// assert!(r.bytes_written() > 8);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn bytes_written(&self) -> u64 {
+        self.offset
+    }
+
+    /// Records written so far.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder}, MonitorConfig};
+    /// let r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// assert_eq!(r.records(), 0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn records(&self) -> u64 {
+        self.records
+    }
+
+    /// Events recorded so far (pending ones included).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder}, MonitorConfig};
+    /// let r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// assert_eq!(r.events(), 0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn events(&self) -> u64 {
+        self.events
+    }
+
+    /// Writes the pending events, flushes, and gives the sink back.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordError::Write`] when writing or flushing fails.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder}, MonitorConfig};
+    /// let r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// let bytes: Vec<u8> = r.finish()?;
+    /// assert!(!bytes.is_empty());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn finish(mut self) -> Result<W, RecordError> {
+        self.flush()?;
+        Ok(self.sink.take().expect("the sink is there until finish"))
+    }
+}
+
+impl<W: Write> Drop for Recorder<W> {
+    fn drop(&mut self) {
+        if self.sink.is_some() {
+            let _ = self.flush();
+        }
+    }
+}
+
+/// A [`Monitor`] whose every accepted change is also written to a [`Recorder`]: the
+/// in-process way to record a run. Rejected calls are not recorded (they leave the monitor
+/// unchanged, so a replay of the log is the same run).
+///
+/// ```
+/// use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+/// let config = MonitorConfig::builder(2).build()?;
+/// let recorder = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+/// let mut m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(2))?, recorder);
+/// m.add_node(0, &[0.1, 0.1])?;
+/// m.add_node(1, &[0.2, 0.2])?;
+/// m.add_edges(1, &[0])?;
+/// assert!(m.add_edge(0, 9).is_err()); // not recorded
+/// m.checkpoint()?;
+/// assert_eq!(m.recorder().events(), 4);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Debug)]
+pub struct RecordingMonitor<V, W: Write> {
+    monitor: Monitor<V>,
+    recorder: Recorder<W>,
+}
+
+/// A failed call of a [`RecordingMonitor`]: the monitor refused it, or the log failed.
+#[derive(Debug)]
+pub enum RecordingError {
+    /// The monitor rejected the change (nothing was recorded).
+    Rejected(EventError),
+    /// The monitor took the change but the log could not be written.
+    Log(RecordError),
+}
+
+impl fmt::Display for RecordingError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Rejected(e) => write!(f, "rejected: {e}"),
+            Self::Log(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for RecordingError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Rejected(e) => Some(e),
+            Self::Log(e) => Some(e),
+        }
+    }
+}
+
+impl From<RecordError> for RecordingError {
+    fn from(e: RecordError) -> Self {
+        Self::Log(e)
+    }
+}
+
+impl From<AddNodeError> for RecordingError {
+    fn from(e: AddNodeError) -> Self {
+        Self::Rejected(e.into())
+    }
+}
+
+impl From<AddEdgeError> for RecordingError {
+    fn from(e: AddEdgeError) -> Self {
+        Self::Rejected(e.into())
+    }
+}
+
+impl<V: Visibility, W: Write> RecordingMonitor<V, W> {
+    /// Records what `monitor` is given from now on into `recorder`.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+    /// # let config = MonitorConfig::builder(2).build()?;
+    /// let r = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(2))?, r);
+    /// assert_eq!(m.monitor().nodes(), 0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn new(monitor: Monitor<V>, recorder: Recorder<W>) -> Self {
+        Self { monitor, recorder }
+    }
+
+    /// The monitor (read-only: changes must go through the recording methods).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+    /// # let config = MonitorConfig::builder(2).build()?;
+    /// # let r = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(2))?, r);
+    /// assert!(!m.monitor().converged());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn monitor(&self) -> &Monitor<V> {
+        &self.monitor
+    }
+
+    /// The recorder.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+    /// # let config = MonitorConfig::builder(2).build()?;
+    /// # let r = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(2))?, r);
+    /// assert_eq!(m.recorder().records(), 0);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn recorder(&self) -> &Recorder<W> {
+        &self.recorder
+    }
+
+    /// [`Monitor::add_node`], recorded.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordingError::Rejected`] as the monitor's; [`RecordingError::Log`].
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+    /// # let config = MonitorConfig::builder(2).build()?;
+    /// # let r = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let mut m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(2))?, r);
+    /// m.add_node(5, &[0.5, 0.5])?;
+    /// assert!(m.add_node(5, &[0.5, 0.5]).is_err());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    #[inline]
+    pub fn add_node(&mut self, id: u64, q: &[f64]) -> Result<(), RecordingError> {
+        self.monitor.add_node(id, q)?;
+        Ok(self.recorder.record_node(id, q)?)
+    }
+
+    /// [`Monitor::add_edge`], recorded (a repeated edge too: it changes nothing on replay).
+    ///
+    /// # Errors
+    ///
+    /// [`RecordingError::Rejected`] as the monitor's; [`RecordingError::Log`].
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+    /// # let config = MonitorConfig::builder(2).build()?;
+    /// # let r = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let mut m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(2))?, r);
+    /// m.add_node(0, &[0.1, 0.1])?;
+    /// m.add_node(1, &[0.2, 0.1])?;
+    /// assert!(m.add_edge(0, 1)?);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    #[inline]
+    pub fn add_edge(&mut self, a: u64, b: u64) -> Result<bool, RecordingError> {
+        let new = self.monitor.add_edge(a, b)?;
+        self.recorder.record_edges(a, &[b])?;
+        Ok(new)
+    }
+
+    /// [`Monitor::add_edges`], recorded as one edge event per element of `others`.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordingError::Rejected`] as the monitor's; [`RecordingError::Log`].
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+    /// # let config = MonitorConfig::builder(1).build()?;
+    /// # let r = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let mut m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(1))?, r);
+    /// for id in 0..3 { m.add_node(id, &[id as f64 / 3.0])?; }
+    /// assert_eq!(m.add_edges(2, &[0, 1])?, 2);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    #[inline]
+    pub fn add_edges(&mut self, a: u64, others: &[u64]) -> Result<u64, RecordingError> {
+        let added = self.monitor.add_edges(a, others)?;
+        self.recorder.record_edges(a, others)?;
+        Ok(added)
+    }
+
+    /// [`Monitor::apply`], recorded.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordingError::Rejected`] as the monitor's; [`RecordingError::Log`].
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Event, Monitor, MonitorConfig};
+    /// # let config = MonitorConfig::builder(1).build()?;
+    /// # let r = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let mut m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(1))?, r);
+    /// assert!(m.apply(&Event::Checkpoint)?.is_some());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn apply(&mut self, event: &Event) -> Result<Option<CheckpointReport>, RecordingError> {
+        let report = self
+            .monitor
+            .apply(event)
+            .map_err(RecordingError::Rejected)?;
+        self.recorder.record(event)?;
+        Ok(report)
+    }
+
+    /// [`Monitor::checkpoint`], recorded; the log is flushed.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordingError::Log`].
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+    /// # let config = MonitorConfig::builder(1).build()?;
+    /// # let r = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let mut m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(1))?, r);
+    /// assert_eq!(m.checkpoint()?.checkpoint, 1);
+    /// assert_eq!(m.recorder().records(), 1);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn checkpoint(&mut self) -> Result<CheckpointReport, RecordingError> {
+        let report = self.monitor.checkpoint();
+        self.recorder.record(&Event::Checkpoint)?;
+        Ok(report)
+    }
+
+    /// The monitor and the recorder, apart.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+    /// # let config = MonitorConfig::builder(1).build()?;
+    /// # let r = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(1))?, r);
+    /// let (monitor, recorder) = m.into_parts();
+    /// let _bytes = recorder.finish()?;
+    /// # let _ = monitor;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn into_parts(self) -> (Monitor<V>, Recorder<W>) {
+        (self.monitor, self.recorder)
+    }
+}
