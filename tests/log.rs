@@ -1,7 +1,7 @@
 //! The binary event log: round trips, cuts at every byte, corruption.
 
 use roadmap_monitor::log::{
-    open_events, EventFormat, LogError, LogHeader, LogReader, Recorder, RecordingMonitor, LOG_MAGIC,
+    EventFormat, LOG_MAGIC, LogError, LogHeader, LogReader, Recorder, RecordingMonitor, open_events,
 };
 use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{Criterion, Event, Monitor, MonitorConfig, UsableBasis};
@@ -179,9 +179,11 @@ fn wrong_magic_version_and_huge_lengths_are_errors() {
     // A header length within bounds but beyond the file: a cut, no big allocation.
     let mut long_header = bytes[..20].to_vec();
     long_header[12..16].copy_from_slice(&(1u32 << 29).to_le_bytes());
-    assert!(LogReader::new(&long_header[..])
-        .unwrap_err()
-        .is_truncation());
+    assert!(
+        LogReader::new(&long_header[..])
+            .unwrap_err()
+            .is_truncation()
+    );
     // A record length beyond the maximum.
     let header_end = record_ends(&bytes)[0].0 as usize;
     let mut huge_record = bytes[..header_end].to_vec();

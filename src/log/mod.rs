@@ -40,9 +40,9 @@ mod source;
 mod writer;
 
 pub(crate) use format::PortableConfig;
-pub use format::{LogHeader, LOG_MAGIC, LOG_VERSION, MAX_HEADER_BYTES, MAX_RECORD_BYTES};
+pub use format::{LOG_MAGIC, LOG_VERSION, LogHeader, MAX_HEADER_BYTES, MAX_RECORD_BYTES};
 pub use reader::{LogError, LogReader, ReadLog};
-pub use source::{open_events, EventFormat, EventSource, EventsError, JsonlError, JsonlEvents};
+pub use source::{EventFormat, EventPosition, EventSource, EventsError, open_events};
 pub use writer::{
-    RecordError, Recorder, RecordingError, RecordingMonitor, SyncFile, DEFAULT_BATCH_BYTES,
+    DEFAULT_BATCH_BYTES, RecordError, Recorder, RecordingError, RecordingMonitor, SyncFile,
 };

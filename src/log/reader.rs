@@ -1,8 +1,8 @@
 //! Reading the binary event log, whole or cut short.
 
 use super::format::{
-    self, decode_events, HeaderBody, LogHeader, FRAME_BYTES, LOG_MAGIC, LOG_VERSION,
-    MAX_HEADER_BYTES, MAX_RECORD_BYTES, PREAMBLE_BYTES,
+    self, FRAME_BYTES, HeaderBody, LOG_MAGIC, LOG_VERSION, LogHeader, MAX_HEADER_BYTES,
+    MAX_RECORD_BYTES, PREAMBLE_BYTES, decode_events,
 };
 use crate::event::Event;
 use std::fmt;
@@ -210,6 +210,8 @@ pub struct LogReader<R> {
     records: u64,
     payload: Vec<u8>,
     pending: std::vec::IntoIter<Event>,
+    /// Offset of the record the iterator's last event came from.
+    current: u64,
     done: bool,
 }
 
@@ -324,6 +326,7 @@ impl<R: Read> LogReader<R> {
             records: 0,
             payload: Vec::new(),
             pending: Vec::new().into_iter(),
+            current: (PREAMBLE_BYTES + payload.len()) as u64,
             done: false,
         })
     }
@@ -350,6 +353,23 @@ impl<R: Read> LogReader<R> {
     /// ```
     pub fn offset(&self) -> u64 {
         self.offset
+    }
+
+    /// Offset of the record that the last event yielded by the iterator came from.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, LogReader, Recorder}, Event, MonitorConfig};
+    /// let mut r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// r.record(&Event::Checkpoint)?;
+    /// let bytes = r.finish()?;
+    /// let mut reader = LogReader::new(&bytes[..])?;
+    /// let header_end = reader.offset();
+    /// reader.next();
+    /// assert_eq!(reader.current_record_offset(), header_end);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn current_record_offset(&self) -> u64 {
+        self.current
     }
 
     /// Whole records read so far.
@@ -501,8 +521,12 @@ impl<R: Read> Iterator for LogReader<R> {
             if let Some(event) = self.pending.next() {
                 return Some(Ok(event));
             }
+            let offset = self.offset;
             match self.next_record() {
-                Ok(Some(record)) => self.pending = record.into_iter(),
+                Ok(Some(record)) => {
+                    self.current = offset;
+                    self.pending = record.into_iter();
+                }
                 Ok(None) => return None,
                 Err(e) => return Some(Err(e)),
             }

@@ -1,116 +1,13 @@
 //! Events from a file of either kind: SPEC §5 JSON lines or the binary log.
 
-use super::format::{LogHeader, LOG_MAGIC};
+use super::format::{LOG_MAGIC, LogHeader};
 use super::reader::{LogError, LogReader};
 use crate::event::Event;
+use crate::io::{EventLines, ReadError};
 use std::fmt;
 use std::fs::File;
 use std::io::{self, BufRead, BufReader};
 use std::path::{Path, PathBuf};
-
-/// A bad line of a JSON-lines event stream.
-#[derive(Debug)]
-pub struct JsonlError {
-    /// The 1-based line number.
-    pub line: u64,
-    /// What is wrong with it (serde_json's message, naming the column or field), or the
-    /// read error.
-    pub message: String,
-}
-
-impl fmt::Display for JsonlError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "line {}: {}", self.line, self.message)
-    }
-}
-
-impl std::error::Error for JsonlError {}
-
-/// The events of a SPEC §5 JSON-lines stream, one per line, read lazily. Blank lines are
-/// skipped; a line that is no event is an error naming the line, and ends the stream.
-/// Bytes that are not UTF-8 are an error, not a panic. O(line length) memory.
-///
-/// ```
-/// use roadmap_monitor::{log::JsonlEvents, Event};
-/// let text = "{\"op\": \"node\", \"id\": 0, \"q\": [0.5]}\n\n{\"op\": \"checkpoint\"}\n{\"op\": 3}\n";
-/// let mut events = JsonlEvents::new(text.as_bytes());
-/// assert_eq!(events.next().unwrap()?, Event::Node { id: 0, q: vec![0.5] });
-/// assert_eq!(events.next().unwrap()?, Event::Checkpoint);
-/// assert_eq!(events.next().unwrap().unwrap_err().line, 4);
-/// assert!(events.next().is_none());
-/// # Ok::<(), roadmap_monitor::log::JsonlError>(())
-/// ```
-#[derive(Debug)]
-pub struct JsonlEvents<R> {
-    reader: R,
-    line: u64,
-    buffer: Vec<u8>,
-    done: bool,
-}
-
-impl<R: BufRead> JsonlEvents<R> {
-    /// Events read from `reader`.
-    ///
-    /// ```
-    /// let mut none = roadmap_monitor::log::JsonlEvents::new(&b""[..]);
-    /// assert!(none.next().is_none());
-    /// ```
-    pub fn new(reader: R) -> Self {
-        Self {
-            reader,
-            line: 0,
-            buffer: Vec::new(),
-            done: false,
-        }
-    }
-
-    /// The number of the last line read (1-based; 0 before the first).
-    ///
-    /// ```
-    /// let mut events = roadmap_monitor::log::JsonlEvents::new(&b"{\"op\":\"checkpoint\"}\n"[..]);
-    /// events.next();
-    /// assert_eq!(events.line(), 1);
-    /// ```
-    pub fn line(&self) -> u64 {
-        self.line
-    }
-}
-
-impl<R: BufRead> Iterator for JsonlEvents<R> {
-    type Item = Result<Event, JsonlError>;
-
-    fn next(&mut self) -> Option<Self::Item> {
-        while !self.done {
-            self.buffer.clear();
-            self.line += 1;
-            match self.reader.read_until(b'\n', &mut self.buffer) {
-                Ok(0) => {
-                    self.done = true;
-                    return None;
-                }
-                Ok(_) => {}
-                Err(e) => {
-                    self.done = true;
-                    return Some(Err(JsonlError {
-                        line: self.line,
-                        message: format!("read failed: {e}"),
-                    }));
-                }
-            }
-            if self.buffer.iter().all(u8::is_ascii_whitespace) {
-                continue;
-            }
-            return Some(serde_json::from_slice(&self.buffer).map_err(|e| {
-                self.done = true;
-                JsonlError {
-                    line: self.line,
-                    message: e.to_string(),
-                }
-            }));
-        }
-        None
-    }
-}
 
 /// Which kind of event file a source reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -132,13 +29,8 @@ pub enum EventsError {
         /// Why.
         source: io::Error,
     },
-    /// A bad line of a JSON-lines file.
-    Jsonl {
-        /// The file.
-        path: PathBuf,
-        /// The line and what is wrong.
-        error: JsonlError,
-    },
+    /// A bad line of a JSON-lines file (the error names file, line and field).
+    Jsonl(ReadError),
     /// A bad or cut binary log.
     Log {
         /// The file.
@@ -152,7 +44,7 @@ impl fmt::Display for EventsError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Open { path, source } => write!(f, "{}: {source}", path.display()),
-            Self::Jsonl { path, error } => write!(f, "{}: {error}", path.display()),
+            Self::Jsonl(error) => error.fmt(f),
             Self::Log { path, error } => write!(f, "{}: {error}", path.display()),
         }
     }
@@ -162,25 +54,44 @@ impl std::error::Error for EventsError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             Self::Open { source, .. } => Some(source),
-            Self::Jsonl { error, .. } => Some(error),
+            Self::Jsonl(error) => Some(error),
             Self::Log { error, .. } => Some(error),
         }
     }
 }
 
-#[derive(Debug)]
 enum Inner {
-    Jsonl(JsonlEvents<BufReader<File>>),
+    Jsonl(EventLines<BufReader<File>>),
     Binary(LogReader<BufReader<File>>),
 }
 
 /// The events of a file of either kind, in order, with the binary log's header when there
 /// is one. Made by [`open_events`].
-#[derive(Debug)]
 pub struct EventSource {
     path: PathBuf,
     header: Option<LogHeader>,
     inner: Inner,
+    /// The line of the last JSON event yielded.
+    line: u64,
+}
+
+/// Where an event is in its file: a line of JSON lines, or the byte offset of the binary
+/// record that holds it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventPosition {
+    /// The 1-based line.
+    Line(u64),
+    /// The offset of the record.
+    Byte(u64),
+}
+
+impl fmt::Display for EventPosition {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Line(line) => write!(f, "line {line}"),
+            Self::Byte(offset) => write!(f, "record at byte {offset}"),
+        }
+    }
 }
 
 impl EventSource {
@@ -221,7 +132,8 @@ impl EventSource {
         &self.path
     }
 
-    /// Where reading is now: the line number (JSON lines) or byte offset (binary log).
+    /// Where the last event yielded is: its line (JSON lines) or its record's byte offset
+    /// (binary log), for error messages.
     ///
     /// ```no_run
     /// # use roadmap_monitor::log::open_events;
@@ -230,11 +142,22 @@ impl EventSource {
     /// println!("at {}", source.position());
     /// # Ok::<(), roadmap_monitor::log::EventsError>(())
     /// ```
-    pub fn position(&self) -> u64 {
+    pub fn position(&self) -> EventPosition {
         match &self.inner {
-            Inner::Jsonl(j) => j.line(),
-            Inner::Binary(b) => b.offset(),
+            Inner::Jsonl(_) => EventPosition::Line(self.line),
+            Inner::Binary(b) => EventPosition::Byte(b.current_record_offset()),
         }
+    }
+}
+
+impl fmt::Debug for EventSource {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("EventSource")
+            .field("path", &self.path)
+            .field("format", &self.format())
+            .field("header", &self.header)
+            .field("position", &self.position())
+            .finish()
     }
 }
 
@@ -243,11 +166,12 @@ impl Iterator for EventSource {
 
     fn next(&mut self) -> Option<Self::Item> {
         match &mut self.inner {
-            Inner::Jsonl(j) => j.next().map(|r| {
-                r.map_err(|error| EventsError::Jsonl {
-                    path: self.path.clone(),
-                    error,
-                })
+            Inner::Jsonl(j) => j.next().map(|r| match r {
+                Ok((line, event)) => {
+                    self.line = line as u64;
+                    Ok(event)
+                }
+                Err(error) => Err(EventsError::Jsonl(error)),
             }),
             Inner::Binary(b) => b.next().map(|r| {
                 r.map_err(|error| EventsError::Log {
@@ -297,12 +221,14 @@ pub fn open_events(path: impl AsRef<Path>) -> Result<EventSource, EventsError> {
             header: Some(log.header().clone()),
             inner: Inner::Binary(log),
             path,
+            line: 0,
         })
     } else {
         Ok(EventSource {
             header: None,
-            inner: Inner::Jsonl(JsonlEvents::new(reader)),
+            inner: Inner::Jsonl(EventLines::new(path.clone(), reader)),
             path,
+            line: 0,
         })
     }
 }

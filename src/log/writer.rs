@@ -1,14 +1,14 @@
 //! Writing the binary event log.
 
 use super::format::{
-    self, encode_event, encode_node, encode_pair, HeaderBody, LogHeader, PortableConfig,
-    FRAME_BYTES, LOG_MAGIC, LOG_VERSION, MAX_RECORD_BYTES, TAG_EDGE,
+    self, FRAME_BYTES, HeaderBody, LOG_MAGIC, LOG_VERSION, LogHeader, MAX_RECORD_BYTES,
+    PortableConfig, TAG_EDGE, encode_event, encode_node, encode_pair,
 };
+use crate::Monitor;
 use crate::error::{AddEdgeError, AddNodeError, EventError};
 use crate::event::Event;
 use crate::report::CheckpointReport;
 use crate::visibility::Visibility;
-use crate::Monitor;
 use std::fmt;
 use std::fs::File;
 use std::io::{self, Write};
