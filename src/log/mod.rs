@@ -10,6 +10,9 @@
 //! [`open_events`] reads SPEC §5 JSON lines and the binary log alike, telling them apart
 //! by the first byte.
 //!
+//! [`Snapshot`]s of a monitor ([`crate::Monitor::snapshot`], [`crate::Monitor::restore`])
+//! let a run stop and resume with exactly the figures it would have had.
+//!
 //! The core stays free of I/O: this module only wraps it.
 //!
 //! ```
@@ -36,12 +39,14 @@
 
 mod format;
 mod reader;
+mod snapshot_file;
 mod source;
 mod writer;
 
 pub(crate) use format::PortableConfig;
 pub use format::{LOG_MAGIC, LOG_VERSION, LogHeader, MAX_HEADER_BYTES, MAX_RECORD_BYTES};
 pub use reader::{LogError, LogReader, ReadLog};
+pub use snapshot_file::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};
 pub use source::{EventFormat, EventPosition, EventSource, EventsError, open_events};
 pub use writer::{
     DEFAULT_BATCH_BYTES, RecordError, Recorder, RecordingError, RecordingMonitor, SyncFile,

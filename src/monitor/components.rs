@@ -31,11 +31,11 @@ pub(crate) trait ComponentLayer {
 /// kept in a list (with each root's position) so a checkpoint visits components, not nodes.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub(crate) struct UnionFind {
-    parent: Vec<u32>,
-    size: Vec<u32>,
-    roots: Vec<u32>,
-    root_position: Vec<u32>,
-    largest: u32,
+    pub(crate) parent: Vec<u32>,
+    pub(crate) size: Vec<u32>,
+    pub(crate) roots: Vec<u32>,
+    pub(crate) root_position: Vec<u32>,
+    pub(crate) largest: u32,
 }
 
 impl ComponentLayer for UnionFind {

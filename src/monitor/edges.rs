@@ -45,23 +45,23 @@ fn pack(lo: u32, hi: u32) -> u64 {
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub(crate) struct EdgeStore {
     /// Start of each node's block in `older`.
-    start: Vec<u32>,
+    pub(crate) start: Vec<u32>,
     /// The older endpoint of each edge, grouped by newer endpoint.
-    older: Vec<u32>,
+    pub(crate) older: Vec<u32>,
     /// Edges that arrived after their newer end stopped being the newest node.
-    late: PairSet,
-    late_list: Vec<(u32, u32)>,
+    pub(crate) late: PairSet,
+    pub(crate) late_list: Vec<(u32, u32)>,
     /// `stamp[lo] == hi + 1` iff edge (lo, hi) is in the block of `stamp_owner = hi`.
-    stamp: Vec<u32>,
-    stamp_owner: u32,
+    pub(crate) stamp: Vec<u32>,
+    pub(crate) stamp_owner: u32,
     /// Frozen blocks longer than `SCAN_LIMIT` that have been sorted for binary search.
-    sorted: PairSet,
-    count: u64,
+    pub(crate) sorted: PairSet,
+    pub(crate) count: u64,
     /// Neighbours not in a node's own block, appended by `sync_adjacency`.
-    extra: Vec<Vec<u32>>,
-    synced_older: usize,
-    synced_late: usize,
-    synced_owner: u32,
+    pub(crate) extra: Vec<Vec<u32>>,
+    pub(crate) synced_older: usize,
+    pub(crate) synced_late: usize,
+    pub(crate) synced_owner: u32,
 }
 
 impl EdgeStore {

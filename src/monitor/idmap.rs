@@ -6,21 +6,21 @@
 
 use serde::{Deserialize, Serialize};
 
-const EMPTY: u32 = u32::MAX;
+pub(crate) const EMPTY: u32 = u32::MAX;
 
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
-struct Slot {
-    key: u64,
-    index: u32,
+pub(crate) struct Slot {
+    pub(crate) key: u64,
+    pub(crate) index: u32,
 }
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub(crate) struct IdMap {
     /// Ids so far equal indices; `slots` is unused.
-    identity: bool,
-    len: u32,
-    slots: Vec<Slot>,
-    shift: u32,
+    pub(crate) identity: bool,
+    pub(crate) len: u32,
+    pub(crate) slots: Vec<Slot>,
+    pub(crate) shift: u32,
 }
 
 #[inline]

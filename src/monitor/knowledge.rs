@@ -13,8 +13,8 @@ use serde::{Deserialize, Serialize};
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub(crate) struct Knowledge {
-    watermark: Vec<u32>,
-    found: Vec<Vec<u32>>,
+    pub(crate) watermark: Vec<u32>,
+    pub(crate) found: Vec<Vec<u32>>,
     /// Scratch: `mark[m] == generation` iff `m` neighbours the node being scanned.
     #[serde(skip)]
     mark: Vec<u32>,

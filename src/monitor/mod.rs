@@ -4,6 +4,7 @@ mod components;
 mod edges;
 mod idmap;
 mod knowledge;
+mod snapshot;
 mod witness;
 
 use crate::config::{MonitorConfig, UsableBasis, check_configuration};

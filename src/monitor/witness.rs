@@ -10,21 +10,21 @@ use crate::visibility::Visibility;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-const NO_SLOT: u32 = u32::MAX;
+pub(crate) const NO_SLOT: u32 = u32::MAX;
 
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub(crate) struct WitnessState {
-    count: usize,
-    dimension: usize,
+    pub(crate) count: usize,
+    pub(crate) dimension: usize,
     /// Flat witness configurations.
-    points: Vec<f64>,
+    pub(crate) points: Vec<f64>,
     /// Per node index (meaningful at roots): its bitset slot, or `NO_SLOT`.
-    slot_of: Vec<u32>,
+    pub(crate) slot_of: Vec<u32>,
     /// `columns[word][slot]`: witnesses `64 word ..` seen by the slot's component.
-    columns: Vec<Vec<u64>>,
-    free_slots: Vec<u32>,
+    pub(crate) columns: Vec<Vec<u64>>,
+    pub(crate) free_slots: Vec<u32>,
     /// Nodes added since the last evaluation.
-    pending: Vec<u32>,
+    pub(crate) pending: Vec<u32>,
 }
 
 /// The witness figures at one read.

@@ -1,0 +1,442 @@
+//! Snapshots of a monitor: its whole state but the local planner, and back.
+
+use super::components::UnionFind;
+use super::edges::EdgeStore;
+use super::idmap::{EMPTY, IdMap};
+use super::knowledge::Knowledge;
+use super::witness::{NO_SLOT, WitnessState};
+use super::{LastCheckpoint, MAX_NODES, Monitor};
+use crate::criteria::CheckpointStats;
+use crate::log::{PortableConfig, Snapshot, SnapshotError};
+use crate::visibility::Visibility;
+use serde::{Deserialize, Serialize};
+
+/// The state as written: the monitor's fields in order, the config in its portable form.
+#[derive(Serialize)]
+struct StateRef<'a> {
+    config: PortableConfig,
+    ids: &'a [u64],
+    id_map: &'a IdMap,
+    configurations: &'a [f64],
+    components: &'a UnionFind,
+    edges: &'a EdgeStore,
+    witnesses: &'a WitnessState,
+    knowledge: &'a Knowledge,
+    previous_usable: &'a [u64],
+    previous_nodes: u32,
+    history: &'a [CheckpointStats],
+    oracle_calls: u64,
+    last: &'a LastCheckpoint,
+}
+
+/// The state as read back; same fields, same order.
+#[derive(Deserialize)]
+struct State {
+    config: PortableConfig,
+    ids: Vec<u64>,
+    id_map: IdMap,
+    configurations: Vec<f64>,
+    components: UnionFind,
+    edges: EdgeStore,
+    witnesses: WitnessState,
+    knowledge: Knowledge,
+    previous_usable: Vec<u64>,
+    previous_nodes: u32,
+    history: Vec<CheckpointStats>,
+    oracle_calls: u64,
+    last: LastCheckpoint,
+}
+
+fn invalid(what: impl Into<String>) -> SnapshotError {
+    SnapshotError::Invalid(what.into())
+}
+
+fn ensure(ok: bool, what: &str) -> Result<(), SnapshotError> {
+    if ok { Ok(()) } else { Err(invalid(what)) }
+}
+
+impl<V: Visibility> Monitor<V> {
+    /// The whole state of the monitor but its local planner, encoded (bincode 2, the
+    /// config in a portable form). O(state size): the roadmap, the witness bitsets and the
+    /// node-pair knowledge.
+    ///
+    /// ```
+    /// use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let space = BoxesSpace::unit(1);
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, &space)?;
+    /// m.add_node(0, &[0.5])?;
+    /// let copy = Monitor::restore(m.snapshot(), &space)?;
+    /// assert_eq!(copy.configuration(0), Some(&[0.5][..]));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn snapshot(&self) -> Snapshot {
+        let state = StateRef {
+            config: PortableConfig::from_config(&self.config),
+            ids: &self.ids,
+            id_map: &self.id_map,
+            configurations: &self.configurations,
+            components: &self.components,
+            edges: &self.edges,
+            witnesses: &self.witnesses,
+            knowledge: &self.knowledge,
+            previous_usable: &self.previous_usable,
+            previous_nodes: self.previous_nodes,
+            history: &self.history,
+            oracle_calls: self.oracle_calls,
+            last: &self.last,
+        };
+        let payload = bincode::serde::encode_to_vec(&state, bincode::config::standard())
+            .expect("the monitor's state encodes");
+        Snapshot::from_payload(payload)
+    }
+
+    /// Writes [`snapshot`](Self::snapshot) as a snapshot file to `writer`.
+    ///
+    /// # Errors
+    ///
+    /// [`SnapshotError::Io`].
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::Snapshot, space::BoxesSpace, Monitor, MonitorConfig};
+    /// let m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// let mut bytes = Vec::new();
+    /// m.save_snapshot(&mut bytes)?;
+    /// assert_eq!(Snapshot::read_from(&bytes[..])?, m.snapshot());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn save_snapshot<W: std::io::Write>(&self, writer: W) -> Result<(), SnapshotError> {
+        self.snapshot().write_to(writer)
+    }
+
+    /// A monitor in the state of `snapshot`, asking `visibility` (which is not part of a
+    /// snapshot: pass the same local planner again). It goes on exactly as the monitor
+    /// that was snapshotted would. O(state size), including checks that every index in
+    /// the state is in range and the parts agree, so that a forged or corrupted snapshot
+    /// is an error here and never a panic later.
+    ///
+    /// # Errors
+    ///
+    /// [`SnapshotError::Decode`], [`SnapshotError::Invalid`] (naming the part),
+    /// [`SnapshotError::VisibilityDimension`], [`SnapshotError::WitnessOutOfBounds`].
+    ///
+    /// ```
+    /// use roadmap_monitor::{log::SnapshotError, space::BoxesSpace, Monitor, MonitorConfig};
+    /// let m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+    /// let wrong = Monitor::restore(m.snapshot(), BoxesSpace::unit(3));
+    /// assert!(matches!(wrong, Err(SnapshotError::VisibilityDimension { expected: 2, got: 3 })));
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn restore(snapshot: Snapshot, visibility: V) -> Result<Self, SnapshotError> {
+        let (state, used): (State, usize) =
+            bincode::serde::decode_from_slice(snapshot.payload(), bincode::config::standard())
+                .map_err(|e| SnapshotError::Decode(e.to_string()))?;
+        if used != snapshot.len() {
+            return Err(SnapshotError::Decode(format!(
+                "{} trailing bytes",
+                snapshot.len() - used
+            )));
+        }
+        let config = state
+            .config
+            .into_config()
+            .map_err(|e| invalid(format!("config: {e}")))?;
+        if let Some(got) = visibility.dimension() {
+            if got != config.dimension() {
+                return Err(SnapshotError::VisibilityDimension {
+                    expected: config.dimension(),
+                    got,
+                });
+            }
+        }
+        if let Some(index) = config.witnesses().position(|w| !visibility.contains(w)) {
+            return Err(SnapshotError::WitnessOutOfBounds { index });
+        }
+        let n = state.ids.len();
+        ensure(n <= MAX_NODES, "too many nodes")?;
+        ensure(
+            n.checked_mul(config.dimension()) == Some(state.configurations.len()),
+            "configurations: length is not nodes x dimension",
+        )?;
+        ensure(
+            state.configurations.iter().all(|x| x.is_finite()),
+            "configurations: a value is not finite",
+        )?;
+        check_id_map(&state.id_map, &state.ids)?;
+        let roots = check_components(&state.components, n)?;
+        check_edges(&state.edges, n)?;
+        check_witnesses(&state.witnesses, &config, n, &roots)?;
+        let nb = state.previous_nodes as usize;
+        ensure(nb <= n, "previous_nodes exceeds the nodes")?;
+        ensure(
+            state.previous_usable.len() == nb.div_ceil(64),
+            "previous_usable: length does not match previous_nodes",
+        )?;
+        let k = &state.knowledge;
+        ensure(
+            k.watermark.len() == nb && k.found.len() == nb,
+            "knowledge: length does not match previous_nodes",
+        )?;
+        ensure(
+            k.watermark.iter().all(|&w| w as usize <= n),
+            "knowledge: a watermark is past the nodes",
+        )?;
+        ensure(
+            k.found.iter().flatten().all(|&m| (m as usize) < nb),
+            "knowledge: a node index is out of range",
+        )?;
+        let last = &state.last;
+        ensure(
+            last.report.as_ref().map(|r| r.checkpoint)
+                == (!state.history.is_empty()).then_some(state.history.len() as u64),
+            "last report does not match the history",
+        )?;
+        ensure(
+            last.revealing
+                .iter()
+                .chain(&last.trapped)
+                .all(|&i| (i as usize) < nb),
+            "last checkpoint: a node index is out of range",
+        )?;
+        Ok(Self {
+            config,
+            visibility,
+            ids: state.ids,
+            id_map: state.id_map,
+            configurations: state.configurations,
+            components: state.components,
+            edges: state.edges,
+            witnesses: state.witnesses,
+            knowledge: state.knowledge,
+            previous_usable: state.previous_usable,
+            previous_nodes: state.previous_nodes,
+            history: state.history,
+            oracle_calls: state.oracle_calls,
+            last: state.last,
+        })
+    }
+}
+
+fn check_id_map(map: &IdMap, ids: &[u64]) -> Result<(), SnapshotError> {
+    let n = ids.len();
+    ensure(
+        map.len as usize == n,
+        "id map: length does not match the nodes",
+    )?;
+    if map.identity {
+        return ensure(
+            ids.iter().enumerate().all(|(i, &id)| id == i as u64),
+            "id map: identity map over ids that are not 0, 1, 2, ...",
+        );
+    }
+    let slots = map.slots.len();
+    // Lookups loop until an empty slot: the table must be a power of two, at most half
+    // full, and the shift must make hashes fall inside it.
+    ensure(
+        slots >= 2 && slots.is_power_of_two() && n * 2 <= slots,
+        "id map: bad table size",
+    )?;
+    ensure(
+        map.shift == 64 - slots.trailing_zeros(),
+        "id map: shift does not match the table size",
+    )?;
+    let used = map.slots.iter().filter(|s| s.index != EMPTY).count();
+    ensure(used == n, "id map: entry count does not match the nodes")?;
+    ensure(
+        map.slots
+            .iter()
+            .all(|s| s.index == EMPTY || (s.index as usize) < n),
+        "id map: an index is out of range",
+    )?;
+    ensure(
+        ids.iter()
+            .enumerate()
+            .all(|(i, &id)| map.get(id) == Some(i as u32)),
+        "id map: does not map the ids to their nodes",
+    )
+}
+
+/// Checks the union-find and returns, per node, its root.
+fn check_components(uf: &UnionFind, n: usize) -> Result<Vec<u32>, SnapshotError> {
+    ensure(
+        uf.parent.len() == n && uf.size.len() == n && uf.root_position.len() == n,
+        "components: lengths do not match the nodes",
+    )?;
+    ensure(
+        uf.parent.iter().all(|&p| (p as usize) < n),
+        "components: a parent is out of range",
+    )?;
+    let self_parents = (0..n).filter(|&i| uf.parent[i] as usize == i).count();
+    ensure(
+        uf.roots.len() == self_parents,
+        "components: the root list does not match the parents",
+    )?;
+    for (k, &r) in uf.roots.iter().enumerate() {
+        ensure(
+            (r as usize) < n
+                && uf.parent[r as usize] == r
+                && uf.root_position[r as usize] as usize == k,
+            "components: a bad root entry",
+        )?;
+    }
+    // Roots of every node, following parents; a cycle would make `find` loop forever.
+    const UNKNOWN: u32 = u32::MAX;
+    let mut root_of = vec![UNKNOWN; n];
+    let mut path = Vec::new();
+    for start in 0..n {
+        let mut x = start;
+        while root_of[x] == UNKNOWN {
+            let p = uf.parent[x] as usize;
+            if p == x {
+                root_of[x] = x as u32;
+                break;
+            }
+            path.push(x);
+            ensure(path.len() <= n, "components: the parents form a cycle")?;
+            x = p;
+        }
+        let root = root_of[x];
+        for y in path.drain(..) {
+            root_of[y] = root;
+        }
+    }
+    let mut members = vec![0u32; n];
+    for &r in &root_of {
+        members[r as usize] += 1;
+    }
+    ensure(
+        uf.roots
+            .iter()
+            .all(|&r| members[r as usize] == uf.size[r as usize]),
+        "components: a size does not match its members",
+    )?;
+    let largest = uf
+        .roots
+        .iter()
+        .map(|&r| uf.size[r as usize])
+        .max()
+        .unwrap_or(0);
+    ensure(
+        uf.largest == largest,
+        "components: the largest size is wrong",
+    )?;
+    Ok(root_of)
+}
+
+fn check_edges(e: &EdgeStore, n: usize) -> Result<(), SnapshotError> {
+    ensure(e.start.len() == n, "edges: start does not match the nodes")?;
+    ensure(
+        e.start.windows(2).all(|w| w[0] <= w[1])
+            && e.start.last().is_none_or(|&s| s as usize <= e.older.len()),
+        "edges: blocks are not in order",
+    )?;
+    ensure(n > 0 || e.older.is_empty(), "edges: edges without nodes")?;
+    for hi in 0..n {
+        let begin = e.start[hi] as usize;
+        let end = e.start.get(hi + 1).map_or(e.older.len(), |&s| s as usize);
+        ensure(
+            e.older[begin..end].iter().all(|&lo| (lo as usize) < hi),
+            "edges: an edge's endpoint is not older than its block's node",
+        )?;
+    }
+    ensure(
+        e.late_list
+            .iter()
+            .all(|&(lo, hi)| lo < hi && (hi as usize) < n),
+        "edges: a late edge is out of range",
+    )?;
+    ensure(
+        e.late.len() == e.late_list.len()
+            && e.late_list
+                .iter()
+                .all(|&(lo, hi)| e.late.contains(&((hi as u64) << 32 | lo as u64))),
+        "edges: the late set does not match its list",
+    )?;
+    ensure(
+        e.sorted.iter().all(|&hi| (hi as usize) < n),
+        "edges: a sorted block is out of range",
+    )?;
+    ensure(
+        e.count == (e.older.len() + e.late_list.len()) as u64,
+        "edges: the count does not match the edges",
+    )?;
+    ensure(
+        e.extra.len() <= n && e.extra.iter().flatten().all(|&m| (m as usize) < n),
+        "edges: adjacency is out of range",
+    )?;
+    ensure(
+        e.synced_older <= e.older.len()
+            && e.synced_late <= e.late_list.len()
+            && e.synced_owner as usize <= n
+            && e.stamp_owner as usize <= n,
+        "edges: sync marks are out of range",
+    )?;
+    Ok(())
+}
+
+fn check_witnesses(
+    w: &WitnessState,
+    config: &crate::MonitorConfig,
+    n: usize,
+    root_of: &[u32],
+) -> Result<(), SnapshotError> {
+    let count = config.witness_count();
+    ensure(
+        w.count == count
+            && w.dimension == config.dimension()
+            && w.points.iter().eq(config.witnesses().flatten()),
+        "witnesses: do not match the config",
+    )?;
+    if count == 0 {
+        return ensure(
+            w.slot_of.is_empty() && w.pending.is_empty() && w.columns.is_empty(),
+            "witnesses: state without witnesses",
+        );
+    }
+    ensure(
+        w.slot_of.len() == n,
+        "witnesses: slots do not match the nodes",
+    )?;
+    ensure(
+        w.pending.iter().all(|&i| (i as usize) < n),
+        "witnesses: a pending node is out of range",
+    )?;
+    ensure(
+        w.columns.len() == count.div_ceil(64),
+        "witnesses: column count does not match the witnesses",
+    )?;
+    let slots = w.columns[0].len();
+    ensure(
+        w.columns.iter().all(|c| c.len() == slots),
+        "witnesses: columns of different lengths",
+    )?;
+    if count % 64 != 0 {
+        let spare = !((1u64 << (count % 64)) - 1);
+        ensure(
+            w.columns[w.columns.len() - 1]
+                .iter()
+                .all(|bits| bits & spare == 0),
+            "witnesses: bits set past the last witness",
+        )?;
+    }
+    let mut owner = vec![false; slots];
+    for (i, &slot) in w.slot_of.iter().enumerate() {
+        if slot == NO_SLOT {
+            continue;
+        }
+        ensure(
+            root_of[i] as usize == i,
+            "witnesses: a node that is no root holds a slot",
+        )?;
+        ensure(
+            (slot as usize) < slots && !std::mem::replace(&mut owner[slot as usize], true),
+            "witnesses: a slot is out of range or shared",
+        )?;
+    }
+    for &slot in &w.free_slots {
+        ensure(
+            (slot as usize) < slots && !std::mem::replace(&mut owner[slot as usize], true),
+            "witnesses: a free slot is out of range or in use",
+        )?;
+    }
+    Ok(())
+}
