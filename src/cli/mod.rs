@@ -6,6 +6,8 @@
 use clap::{Parser, Subcommand};
 
 pub mod common;
+mod convert;
+mod criteria;
 mod eval;
 mod replay;
 use std::fmt;
@@ -58,6 +60,10 @@ enum Command {
     Eval(eval::Args),
     /// Replays an event stream; one report per checkpoint (SPEC §6).
     Replay(replay::Args),
+    /// Converts an event file between JSON lines and the binary log.
+    Convert(convert::Args),
+    /// Tries many stopping rules on one recorded run.
+    Criteria(criteria::Args),
 }
 
 /// Runs the command line and returns the process exit status.
@@ -73,6 +79,8 @@ pub fn main() -> i32 {
     let result: Result<(), CliError> = match cli.command {
         Command::Eval(args) => eval::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Convert(args) => convert::run(args),
+        Command::Criteria(args) => criteria::run(args),
     };
     match result {
         Ok(()) => 0,

@@ -2,18 +2,16 @@
 //! checkpoint.
 
 use super::CliError;
-use super::common::{self, CriterionArgs, MonitorArgs};
+use super::common;
+use super::convert::{RunSettings, events_error};
 use crate::Monitor;
-use crate::io::EventLines;
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
     #[command(flatten)]
-    pub monitor: MonitorArgs,
-    #[command(flatten)]
-    pub criterion: CriterionArgs,
-    /// The event stream (SPEC §5 JSON lines).
+    pub settings: RunSettings,
+    /// The event stream: SPEC §5 JSON lines or a binary log (told apart by its first byte).
     #[arg(long)]
     pub events: PathBuf,
     /// Print one JSON object per checkpoint.
@@ -22,10 +20,9 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let (scene, config) = common::config(&args.monitor, args.criterion.criterion())?;
+    let (mut source, scene, config) = args.settings.open(&args.events)?;
     let mut monitor = Monitor::new(config, scene.space.clone())
-        .map_err(|e| common::build_error(e, &args.monitor))?;
-    let lines = EventLines::open(&args.events).map_err(|e| CliError::bad_input(e.to_string()))?;
+        .map_err(|e| CliError::bad_input(format!("{}: {e}", scene.name)))?;
     let path = args.events.display();
     let mut since_checkpoint = false;
     let print = |report: &crate::CheckpointReport| {
@@ -47,15 +44,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
             );
         }
     };
-    for item in lines {
-        let (line, event) = item.map_err(|e| CliError::bad_input(e.to_string()))?;
+    while let Some(item) = source.next() {
+        let event = item.map_err(events_error)?;
         match monitor.apply(&event) {
             Ok(Some(report)) => {
                 print(&report);
                 since_checkpoint = false;
             }
             Ok(None) => since_checkpoint = true,
-            Err(e) => return Err(CliError::bad_input(format!("{path}: line {line}: {e}"))),
+            Err(e) => {
+                let at = source.position();
+                return Err(CliError::bad_input(format!("{path}: {at}: {e}")));
+            }
         }
     }
     if since_checkpoint {

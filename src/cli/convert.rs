@@ -1,0 +1,266 @@
+//! `roadmap-monitor convert`: event files between JSON lines and the binary log; and the
+//! run settings that `replay`, `criteria` and `convert` take from a log's header unless
+//! the command line says otherwise.
+
+use super::CliError;
+use super::common;
+use crate::log::{EventSource, EventsError, LogHeader, Recorder, open_events};
+use crate::space::LoadedScene;
+use crate::{Criterion, Event, MonitorConfig, UsableBasis};
+use std::io::{BufWriter, Write};
+use std::path::PathBuf;
+
+/// The scene, witnesses, usable fraction and basis, and criterion of a run. Each option
+/// given overrides what a binary log's header says; an option neither given nor in a
+/// header takes the SPEC default (x = 0.01, basis largest, no witnesses, k = 3,
+/// eps = 0.01, rho = 0.05).
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct RunSettings {
+    /// A scene file or the name of a built-in scene [default: the one the log names].
+    #[arg(long)]
+    pub scene: Option<String>,
+    /// A witness file (SPEC §5) [default: the log's witnesses, else none].
+    #[arg(long)]
+    pub witnesses: Option<PathBuf>,
+    /// The usable fraction x in [0, 1] [default: the log's, else 0.01].
+    #[arg(long)]
+    pub usable_fraction: Option<f64>,
+    /// What x is a fraction of: largest (component) or total (nodes) [default: the
+    /// log's, else largest].
+    #[arg(long)]
+    pub usable_basis: Option<UsableBasis>,
+    /// Checkpoints the convergence test looks back over (k) [default: the log's
+    /// criterion, else 3].
+    #[arg(long)]
+    pub window: Option<usize>,
+    /// Largest change of coverage and connectivity allowed per checkpoint [default:
+    /// 0.01].
+    #[arg(long)]
+    pub eps: Option<f64>,
+    /// Largest fraction of new nodes that may be revealing [default: 0.05].
+    #[arg(long)]
+    pub rho: Option<f64>,
+    /// Stop (without converging) once the roadmap has this many nodes.
+    #[arg(long)]
+    pub max_nodes: Option<u64>,
+}
+
+impl RunSettings {
+    fn criterion_given(&self) -> bool {
+        self.window.is_some()
+            || self.eps.is_some()
+            || self.rho.is_some()
+            || self.max_nodes.is_some()
+    }
+
+    /// The criterion of the options, or the header's when no criterion option is given.
+    pub fn criterion(&self, header: Option<&LogHeader>) -> Criterion {
+        if !self.criterion_given() {
+            if let Some(h) = header {
+                return h.config.criterion().clone();
+            }
+        }
+        let spec = Criterion::spec(
+            self.window.unwrap_or(3),
+            self.eps.unwrap_or(0.01),
+            self.rho.unwrap_or(0.05),
+        );
+        match self.max_nodes {
+            Some(cap) => spec | Criterion::node_cap(cap),
+            None => spec,
+        }
+    }
+
+    /// The scene: `--scene`, else the one the header names; `None` when neither says.
+    /// Warns on standard error when `--scene` overrides a header scene of another
+    /// fingerprint.
+    pub fn scene(&self, header: Option<&LogHeader>) -> Result<Option<LoadedScene>, CliError> {
+        let name = match (&self.scene, header.and_then(|h| h.scene.as_ref())) {
+            (Some(given), _) => given,
+            (None, Some(logged)) => logged,
+            (None, None) => return Ok(None),
+        };
+        let scene = common::scene(name)?;
+        if let Some(logged) = header.and_then(|h| h.scene_fingerprint) {
+            if logged != scene.fingerprint {
+                eprintln!(
+                    "roadmap-monitor: warning: scene {} (fingerprint {:016x}) is not the recorded scene {} (fingerprint {logged:016x})",
+                    scene.name,
+                    scene.fingerprint,
+                    header.and_then(|h| h.scene.as_deref()).unwrap_or("?")
+                );
+            }
+        }
+        Ok(Some(scene))
+    }
+
+    /// The config of dimension `dimension`: the options over the header over the
+    /// defaults.
+    pub fn config(
+        &self,
+        header: Option<&LogHeader>,
+        dimension: usize,
+    ) -> Result<MonitorConfig, CliError> {
+        let logged = header.map(|h| &h.config);
+        if let Some(c) = logged {
+            if c.dimension() != dimension {
+                return Err(CliError::bad_input(format!(
+                    "the event log is {}-D but the scene is {dimension}-D",
+                    c.dimension()
+                )));
+            }
+        }
+        let witnesses = match (&self.witnesses, logged) {
+            (Some(_), _) => common::witnesses(&self.witnesses)?,
+            (None, Some(c)) => c.witnesses().map(<[f64]>::to_vec).collect(),
+            (None, None) => Vec::new(),
+        };
+        let config = MonitorConfig::builder(dimension)
+            .usable_fraction(
+                self.usable_fraction
+                    .or(logged.map(MonitorConfig::usable_fraction))
+                    .unwrap_or(0.01),
+            )
+            .usable_basis(
+                self.usable_basis
+                    .or(logged.map(MonitorConfig::usable_basis))
+                    .unwrap_or_default(),
+            )
+            .witnesses(witnesses)
+            .criterion(self.criterion(header))
+            .build();
+        config.map_err(|e| {
+            let at = match &e {
+                crate::BuildError::Witness { .. } => self
+                    .witnesses
+                    .as_ref()
+                    .map_or("the log's witnesses".into(), |p| p.display().to_string()),
+                crate::BuildError::UsableFraction(_) => "--usable-fraction".into(),
+                crate::BuildError::Criterion(_) => "--window/--eps/--rho".into(),
+                _ => "config".into(),
+            };
+            CliError::bad_input(format!("{at}: {e}"))
+        })
+    }
+
+    /// Opens `events` and settles scene and config, for commands that run a monitor:
+    /// the scene must be given or named by the log.
+    pub fn open(
+        &self,
+        events: &std::path::Path,
+    ) -> Result<(EventSource, LoadedScene, MonitorConfig), CliError> {
+        let source = open_events(events).map_err(events_error)?;
+        let scene = self.scene(source.header())?.ok_or_else(|| {
+            CliError::bad_input(format!(
+                "{}: --scene is required (the event file names no scene)",
+                events.display()
+            ))
+        })?;
+        let config = self.config(source.header(), scene.space.state_dimension())?;
+        Ok((source, scene, config))
+    }
+}
+
+/// A bad event file is bad input (exit 2).
+pub fn events_error(e: EventsError) -> CliError {
+    CliError::bad_input(e.to_string())
+}
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub settings: RunSettings,
+    /// The input event file (JSON lines or binary log; told apart by the first byte).
+    #[arg(long)]
+    pub events: PathBuf,
+    /// The output: a name ending in `.jsonl` gets JSON lines, any other the binary log.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print a JSON summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let mut source = open_events(&args.events).map_err(events_error)?;
+    let to_jsonl = args.out.extension().is_some_and(|e| e == "jsonl");
+    let out_name = args.out.display().to_string();
+    let write_error = |e: std::io::Error| CliError::failure(format!("{out_name}: {e}"));
+    let mut count = 0u64;
+    if to_jsonl {
+        let file = std::fs::File::create(&args.out).map_err(write_error)?;
+        let mut out = BufWriter::new(file);
+        for event in source.by_ref() {
+            let event = event.map_err(events_error)?;
+            let line = serde_json::to_string(&event).expect("events serialize");
+            writeln!(out, "{line}").map_err(write_error)?;
+            count += 1;
+        }
+        out.flush().map_err(write_error)?;
+    } else {
+        // The header needs the dimension: the scene's, the log's, or the first node's.
+        let header = source.header().cloned();
+        let scene = args.settings.scene(header.as_ref())?;
+        let mut buffered: Vec<Event> = Vec::new();
+        let dimension = match (&scene, &header) {
+            (Some(s), _) => s.space.state_dimension(),
+            (None, Some(h)) => h.config.dimension(),
+            (None, None) => loop {
+                match source.next() {
+                    Some(event) => {
+                        let event = event.map_err(events_error)?;
+                        let d = match &event {
+                            Event::Node { q, .. } => Some(q.len()),
+                            _ => None,
+                        };
+                        buffered.push(event);
+                        if let Some(d) = d {
+                            break d;
+                        }
+                    }
+                    None => break 1,
+                }
+            },
+        };
+        let config = args.settings.config(header.as_ref(), dimension)?;
+        let mut log_header = LogHeader::new(config);
+        if let Some(s) = &scene {
+            log_header = log_header.with_scene(s.name.clone(), s.fingerprint);
+        }
+        let mut recorder = Recorder::create(&args.out, &log_header)
+            .map_err(|e| CliError::failure(e.to_string()))?;
+        let record = |recorder: &mut Recorder<_>, event: &Event| {
+            recorder
+                .record(event)
+                .map_err(|e| CliError::failure(format!("{out_name}: {e}")))
+        };
+        for event in &buffered {
+            record(&mut recorder, event)?;
+            count += 1;
+        }
+        for event in source.by_ref() {
+            record(&mut recorder, &event.map_err(events_error)?)?;
+            count += 1;
+        }
+        recorder
+            .finish()
+            .map_err(|e| CliError::failure(format!("{out_name}: {e}")))?;
+    }
+    let summary = serde_json::json!({
+        "events": count,
+        "in": args.events.display().to_string(),
+        "out": out_name,
+        "format": if to_jsonl { "jsonl" } else { "binary" },
+    });
+    if args.json {
+        common::print_json(&summary);
+    } else {
+        println!(
+            "{count} events from {} to {} ({})",
+            args.events.display(),
+            args.out.display(),
+            if to_jsonl { "JSON lines" } else { "binary log" }
+        );
+    }
+    Ok(())
+}

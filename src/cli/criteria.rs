@@ -1,0 +1,476 @@
+//! `roadmap-monitor criteria`: many stopping rules tried on one recorded run.
+//!
+//! The run is replayed once; every rule is then judged on prefixes of the checkpoint
+//! history (`Criterion::evaluate(&history[..i])`), so a grid of G rules over C checkpoints
+//! costs one replay plus O(G x C x window). The grid syntax is in docs/criteria-grid.md.
+
+use super::CliError;
+use super::convert::{RunSettings, events_error};
+use crate::{CheckpointReport, Criterion, Monitor};
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Csv,
+    Markdown,
+    Json,
+}
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(flatten)]
+    pub settings: RunSettings,
+    /// The recorded run: JSON lines or a binary log.
+    #[arg(long)]
+    pub events: PathBuf,
+    /// A grid of rules, e.g. "window=2,3,4;eps=0.005,0.01,0.02;rho=0.02,0.05,0.1"
+    /// (cartesian product; see docs/criteria-grid.md). May be repeated; none means the
+    /// run's own criterion.
+    #[arg(long)]
+    pub grid: Vec<String>,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "markdown")]
+    pub format: Format,
+    /// Write the table to this file instead of standard output.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Same as --format json: one JSON object per rule.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One rule of a grid: its label and criterion.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GridRule {
+    pub label: String,
+    pub criterion: Criterion,
+}
+
+const KEYS: &str = "window, eps, cov_eps, conn_eps, rho, max_nodes";
+
+/// Values of one grid key: a comma list of numbers or `start:stop:step` ranges
+/// (inclusive), `none` for no node cap.
+fn parse_values(key: &str, text: &str) -> Result<Vec<Option<f64>>, String> {
+    let mut values = Vec::new();
+    for item in text.split(',').map(str::trim) {
+        if item.eq_ignore_ascii_case("none") && key == "max_nodes" {
+            values.push(None);
+            continue;
+        }
+        let number = |s: &str| {
+            s.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| format!("{key}: {s:?} is not a number"))
+        };
+        let parts: Vec<&str> = item.split(':').collect();
+        match parts.as_slice() {
+            [one] => values.push(Some(number(one)?)),
+            [start, stop, step] => {
+                let (start, stop, step) = (number(start)?, number(stop)?, number(step)?);
+                if step <= 0.0 || stop < start {
+                    return Err(format!(
+                        "{key}: range {item:?} needs start <= stop and a positive step"
+                    ));
+                }
+                let count = ((stop - start) / step + 1e-9).floor() as u64 + 1;
+                if count > 10_000 {
+                    return Err(format!("{key}: range {item:?} has more than 10000 values"));
+                }
+                // Rounded to 12 significant digits so 0.1 + 0.2 prints as 0.3.
+                values.extend((0..count).map(|i| {
+                    Some(
+                        format!("{:.12e}", start + i as f64 * step)
+                            .parse()
+                            .unwrap_or(start),
+                    )
+                }));
+            }
+            _ => {
+                return Err(format!(
+                    "{key}: {item:?} is neither a number nor start:stop:step"
+                ));
+            }
+        }
+    }
+    Ok(values)
+}
+
+fn as_window(x: f64) -> Result<usize, String> {
+    if x >= 1.0 && x.fract() == 0.0 && x <= 1e6 {
+        Ok(x as usize)
+    } else {
+        Err(format!("window: {x} is not a whole number >= 1"))
+    }
+}
+
+/// The rules of one grid, in the order of the cartesian product (the last key varies
+/// fastest as written: window, then the eps, rho, max_nodes).
+pub fn parse_grid(grid: &str) -> Result<Vec<GridRule>, String> {
+    let mut window = vec![Some(3.0)];
+    let mut eps = vec![Some(0.01)];
+    let (mut cov_eps, mut conn_eps) = (None, None);
+    let mut rho = vec![Some(0.05)];
+    let mut max_nodes = vec![None];
+    let mut seen = Vec::new();
+    for part in grid.split(';').map(str::trim).filter(|p| !p.is_empty()) {
+        let (key, values) = part
+            .split_once('=')
+            .ok_or_else(|| format!("{part:?} is not key=values (keys: {KEYS})"))?;
+        let key = match key.trim() {
+            "k" => "window",
+            "cap" => "max_nodes",
+            k => k,
+        };
+        if seen.contains(&key.to_string()) {
+            return Err(format!("{key} given twice"));
+        }
+        seen.push(key.to_string());
+        let parsed = parse_values(key, values)?;
+        match key {
+            "window" => window = parsed,
+            "eps" => eps = parsed,
+            "cov_eps" => cov_eps = Some(parsed),
+            "conn_eps" => conn_eps = Some(parsed),
+            "rho" => rho = parsed,
+            "max_nodes" => max_nodes = parsed,
+            other => return Err(format!("unknown key {other:?} (keys: {KEYS})")),
+        }
+        if key != "max_nodes" {
+            for v in match key {
+                "window" => &window,
+                "eps" => &eps,
+                "rho" => &rho,
+                "cov_eps" => cov_eps.as_ref().expect("just set"),
+                _ => conn_eps.as_ref().expect("just set"),
+            } {
+                if v.is_some_and(|x| x < 0.0) {
+                    return Err(format!("{key}: values must not be negative"));
+                }
+            }
+        }
+    }
+    let split = cov_eps.is_some() || conn_eps.is_some();
+    let cov = cov_eps.unwrap_or_else(|| eps.clone());
+    let conn = conn_eps.unwrap_or_else(|| eps.clone());
+    // With separate eps keys, `eps` itself only fills in the missing one.
+    let eps_pairs: Vec<(f64, f64)> = if split {
+        cov.iter()
+            .flat_map(|c| {
+                conn.iter()
+                    .map(move |n| (c.unwrap_or(0.01), n.unwrap_or(0.01)))
+            })
+            .collect()
+    } else {
+        eps.iter()
+            .map(|e| (e.unwrap_or(0.01), e.unwrap_or(0.01)))
+            .collect()
+    };
+    let mut rules = Vec::new();
+    for w in &window {
+        let w = as_window(w.unwrap_or(3.0))?;
+        for &(ce, ne) in &eps_pairs {
+            for r in &rho {
+                let r = r.unwrap_or(0.05);
+                for cap in &max_nodes {
+                    let mut label = if split {
+                        format!("window={w} cov_eps={ce} conn_eps={ne} rho={r}")
+                    } else {
+                        format!("window={w} eps={ce} rho={r}")
+                    };
+                    let mut criterion = Criterion::All(vec![
+                        Criterion::CoverageStable { window: w, eps: ce },
+                        Criterion::ConnectivityStable { window: w, eps: ne },
+                        Criterion::RevealingRate { window: w, rho: r },
+                    ])
+                    .named("convergence");
+                    if let Some(cap) = cap {
+                        if *cap < 0.0 || cap.fract() != 0.0 {
+                            return Err(format!("max_nodes: {cap} is not a node count"));
+                        }
+                        let _ = write!(label, " max_nodes={cap}");
+                        criterion = criterion | Criterion::node_cap(*cap as u64);
+                    }
+                    criterion.validate().map_err(|e| format!("{label}: {e}"))?;
+                    rules.push(GridRule { label, criterion });
+                }
+            }
+        }
+    }
+    if rules.len() > 100_000 {
+        return Err(format!("{} rules: at most 100000", rules.len()));
+    }
+    Ok(rules)
+}
+
+/// What one rule would have done on the run.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Outcome {
+    pub rule: String,
+    pub stopped: bool,
+    pub converged: bool,
+    pub stop_checkpoint: Option<u64>,
+    pub stop_nodes: u64,
+    pub stop_coverage: f64,
+    pub stop_connectivity: f64,
+    pub stop_oracle_calls: u64,
+    pub end_checkpoint: u64,
+    pub end_nodes: u64,
+    pub end_coverage: f64,
+    pub end_connectivity: f64,
+    pub end_oracle_calls: u64,
+    pub nodes_saved: u64,
+    pub nodes_saved_fraction: f64,
+    pub coverage_cost: f64,
+    pub connectivity_cost: f64,
+}
+
+/// Judges `rule` on every prefix of the run's history; the first prefix where it holds
+/// is where it would have stopped (a rule that never holds runs to the end).
+pub fn outcome(
+    rule: &GridRule,
+    reports: &[CheckpointReport],
+    history: &[crate::CheckpointStats],
+) -> Outcome {
+    let end = reports.last().expect("at least one checkpoint");
+    let stop = (1..=history.len())
+        .map(|i| (i, rule.criterion.evaluate(&history[..i])))
+        .find(|(_, v)| v.holds);
+    let (at, converged) = match &stop {
+        Some((i, v)) => (&reports[i - 1], v.converged),
+        None => (end, false),
+    };
+    let f = &at.figures;
+    let e = &end.figures;
+    Outcome {
+        rule: rule.label.clone(),
+        stopped: stop.is_some(),
+        converged,
+        stop_checkpoint: stop.as_ref().map(|(i, _)| *i as u64),
+        stop_nodes: f.nodes,
+        stop_coverage: f.coverage,
+        stop_connectivity: f.connectivity,
+        stop_oracle_calls: at.oracle_calls,
+        end_checkpoint: end.checkpoint,
+        end_nodes: e.nodes,
+        end_coverage: e.coverage,
+        end_connectivity: e.connectivity,
+        end_oracle_calls: end.oracle_calls,
+        nodes_saved: e.nodes - f.nodes,
+        nodes_saved_fraction: if e.nodes == 0 {
+            0.0
+        } else {
+            (e.nodes - f.nodes) as f64 / e.nodes as f64
+        },
+        coverage_cost: e.coverage - f.coverage,
+        connectivity_cost: e.connectivity - f.connectivity,
+    }
+}
+
+const COLUMNS: [&str; 17] = [
+    "rule",
+    "stopped",
+    "converged",
+    "stop_checkpoint",
+    "stop_nodes",
+    "stop_coverage",
+    "stop_connectivity",
+    "stop_oracle_calls",
+    "end_checkpoint",
+    "end_nodes",
+    "end_coverage",
+    "end_connectivity",
+    "end_oracle_calls",
+    "nodes_saved",
+    "nodes_saved_fraction",
+    "coverage_cost",
+    "connectivity_cost",
+];
+
+fn cells(o: &Outcome, float: impl Fn(f64) -> String) -> Vec<String> {
+    vec![
+        o.rule.clone(),
+        o.stopped.to_string(),
+        o.converged.to_string(),
+        o.stop_checkpoint.map_or(String::new(), |c| c.to_string()),
+        o.stop_nodes.to_string(),
+        float(o.stop_coverage),
+        float(o.stop_connectivity),
+        o.stop_oracle_calls.to_string(),
+        o.end_checkpoint.to_string(),
+        o.end_nodes.to_string(),
+        float(o.end_coverage),
+        float(o.end_connectivity),
+        o.end_oracle_calls.to_string(),
+        o.nodes_saved.to_string(),
+        float(o.nodes_saved_fraction),
+        float(o.coverage_cost),
+        float(o.connectivity_cost),
+    ]
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+pub fn render(outcomes: &[Outcome], format: Format) -> String {
+    let mut out = String::new();
+    match format {
+        Format::Csv => {
+            out.push_str(&COLUMNS.join(","));
+            out.push('\n');
+            for o in outcomes {
+                let row: Vec<String> = cells(o, |x| x.to_string())
+                    .iter()
+                    .map(|c| csv_field(c))
+                    .collect();
+                out.push_str(&row.join(","));
+                out.push('\n');
+            }
+        }
+        Format::Markdown => {
+            let _ = writeln!(out, "| {} |", COLUMNS.join(" | "));
+            let _ = writeln!(
+                out,
+                "|{}",
+                COLUMNS
+                    .iter()
+                    .enumerate()
+                    .map(|(i, _)| if i == 0 { " --- |" } else { " ---: |" })
+                    .collect::<String>()
+            );
+            for o in outcomes {
+                let row: Vec<String> = cells(o, |x| format!("{x:.4}"))
+                    .iter()
+                    .map(|c| c.replace('|', "\\|"))
+                    .collect();
+                let _ = writeln!(out, "| {} |", row.join(" | "));
+            }
+        }
+        Format::Json => {
+            for o in outcomes {
+                out.push_str(&serde_json::to_string(o).expect("outcomes serialize"));
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let mut rules = Vec::new();
+    for (i, grid) in args.grid.iter().enumerate() {
+        rules.extend(
+            parse_grid(grid).map_err(|e| CliError::bad_input(format!("--grid #{}: {e}", i + 1)))?,
+        );
+    }
+    let (mut source, scene, config) = args.settings.open(&args.events)?;
+    if rules.is_empty() {
+        rules.push(GridRule {
+            label: config.criterion().name(),
+            criterion: config.criterion().clone(),
+        });
+    }
+    let mut monitor = Monitor::new(config, scene.space.clone())
+        .map_err(|e| CliError::bad_input(format!("{}: {e}", scene.name)))?;
+    let path = args.events.display().to_string();
+    let mut reports = Vec::new();
+    let mut since_checkpoint = false;
+    while let Some(item) = source.next() {
+        let event = item.map_err(events_error)?;
+        match monitor.apply(&event) {
+            Ok(Some(report)) => {
+                reports.push(report);
+                since_checkpoint = false;
+            }
+            Ok(None) => since_checkpoint = true,
+            Err(e) => {
+                let at = source.position();
+                return Err(CliError::bad_input(format!("{path}: {at}: {e}")));
+            }
+        }
+    }
+    if since_checkpoint || reports.is_empty() {
+        reports.push(monitor.checkpoint());
+    }
+    let history = monitor.history();
+    let outcomes: Vec<Outcome> = rules
+        .iter()
+        .map(|rule| outcome(rule, &reports, history))
+        .collect();
+    let format = if args.json { Format::Json } else { args.format };
+    let text = render(&outcomes, format);
+    match &args.out {
+        Some(out) => std::fs::write(out, text)
+            .map_err(|e| CliError::failure(format!("{}: {e}", out.display())))?,
+        None => print!("{text}"),
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_is_the_cartesian_product() {
+        let rules = parse_grid("window=2,3,4;eps=0.005,0.01,0.02;rho=0.02,0.05,0.1").unwrap();
+        assert_eq!(rules.len(), 27);
+        assert_eq!(rules[0].label, "window=2 eps=0.005 rho=0.02");
+        assert_eq!(rules[26].label, "window=4 eps=0.02 rho=0.1");
+        let same = Criterion::spec(3, 0.01, 0.05);
+        let default = &parse_grid("").unwrap()[0];
+        let history = vec![
+            crate::CheckpointStats {
+                coverage: 0.5,
+                connectivity: 0.5,
+                revealing: 0,
+                new_nodes: 10,
+                nodes: 10
+            };
+            5
+        ];
+        for i in 1..=5 {
+            assert_eq!(
+                default.criterion.evaluate(&history[..i]).holds,
+                same.evaluate(&history[..i]).holds
+            );
+        }
+    }
+
+    #[test]
+    fn ranges_caps_and_errors() {
+        let rules = parse_grid("eps=0.01:0.03:0.01; max_nodes=none,500").unwrap();
+        let labels: Vec<&str> = rules.iter().map(|r| r.label.as_str()).collect();
+        assert_eq!(
+            labels,
+            [
+                "window=3 eps=0.01 rho=0.05",
+                "window=3 eps=0.01 rho=0.05 max_nodes=500",
+                "window=3 eps=0.02 rho=0.05",
+                "window=3 eps=0.02 rho=0.05 max_nodes=500",
+                "window=3 eps=0.03 rho=0.05",
+                "window=3 eps=0.03 rho=0.05 max_nodes=500",
+            ]
+        );
+        assert_eq!(parse_grid("cov_eps=0.1;conn_eps=0.2,0.3").unwrap().len(), 2);
+        for bad in [
+            "window=0",
+            "window=1.5",
+            "eps=x",
+            "foo=1",
+            "eps=1;eps=2",
+            "rho=-1",
+            "eps=3:1:1",
+            "window",
+        ] {
+            assert!(parse_grid(bad).is_err(), "{bad}");
+        }
+    }
+}
