@@ -1,1 +1,168 @@
-fn main() {}
+//! What recording costs: the monitor's bookkeeping run with and without a binary event log.
+//!
+//! `cargo run --release --example bench_record -- --json` prints one JSON object.
+//!
+//! The run: 1,000,000 7-D nodes with random u64 ids, each with 10 edges to random earlier
+//! nodes, no witnesses, a checkpoint every 100,000 nodes. It is timed three ways, side by
+//! side, each repeated and the fastest kept: without recording; recording to a file that
+//! is synced to disk at every checkpoint (`Recorder::create`, the default); recording to
+//! a file that is only written to the OS (no sync). `record_overhead` is the synced time
+//! over the time without (the target is <= 1.3).
+//!
+//! Options: `--json`, `--nodes N` (default 1000000), `--repeat R` (default 3).
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use roadmap_monitor::log::{LogHeader, Recorder, RecordingMonitor};
+use roadmap_monitor::space::BoxesSpace;
+use roadmap_monitor::{Monitor, MonitorConfig};
+use std::io::Write;
+use std::time::Instant;
+
+const EDGES: usize = 10;
+const CHECKPOINT_EVERY: u64 = 100_000;
+
+/// A bijection on u64 (splitmix64's finalizer): random-looking ids without storing them.
+fn node_id(index: u64) -> u64 {
+    let mut z = index.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The planner's side of the run: what to add next, identical for every variant.
+fn drive(nodes: u64, mut add: impl FnMut(u64, &[f64], &[u64]), mut checkpoint: impl FnMut()) {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut q = [0.0f64; 7];
+    let mut others = [0u64; EDGES];
+    for i in 0..nodes {
+        for x in q.iter_mut() {
+            *x = rng.random_range(0.0..1.0);
+        }
+        let edges = if i == 0 {
+            &others[..0]
+        } else {
+            for o in others.iter_mut() {
+                *o = node_id(rng.random_range(0..i));
+            }
+            &others[..]
+        };
+        add(node_id(i), &q, edges);
+        if (i + 1) % CHECKPOINT_EVERY == 0 {
+            checkpoint();
+        }
+    }
+}
+
+fn without(space: &BoxesSpace, config: &MonitorConfig, nodes: u64) -> f64 {
+    let start = Instant::now();
+    let monitor = std::cell::RefCell::new(Monitor::new(config.clone(), space).unwrap());
+    drive(
+        nodes,
+        |id, q, edges| {
+            let mut m = monitor.borrow_mut();
+            m.add_node(id, q).unwrap();
+            if !edges.is_empty() {
+                m.add_edges(id, edges).unwrap();
+            }
+        },
+        || {
+            monitor.borrow_mut().checkpoint();
+        },
+    );
+    std::hint::black_box(monitor.borrow().components());
+    start.elapsed().as_secs_f64()
+}
+
+fn with<W: Write>(
+    space: &BoxesSpace,
+    config: &MonitorConfig,
+    nodes: u64,
+    recorder: Recorder<W>,
+) -> (f64, u64) {
+    let start = Instant::now();
+    let run = std::cell::RefCell::new(RecordingMonitor::new(
+        Monitor::new(config.clone(), space).unwrap(),
+        recorder,
+    ));
+    drive(
+        nodes,
+        |id, q, edges| {
+            let mut r = run.borrow_mut();
+            r.add_node(id, q).unwrap();
+            if !edges.is_empty() {
+                r.add_edges(id, edges).unwrap();
+            }
+        },
+        || {
+            run.borrow_mut().checkpoint().unwrap();
+        },
+    );
+    let (monitor, recorder) = run.into_inner().into_parts();
+    std::hint::black_box(monitor.components());
+    let bytes = recorder.bytes_written();
+    recorder.finish().unwrap();
+    (start.elapsed().as_secs_f64(), bytes)
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let json = args.iter().any(|a| a == "--json");
+    let option = |name: &str, default: u64| -> u64 {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default)
+    };
+    let nodes = option("--nodes", 1_000_000);
+    let repeat = option("--repeat", 3).max(1);
+    let space = BoxesSpace::unit(7);
+    let config = MonitorConfig::builder(7).build().unwrap();
+    let path = std::env::temp_dir().join(format!("bench_record-{}.rmlog", std::process::id()));
+    let header = LogHeader::new(config.clone());
+
+    let (mut plain, mut synced, mut flushed) = (f64::MAX, f64::MAX, f64::MAX);
+    let mut log_bytes = 0;
+    for _ in 0..repeat {
+        plain = plain.min(without(&space, &config, nodes));
+        let (t, bytes) = with(
+            &space,
+            &config,
+            nodes,
+            Recorder::create(&path, &header).unwrap(),
+        );
+        synced = synced.min(t);
+        log_bytes = bytes;
+        let file = std::fs::File::create(&path).unwrap();
+        let (t, _) = with(
+            &space,
+            &config,
+            nodes,
+            Recorder::new(file, &header).unwrap(),
+        );
+        flushed = flushed.min(t);
+    }
+    let _ = std::fs::remove_file(&path);
+    let events = nodes + nodes.saturating_sub(1) * EDGES as u64 + nodes / CHECKPOINT_EVERY;
+    let out = serde_json::json!({
+        "nodes": nodes,
+        "dimension": 7,
+        "edges_per_node": EDGES,
+        "checkpoint_every": CHECKPOINT_EVERY,
+        "repeat": repeat,
+        "seconds_without": plain,
+        "seconds_with_record_synced": synced,
+        "seconds_with_record_unsynced": flushed,
+        "record_overhead": synced / plain,
+        "record_overhead_unsynced": flushed / plain,
+        "log_bytes": log_bytes,
+        "bytes_per_event": log_bytes as f64 / events as f64,
+        "target_record_overhead": 1.3,
+    });
+    if json {
+        println!("{out}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&out).unwrap());
+    }
+}
