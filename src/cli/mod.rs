@@ -6,6 +6,7 @@
 use clap::{Parser, Subcommand};
 
 pub mod common;
+mod compare;
 mod convert;
 mod criteria;
 mod eval;
@@ -60,6 +61,8 @@ enum Command {
     Eval(eval::Args),
     /// Replays an event stream; one report per checkpoint (SPEC §6).
     Replay(replay::Args),
+    /// The SPEC §3 figures of two roadmaps over the same scene.
+    Compare(compare::Args),
     /// Converts an event file between JSON lines and the binary log.
     Convert(convert::Args),
     /// Tries many stopping rules on one recorded run.
@@ -79,6 +82,7 @@ pub fn main() -> i32 {
     let result: Result<(), CliError> = match cli.command {
         Command::Eval(args) => eval::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Compare(args) => compare::run(args),
         Command::Convert(args) => convert::run(args),
         Command::Criteria(args) => criteria::run(args),
     };
