@@ -426,16 +426,13 @@ mod tests {
         assert_eq!(rules[26].label, "window=4 eps=0.02 rho=0.1");
         let same = Criterion::spec(3, 0.01, 0.05);
         let default = &parse_grid("").unwrap()[0];
-        let history = vec![
-            crate::CheckpointStats {
-                coverage: 0.5,
-                connectivity: 0.5,
-                revealing: 0,
-                new_nodes: 10,
-                nodes: 10
-            };
-            5
-        ];
+        let history = [crate::CheckpointStats {
+            coverage: 0.5,
+            connectivity: 0.5,
+            revealing: 0,
+            new_nodes: 10,
+            nodes: 10,
+        }; 5];
         for i in 1..=5 {
             assert_eq!(
                 default.criterion.evaluate(&history[..i]).holds,
