@@ -295,3 +295,37 @@ fn a_recorded_run_replays_to_the_same_reports() {
         .collect();
     assert_eq!(replayed, reports);
 }
+
+#[test]
+fn appending_to_a_cut_log_drops_the_torn_record_and_goes_on() {
+    let dir = std::env::temp_dir().join(format!("rm-log-append-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (bytes, events) = small_log(20);
+    let header_end = record_ends(&bytes)[0].0 as usize;
+    for cut in (header_end..=bytes.len()).step_by(7) {
+        let path = dir.join("cut.rmlog");
+        std::fs::write(&path, &bytes[..cut]).unwrap();
+        let (mut recorder, before) = Recorder::append(&path).unwrap();
+        assert_eq!(before.events, events[..before.events.len()]);
+        assert_eq!(recorder.bytes_written(), before.end_offset);
+        for e in &events[before.events.len()..] {
+            recorder.record(e).unwrap();
+        }
+        recorder.finish().unwrap();
+        let after = LogReader::open(&path).unwrap().read_all();
+        assert!(after.stop.is_none(), "cut {cut}: {:?}", after.stop);
+        assert_eq!(after.events, events, "cut {cut}");
+        assert_eq!(after.header.config, config());
+    }
+    // A corrupted record is not silently buried under new ones.
+    let path = dir.join("bad.rmlog");
+    let mut bad = bytes.clone();
+    bad[header_end + 9] ^= 1;
+    std::fs::write(&path, &bad).unwrap();
+    let error = Recorder::append(&path).unwrap_err();
+    assert!(
+        error.to_string().contains("bad.rmlog") && error.to_string().contains("checksum"),
+        "{error}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}

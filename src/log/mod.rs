@@ -49,5 +49,6 @@ pub use reader::{LogError, LogReader, ReadLog};
 pub use snapshot_file::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};
 pub use source::{EventFormat, EventPosition, EventSource, EventsError, open_events};
 pub use writer::{
-    DEFAULT_BATCH_BYTES, RecordError, Recorder, RecordingError, RecordingMonitor, SyncFile,
+    AppendError, DEFAULT_BATCH_BYTES, RecordError, Recorder, RecordingError, RecordingMonitor,
+    SyncFile,
 };

@@ -4,6 +4,7 @@ use super::format::{
     self, FRAME_BYTES, HeaderBody, LOG_MAGIC, LOG_VERSION, LogHeader, MAX_RECORD_BYTES,
     PortableConfig, TAG_EDGE, encode_event, encode_node, encode_pair,
 };
+use super::reader::{LogError, LogReader, ReadLog};
 use crate::Monitor;
 use crate::error::{AddEdgeError, AddNodeError, EventError};
 use crate::event::Event;
@@ -11,7 +12,7 @@ use crate::report::CheckpointReport;
 use crate::visibility::Visibility;
 use std::fmt;
 use std::fs::File;
-use std::io::{self, Write};
+use std::io::{self, Seek, SeekFrom, Write};
 use std::path::{Path, PathBuf};
 
 /// Events are gathered into one record until it holds this many bytes (or a checkpoint
@@ -183,6 +184,122 @@ impl Recorder<SyncFile> {
         })?;
         Self::new(SyncFile::new(file), header)
     }
+
+    /// Opens the existing log at `path` to go on recording into it: reads it, cuts off
+    /// a record torn by a crash, and appends after the last whole record. Returns what the
+    /// log held, so that the caller can rebuild its monitor (or restore a snapshot and
+    /// skip that far). O(log size).
+    ///
+    /// # Errors
+    ///
+    /// [`AppendError::Open`] when the file cannot be opened, [`AppendError::Log`] when its
+    /// header is bad or a record is corrupted (appending after it would bury the damage),
+    /// [`AppendError::Write`] when cutting the torn tail fails.
+    ///
+    /// ```
+    /// use roadmap_monitor::{log::{LogHeader, LogReader, Recorder}, Event, MonitorConfig};
+    /// let path = std::env::temp_dir().join("roadmap-monitor-doc-append.rmlog");
+    /// let mut r = Recorder::create(&path, &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// r.record(&Event::Node { id: 0, q: vec![0.5] })?;
+    /// r.record(&Event::Checkpoint)?;
+    /// r.finish()?;
+    /// let (mut r, before) = Recorder::append(&path)?;
+    /// assert_eq!(before.events.len(), 2);
+    /// r.record(&Event::Checkpoint)?;
+    /// r.finish()?;
+    /// assert_eq!(LogReader::open(&path)?.read_all().events.len(), 3);
+    /// # std::fs::remove_file(&path)?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn append(path: impl AsRef<Path>) -> Result<(Self, ReadLog), AppendError> {
+        let path = path.as_ref();
+        let open = |source| AppendError::Open {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut file = File::options()
+            .read(true)
+            .write(true)
+            .open(path)
+            .map_err(open)?;
+        let log = LogReader::new(io::BufReader::new(&file))
+            .map_err(|error| AppendError::Log {
+                path: path.to_path_buf(),
+                error,
+            })?
+            .read_all();
+        if let Some(error) = &log.stop {
+            if !error.is_truncation() {
+                let error = log.stop.expect("checked");
+                return Err(AppendError::Log {
+                    path: path.to_path_buf(),
+                    error,
+                });
+            }
+        }
+        let offset = log.end_offset;
+        let cut = |source| AppendError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        file.set_len(offset).map_err(cut)?;
+        file.seek(SeekFrom::Start(offset)).map_err(cut)?;
+        file.sync_data().map_err(cut)?;
+        let recorder = Self::resumed(
+            SyncFile::new(file),
+            offset,
+            log.records,
+            log.events.len() as u64,
+        );
+        Ok((recorder, log))
+    }
+}
+
+/// A failed [`Recorder::append`].
+#[derive(Debug)]
+pub enum AppendError {
+    /// The file could not be opened for reading and writing.
+    Open {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: io::Error,
+    },
+    /// The log's header is bad, or a record is corrupted (not merely cut).
+    Log {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, with its offset.
+        error: LogError,
+    },
+    /// Cutting the torn tail off failed.
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: io::Error,
+    },
+}
+
+impl fmt::Display for AppendError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Open { path, source } => write!(f, "{}: cannot open: {source}", path.display()),
+            Self::Log { path, error } => write!(f, "{}: {error}", path.display()),
+            Self::Write { path, source } => {
+                write!(f, "{}: cannot cut the torn tail: {source}", path.display())
+            }
+        }
+    }
+}
+
+impl std::error::Error for AppendError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Open { source, .. } | Self::Write { source, .. } => Some(source),
+            Self::Log { error, .. } => Some(error),
+        }
+    }
 }
 
 impl<W: Write> Recorder<W> {
@@ -230,6 +347,19 @@ impl<W: Write> Recorder<W> {
             records: 0,
             events: 0,
         })
+    }
+
+    fn resumed(sink: W, offset: u64, records: u64, events: u64) -> Self {
+        let mut buffer = Vec::with_capacity(DEFAULT_BATCH_BYTES + 1024);
+        buffer.extend_from_slice(&[0; FRAME_BYTES]);
+        Self {
+            sink: Some(sink),
+            buffer,
+            batch_bytes: DEFAULT_BATCH_BYTES,
+            offset,
+            records,
+            events,
+        }
     }
 
     /// The same recorder gathering records of about `bytes` bytes (at least 1, at most
@@ -661,6 +791,42 @@ impl<V: Visibility, W: Write> RecordingMonitor<V, W> {
         let report = self.monitor.checkpoint();
         self.recorder.record(&Event::Checkpoint)?;
         Ok(report)
+    }
+
+    /// [`Monitor::figures`] (reads only: nothing to record).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+    /// # let config = MonitorConfig::builder(1).build()?;
+    /// # let r = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let mut m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(1))?, r);
+    /// m.add_node(0, &[0.5])?;
+    /// assert_eq!(m.figures().nodes, 1);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn figures(&mut self) -> crate::report::Figures {
+        self.monitor.figures()
+    }
+
+    /// [`Recorder::flush`]: the events so far reach the sink (and the disk, for a
+    /// [`SyncFile`]) without a checkpoint.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordError::Write`].
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecordingMonitor}, space::BoxesSpace, Monitor, MonitorConfig};
+    /// # let config = MonitorConfig::builder(1).build()?;
+    /// # let r = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let mut m = RecordingMonitor::new(Monitor::new(config, BoxesSpace::unit(1))?, r);
+    /// m.add_node(0, &[0.5])?;
+    /// m.flush()?;
+    /// assert_eq!(m.recorder().records(), 1);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn flush(&mut self) -> Result<(), RecordError> {
+        self.recorder.flush()
     }
 
     /// The monitor and the recorder, apart.
