@@ -35,6 +35,9 @@ fn valid_log() -> Vec<u8> {
                 })
                 .unwrap();
         }
+        if i > 2 {
+            recorder.record_edges(i * 300, &[0, 300]).unwrap();
+        }
         if i % 4 == 3 {
             recorder.record(&Event::Checkpoint).unwrap();
         }

@@ -156,23 +156,28 @@ pub(crate) struct HeaderBody {
 /// encodes by hand ([`encode_event`]) to the same bytes; a test holds the two equal.
 #[derive(Serialize, Deserialize, Debug, PartialEq)]
 pub(crate) enum WireEvent {
-    Node { id: u64, q: Vec<f64> },
-    Edge { a: u64, b: u64 },
-    RemoveEdge { a: u64, b: u64 },
-    RemoveNode { id: u64 },
+    Node {
+        id: u64,
+        q: Vec<f64>,
+    },
+    Edge {
+        a: u64,
+        b: u64,
+    },
+    RemoveEdge {
+        a: u64,
+        b: u64,
+    },
+    RemoveNode {
+        id: u64,
+    },
     Checkpoint,
-}
-
-impl From<WireEvent> for Event {
-    fn from(wire: WireEvent) -> Self {
-        match wire {
-            WireEvent::Node { id, q } => Event::Node { id, q },
-            WireEvent::Edge { a, b } => Event::Edge { a, b },
-            WireEvent::RemoveEdge { a, b } => Event::RemoveEdge { a, b },
-            WireEvent::RemoveNode { id } => Event::RemoveNode { id },
-            WireEvent::Checkpoint => Event::Checkpoint,
-        }
-    }
+    /// Edges from `a` to each of `b`, in order: what a planner adds after connecting a
+    /// node, in about half the bytes of one `Edge` per pair. Read back as `Edge` events.
+    EdgesFrom {
+        a: u64,
+        b: Vec<u64>,
+    },
 }
 
 pub(crate) const TAG_NODE: u8 = 0;
@@ -180,6 +185,7 @@ pub(crate) const TAG_EDGE: u8 = 1;
 pub(crate) const TAG_REMOVE_EDGE: u8 = 2;
 pub(crate) const TAG_REMOVE_NODE: u8 = 3;
 pub(crate) const TAG_CHECKPOINT: u8 = 4;
+pub(crate) const TAG_EDGES_FROM: u8 = 5;
 
 /// bincode 2's variable-length integer: below 251 one byte, else a marker byte and the
 /// value in 2, 4 or 8 little-endian bytes.
@@ -216,6 +222,17 @@ pub(crate) fn encode_pair(out: &mut Vec<u8>, tag: u8, a: u64, b: u64) {
     put_varint(out, b);
 }
 
+/// Appends the edges from `a` to each of `others` as one `EdgesFrom`.
+#[inline]
+pub(crate) fn encode_edges_from(out: &mut Vec<u8>, a: u64, others: &[u64]) {
+    out.push(TAG_EDGES_FROM);
+    put_varint(out, a);
+    put_varint(out, others.len() as u64);
+    for &b in others {
+        put_varint(out, b);
+    }
+}
+
 /// Appends `event` to `out` exactly as `bincode::serde::encode_to_vec(WireEvent)` would.
 #[inline]
 pub(crate) fn encode_event(out: &mut Vec<u8>, event: &Event) {
@@ -237,7 +254,16 @@ pub(crate) fn decode_events(payload: &[u8], out: &mut Vec<Event>) -> Result<(), 
     while at < payload.len() {
         match bincode::serde::decode_from_slice::<WireEvent, _>(&payload[at..], bincode_config()) {
             Ok((event, used)) => {
-                out.push(event.into());
+                match event {
+                    WireEvent::Node { id, q } => out.push(Event::Node { id, q }),
+                    WireEvent::Edge { a, b } => out.push(Event::Edge { a, b }),
+                    WireEvent::RemoveEdge { a, b } => out.push(Event::RemoveEdge { a, b }),
+                    WireEvent::RemoveNode { id } => out.push(Event::RemoveNode { id }),
+                    WireEvent::Checkpoint => out.push(Event::Checkpoint),
+                    WireEvent::EdgesFrom { a, b } => {
+                        out.extend(b.into_iter().map(|b| Event::Edge { a, b }))
+                    }
+                }
                 at += used;
             }
             Err(e) => return Err((at, e.to_string())),
@@ -292,6 +318,29 @@ mod tests {
                 decode_events(&mine, &mut back).unwrap();
                 assert_eq!(back, vec![event]);
             }
+        }
+    }
+
+    #[test]
+    fn edges_from_is_bincode_and_reads_as_edges() {
+        for others in [vec![], vec![1u64], vec![3, 1 << 20, u64::MAX, 250, 251]] {
+            let mut mine = Vec::new();
+            encode_edges_from(&mut mine, 1 << 40, &others);
+            let wire = WireEvent::EdgesFrom {
+                a: 1 << 40,
+                b: others.clone(),
+            };
+            assert_eq!(
+                mine,
+                bincode::serde::encode_to_vec(&wire, bincode_config()).unwrap()
+            );
+            let mut back = Vec::new();
+            decode_events(&mine, &mut back).unwrap();
+            let expected: Vec<Event> = others
+                .iter()
+                .map(|&b| Event::Edge { a: 1 << 40, b })
+                .collect();
+            assert_eq!(back, expected);
         }
     }
 

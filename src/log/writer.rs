@@ -2,7 +2,7 @@
 
 use super::format::{
     self, FRAME_BYTES, HeaderBody, LOG_MAGIC, LOG_VERSION, LogHeader, MAX_RECORD_BYTES,
-    PortableConfig, TAG_EDGE, encode_event, encode_node, encode_pair,
+    PortableConfig, TAG_EDGE, encode_edges_from, encode_event, encode_node, encode_pair,
 };
 use super::reader::{LogError, LogReader, ReadLog};
 use crate::Monitor;
@@ -437,7 +437,8 @@ impl<W: Write> Recorder<W> {
         self.after_event()
     }
 
-    /// Appends one edge event per element of `others`, from `a`.
+    /// Appends one edge event per element of `others`, from `a` (stored together, in
+    /// about half the bytes of separate edge events; read back as separate events).
     ///
     /// # Errors
     ///
@@ -455,9 +456,10 @@ impl<W: Write> Recorder<W> {
         if others.is_empty() {
             return Ok(());
         }
-        self.buffer.reserve(others.len() * 19);
-        for &b in others {
-            encode_pair(&mut self.buffer, TAG_EDGE, a, b);
+        if let [b] = others {
+            encode_pair(&mut self.buffer, TAG_EDGE, a, *b);
+        } else {
+            encode_edges_from(&mut self.buffer, a, others);
         }
         self.events += others.len() as u64 - 1;
         self.after_event()
