@@ -73,6 +73,8 @@ pub mod log;
 mod monitor;
 mod report;
 pub mod sampler;
+#[cfg(feature = "scene")]
+pub mod scene;
 pub mod space;
 mod visibility;
 

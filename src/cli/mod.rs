@@ -11,6 +11,8 @@ mod convert;
 mod criteria;
 mod eval;
 mod replay;
+#[cfg(feature = "scene")]
+mod render;
 use std::fmt;
 
 /// A failed command: its exit status and the one line for standard error.
@@ -63,6 +65,9 @@ enum Command {
     Replay(replay::Args),
     /// The SPEC §3 figures of two roadmaps over the same scene.
     Compare(compare::Args),
+    /// Draw a scene (and a roadmap over it) as SVG.
+    #[cfg(feature = "scene")]
+    Render(render::Args),
     /// Converts an event file between JSON lines and the binary log.
     Convert(convert::Args),
     /// Tries many stopping rules on one recorded run.
@@ -83,6 +88,8 @@ pub fn main() -> i32 {
         Command::Eval(args) => eval::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Compare(args) => compare::run(args),
+        #[cfg(feature = "scene")]
+        Command::Render(args) => render::run(args),
         Command::Convert(args) => convert::run(args),
         Command::Criteria(args) => criteria::run(args),
     };
