@@ -143,6 +143,19 @@ impl RunSettings {
         })
     }
 
+    /// Turns `Monitor::new`'s error into one line naming the witness file (or the log's
+    /// witnesses) or the scene at fault.
+    pub fn monitor_error(&self, error: crate::BuildError, scene: &LoadedScene) -> CliError {
+        let at = match &error {
+            crate::BuildError::Witness { index, .. } => match &self.witnesses {
+                Some(p) => format!("{}: witnesses[{index}]", p.display()),
+                None => format!("the event log's witness {index}"),
+            },
+            _ => scene.name.clone(),
+        };
+        CliError::bad_input(format!("{at}: {error}"))
+    }
+
     /// Opens `events` and settles scene and config, for commands that run a monitor:
     /// the scene must be given or named by the log.
     pub fn open(

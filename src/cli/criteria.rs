@@ -378,7 +378,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         });
     }
     let mut monitor = Monitor::new(config, scene.space.clone())
-        .map_err(|e| CliError::bad_input(format!("{}: {e}", scene.name)))?;
+        .map_err(|e| args.settings.monitor_error(e, &scene))?;
     let path = args.events.display().to_string();
     let mut reports = Vec::new();
     let mut since_checkpoint = false;

@@ -10,9 +10,9 @@ mod compare;
 mod convert;
 mod criteria;
 mod eval;
-mod replay;
 #[cfg(feature = "scene")]
 mod render;
+mod replay;
 use std::fmt;
 
 /// A failed command: its exit status and the one line for standard error.

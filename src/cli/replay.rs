@@ -22,7 +22,7 @@ pub struct Args {
 pub fn run(args: Args) -> Result<(), CliError> {
     let (mut source, scene, config) = args.settings.open(&args.events)?;
     let mut monitor = Monitor::new(config, scene.space.clone())
-        .map_err(|e| CliError::bad_input(format!("{}: {e}", scene.name)))?;
+        .map_err(|e| args.settings.monitor_error(e, &scene))?;
     let path = args.events.display();
     let mut since_checkpoint = false;
     let print = |report: &crate::CheckpointReport| {
