@@ -329,3 +329,37 @@ fn appending_to_a_cut_log_drops_the_torn_record_and_goes_on() {
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_full_disk_is_an_error_naming_the_offset() {
+    // /dev/full accepts the open and fails every write with ENOSPC.
+    if !std::path::Path::new("/dev/full").exists() {
+        return;
+    }
+    let header = LogHeader::new(config());
+    match Recorder::create("/dev/full", &header) {
+        Err(e @ roadmap_monitor::log::RecordError::Write { offset: 0, .. }) => {
+            assert!(e.to_string().contains("byte 0"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // A pipe whose reader goes away after the header: the first record is the error,
+    // at the offset where it was to go.
+    let (reader, writer) = std::io::pipe().unwrap();
+    let mut recorder = Recorder::new(writer, &header).unwrap();
+    let header_bytes = recorder.bytes_written();
+    drop(reader);
+    recorder
+        .record(&Event::Node {
+            id: 0,
+            q: vec![0.5, 0.5],
+        })
+        .unwrap();
+    match recorder.record(&Event::Checkpoint) {
+        Err(roadmap_monitor::log::RecordError::Write { offset, .. }) => {
+            assert_eq!(offset, header_bytes)
+        }
+        other => panic!("{other:?}"),
+    }
+    assert_eq!(recorder.records(), 0);
+}
