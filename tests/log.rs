@@ -363,3 +363,44 @@ fn a_full_disk_is_an_error_naming_the_offset() {
     }
     assert_eq!(recorder.records(), 0);
 }
+
+#[test]
+fn events_too_large_for_a_record_are_refused_and_big_batches_are_split() {
+    let header = LogHeader::new(config());
+    let mut recorder = Recorder::new(Vec::new(), &header).unwrap();
+    recorder
+        .record(&Event::Node {
+            id: 1,
+            q: vec![0.5, 0.5],
+        })
+        .unwrap();
+    // 2.1 million values: 16.8 MB, above the 16 MiB record maximum.
+    let huge = vec![0.5; 2_100_000];
+    match recorder.record_node(2, &huge) {
+        Err(e @ roadmap_monitor::log::RecordError::TooLarge { .. }) => {
+            assert!(e.to_string().contains("exceeds"), "{e}")
+        }
+        other => panic!("{other:?}"),
+    }
+    // 1.1 million values (8.8 MB) twice: each fits, the two do not share a record.
+    let big = vec![0.25; 1_100_000];
+    recorder.record_node(3, &big).unwrap();
+    recorder.record_node(4, &big).unwrap();
+    let many: Vec<u64> = (0..1_200_000).collect();
+    recorder.record_edges(1, &many).unwrap();
+    assert_eq!(recorder.events(), 3 + many.len() as u64);
+    let log = LogReader::new(&recorder.finish().unwrap()[..])
+        .unwrap()
+        .read_all();
+    assert!(log.stop.is_none(), "{:?}", log.stop);
+    assert_eq!(log.events.len(), 3 + many.len());
+    assert_eq!(
+        log.events[1],
+        Event::Node {
+            id: 3,
+            q: big.clone()
+        }
+    );
+    assert_eq!(log.events[3], Event::Edge { a: 1, b: 0 });
+    assert_eq!(log.events.last(), Some(&Event::Edge { a: 1, b: 1_199_999 }));
+}

@@ -37,6 +37,12 @@ pub enum RecordError {
         /// Why.
         source: io::Error,
     },
+    /// One event is larger than a record may be ([`MAX_RECORD_BYTES`]): a configuration
+    /// of some two million values. It was not recorded.
+    TooLarge {
+        /// Its encoded size.
+        bytes: usize,
+    },
     /// The header could not be encoded.
     Header(String),
 }
@@ -54,6 +60,10 @@ impl fmt::Display for RecordError {
             Self::Write { offset, source } => {
                 write!(f, "event log: write failed at byte {offset}: {source}")
             }
+            Self::TooLarge { bytes } => write!(
+                f,
+                "event log: an event of {bytes} bytes exceeds the record maximum {MAX_RECORD_BYTES}"
+            ),
             Self::Header(why) => write!(f, "event log: cannot encode the header: {why}"),
         }
     }
@@ -63,7 +73,7 @@ impl std::error::Error for RecordError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             Self::Create { source, .. } | Self::Write { source, .. } => Some(source),
-            Self::Header(_) => None,
+            Self::Header(_) | Self::TooLarge { .. } => None,
         }
     }
 }
@@ -384,9 +394,22 @@ impl<W: Write> Recorder<W> {
         self.buffer.len() - FRAME_BYTES
     }
 
+    /// Books the encoded event(s) appended at `start` as `count` events: refuses one too
+    /// large for any record, starts a new record when it would make this one too large,
+    /// and writes the record once it reaches the batch size.
     #[inline]
-    fn after_event(&mut self) -> Result<(), RecordError> {
-        self.events += 1;
+    fn after_append(&mut self, start: usize, count: u64) -> Result<(), RecordError> {
+        let bytes = self.buffer.len() - start;
+        if bytes > MAX_RECORD_BYTES as usize {
+            self.buffer.truncate(start);
+            return Err(RecordError::TooLarge { bytes });
+        }
+        if self.payload_len() > MAX_RECORD_BYTES as usize {
+            let tail = self.buffer.split_off(start);
+            self.write_record()?;
+            self.buffer.extend_from_slice(&tail);
+        }
+        self.events += count;
         if self.payload_len() >= self.batch_bytes {
             self.write_record()?;
         }
@@ -410,12 +433,13 @@ impl<W: Write> Recorder<W> {
     /// ```
     #[inline]
     pub fn record(&mut self, event: &Event) -> Result<(), RecordError> {
+        let start = self.buffer.len();
         encode_event(&mut self.buffer, event);
+        self.after_append(start, 1)?;
         if matches!(event, Event::Checkpoint) {
-            self.events += 1;
             return self.flush();
         }
-        self.after_event()
+        Ok(())
     }
 
     /// Appends a node event without building an [`Event`].
@@ -433,8 +457,9 @@ impl<W: Write> Recorder<W> {
     /// ```
     #[inline]
     pub fn record_node(&mut self, id: u64, q: &[f64]) -> Result<(), RecordError> {
+        let start = self.buffer.len();
         encode_node(&mut self.buffer, id, q);
-        self.after_event()
+        self.after_append(start, 1)
     }
 
     /// Appends one edge event per element of `others`, from `a` (stored together, in
@@ -453,16 +478,18 @@ impl<W: Write> Recorder<W> {
     /// ```
     #[inline]
     pub fn record_edges(&mut self, a: u64, others: &[u64]) -> Result<(), RecordError> {
-        if others.is_empty() {
-            return Ok(());
-        }
         if let [b] = others {
+            let start = self.buffer.len();
             encode_pair(&mut self.buffer, TAG_EDGE, a, *b);
-        } else {
-            encode_edges_from(&mut self.buffer, a, others);
+            return self.after_append(start, 1);
         }
-        self.events += others.len() as u64 - 1;
-        self.after_event()
+        // Chunks of at most 4.5 MB, so that any number of edges fits in records.
+        for chunk in others.chunks(500_000) {
+            let start = self.buffer.len();
+            encode_edges_from(&mut self.buffer, a, chunk);
+            self.after_append(start, chunk.len() as u64)?;
+        }
+        Ok(())
     }
 
     fn write_record(&mut self) -> Result<(), RecordError> {
