@@ -91,8 +91,20 @@ impl std::error::Error for RecordError {
 /// # std::fs::remove_file(&path)?;
 /// # Ok::<(), std::io::Error>(())
 /// ```
+///
+/// On Linux it also starts the disk write of every 8 MiB as soon as they are written
+/// (`sync_file_range(SYNC_FILE_RANGE_WRITE)`, which does not wait), so that the sync at a
+/// checkpoint finds little left to write and the disk works while the planner does.
 #[derive(Debug)]
-pub struct SyncFile(File);
+pub struct SyncFile {
+    file: File,
+    /// Offset up to which writeback has been started, and bytes written since.
+    started: u64,
+    pending: u64,
+}
+
+/// Bytes after which a [`SyncFile`] starts their writeback.
+const WRITEBACK_BYTES: u64 = 8 << 20;
 
 impl SyncFile {
     /// Wraps `file`.
@@ -104,7 +116,12 @@ impl SyncFile {
     /// # Ok::<(), std::io::Error>(())
     /// ```
     pub fn new(file: File) -> Self {
-        Self(file)
+        let started = file.metadata().map_or(0, |m| m.len());
+        Self {
+            file,
+            started,
+            pending: 0,
+        }
     }
 
     /// The file.
@@ -117,19 +134,44 @@ impl SyncFile {
     /// # Ok::<(), std::io::Error>(())
     /// ```
     pub fn file(&self) -> &File {
-        &self.0
+        &self.file
+    }
+
+    /// Starts (without waiting) the disk write of what was written since the last start.
+    fn start_writeback(&mut self) {
+        #[cfg(target_os = "linux")]
+        {
+            use std::os::fd::AsRawFd;
+            // SAFETY: a plain system call on a file descriptor this struct owns; it only
+            // schedules writeback of the file's own pages and touches no memory of ours.
+            unsafe {
+                libc::sync_file_range(
+                    self.file.as_raw_fd(),
+                    self.started as libc::off64_t,
+                    self.pending as libc::off64_t,
+                    libc::SYNC_FILE_RANGE_WRITE,
+                );
+            }
+        }
+        self.started += self.pending;
+        self.pending = 0;
     }
 }
 
 impl Write for SyncFile {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        self.0.write(buf)
-    }
-    fn write_all(&mut self, buf: &[u8]) -> io::Result<()> {
-        self.0.write_all(buf)
+        let written = self.file.write(buf)?;
+        self.pending += written as u64;
+        if self.pending >= WRITEBACK_BYTES {
+            self.start_writeback();
+        }
+        Ok(written)
     }
     fn flush(&mut self) -> io::Result<()> {
-        self.0.sync_data()
+        self.file.sync_data()?;
+        self.started += self.pending;
+        self.pending = 0;
+        Ok(())
     }
 }
 
