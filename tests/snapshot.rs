@@ -28,38 +28,66 @@ fn point(rng: &mut ChaCha8Rng, d: usize) -> Vec<f64> {
 }
 
 /// A planner-like stream: nodes with random (or counting) ids, edges to random earlier
-/// nodes (some late, some repeated), checkpoints now and then.
+/// nodes (some late, some repeated), removals of edges and nodes (and removed nodes added
+/// back), checkpoints now and then.
 fn stream(rng: &mut ChaCha8Rng, d: usize, nodes: usize) -> Vec<Event> {
     let counting_ids = rng.random_range(0..2) == 0;
-    let mut ids = Vec::new();
+    let removals = rng.random_range(0..2) == 0;
+    let mut alive: Vec<(u64, Vec<f64>)> = Vec::new();
+    let mut removed: Vec<(u64, Vec<f64>)> = Vec::new();
+    let mut used = std::collections::HashSet::new();
+    let mut edges: Vec<(u64, u64)> = Vec::new();
     let mut events = Vec::new();
+    let pair = |a: u64, b: u64| (a.min(b), a.max(b));
     for i in 0..nodes {
         let id = if counting_ids && i < nodes / 2 {
             i as u64
         } else {
             rng.random_range(0..u64::MAX)
         };
-        if ids.contains(&id) {
+        if !used.insert(id) {
             continue;
         }
-        events.push(Event::Node {
-            id,
-            q: point(rng, d),
-        });
-        ids.push(id);
-        if ids.len() > 1 {
-            for _ in 0..rng.random_range(0..4) {
-                let other = ids[rng.random_range(0..ids.len() - 1)];
-                events.push(Event::Edge { a: id, b: other });
+        let q = point(rng, d);
+        events.push(Event::Node { id, q: q.clone() });
+        alive.push((id, q));
+        let mut connect = |a: u64, b: u64, events: &mut Vec<Event>| {
+            events.push(Event::Edge { a, b });
+            if !edges.contains(&pair(a, b)) {
+                edges.push(pair(a, b));
             }
-            if rng.random_range(0..5) == 0 && ids.len() > 2 {
+        };
+        if alive.len() > 1 {
+            for _ in 0..rng.random_range(0..4) {
+                let other = alive[rng.random_range(0..alive.len() - 1)].0;
+                connect(id, other, &mut events);
+            }
+            if rng.random_range(0..5) == 0 && alive.len() > 2 {
                 // A late edge between two older nodes.
-                let a = ids[rng.random_range(0..ids.len() - 1)];
-                let b = ids[rng.random_range(0..ids.len() - 1)];
+                let a = alive[rng.random_range(0..alive.len() - 1)].0;
+                let b = alive[rng.random_range(0..alive.len() - 1)].0;
                 if a != b {
-                    events.push(Event::Edge { a, b });
+                    connect(a, b, &mut events);
                 }
             }
+        }
+        if removals && !edges.is_empty() && rng.random_range(0..6) == 0 {
+            let (a, b) = edges.swap_remove(rng.random_range(0..edges.len()));
+            events.push(Event::RemoveEdge { a, b });
+        }
+        if removals && alive.len() > 2 && rng.random_range(0..12) == 0 {
+            let gone = alive.swap_remove(rng.random_range(0..alive.len()));
+            edges.retain(|&(a, b)| a != gone.0 && b != gone.0);
+            events.push(Event::RemoveNode { id: gone.0 });
+            removed.push(gone);
+        }
+        if !removed.is_empty() && rng.random_range(0..10) == 0 {
+            let back = removed.swap_remove(rng.random_range(0..removed.len()));
+            events.push(Event::Node {
+                id: back.0,
+                q: back.1.clone(),
+            });
+            alive.push(back);
         }
         if rng.random_range(0..6) == 0 {
             events.push(Event::Checkpoint);

@@ -10,6 +10,7 @@ use crate::criteria::CheckpointStats;
 use crate::log::{PortableConfig, Snapshot, SnapshotError};
 use crate::visibility::Visibility;
 use serde::{Deserialize, Serialize};
+use std::collections::HashSet;
 
 /// The state as written: the monitor's fields in order, the config in its portable form.
 #[derive(Serialize)]
@@ -22,6 +23,8 @@ struct StateRef<'a> {
     edges: &'a EdgeStore,
     witnesses: &'a WitnessState,
     knowledge: &'a Knowledge,
+    dead: Vec<u32>,
+    dead_at_previous: Vec<u32>,
     previous_usable: &'a [u64],
     previous_nodes: u32,
     history: &'a [CheckpointStats],
@@ -40,11 +43,19 @@ struct State {
     edges: EdgeStore,
     witnesses: WitnessState,
     knowledge: Knowledge,
+    dead: Vec<u32>,
+    dead_at_previous: Vec<u32>,
     previous_usable: Vec<u64>,
     previous_nodes: u32,
     history: Vec<CheckpointStats>,
     oracle_calls: u64,
     last: LastCheckpoint,
+}
+
+fn sorted(set: &HashSet<u32>) -> Vec<u32> {
+    let mut items: Vec<u32> = set.iter().copied().collect();
+    items.sort_unstable();
+    items
 }
 
 fn invalid(what: impl Into<String>) -> SnapshotError {
@@ -79,6 +90,9 @@ impl<V: Visibility> Monitor<V> {
             edges: &self.edges,
             witnesses: &self.witnesses,
             knowledge: &self.knowledge,
+            // Sorted, so that equal monitors give equal snapshots.
+            dead: sorted(&self.dead),
+            dead_at_previous: sorted(&self.dead_at_previous),
             previous_usable: &self.previous_usable,
             previous_nodes: self.previous_nodes,
             history: &self.history,
@@ -162,7 +176,21 @@ impl<V: Visibility> Monitor<V> {
             "configurations: a value is not finite",
         )?;
         check_id_map(&state.id_map, &state.ids)?;
-        let roots = check_components(&state.components, n)?;
+        let dead: HashSet<u32> = state.dead.iter().copied().collect();
+        ensure(
+            dead.len() == state.dead.len() && state.dead.iter().all(|&i| (i as usize) < n),
+            "removed nodes: an index is repeated or out of range",
+        )?;
+        let dead_at_previous: HashSet<u32> = state.dead_at_previous.iter().copied().collect();
+        ensure(
+            dead_at_previous.len() == state.dead_at_previous.len()
+                && state
+                    .dead_at_previous
+                    .iter()
+                    .all(|&i| (i as usize) < state.previous_nodes as usize),
+            "removed nodes at the previous checkpoint: an index is repeated or out of range",
+        )?;
+        let roots = check_components(&state.components, n, &dead)?;
         check_edges(&state.edges, n)?;
         check_witnesses(&state.witnesses, &config, n, &roots)?;
         let nb = state.previous_nodes as usize;
@@ -173,8 +201,12 @@ impl<V: Visibility> Monitor<V> {
         )?;
         let k = &state.knowledge;
         ensure(
-            k.watermark.len() == nb && k.found.len() == nb,
+            k.watermark.len() == nb && k.found.len() == nb && k.reask.len() == nb,
             "knowledge: length does not match previous_nodes",
+        )?;
+        ensure(
+            k.reask.iter().flatten().all(|&m| (m as usize) < nb),
+            "knowledge: a node to ask again is out of range",
         )?;
         ensure(
             k.watermark.iter().all(|&w| w as usize <= n),
@@ -207,6 +239,8 @@ impl<V: Visibility> Monitor<V> {
             edges: state.edges,
             witnesses: state.witnesses,
             knowledge: state.knowledge,
+            dead,
+            dead_at_previous,
             previous_usable: state.previous_usable,
             previous_nodes: state.previous_nodes,
             history: state.history,
@@ -255,8 +289,13 @@ fn check_id_map(map: &IdMap, ids: &[u64]) -> Result<(), SnapshotError> {
     )
 }
 
-/// Checks the union-find and returns, per node, its root.
-fn check_components(uf: &UnionFind, n: usize) -> Result<Vec<u32>, SnapshotError> {
+/// Checks the union-find and returns, per node, its root. Removed (`dead`) nodes are
+/// retired singletons: their own parent, of size 1, and not in the root list.
+fn check_components(
+    uf: &UnionFind,
+    n: usize,
+    dead: &HashSet<u32>,
+) -> Result<Vec<u32>, SnapshotError> {
     ensure(
         uf.parent.len() == n && uf.size.len() == n && uf.root_position.len() == n,
         "components: lengths do not match the nodes",
@@ -265,16 +304,22 @@ fn check_components(uf: &UnionFind, n: usize) -> Result<Vec<u32>, SnapshotError>
         uf.parent.iter().all(|&p| (p as usize) < n),
         "components: a parent is out of range",
     )?;
+    ensure(
+        dead.iter()
+            .all(|&d| uf.parent[d as usize] == d && uf.size[d as usize] == 1),
+        "components: a removed node is not a retired singleton",
+    )?;
     let self_parents = (0..n).filter(|&i| uf.parent[i] as usize == i).count();
     ensure(
-        uf.roots.len() == self_parents,
+        uf.roots.len() + dead.len() == self_parents,
         "components: the root list does not match the parents",
     )?;
     for (k, &r) in uf.roots.iter().enumerate() {
         ensure(
             (r as usize) < n
                 && uf.parent[r as usize] == r
-                && uf.root_position[r as usize] as usize == k,
+                && uf.root_position[r as usize] as usize == k
+                && !dead.contains(&r),
             "components: a bad root entry",
         )?;
     }
@@ -306,6 +351,7 @@ fn check_components(uf: &UnionFind, n: usize) -> Result<Vec<u32>, SnapshotError>
     ensure(
         uf.roots
             .iter()
+            .chain(dead)
             .all(|&r| members[r as usize] == uf.size[r as usize]),
         "components: a size does not match its members",
     )?;
@@ -355,8 +401,23 @@ fn check_edges(e: &EdgeStore, n: usize) -> Result<(), SnapshotError> {
         e.sorted.iter().all(|&hi| (hi as usize) < n),
         "edges: a sorted block is out of range",
     )?;
+    let stored = |lo: u32, hi: u32| {
+        let begin = e.start[hi as usize] as usize;
+        let end = e
+            .start
+            .get(hi as usize + 1)
+            .map_or(e.older.len(), |&s| s as usize);
+        e.older[begin..end].contains(&lo) || e.late.contains(&((hi as u64) << 32 | lo as u64))
+    };
     ensure(
-        e.count == (e.older.len() + e.late_list.len()) as u64,
+        e.removed.iter().all(|&packed| {
+            let (lo, hi) = (packed as u32, (packed >> 32) as u32);
+            lo < hi && (hi as usize) < n && stored(lo, hi)
+        }),
+        "edges: a removed edge was never stored",
+    )?;
+    ensure(
+        (e.older.len() + e.late_list.len()).checked_sub(e.removed.len()) == Some(e.count as usize),
         "edges: the count does not match the edges",
     )?;
     ensure(
