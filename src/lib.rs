@@ -69,6 +69,7 @@ mod criteria;
 pub mod error;
 pub mod event;
 pub mod io;
+pub mod log;
 mod monitor;
 mod report;
 pub mod sampler;

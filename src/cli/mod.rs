@@ -7,6 +7,8 @@ use clap::{Parser, Subcommand};
 
 pub mod common;
 mod compare;
+mod convert;
+mod criteria;
 mod eval;
 #[cfg(feature = "scene")]
 mod render;
@@ -66,6 +68,10 @@ enum Command {
     /// Draw a scene (and a roadmap over it) as SVG.
     #[cfg(feature = "scene")]
     Render(render::Args),
+    /// Converts an event file between JSON lines and the binary log.
+    Convert(convert::Args),
+    /// Tries many stopping rules on one recorded run.
+    Criteria(criteria::Args),
 }
 
 /// Runs the command line and returns the process exit status.
@@ -84,6 +90,8 @@ pub fn main() -> i32 {
         Command::Compare(args) => compare::run(args),
         #[cfg(feature = "scene")]
         Command::Render(args) => render::run(args),
+        Command::Convert(args) => convert::run(args),
+        Command::Criteria(args) => criteria::run(args),
     };
     match result {
         Ok(()) => 0,
