@@ -14,6 +14,7 @@ pub mod event;
 mod monitor;
 mod report;
 pub mod sampler;
+pub mod sampling;
 pub mod space;
 mod visibility;
 

@@ -1,0 +1,65 @@
+//! BasicPRM: uniform sampling.
+
+use super::method::{
+    attempt_loop, Method, NodeSampler, SampleCounts, SampleError, SamplerSettings,
+};
+use super::probe::Probe;
+use crate::space::StateSpace;
+use rand_chacha::ChaCha8Rng;
+
+/// BasicPRM (Kavraki, Svestka, Latombe and Overmars, *Probabilistic roadmaps for path
+/// planning in high-dimensional configuration spaces*, IEEE Trans. Robot. Automat.
+/// 12(4), 1996): configurations drawn uniformly in the bounds, kept when valid.
+///
+/// Each attempt costs one validity check. Uniform means uniform in the box of the
+/// bounds; for a robot whose orientation is a rotation vector that is not uniform over
+/// SO(3) (the paper does not say which measure it used).
+///
+/// ```
+/// use rand::SeedableRng;
+/// use roadmap_monitor::sampling::{BasicSampler, NodeSampler, SamplerSettings};
+/// use roadmap_monitor::space::{BoxesSpace, StateSpace};
+/// let space = BoxesSpace::unit(2);
+/// let mut s = BasicSampler::new(&space, &SamplerSettings::default());
+/// let mut q = [0.0; 2];
+/// s.generate(&mut rand_chacha::ChaCha8Rng::seed_from_u64(0), &mut q)?;
+/// assert!(space.is_valid(&q));
+/// # Ok::<(), roadmap_monitor::sampling::SampleError>(())
+/// ```
+pub struct BasicSampler<'a, S: ?Sized> {
+    probe: Probe<'a, S>,
+    max_attempts: u64,
+}
+
+impl<'a, S: StateSpace + ?Sized> BasicSampler<'a, S> {
+    /// A uniform sampler over `space`. O(d).
+    pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
+        Self {
+            probe: Probe::new(space),
+            max_attempts: settings.max_attempts,
+        }
+    }
+}
+
+impl<S: StateSpace + ?Sized> NodeSampler for BasicSampler<'_, S> {
+    fn method(&self) -> Method {
+        Method::Basic
+    }
+
+    fn generate(&mut self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> Result<(), SampleError> {
+        attempt_loop(
+            Method::Basic,
+            self.max_attempts,
+            &mut self.probe,
+            out,
+            |p, q| {
+                p.uniform(rng, q);
+                p.is_valid(q)
+            },
+        )
+    }
+
+    fn counts(&self) -> SampleCounts {
+        self.probe.counts
+    }
+}

@@ -1,0 +1,89 @@
+//! Bridge-Test sampling.
+
+use super::method::{
+    attempt_loop, Method, NodeSampler, SampleCounts, SampleError, SamplerSettings,
+};
+use super::probe::Probe;
+use crate::space::StateSpace;
+use rand_chacha::ChaCha8Rng;
+
+/// Bridge-Test (Hsu, Jiang, Reif and Sun, *The bridge test for sampling narrow passages
+/// with probabilistic roadmap planners*, ICRA 2003): two colliding ends a Gaussian
+/// distance apart whose midpoint is free; the midpoint is the node.
+///
+/// Where ours differs from the paper: the pure bridge test only (Hsu et al. mix it with
+/// uniform samples in their hybrid sampler); the far end's offset is Gaussian on each
+/// axis with standard deviation `bridge_sigma` times the extent; the midpoint is the
+/// space's interpolation at one half; a far end outside the bounds ends the attempt.
+///
+/// Guarantee: both ends collide, so the node's clearance is at most half the bridge.
+///
+/// Cost per attempt: 1 validity check when the first end is free, 2 when the far end is
+/// free, 3 when both collide.
+///
+/// ```
+/// use rand::SeedableRng;
+/// use roadmap_monitor::sampling::{BridgeSampler, NodeSampler, SamplerSettings};
+/// use roadmap_monitor::space::{AlignedBox, BoxesSpace, StateSpace};
+/// // A corridor of width 0.04 between two slabs.
+/// let space = BoxesSpace::new(vec![0.0, 0.0], vec![1.0, 1.0], vec![
+///     AlignedBox::new(vec![0.0, 0.0], vec![1.0, 0.48]),
+///     AlignedBox::new(vec![0.0, 0.52], vec![1.0, 1.0]),
+/// ]).unwrap();
+/// let mut s = BridgeSampler::new(&space, &SamplerSettings::default());
+/// let mut q = [0.0; 2];
+/// s.generate(&mut rand_chacha::ChaCha8Rng::seed_from_u64(0), &mut q)?;
+/// assert!(space.is_valid(&q) && q[1] > 0.48 && q[1] < 0.52);
+/// # Ok::<(), roadmap_monitor::sampling::SampleError>(())
+/// ```
+pub struct BridgeSampler<'a, S: ?Sized> {
+    probe: Probe<'a, S>,
+    max_attempts: u64,
+    sigma: f64,
+    first: Vec<f64>,
+    far: Vec<f64>,
+}
+
+impl<'a, S: StateSpace + ?Sized> BridgeSampler<'a, S> {
+    /// A bridge-test sampler over `space`. O(d).
+    pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
+        let probe = Probe::new(space);
+        let d = probe.dimension();
+        Self {
+            probe,
+            max_attempts: settings.max_attempts,
+            sigma: settings.bridge_sigma,
+            first: vec![0.0; d],
+            far: vec![0.0; d],
+        }
+    }
+}
+
+impl<S: StateSpace + ?Sized> NodeSampler for BridgeSampler<'_, S> {
+    fn method(&self) -> Method {
+        Method::Bridge
+    }
+
+    fn generate(&mut self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> Result<(), SampleError> {
+        let Self {
+            probe,
+            max_attempts,
+            sigma,
+            first,
+            far,
+        } = self;
+        attempt_loop(Method::Bridge, *max_attempts, probe, out, |p, q| {
+            p.uniform(rng, first);
+            p.gaussian_offset(rng, first, *sigma, far);
+            if !p.in_bounds(far) || p.is_valid(first) || p.is_valid(far) {
+                return false;
+            }
+            p.space.interpolate(first, far, 0.5, q);
+            p.in_bounds(q) && p.is_valid(q)
+        })
+    }
+
+    fn counts(&self) -> SampleCounts {
+        self.probe.counts
+    }
+}

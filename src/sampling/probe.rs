@@ -1,0 +1,119 @@
+//! The counting view of a space that every sampler works through.
+
+use super::method::SampleCounts;
+use crate::space::StateSpace;
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+
+/// Wraps a space, counts every validity check and clearance query a sampler makes, and
+/// offers the small geometric moves the samplers share (uniform draws, Gaussian and
+/// directional offsets scaled per axis by the extent of the bounds).
+pub(crate) struct Probe<'a, S: ?Sized> {
+    pub(crate) space: &'a S,
+    pub(crate) counts: SampleCounts,
+    /// Extent `upper - lower` of each axis: offsets are drawn in units of it.
+    extent: Vec<f64>,
+}
+
+impl<'a, S: StateSpace + ?Sized> Probe<'a, S> {
+    pub(crate) fn new(space: &'a S) -> Self {
+        let extent = space
+            .lower()
+            .iter()
+            .zip(space.upper())
+            .map(|(lo, hi)| hi - lo)
+            .collect();
+        Self {
+            space,
+            counts: SampleCounts::default(),
+            extent,
+        }
+    }
+
+    pub(crate) fn dimension(&self) -> usize {
+        self.extent.len()
+    }
+
+    /// One collision-detection call (the paper's #CD NodeGen).
+    pub(crate) fn is_valid(&mut self, q: &[f64]) -> bool {
+        self.counts.validity_checks += 1;
+        self.space.is_valid(q)
+    }
+
+    /// One clearance query, counted apart from validity checks.
+    pub(crate) fn clearance(&mut self, q: &[f64]) -> Option<f64> {
+        self.counts.clearance_queries += 1;
+        self.space.clearance(q)
+    }
+
+    /// Whether `q` lies in the closed bounds (no collision call: a comparison of numbers).
+    pub(crate) fn in_bounds(&self, q: &[f64]) -> bool {
+        q.iter()
+            .zip(self.space.lower().iter().zip(self.space.upper()))
+            .all(|(&x, (&lo, &hi))| lo <= x && x <= hi)
+    }
+
+    /// Distance from `q` to the faces of the bounds, in the units of the coordinates.
+    pub(crate) fn bounds_distance(&self, q: &[f64]) -> f64 {
+        q.iter()
+            .zip(self.space.lower().iter().zip(self.space.upper()))
+            .map(|(&x, (&lo, &hi))| (x - lo).min(hi - x))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// A configuration drawn uniformly in the bounds.
+    pub(crate) fn uniform(&self, rng: &mut ChaCha8Rng, out: &mut [f64]) {
+        for (i, x) in out.iter_mut().enumerate() {
+            let (lo, hi) = (self.space.lower()[i], self.space.upper()[i]);
+            *x = if lo < hi {
+                rng.random_range(lo..=hi)
+            } else {
+                lo
+            };
+        }
+    }
+
+    /// `out = q + N(0, (sigma * extent_i)^2)` on each axis.
+    pub(crate) fn gaussian_offset(
+        &self,
+        rng: &mut ChaCha8Rng,
+        q: &[f64],
+        sigma: f64,
+        out: &mut [f64],
+    ) {
+        for i in 0..q.len() {
+            out[i] = q[i] + standard_normal(rng) * sigma * self.extent[i];
+        }
+    }
+
+    /// A random direction, uniform on the unit sphere, then stretched by the extents so
+    /// that a step of `t` moves about `t` of the bounds on each axis.
+    pub(crate) fn direction(&self, rng: &mut ChaCha8Rng, out: &mut [f64]) {
+        loop {
+            let mut norm = 0.0;
+            for x in out.iter_mut() {
+                *x = standard_normal(rng);
+                norm += *x * *x;
+            }
+            let norm = norm.sqrt();
+            if norm > 1e-12 {
+                for (x, e) in out.iter_mut().zip(&self.extent) {
+                    *x *= e / norm;
+                }
+                return;
+            }
+        }
+    }
+
+    pub(crate) fn extent(&self, axis: usize) -> f64 {
+        self.extent[axis]
+    }
+}
+
+/// A standard normal value by the Box-Muller transform (rand 0.10 has no `rand_distr`
+/// here, and two uniforms per value are cheap next to a collision check).
+pub(crate) fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
+    let u2: f64 = rng.random_range(0.0..1.0);
+    (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
