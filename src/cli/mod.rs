@@ -3,6 +3,9 @@
 //! Each command lives in its own module with an `Args` struct and a `run` function.
 #![allow(missing_docs)]
 
+mod run;
+mod study;
+
 use clap::{Parser, Subcommand};
 use std::fmt;
 
@@ -49,7 +52,12 @@ struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-enum Command {}
+enum Command {
+    /// Grow a PRM with one sampler, watch it with the monitor, stop at convergence.
+    Run(run::Args),
+    /// Reproduce the paper's study (Sections 4 and 5) on a scene.
+    Study(study::Args),
+}
 
 /// Runs the command line and returns the process exit status.
 pub fn main() -> i32 {
@@ -61,7 +69,10 @@ pub fn main() -> i32 {
             return status;
         }
     };
-    let result: Result<(), CliError> = match cli.command {};
+    let result: Result<(), CliError> = match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Study(args) => study::run(args),
+    };
     match result {
         Ok(()) => 0,
         Err(e) => {

@@ -369,3 +369,39 @@ pub(crate) fn attempt_loop<S: StateSpace + ?Sized>(
         attempts: max_attempts,
     })
 }
+
+/// Draws `count` nodes with `method` and a generator seeded with `seed`: witnesses (with
+/// [`Method::Basic`], uniform in C-free) or the paper's Section 5 witness mix.
+///
+/// # Errors
+///
+/// As [`Method::sampler`] and [`NodeSampler::generate`]: [`SampleError::GaveUp`] when
+/// one node takes more than `settings.max_attempts` attempts.
+///
+/// ```
+/// use roadmap_monitor::sampling::{sample_nodes, Method, SamplerSettings};
+/// use roadmap_monitor::space::BoxesSpace;
+/// let space = BoxesSpace::unit(2);
+/// let w = sample_nodes(&space, Method::Basic, &SamplerSettings::default(), 10, 7)?;
+/// assert_eq!(w.len(), 10);
+/// assert_eq!(w, sample_nodes(&space, Method::Basic, &SamplerSettings::default(), 10, 7)?);
+/// # Ok::<(), roadmap_monitor::sampling::SampleError>(())
+/// ```
+pub fn sample_nodes<S: StateSpace + ?Sized>(
+    space: &S,
+    method: Method,
+    settings: &SamplerSettings,
+    count: usize,
+    seed: u64,
+) -> Result<Vec<Vec<f64>>, SampleError> {
+    use rand::SeedableRng;
+    let mut sampler = method.sampler(space, settings)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(count);
+    for _ in 0..count {
+        let mut q = vec![0.0; space.state_dimension()];
+        sampler.generate(&mut rng, &mut q)?;
+        out.push(q);
+    }
+    Ok(out)
+}

@@ -29,6 +29,11 @@ pub use bridge::BridgeSampler;
 pub use gauss::GaussianSampler;
 pub use maprm::MedialAxisSampler;
 pub use method::{
-    Method, NodeSampler, SampleCounts, SampleError, SamplerSettings, UnknownMethodError,
+    sample_nodes, Method, NodeSampler, SampleCounts, SampleError, SamplerSettings,
+    UnknownMethodError,
 };
 pub use obprm::ObstacleSampler;
+pub use prm::{Connect, ParseConnectError, Prm, PrmError, StepRecord, Stop};
+
+mod neighbours;
+mod prm;

@@ -1,0 +1,193 @@
+//! The `run` command, through the real binary.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn binary() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_roadmap-monitor"))
+}
+
+fn run(args: &[&str]) -> Output {
+    binary()
+        .arg("run")
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("roadmap-monitor-run-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A small scene: a square with one wall and a wide gap.
+const SMALL_SCENE: &str = r#"{"type": "boxes", "lower": [0, 0], "upper": [1, 1],
+  "obstacles": [{"lower": [0.45, 0.0], "upper": [0.55, 0.6]}]}"#;
+
+#[test]
+fn run_stops_on_convergence_and_writes_its_files() {
+    let dir = scratch("converge");
+    let scene = dir.join("scene.json");
+    std::fs::write(&scene, SMALL_SCENE).unwrap();
+    let out = dir.join("out");
+    let output = run(&[
+        "--scene",
+        scene.to_str().unwrap(),
+        "--sampler",
+        "gauss",
+        "--step",
+        "40",
+        "--max-nodes",
+        "4000",
+        "--witness-count",
+        "60",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let stdout = String::from_utf8(output.stdout).unwrap();
+    assert_eq!(stdout.lines().count(), 1, "one JSON object: {stdout}");
+    let summary: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(summary["stop"], "converged");
+    assert_eq!(summary["converged"], true);
+    assert_eq!(summary["sampler"], "gauss");
+    let nodes = summary["nodes"].as_u64().unwrap();
+    assert!(nodes < 4000 && nodes % 40 == 0, "{summary}");
+    assert!(summary["validity_checks"].as_u64().unwrap() >= 2 * nodes);
+
+    let jsonl = std::fs::read_to_string(out.join("metrics.jsonl")).unwrap();
+    let lines: Vec<serde_json::Value> = jsonl
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len() as u64, summary["checkpoints"].as_u64().unwrap());
+    for (i, line) in lines.iter().enumerate() {
+        assert_eq!(line["checkpoint"], i as u64 + 1);
+        assert_eq!(line["nodes"], 40 * (i as u64 + 1));
+        assert_eq!(line["sampler"], "gauss");
+    }
+    let last = lines.last().unwrap();
+    assert_eq!(last["converged"], true);
+    assert_eq!(last["stopped_by"], "convergence");
+    // SPEC §3b: the last k = 3 checkpoints changed little and revealed little.
+    for pair in lines[lines.len() - 4..].windows(2) {
+        let dcov = pair[1]["coverage"].as_f64().unwrap() - pair[0]["coverage"].as_f64().unwrap();
+        assert!(dcov.abs() <= 0.01);
+        assert!(pair[1]["revealing"].as_f64().unwrap() <= 0.05 * 40.0);
+    }
+
+    let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    let mut rows = csv.lines();
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    assert_eq!(header[..3], ["checkpoint", "nodes", "edges"]);
+    assert_eq!(rows.count(), lines.len());
+
+    let roadmap: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("roadmap.json")).unwrap()).unwrap();
+    assert_eq!(roadmap["nodes"].as_array().unwrap().len() as u64, nodes);
+    assert_eq!(
+        roadmap["edges"].as_array().unwrap().len() as u64,
+        summary["edges"].as_u64().unwrap()
+    );
+    assert_eq!(roadmap["nodes"][0]["q"].as_array().unwrap().len(), 2);
+
+    let svg = std::fs::read_to_string(out.join("evolution.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("coverage") && svg.contains("trapped"));
+    assert!(svg.contains("<polyline"));
+}
+
+#[test]
+fn run_works_with_no_arguments_and_stops_at_max_nodes() {
+    let output = run(&[]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let stdout = String::from_utf8(output.stdout).unwrap();
+    assert!(stdout.contains("basic on boxes-2d"), "{stdout}");
+    assert!(stdout.contains("coverage"), "{stdout}");
+
+    let output = run(&[
+        "--sampler",
+        "bridge",
+        "--max-nodes",
+        "30",
+        "--step",
+        "20",
+        "--json",
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(
+        (summary["nodes"].as_u64(), summary["checkpoints"].as_u64()),
+        (Some(30), Some(2))
+    );
+    assert_eq!(summary["stop"], "max-nodes");
+}
+
+fn assert_bad_input(args: &[&str], expected: &[&str]) {
+    let output = run(args);
+    assert_eq!(output.status.code(), Some(2), "{args:?}");
+    assert!(output.stdout.is_empty(), "{args:?}");
+    let stderr = String::from_utf8(output.stderr).unwrap();
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
+    for e in expected {
+        assert!(stderr.contains(e), "{args:?}: {stderr} lacks {e}");
+    }
+}
+
+#[test]
+fn bad_input_exits_2_with_one_clear_line() {
+    assert_bad_input(
+        &["--scene", "no-such-scene"],
+        &["--scene", "boxes-2d", "boxes-4d"],
+    );
+    assert_bad_input(
+        &["--sampler", "rrt"],
+        &["--sampler", "basic, obprm, gauss, bridge, maprm"],
+    );
+    assert_bad_input(&["--step", "0"], &["--step"]);
+    assert_bad_input(&["--max-nodes", "0"], &["--max-nodes"]);
+    assert_bad_input(
+        &["--usable-fraction", "1.5"],
+        &["--usable-fraction", "[0, 1]"],
+    );
+    assert_bad_input(&["--connect", "knn:0"], &["--connect"]);
+    assert_bad_input(
+        &["--connect", "nearest"],
+        &["--connect", "all, knn:K or radius:R"],
+    );
+    assert_bad_input(&["--usable-basis", "mean"], &["--usable-basis"]);
+    // A scene that is almost all obstacle: 50 witnesses cannot be found in 200 attempts each.
+    let dir = scratch("full");
+    let scene = dir.join("full.json");
+    std::fs::write(
+        &scene,
+        r#"{"type": "boxes", "lower": [0, 0], "upper": [1, 1], "obstacles": [{"lower": [0, 0], "upper": [1, 0.9999]}]}"#,
+    )
+    .unwrap();
+    assert_bad_input(
+        &[
+            "--scene",
+            scene.to_str().unwrap(),
+            "--witness-count",
+            "50",
+            "--max-attempts",
+            "200",
+        ],
+        &["--witness-count", "50 witnesses"],
+    );
+}
