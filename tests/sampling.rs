@@ -3,9 +3,9 @@
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use roadmap_monitor::sampling::{Method, NodeSampler, SampleError, SamplerSettings};
-use roadmap_monitor::space::{load_scene, AlignedBox, BoxesSpace, StateSpace};
 use roadmap_monitor::Visibility;
+use roadmap_monitor::sampling::{Method, NodeSampler, SampleError, SamplerSettings};
+use roadmap_monitor::space::{AlignedBox, BoxesSpace, StateSpace, load_scene};
 
 const SAMPLES: usize = 300;
 
@@ -92,10 +92,12 @@ fn gauss_and_bridge_samples_lie_near_obstacles() {
     let (uniform, _) = draw(&space, Method::Basic, 4);
     let uniform_mean = mean(uniform.iter().map(|q| space.signed_clearance(q)));
     let settings = SamplerSettings::default();
-    for (method, sigma, share) in [
-        (Method::Gauss, settings.gauss_sigma, 1.0),
+    // The bridge test also finds the wide gaps between the obstacles of boxes-2d, whose
+    // midpoints have more clearance than Gaussian pairs: a looser mean bound for it.
+    for (method, sigma, share, mean_factor) in [
+        (Method::Gauss, settings.gauss_sigma, 1.0, 0.5),
         // The node is the midpoint: at most half the bridge from either colliding end.
-        (Method::Bridge, settings.bridge_sigma, 0.5),
+        (Method::Bridge, settings.bridge_sigma, 0.5, 0.75),
     ] {
         let (samples, _) = draw(&space, method, 4);
         // Six standard deviations on each of two axes bound every offset drawn here.
@@ -114,10 +116,14 @@ fn gauss_and_bridge_samples_lie_near_obstacles() {
 
 #[test]
 fn bridge_samples_crowd_into_the_door() {
-    // The door of boxes-2d: x in [0.45, 0.55], y in (0.45, 0.52). Uniform sampling puts
-    // about 0.7% of its samples there; the bridge test many more.
+    // The doors of boxes-2d: x in [0.30, 0.36], y in (0.60, 0.63) and x in [0.64, 0.70],
+    // y in (0.20, 0.225). Uniform sampling puts about 0.3% of its samples there; the
+    // bridge test many more.
     let space = boxes_2d();
-    let in_door = |q: &Vec<f64>| (0.45..=0.55).contains(&q[0]) && q[1] > 0.45 && q[1] < 0.52;
+    let in_door = |q: &Vec<f64>| {
+        ((0.30..=0.36).contains(&q[0]) && q[1] > 0.60 && q[1] < 0.63)
+            || ((0.64..=0.70).contains(&q[0]) && q[1] > 0.20 && q[1] < 0.225)
+    };
     let (bridge, _) = draw(&space, Method::Bridge, 5);
     let (basic, _) = draw(&space, Method::Basic, 5);
     let (b, u) = (

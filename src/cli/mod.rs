@@ -7,6 +7,10 @@ mod run;
 mod study;
 
 use clap::{Parser, Subcommand};
+
+pub mod common;
+mod eval;
+mod replay;
 use std::fmt;
 
 /// A failed command: its exit status and the one line for standard error.
@@ -53,6 +57,10 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// The SPEC §2 figures of one roadmap.
+    Eval(eval::Args),
+    /// Replays an event stream; one report per checkpoint (SPEC §6).
+    Replay(replay::Args),
     /// Grow a PRM with one sampler, watch it with the monitor, stop at convergence.
     Run(run::Args),
     /// Reproduce the paper's study (Sections 4 and 5) on a scene.
@@ -70,6 +78,8 @@ pub fn main() -> i32 {
         }
     };
     let result: Result<(), CliError> = match cli.command {
+        Command::Eval(args) => eval::run(args),
+        Command::Replay(args) => replay::run(args),
         Command::Run(args) => run::run(args),
         Command::Study(args) => study::run(args),
     };

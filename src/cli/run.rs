@@ -3,9 +3,9 @@
 
 use super::CliError;
 use crate::sampling::{
-    sample_nodes, Connect, Method, Prm, SampleError, SamplerSettings, StepRecord, Stop,
+    Connect, Method, Prm, SampleError, SamplerSettings, StepRecord, Stop, sample_nodes,
 };
-use crate::space::{load_scene, LoadedScene, StateSpace};
+use crate::space::{LoadedScene, StateSpace, load_scene};
 use crate::{Criterion, Monitor, MonitorConfig, UsableBasis};
 use plotters::prelude::*;
 use std::io::IsTerminal;
@@ -103,7 +103,7 @@ pub(super) fn parse_setup(
         other => {
             return Err(CliError::bad_input(format!(
                 "--usable-basis: {other:?} is not one of largest, total"
-            )))
+            )));
         }
     };
     let criterion = Criterion::spec(window, eps, rho);

@@ -1,7 +1,7 @@
 //! GaussPRM: Gaussian sampling.
 
 use super::method::{
-    attempt_loop, Method, NodeSampler, SampleCounts, SampleError, SamplerSettings,
+    Method, NodeSampler, SampleCounts, SampleError, SamplerSettings, attempt_loop,
 };
 use super::probe::Probe;
 use crate::space::StateSpace;

@@ -1,7 +1,7 @@
 //! MAPRM: medial-axis sampling by clearance hill climbing.
 
 use super::method::{
-    attempt_loop, Method, NodeSampler, SampleCounts, SampleError, SamplerSettings,
+    Method, NodeSampler, SampleCounts, SampleError, SamplerSettings, attempt_loop,
 };
 use super::obprm::step_out;
 use super::probe::Probe;

@@ -299,9 +299,9 @@ impl fmt::Display for SampleError {
                 "{} found no valid node in {attempts} attempts (raise max_attempts, or the scene has almost no free space of the kind this method looks for)",
                 method.paper_name()
             ),
-            SampleError::NoClearance => f.write_str(
-                "MAPRM needs clearance queries, and this space does not answer them",
-            ),
+            SampleError::NoClearance => {
+                f.write_str("MAPRM needs clearance queries, and this space does not answer them")
+            }
             SampleError::WrongLength { expected, got } => {
                 write!(f, "output has {got} values, expected {expected}")
             }

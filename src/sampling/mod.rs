@@ -29,8 +29,8 @@ pub use bridge::BridgeSampler;
 pub use gauss::GaussianSampler;
 pub use maprm::MedialAxisSampler;
 pub use method::{
-    sample_nodes, Method, NodeSampler, SampleCounts, SampleError, SamplerSettings,
-    UnknownMethodError,
+    Method, NodeSampler, SampleCounts, SampleError, SamplerSettings, UnknownMethodError,
+    sample_nodes,
 };
 pub use obprm::ObstacleSampler;
 pub use prm::{Connect, ParseConnectError, Prm, PrmError, StepRecord, Stop};

@@ -2,7 +2,7 @@
 //! and streams every node and edge into a [`Monitor`].
 
 use super::method::{Method, NodeSampler, SampleCounts, SampleError, SamplerSettings};
-use super::neighbours::{index_for, NeighbourIndex};
+use super::neighbours::{NeighbourIndex, index_for};
 use crate::error::{AddEdgeError, AddNodeError};
 use crate::monitor::Monitor;
 use crate::report::CheckpointReport;
