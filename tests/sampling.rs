@@ -108,7 +108,7 @@ fn gauss_and_bridge_samples_lie_near_obstacles() {
         }
         let m = mean(samples.iter().map(|q| space.signed_clearance(q)));
         assert!(
-            m < 0.5 * uniform_mean,
+            m < mean_factor * uniform_mean,
             "{method}: mean clearance {m} vs uniform {uniform_mean}"
         );
     }
