@@ -543,6 +543,33 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
         Ok((steps, Stop::MaxNodes))
     }
 
+    /// The roadmap now, frozen, as the SPEC §5 roadmap file type (for `compare`).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{sampling::*, space::BoxesSpace, Monitor, MonitorConfig};
+    /// let space = BoxesSpace::unit(2);
+    /// let mut prm = Prm::new(&space, Method::Basic, &SamplerSettings::default(), 0, Connect::All)?;
+    /// let mut m = Monitor::new(MonitorConfig::builder(2).build().unwrap(), &space).unwrap();
+    /// prm.step(3, &mut m)?;
+    /// let roadmap = prm.roadmap();
+    /// assert_eq!((roadmap.nodes.len(), roadmap.edges.len()), (3, 2));
+    /// # Ok::<(), PrmError>(())
+    /// ```
+    pub fn roadmap(&self) -> crate::io::RoadmapFile {
+        crate::io::RoadmapFile {
+            nodes: self
+                .configurations
+                .chunks_exact(self.dimension.max(1))
+                .enumerate()
+                .map(|(id, q)| crate::io::RoadmapNode {
+                    id: id as u64,
+                    q: q.to_vec(),
+                })
+                .collect(),
+            edges: self.edges.iter().map(|&(a, b)| [a, b]).collect(),
+        }
+    }
+
     /// The roadmap in the SPEC §5 roadmap format.
     ///
     /// ```
