@@ -465,9 +465,33 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 |p: &StepPoint| p.witness_queries as f64,
             ),
         ] {
-            let panels: Vec<Panel> = Method::ALL
-                .iter()
-                .map(|&m| {
+            let overview = Panel {
+                title: "all methods (mean over runs)".into(),
+                y_label: "mean over runs".into(),
+                fixed_unit: false,
+                series: Method::ALL
+                    .iter()
+                    .map(|&m| {
+                        let runs: Vec<&Vec<StepPoint>> = jobs
+                            .iter()
+                            .zip(&evolution)
+                            .filter(|(j, _)| j.0 == m)
+                            .map(|(_, e)| e)
+                            .collect();
+                        let (means, _) = per_step(&runs, pick);
+                        Series::line(
+                            m.paper_name(),
+                            means
+                                .iter()
+                                .enumerate()
+                                .map(|(i, &y)| ((i + 1) as f64, y))
+                                .collect(),
+                        )
+                    })
+                    .collect(),
+            };
+            let panels: Vec<Panel> = std::iter::once(overview)
+                .chain(Method::ALL.iter().map(|&m| {
                     let runs: Vec<&Vec<StepPoint>> = jobs
                         .iter()
                         .zip(&evolution)
@@ -489,7 +513,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                             spread: Some(sds),
                         }],
                     }
-                })
+                }))
                 .collect();
             let svg = plot_panels(&format!("{}: {title}", setup.scene.name), "step", &panels)?;
             write_file(&dir.join(file), &svg)?;
