@@ -9,8 +9,11 @@ mod study;
 use clap::{Parser, Subcommand};
 
 pub mod common;
+mod compare;
 mod eval;
 mod replay;
+#[cfg(feature = "scene")]
+mod render;
 use std::fmt;
 
 /// A failed command: its exit status and the one line for standard error.
@@ -61,6 +64,11 @@ enum Command {
     Eval(eval::Args),
     /// Replays an event stream; one report per checkpoint (SPEC §6).
     Replay(replay::Args),
+    /// The SPEC §3 figures of two roadmaps over the same scene.
+    Compare(compare::Args),
+    /// Draw a scene (and a roadmap over it) as SVG.
+    #[cfg(feature = "scene")]
+    Render(render::Args),
     /// Grow a PRM with one sampler, watch it with the monitor, stop at convergence.
     Run(run::Args),
     /// Reproduce the paper's study (Sections 4 and 5) on a scene.
@@ -80,6 +88,9 @@ pub fn main() -> i32 {
     let result: Result<(), CliError> = match cli.command {
         Command::Eval(args) => eval::run(args),
         Command::Replay(args) => replay::run(args),
+        Command::Compare(args) => compare::run(args),
+        #[cfg(feature = "scene")]
+        Command::Render(args) => render::run(args),
         Command::Run(args) => run::run(args),
         Command::Study(args) => study::run(args),
     };
