@@ -166,12 +166,17 @@ fn main() {
             "validity check: {validity_ns:.0} ns ({:.1}% valid)",
             100.0 * valid as f64 / VALIDITY as f64
         );
-        println!("{EDGES} edges of radius {RADIUS}, {colliding} colliding (reference at {dense_resolution})");
+        println!(
+            "{EDGES} edges of radius {RADIUS}, {colliding} colliding (reference at {dense_resolution})"
+        );
         println!(
             "discrete ({}): {edge_ns_discrete:.0} ns/edge, missed {missed_discrete}",
             hook.resolution()
         );
-        println!("safe ({}): {edge_ns_safe:.0} ns/edge, missed {missed_safe}, rejected {safe_rejects_free} reference-free edges", hook.tolerance());
+        println!(
+            "safe ({}): {edge_ns_safe:.0} ns/edge, missed {missed_safe}, rejected {safe_rejects_free} reference-free edges",
+            hook.tolerance()
+        );
         println!("reference: {reference_ns:.0} ns/edge");
     }
 }

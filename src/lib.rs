@@ -72,9 +72,9 @@ pub mod io;
 mod monitor;
 mod report;
 pub mod sampler;
+pub mod sampling;
 #[cfg(feature = "scene")]
 pub mod scene;
-pub mod sampling;
 pub mod space;
 mod visibility;
 

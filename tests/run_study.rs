@@ -83,7 +83,7 @@ fn study_bad_input_exits_2() {
         (vec!["--step-sizes", "basic=0"], "--step-sizes"),
         (vec!["--step-sizes", "rrt=5"], "basic, obprm"),
         (vec!["--connect", "radius:-1"], "--connect"),
-        (vec!["--usable-fraction", "-0.1"], "--usable-fraction"),
+        (vec!["--usable-fraction=-0.1"], "--usable-fraction"),
     ] {
         let output = study(&args);
         assert_eq!(output.status.code(), Some(2), "{args:?}");

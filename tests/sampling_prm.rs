@@ -5,7 +5,7 @@ use roadmap_monitor::sampling::{
     Connect, Method, Prm, PrmError, SamplerSettings, Stop, sample_nodes,
 };
 use roadmap_monitor::space::{StateSpace, load_scene};
-use roadmap_monitor::{Criterion, Monitor, MonitorConfig, Visibility};
+use roadmap_monitor::{Criterion, Monitor, MonitorConfig};
 
 fn components(n: usize, edges: &[(usize, usize)]) -> Vec<usize> {
     let mut label: Vec<usize> = (0..n).collect();

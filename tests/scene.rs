@@ -3,12 +3,12 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use roadmap_monitor::Visibility;
 use roadmap_monitor::sampler::Sampler;
 use roadmap_monitor::scene::{
     self, Joint, LocalPlanner, Obstacle, Part, PartShape, Robot, SceneSpace,
 };
-use roadmap_monitor::space::{load_scene, StateSpace};
-use roadmap_monitor::Visibility;
+use roadmap_monitor::space::{StateSpace, load_scene};
 use std::f64::consts::{FRAC_PI_2, PI};
 
 const SAFE: LocalPlanner = LocalPlanner::Safe { tolerance: 1e-3 };

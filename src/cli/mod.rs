@@ -11,9 +11,9 @@ use clap::{Parser, Subcommand};
 pub mod common;
 mod compare;
 mod eval;
-mod replay;
 #[cfg(feature = "scene")]
 mod render;
+mod replay;
 use std::fmt;
 
 /// A failed command: its exit status and the one line for standard error.

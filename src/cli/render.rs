@@ -1,7 +1,7 @@
 //! `roadmap-monitor render`: draw a scene, and a roadmap over it, as SVG.
 
 use super::CliError;
-use crate::scene::render::{render_svg, Picture, Roadmap};
+use crate::scene::render::{Picture, Roadmap, render_svg};
 use serde::Deserialize;
 
 /// Draws a scene (top and side views in 3-D, the plane for 2-D) and optionally a roadmap

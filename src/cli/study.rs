@@ -309,7 +309,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let pair_jobs: Vec<(usize, u64)> = (0..PAIRS.len())
         .flat_map(|p| (0..args.runs).map(move |r| (p, r)))
         .collect();
-    let pair_results: Vec<(PairFigures, PairFigures)> = pair_jobs
+    let pair_results: Vec<Result<(PairFigures, PairFigures), CliError>> = pair_jobs
         .par_iter()
         .map(|&(p, r)| {
             let (a, b) = PAIRS[p];
@@ -317,10 +317,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
             let (b2, b3) = map_of(b, r);
             let basis = setup.usable_basis;
             let x = setup.usable_fraction;
-            let out = (
-                pairwise(space, &a2.roadmap, &b2.roadmap, x, basis),
-                pairwise(space, &a3.roadmap, &b3.roadmap, x, basis),
-            );
+            let out = pairwise(&space, &a2.roadmap, &b2.roadmap, x, basis)
+                .and_then(|t2| Ok((t2, pairwise(&space, &a3.roadmap, &b3.roadmap, x, basis)?)));
             if r == 0 {
                 for _ in 0..(jobs.len() / PAIRS.len()).max(1) {
                     tick();
@@ -330,6 +328,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         })
         .collect();
     bar.finish_and_clear();
+    let pair_results: Vec<(PairFigures, PairFigures)> =
+        pair_results.into_iter().collect::<Result<_, _>>()?;
     let seconds = started.elapsed().as_secs_f64();
 
     // Gather.
@@ -631,130 +631,25 @@ fn build_maps(
     Ok((table2, table3))
 }
 
-/// A roadmap's components, the usable ones, and the nodes in them (SPEC §2).
-struct Frozen<'a> {
-    q: Vec<&'a [f64]>,
-    component: Vec<usize>,
-    usable_component: Vec<bool>,
-    usable_nodes: Vec<usize>,
-    members: Vec<Vec<usize>>,
-}
-
-impl<'a> Frozen<'a> {
-    fn new(map: &'a RoadmapFile, x: f64, basis: UsableBasis) -> Self {
-        let n = map.nodes.len();
-        let index: HashMap<u64, usize> = map
-            .nodes
-            .iter()
-            .enumerate()
-            .map(|(i, node)| (node.id, i))
-            .collect();
-        let mut parent: Vec<usize> = (0..n).collect();
-        fn find(parent: &mut [usize], mut i: usize) -> usize {
-            while parent[i] != i {
-                parent[i] = parent[parent[i]];
-                i = parent[i];
-            }
-            i
-        }
-        for [a, b] in &map.edges {
-            if let (Some(&a), Some(&b)) = (index.get(a), index.get(b)) {
-                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
-                parent[ra] = rb;
-            }
-        }
-        let mut label: HashMap<usize, usize> = HashMap::new();
-        let mut component = vec![0; n];
-        let mut members: Vec<Vec<usize>> = Vec::new();
-        for i in 0..n {
-            let root = find(&mut parent, i);
-            let next = label.len();
-            let c = *label.entry(root).or_insert(next);
-            if c == members.len() {
-                members.push(Vec::new());
-            }
-            members[c].push(i);
-            component[i] = c;
-        }
-        let largest = members.iter().map(Vec::len).max().unwrap_or(0);
-        let base = match basis {
-            UsableBasis::Largest => largest,
-            UsableBasis::Total => n,
-        };
-        let usable_component: Vec<bool> = members
-            .iter()
-            .map(|m| !m.is_empty() && m.len() as f64 >= x * base as f64)
-            .collect();
-        let usable_nodes = (0..n).filter(|&i| usable_component[component[i]]).collect();
-        Self {
-            q: map.nodes.iter().map(|node| node.q.as_slice()).collect(),
-            component,
-            usable_component,
-            usable_nodes,
-            members,
-        }
-    }
-}
-
-/// SPEC §3 revealing, trapped and spanning, both ways, straight from the definitions
-/// (the pairwise part of the study; to be replaced by `roadmap_monitor::compare` once it
-/// lands on main). Costs up to |a| x |b| local-planner calls, spread over the cores.
-pub(super) fn pairwise<V: Visibility + ?Sized>(
+/// The SPEC §3 figures the tables print, both ways, from [`crate::compare::compare`]
+/// (no witnesses: the tables' witness figures come from the monitors).
+pub(super) fn pairwise<V: Visibility>(
     visibility: &V,
     a: &RoadmapFile,
     b: &RoadmapFile,
     x: f64,
     basis: UsableBasis,
-) -> PairFigures {
-    let (fa, fb) = (Frozen::new(a, x, basis), Frozen::new(b, x, basis));
-    let (revealing_a_to_b, trapped_a_to_b, spanning_a_to_b) = direction(visibility, &fa, &fb);
-    let (revealing_b_to_a, trapped_b_to_a, spanning_b_to_a) = direction(visibility, &fb, &fa);
-    PairFigures {
-        spanning_a_to_b,
-        spanning_b_to_a,
-        revealing_a_to_b,
-        trapped_a_to_b,
-        revealing_b_to_a,
-        trapped_b_to_a,
-    }
-}
-
-fn direction<V: Visibility + ?Sized>(v: &V, a: &Frozen<'_>, b: &Frozen<'_>) -> (u64, u64, u64) {
-    let sees_any =
-        |q: &[f64], map: &Frozen<'_>| map.usable_nodes.iter().any(|&m| v.visible(q, map.q[m]));
-    let revealing = a
-        .usable_nodes
-        .par_iter()
-        .filter(|&&n| !sees_any(a.q[n], b))
-        .count() as u64;
-    let trapped = (0..a.q.len())
-        .into_par_iter()
-        .filter(|&n| !a.usable_component[a.component[n]])
-        .filter(|&n| !sees_any(a.q[n], a) && !sees_any(a.q[n], b))
-        .count() as u64;
-    let usable_b: Vec<usize> = (0..b.members.len())
-        .filter(|&c| b.usable_component[c])
-        .collect();
-    let spanning = (0..a.members.len())
-        .into_par_iter()
-        .filter(|&c| a.usable_component[c])
-        .filter(|&c| {
-            let mut seen = 0;
-            for &cb in &usable_b {
-                let sees = a.members[c]
-                    .iter()
-                    .any(|&n| b.members[cb].iter().any(|&m| v.visible(a.q[n], b.q[m])));
-                if sees {
-                    seen += 1;
-                    if seen >= 2 {
-                        return true;
-                    }
-                }
-            }
-            false
-        })
-        .count() as u64;
-    (revealing, trapped, spanning)
+) -> Result<PairFigures, CliError> {
+    let c = crate::compare::compare(visibility, a, b, &[], x, basis)
+        .map_err(|e| CliError::failure(format!("compare: {e}")))?;
+    Ok(PairFigures {
+        spanning_a_to_b: c.a_to_b.spanning,
+        spanning_b_to_a: c.b_to_a.spanning,
+        revealing_a_to_b: c.a_to_b.revealing,
+        trapped_a_to_b: c.a_to_b.trapped,
+        revealing_b_to_a: c.b_to_a.revealing,
+        trapped_b_to_a: c.b_to_a.trapped,
+    })
 }
 
 fn mean_sd(values: &[f64]) -> (f64, f64) {

@@ -1,6 +1,6 @@
 //! The built-in scenes, modeled on the paper's environments, as scene-file JSON.
 
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 use std::f64::consts::FRAC_PI_2;
 
 /// Names of the built-in robot scenes.

@@ -1,13 +1,13 @@
 //! Scene files of the robot types (`rigid-body`, `planar`, `chain`); see
 //! `docs/scene-format.md`.
 
-use super::geometry::Obstacle;
-use super::robot::{Joint, Part, PartShape, Robot, RobotKind, PLANAR_HALF_THICKNESS};
-use super::space::{LocalPlanner, SceneSpace};
 use super::Scene;
+use super::geometry::Obstacle;
+use super::robot::{Joint, PLANAR_HALF_THICKNESS, Part, PartShape, Robot, RobotKind};
+use super::space::{LocalPlanner, SceneSpace};
 use crate::space::{LoadSceneError, StateSpace};
-use serde::de::DeserializeOwned;
 use serde::Deserialize;
+use serde::de::DeserializeOwned;
 use serde_json::Value;
 use std::sync::Arc;
 
@@ -210,12 +210,12 @@ fn part(value: Value, path: &str, planar: bool, fail: &Fail) -> Result<Part, Loa
         (Some(_), true) => {
             return Err(fail(format!(
                 "{path}.rotation: a planar part's rotation is one angle (radians)"
-            )))
+            )));
         }
         (Some(_), false) => {
             return Err(fail(format!(
                 "{path}.rotation: a rotation vector of 3 values (axis times angle, radians)"
-            )))
+            )));
         }
     };
     Ok(Part {
@@ -379,7 +379,7 @@ pub(crate) fn parse_value(source: &str, value: Value) -> Result<Scene, LoadScene
         Some(other) => {
             return Err(fail(format!(
                 "local_planner: unknown planner {other:?} (known: safe, discrete)"
-            )))
+            )));
         }
     };
     // Check both parameters even when only one is used.

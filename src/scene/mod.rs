@@ -45,7 +45,7 @@ mod robot;
 mod space;
 
 pub use geometry::Obstacle;
-pub use robot::{Joint, Part, PartShape, Robot, RobotKind, PLANAR_HALF_THICKNESS};
+pub use robot::{Joint, PLANAR_HALF_THICKNESS, Part, PartShape, Robot, RobotKind};
 pub use space::{Counts, LocalPlanner, SceneSpace};
 
 use crate::space::LoadSceneError;

@@ -9,8 +9,8 @@
 //! dots at their first coordinates (x and y, or x and z in the side view), and nodes and
 //! edges take the colour of their connected component.
 
-use super::robot::{PartShape, RobotKind};
 use super::Scene;
+use super::robot::{PartShape, RobotKind};
 use crate::space::BoxesSpace;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;

@@ -202,10 +202,10 @@ impl SceneSpace {
             LocalPlanner::Discrete { resolution }
                 if !(resolution > 0.0 && resolution.is_finite()) =>
             {
-                return Err(SceneError::new("resolution", "must be positive and finite"))
+                return Err(SceneError::new("resolution", "must be positive and finite"));
             }
             LocalPlanner::Safe { tolerance } if !(tolerance > 0.0 && tolerance.is_finite()) => {
-                return Err(SceneError::new("tolerance", "must be positive and finite"))
+                return Err(SceneError::new("tolerance", "must be positive and finite"));
             }
             _ => {}
         }
