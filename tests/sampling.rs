@@ -290,3 +290,52 @@ fn maprm_needs_clearance_and_the_others_work_on_any_space() {
         assert!(disc.is_valid(&q), "{method}");
     }
 }
+
+#[cfg(feature = "scene")]
+#[test]
+fn every_method_samples_valid_configurations_of_the_planar_hook() {
+    // The parry3d robot scene: an L-shaped body among walls, C-space (x, y, theta).
+    let scene = load_scene("hook-2d").expect("built-in robot scene");
+    let space: &dyn StateSpace = &*scene.space;
+    let settings = SamplerSettings {
+        bounds_as_walls: false,
+        ..SamplerSettings::default()
+    };
+    let mut mean_clearance = std::collections::HashMap::new();
+    for method in Method::ALL {
+        let mut sampler = method.sampler(space, &settings).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut clearances = Vec::new();
+        for _ in 0..40 {
+            let mut q = vec![0.0; 3];
+            sampler.generate(&mut rng, &mut q).unwrap();
+            assert!(space.is_valid(&q), "{method}: {q:?}");
+            clearances.push(space.clearance(&q).unwrap());
+        }
+        if method == Method::Obprm {
+            // One step (1% of the 9 x 4 rooms and of the turn) from a collision.
+            for c in &clearances {
+                assert!(*c < 0.2, "OBPRM clearance {c}");
+            }
+        }
+        mean_clearance.insert(method, mean(clearances.into_iter()));
+        let counts = sampler.counts();
+        assert!(counts.validity_checks >= 40, "{method}: {counts:?}");
+        assert_eq!(
+            counts.clearance_queries > 0,
+            method == Method::Maprm,
+            "{method}"
+        );
+    }
+    let uniform = mean_clearance[&Method::Basic];
+    for method in [Method::Obprm, Method::Gauss, Method::Bridge] {
+        assert!(
+            mean_clearance[&method] < uniform,
+            "{method}: {mean_clearance:?}"
+        );
+    }
+    assert!(
+        mean_clearance[&Method::Maprm] > uniform,
+        "{mean_clearance:?}"
+    );
+}
