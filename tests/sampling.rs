@@ -339,3 +339,40 @@ fn every_method_samples_valid_configurations_of_the_planar_hook() {
         "{mean_clearance:?}"
     );
 }
+
+#[cfg(feature = "scene")]
+#[test]
+fn with_the_local_planner_check_every_obprm_node_can_be_left() {
+    // hook-2d's `safe` local planner refuses motions closer than 0.001 to an obstacle;
+    // OBPRM's bisection lands nodes that close unless the check is on.
+    let scene = load_scene("hook-2d").expect("built-in robot scene");
+    let space: &dyn StateSpace = &*scene.space;
+    let checked = SamplerSettings {
+        bounds_as_walls: false,
+        local_planner_check: true,
+        ..SamplerSettings::default()
+    };
+    let mut sampler = Method::Obprm.sampler(space, &checked).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    for _ in 0..60 {
+        let mut q = vec![0.0; 3];
+        sampler.generate(&mut rng, &mut q).unwrap();
+        assert!(space.is_valid(&q) && space.visible(&q, &q), "{q:?}");
+    }
+    // Without it, some valid OBPRM nodes are ones the planner cannot leave.
+    let unchecked = SamplerSettings {
+        local_planner_check: false,
+        ..checked
+    };
+    let mut sampler = Method::Obprm.sampler(space, &unchecked).unwrap();
+    let mut stuck = 0;
+    for _ in 0..200 {
+        let mut q = vec![0.0; 3];
+        sampler.generate(&mut rng, &mut q).unwrap();
+        stuck += !space.visible(&q, &q) as usize;
+    }
+    assert!(
+        stuck > 0,
+        "no OBPRM node closer than the planner's margin in 200"
+    );
+}

@@ -118,6 +118,9 @@ pub(super) fn parse_setup(
         // The clearance of the reference space ignores its bounds; the robot scenes
         // have walls of their own.
         bounds_as_walls: scene.boxes.is_some(),
+        // The robot scenes' local planner keeps a safety margin that `is_valid` does not:
+        // keep only nodes it can leave.
+        local_planner_check: scene.boxes.is_none(),
         ..SamplerSettings::default()
     };
     Ok(Setup {

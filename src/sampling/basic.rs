@@ -33,9 +33,16 @@ pub struct BasicSampler<'a, S: ?Sized> {
 
 impl<'a, S: StateSpace + ?Sized> BasicSampler<'a, S> {
     /// A uniform sampler over `space`. O(d).
+    ///
+    /// ```
+    /// use roadmap_monitor::sampling::{BasicSampler, Method, NodeSampler, SamplerSettings};
+    /// let space = roadmap_monitor::space::BoxesSpace::unit(2);
+    /// let sampler = BasicSampler::new(&space, &SamplerSettings::default());
+    /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Basic, 0));
+    /// ```
     pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
         Self {
-            probe: Probe::new(space),
+            probe: Probe::new(space, settings),
             max_attempts: settings.max_attempts,
         }
     }

@@ -46,8 +46,15 @@ pub struct BridgeSampler<'a, S: ?Sized> {
 
 impl<'a, S: StateSpace + ?Sized> BridgeSampler<'a, S> {
     /// A bridge-test sampler over `space`. O(d).
+    ///
+    /// ```
+    /// use roadmap_monitor::sampling::{BridgeSampler, Method, NodeSampler, SamplerSettings};
+    /// let space = roadmap_monitor::space::BoxesSpace::unit(2);
+    /// let sampler = BridgeSampler::new(&space, &SamplerSettings::default());
+    /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Bridge, 0));
+    /// ```
     pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        let probe = Probe::new(space);
+        let probe = Probe::new(space, settings);
         let d = probe.dimension();
         Self {
             probe,

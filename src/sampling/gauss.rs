@@ -44,8 +44,15 @@ pub struct GaussianSampler<'a, S: ?Sized> {
 
 impl<'a, S: StateSpace + ?Sized> GaussianSampler<'a, S> {
     /// A Gaussian sampler over `space`. O(d).
+    ///
+    /// ```
+    /// use roadmap_monitor::sampling::{GaussianSampler, Method, NodeSampler, SamplerSettings};
+    /// let space = roadmap_monitor::space::BoxesSpace::unit(2);
+    /// let sampler = GaussianSampler::new(&space, &SamplerSettings::default());
+    /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Gauss, 0));
+    /// ```
     pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        let probe = Probe::new(space);
+        let probe = Probe::new(space, settings);
         let d = probe.dimension();
         Self {
             probe,

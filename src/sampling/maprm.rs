@@ -63,6 +63,14 @@ impl<'a, S: StateSpace + ?Sized> MedialAxisSampler<'a, S> {
     /// # Errors
     ///
     /// [`SampleError::NoClearance`] when the space's clearance is `None`.
+    ///
+    /// ```
+    /// use roadmap_monitor::sampling::{MedialAxisSampler, Method, NodeSampler, SamplerSettings};
+    /// let space = roadmap_monitor::space::BoxesSpace::unit(2);
+    /// let sampler = MedialAxisSampler::new(&space, &SamplerSettings::default())?;
+    /// assert_eq!(sampler.method(), Method::Maprm);
+    /// # Ok::<(), roadmap_monitor::sampling::SampleError>(())
+    /// ```
     pub fn new(space: &'a S, settings: &SamplerSettings) -> Result<Self, SampleError> {
         let centre: Vec<f64> = space
             .lower()
@@ -73,7 +81,7 @@ impl<'a, S: StateSpace + ?Sized> MedialAxisSampler<'a, S> {
         if space.clearance(&centre).is_none() {
             return Err(SampleError::NoClearance);
         }
-        let probe = Probe::new(space);
+        let probe = Probe::new(space, settings);
         let d = probe.dimension();
         Ok(Self {
             probe,

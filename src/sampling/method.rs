@@ -200,6 +200,12 @@ pub struct SamplerSettings {
     /// MAPRM: count the faces of the bounds as walls in the clearance (else the
     /// clearance of the reference space grows without end away from its obstacles).
     pub bounds_as_walls: bool,
+    /// Keep a node only if the local planner accepts the motion from it to itself
+    /// (one more validity check per candidate node). A local planner with a safety
+    /// margin (the robot scenes' `safe` planner) refuses valid configurations closer than
+    /// its margin to an obstacle; without this check OBPRM's bisection puts nodes there,
+    /// and no edge can ever leave them.
+    pub local_planner_check: bool,
 }
 
 impl Default for SamplerSettings {
@@ -213,6 +219,7 @@ impl Default for SamplerSettings {
             maprm_step: 0.01,
             maprm_max_steps: 2000,
             bounds_as_walls: true,
+            local_planner_check: false,
         }
     }
 }
@@ -359,7 +366,7 @@ pub(crate) fn attempt_loop<S: StateSpace + ?Sized>(
     }
     for _ in 0..max_attempts {
         probe.counts.attempts += 1;
-        if attempt(probe, out) {
+        if attempt(probe, out) && probe.accepts(out) {
             probe.counts.nodes += 1;
             return Ok(());
         }

@@ -47,8 +47,15 @@ pub struct ObstacleSampler<'a, S: ?Sized> {
 
 impl<'a, S: StateSpace + ?Sized> ObstacleSampler<'a, S> {
     /// An OBPRM sampler over `space`. O(d).
+    ///
+    /// ```
+    /// use roadmap_monitor::sampling::{ObstacleSampler, Method, NodeSampler, SamplerSettings};
+    /// let space = roadmap_monitor::space::BoxesSpace::unit(2);
+    /// let sampler = ObstacleSampler::new(&space, &SamplerSettings::default());
+    /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Obprm, 0));
+    /// ```
     pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        let probe = Probe::new(space);
+        let probe = Probe::new(space, settings);
         let d = probe.dimension();
         // A ray of unit length in extent units leaves the bounds within sqrt(d) of them.
         let max_steps = ((d as f64).sqrt() / settings.obprm_step).ceil() as u32 + 1;

@@ -1,6 +1,6 @@
 //! The counting view of a space that every sampler works through.
 
-use super::method::SampleCounts;
+use super::method::{SampleCounts, SamplerSettings};
 use crate::space::StateSpace;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
@@ -13,10 +13,12 @@ pub(crate) struct Probe<'a, S: ?Sized> {
     pub(crate) counts: SampleCounts,
     /// Extent `upper - lower` of each axis: offsets are drawn in units of it.
     extent: Vec<f64>,
+    /// Keep only nodes the local planner accepts standing still at.
+    local_planner_check: bool,
 }
 
 impl<'a, S: StateSpace + ?Sized> Probe<'a, S> {
-    pub(crate) fn new(space: &'a S) -> Self {
+    pub(crate) fn new(space: &'a S, settings: &SamplerSettings) -> Self {
         let extent = space
             .lower()
             .iter()
@@ -27,6 +29,7 @@ impl<'a, S: StateSpace + ?Sized> Probe<'a, S> {
             space,
             counts: SampleCounts::default(),
             extent,
+            local_planner_check: settings.local_planner_check,
         }
     }
 
@@ -38,6 +41,18 @@ impl<'a, S: StateSpace + ?Sized> Probe<'a, S> {
     pub(crate) fn is_valid(&mut self, q: &[f64]) -> bool {
         self.counts.validity_checks += 1;
         self.space.is_valid(q)
+    }
+
+    /// With `local_planner_check`, whether the local planner accepts the motion from `q`
+    /// to itself (a planner with a safety margin refuses a valid configuration closer
+    /// than the margin to an obstacle: no edge could ever leave it). Counted as one
+    /// validity check. Always true without the setting.
+    pub(crate) fn accepts(&mut self, q: &[f64]) -> bool {
+        if !self.local_planner_check {
+            return true;
+        }
+        self.counts.validity_checks += 1;
+        self.space.visible(q, q)
     }
 
     /// One clearance query, counted apart from validity checks.
