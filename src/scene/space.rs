@@ -6,7 +6,6 @@ use crate::error::SceneError;
 use crate::sampler::Sampler;
 use crate::space::StateSpace;
 use crate::visibility::Visibility;
-use nalgebra::Isometry3;
 use parry3d::math::{Pose, Vector};
 use rand_chacha::ChaCha8Rng;
 use std::cell::RefCell;
@@ -32,7 +31,9 @@ pub enum LocalPlanner {
         resolution: f64,
     },
     /// Conservative advancement: at each step, the distance `d` from every part to the
-    /// obstacles (parry distance queries) and a bound `m` on how far that part's points
+    /// obstacles (GJK on each part-obstacle pair near it: parry's dispatcher takes box-box
+    /// distances from the best separating axis, which overestimated, 0.20 for boxes 0.015
+    /// apart, and let an earlier version step over a collision) and a bound `m` on how far that part's points
     /// travel over the whole motion give a stretch `(d - tolerance / 2) / m` of the path
     /// parameter over which that part cannot touch anything; the motion advances by the
     /// shortest such stretch. A part closer than `tolerance` to an obstacle counts as a
@@ -93,7 +94,7 @@ impl Counts {
 
 #[derive(Default)]
 struct Scratch {
-    links: Vec<Isometry3<f64>>,
+    links: Vec<Pose>,
     poses: Vec<(Pose, Vector)>,
     bounds: Vec<f64>,
     q: Vec<f64>,
@@ -295,7 +296,7 @@ impl SceneSpace {
     /// ```
     /// use roadmap_monitor::space::StateSpace;
     /// let s = roadmap_monitor::scene::builtin("hook-2d").unwrap();
-    /// s.space().is_valid(s.start());
+    /// s.space().is_valid(s.start().unwrap());
     /// assert_eq!(s.space().counts().validity_checks, 1);
     /// ```
     pub fn counts(&self) -> Counts {
@@ -311,7 +312,7 @@ impl SceneSpace {
     /// ```
     /// use roadmap_monitor::space::StateSpace;
     /// let s = roadmap_monitor::scene::builtin("hook-2d").unwrap();
-    /// s.space().is_valid(s.start());
+    /// s.space().is_valid(s.start().unwrap());
     /// s.space().reset_counts();
     /// assert_eq!(s.space().counts().validity_checks, 0);
     /// ```
@@ -347,7 +348,7 @@ impl SceneSpace {
     ///
     /// ```
     /// let s = roadmap_monitor::scene::builtin("maze-2d").unwrap();
-    /// assert!(!s.space().collides(s.start()));
+    /// assert!(!s.space().collides(s.start().unwrap()));
     /// ```
     pub fn collides(&self, q: &[f64]) -> bool {
         self.validity.fetch_add(1, Ordering::Relaxed);
@@ -355,7 +356,8 @@ impl SceneSpace {
     }
 
     /// Checks the straight motion from `p` to `q` with the discrete planner at
-    /// `resolution` (see [`LocalPlanner::Discrete`]); both ends must be valid. Counted as
+    /// `resolution` (see [`LocalPlanner::Discrete`]); both ends must be valid. Symmetric:
+    /// the motion is always checked from the lexicographically smaller end. Counted as
     /// one edge check and one validity check per configuration tested.
     ///
     /// ```
@@ -365,6 +367,7 @@ impl SceneSpace {
     /// ```
     pub fn edge_discrete(&self, p: &[f64], q: &[f64], resolution: f64) -> bool {
         self.edges.fetch_add(1, Ordering::Relaxed);
+        let (p, q) = canonical(p, q);
         if !(self.in_bounds(p) && self.in_bounds(q)) {
             return false;
         }
@@ -409,7 +412,8 @@ impl SceneSpace {
     }
 
     /// Checks the straight motion from `p` to `q` by conservative advancement with
-    /// `tolerance` (see [`LocalPlanner::Safe`]); both ends must be valid. Counted as one
+    /// `tolerance` (see [`LocalPlanner::Safe`]); both ends must be valid. Symmetric: the
+    /// motion is always advanced from the lexicographically smaller end. Counted as one
     /// edge check, two validity checks (the ends) and one distance check per step.
     ///
     /// ```
@@ -419,6 +423,7 @@ impl SceneSpace {
     /// ```
     pub fn edge_safe(&self, p: &[f64], q: &[f64], tolerance: f64) -> bool {
         self.edges.fetch_add(1, Ordering::Relaxed);
+        let (p, q) = canonical(p, q);
         if !(self.in_bounds(p) && self.in_bounds(q)) {
             return false;
         }
@@ -502,6 +507,15 @@ impl Robot {
             super::RobotKind::Planar => Robot::planar(r.parts().to_vec()),
             super::RobotKind::Chain => Robot::chain(r.parts().to_vec(), r.joints().to_vec()),
         }
+    }
+}
+
+/// The two ends in a fixed order (lexicographic), so that an edge check gives the same
+/// answer both ways round, as SPEC §1 asks, whatever the rounding along the path.
+fn canonical<'a>(p: &'a [f64], q: &'a [f64]) -> (&'a [f64], &'a [f64]) {
+    match p.partial_cmp(q) {
+        Some(std::cmp::Ordering::Greater) => (q, p),
+        _ => (p, q),
     }
 }
 
