@@ -73,6 +73,7 @@ pub mod log;
 mod monitor;
 mod report;
 pub mod sampler;
+pub mod sampling;
 #[cfg(feature = "scene")]
 pub mod scene;
 pub mod space;

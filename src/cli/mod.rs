@@ -3,6 +3,9 @@
 //! Each command lives in its own module with an `Args` struct and a `run` function.
 #![allow(missing_docs)]
 
+mod run;
+mod study;
+
 use clap::{Parser, Subcommand};
 
 pub mod common;
@@ -72,6 +75,10 @@ enum Command {
     Convert(convert::Args),
     /// Tries many stopping rules on one recorded run.
     Criteria(criteria::Args),
+    /// Grow a PRM with one sampler, watch it with the monitor, stop at convergence.
+    Run(run::Args),
+    /// Reproduce the paper's study (Sections 4 and 5) on a scene.
+    Study(study::Args),
 }
 
 /// Runs the command line and returns the process exit status.
@@ -92,6 +99,8 @@ pub fn main() -> i32 {
         Command::Render(args) => render::run(args),
         Command::Convert(args) => convert::run(args),
         Command::Criteria(args) => criteria::run(args),
+        Command::Run(args) => run::run(args),
+        Command::Study(args) => study::run(args),
     };
     match result {
         Ok(()) => 0,
