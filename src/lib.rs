@@ -7,10 +7,13 @@
 //! streams node and edge insertions.
 #![deny(missing_docs)]
 
+pub mod client;
 mod config;
 mod criteria;
 pub mod error;
 pub mod event;
+#[cfg(feature = "ipc")]
+pub mod ipc;
 mod monitor;
 mod report;
 pub mod sampler;

@@ -4,6 +4,9 @@
 #![allow(missing_docs)]
 
 use clap::{Parser, Subcommand};
+
+#[cfg(feature = "ipc")]
+mod sidecar;
 use std::fmt;
 
 /// A failed command: its exit status and the one line for standard error.
@@ -49,7 +52,11 @@ struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
-enum Command {}
+enum Command {
+    /// Run a monitor in its own process, fed by planners over iceoryx2 shared memory.
+    #[cfg(feature = "ipc")]
+    Sidecar(sidecar::Args),
+}
 
 /// Runs the command line and returns the process exit status.
 pub fn main() -> i32 {
@@ -61,7 +68,10 @@ pub fn main() -> i32 {
             return status;
         }
     };
-    let result: Result<(), CliError> = match cli.command {};
+    let result: Result<(), CliError> = match cli.command {
+        #[cfg(feature = "ipc")]
+        Command::Sidecar(args) => sidecar::run(args),
+    };
     match result {
         Ok(()) => 0,
         Err(e) => {

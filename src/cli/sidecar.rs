@@ -1,0 +1,175 @@
+//! `roadmap-monitor sidecar`: a monitor in its own process, fed over iceoryx2.
+
+use super::CliError;
+use crate::client::{EventSink, Hello, NoSink, StreamReport, REPORT_FINAL};
+use crate::ipc::{SessionEnd, Sidecar, SidecarConfig, SidecarObserver};
+use crate::space::load_scene;
+use crate::{Criterion, MonitorConfig, UsableBasis};
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Scene file or built-in scene name; a planner's hello must match its dimension and
+    /// fingerprint.
+    #[arg(long)]
+    scene: String,
+    /// Witness file (SPEC §5), used when a planner sends no witnesses.
+    #[arg(long, conflicts_with = "witness_count")]
+    witnesses: Option<String>,
+    /// Sample this many witnesses uniformly from C-free instead (boxes scenes).
+    #[arg(long)]
+    witness_count: Option<usize>,
+    /// Seed for --witness-count.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// The NAME of the services `roadmap-monitor/NAME/*`.
+    #[arg(long)]
+    service: String,
+    /// SPEC §2 usable fraction x.
+    #[arg(long, default_value_t = 0.01)]
+    usable_fraction: f64,
+    /// SPEC §2 basis: largest or total.
+    #[arg(long, default_value = "largest")]
+    usable_basis: String,
+    /// SPEC §3b window k.
+    #[arg(long, default_value_t = 3)]
+    window: usize,
+    /// SPEC §3b eps.
+    #[arg(long, default_value_t = 0.01)]
+    eps: f64,
+    /// SPEC §3b rho.
+    #[arg(long, default_value_t = 0.05)]
+    rho: f64,
+    /// Exit when the first planner session ends (goodbye or death) instead of waiting for
+    /// the next planner.
+    #[arg(long)]
+    once: bool,
+    /// Print one JSON object per report on standard output.
+    #[arg(long)]
+    json: bool,
+}
+
+fn read_witness_file(path: &str) -> Result<Vec<Vec<f64>>, CliError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::bad_input(format!("{path}: cannot read: {e}")))?;
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
+        CliError::bad_input(format!("{path}: line {}: malformed JSON: {e}", e.line()))
+    })?;
+    let list = value
+        .get("witnesses")
+        .and_then(|w| w.as_array())
+        .ok_or_else(|| CliError::bad_input(format!("{path}: witnesses: missing or not a list")))?;
+    list.iter()
+        .enumerate()
+        .map(|(i, w)| {
+            w.as_array()
+                .and_then(|values| {
+                    values
+                        .iter()
+                        .map(|v| v.as_f64())
+                        .collect::<Option<Vec<f64>>>()
+                })
+                .ok_or_else(|| {
+                    CliError::bad_input(format!("{path}: witnesses[{i}]: not a list of numbers"))
+                })
+        })
+        .collect()
+}
+
+struct Printer {
+    json: bool,
+}
+
+impl SidecarObserver for Printer {
+    fn session_started(&mut self, hello: &Hello, witnesses: usize) -> Box<dyn EventSink> {
+        eprintln!(
+            "roadmap-monitor sidecar: session {} started ({} witnesses)",
+            hello.session, witnesses
+        );
+        Box::new(NoSink)
+    }
+
+    fn session_refused(&mut self, hello: &Hello, reason: &str) {
+        eprintln!(
+            "roadmap-monitor sidecar: refused session {}: {reason}",
+            hello.session
+        );
+    }
+
+    fn report(&mut self, session: u64, kind: u32, report: &StreamReport) {
+        if self.json {
+            let mut line = report.report.to_json();
+            if let Some(map) = line.as_object_mut() {
+                map.insert("session".into(), session.into());
+                map.insert(
+                    "kind".into(),
+                    if kind == REPORT_FINAL {
+                        "final"
+                    } else {
+                        "checkpoint"
+                    }
+                    .into(),
+                );
+                map.insert("accepted_events".into(), report.accepted_events.into());
+                map.insert("rejected_nodes".into(), report.rejected.nodes.into());
+                map.insert("rejected_edges".into(), report.rejected.edges.into());
+                map.insert("rejected_removals".into(), report.rejected.removals.into());
+                map.insert("rejected_messages".into(), report.rejected.messages.into());
+            }
+            println!("{line}");
+        } else {
+            let r = &report.report;
+            println!(
+                "checkpoint {}: {} nodes, {} edges, coverage {:.4}, connectivity {:.4}, converged {}",
+                r.checkpoint, r.figures.nodes, r.figures.edges, r.figures.coverage,
+                r.figures.connectivity, r.converged
+            );
+        }
+    }
+
+    fn session_ended(&mut self, session: u64, end: SessionEnd) {
+        eprintln!("roadmap-monitor sidecar: session {session} ended: {end}");
+    }
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let scene = load_scene(&args.scene).map_err(|e| CliError::bad_input(e.to_string()))?;
+    let basis: UsableBasis = match args.usable_basis.as_str() {
+        "largest" => UsableBasis::Largest,
+        "total" => UsableBasis::Total,
+        other => {
+            return Err(CliError::bad_input(format!(
+                "--usable-basis: expected largest or total, got {other}"
+            )))
+        }
+    };
+    let mut config = SidecarConfig::new(&args.service, scene.clone());
+    config.usable_fraction = args.usable_fraction;
+    config.usable_basis = basis;
+    config.criterion = Criterion::spec(args.window, args.eps, args.rho);
+    config.once = args.once;
+    if let Some(path) = &args.witnesses {
+        config.witnesses = read_witness_file(path)?;
+    } else if let Some(count) = args.witness_count {
+        let boxes = scene.boxes.as_ref().ok_or_else(|| {
+            CliError::bad_input("--witness-count: sampling needs a boxes scene; give --witnesses")
+        })?;
+        let sampled = MonitorConfig::builder(scene.space.state_dimension())
+            .sample_witnesses(boxes.as_ref(), count, args.seed)
+            .build()
+            .map_err(|e| CliError::bad_input(format!("--witness-count: {e}")))?;
+        config.witnesses = sampled.witnesses().map(<[f64]>::to_vec).collect();
+    }
+    let mut sidecar = Sidecar::new(config).map_err(|e| match e {
+        crate::ipc::SidecarError::Config(m) => CliError::bad_input(m),
+        other => CliError::failure(other.to_string()),
+    })?;
+    eprintln!(
+        "roadmap-monitor sidecar: serving roadmap-monitor/{}/ (scene {}, {}-D)",
+        args.service,
+        scene.name,
+        scene.space.state_dimension()
+    );
+    sidecar
+        .run(&mut Printer { json: args.json })
+        .map_err(|e| CliError::failure(e.to_string()))
+}

@@ -1,0 +1,429 @@
+//! The fixed-layout records a planner streams: shared by the in-process client and, with
+//! the `ipc` feature, the iceoryx2 wire (where they carry `ZeroCopySend` and a stable type
+//! name so that C, C++ and Python can match them).
+
+#[cfg(feature = "ipc")]
+use iceoryx2::prelude::ZeroCopySend;
+
+/// The most values a configuration can have on the shared-memory path (SPEC §1).
+pub const MAX_DIMENSION: usize = 32;
+
+/// Version of the record layouts and service set; a [`Hello`] of another version is
+/// refused.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// A node: its id and configuration (the first `dimension` of `values`; the rest are
+/// ignored and should be 0). 272 bytes.
+///
+/// ```
+/// use roadmap_monitor::client::NodeRecord;
+/// let r = NodeRecord::new(7, &[0.25, 0.5]).unwrap();
+/// assert_eq!((r.id, r.dimension, r.configuration()), (7, 2, &[0.25, 0.5][..]));
+/// assert!(NodeRecord::new(1, &[0.0; 33]).is_none());
+/// ```
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("roadmap_monitor::NodeRecord")
+)]
+pub struct NodeRecord {
+    /// The planner's id for the node.
+    pub id: u64,
+    /// How many of `values` are used.
+    pub dimension: u32,
+    /// Always 0.
+    pub reserved: u32,
+    /// The configuration, padded with zeros.
+    pub values: [f64; MAX_DIMENSION],
+}
+
+impl NodeRecord {
+    /// A record for node `id` at `q`, or `None` when `q` has more than [`MAX_DIMENSION`]
+    /// values. O(d).
+    ///
+    /// ```
+    /// assert_eq!(roadmap_monitor::client::NodeRecord::new(3, &[1.0]).unwrap().values[1], 0.0);
+    /// ```
+    pub fn new(id: u64, q: &[f64]) -> Option<Self> {
+        if q.len() > MAX_DIMENSION {
+            return None;
+        }
+        let mut values = [0.0; MAX_DIMENSION];
+        values[..q.len()].copy_from_slice(q);
+        Some(Self {
+            id,
+            dimension: q.len() as u32,
+            reserved: 0,
+            values,
+        })
+    }
+
+    /// The configuration, or `None` when `dimension` is out of range (a malformed record).
+    ///
+    /// ```
+    /// let mut r = roadmap_monitor::client::NodeRecord::new(3, &[1.0]).unwrap();
+    /// r.dimension = 99;
+    /// assert!(r.checked_configuration().is_none());
+    /// ```
+    pub fn checked_configuration(&self) -> Option<&[f64]> {
+        self.values.get(..self.dimension as usize)
+    }
+
+    /// The configuration; empty when `dimension` is out of range.
+    ///
+    /// ```
+    /// let r = roadmap_monitor::client::NodeRecord::new(3, &[1.0, 2.0]).unwrap();
+    /// assert_eq!(r.configuration(), &[1.0, 2.0]);
+    /// ```
+    pub fn configuration(&self) -> &[f64] {
+        self.checked_configuration().unwrap_or(&[])
+    }
+}
+
+/// An undirected edge between nodes `a` and `b`. 16 bytes.
+///
+/// ```
+/// let e = roadmap_monitor::client::EdgeRecord { a: 1, b: 2 };
+/// assert_eq!(std::mem::size_of_val(&e), 16);
+/// ```
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("roadmap_monitor::EdgeRecord")
+)]
+pub struct EdgeRecord {
+    /// One endpoint.
+    pub a: u64,
+    /// The other endpoint.
+    pub b: u64,
+}
+
+/// [`BatchHeader::kind`]: the records are insertions.
+pub const BATCH_ADD: u32 = 1;
+/// [`BatchHeader::kind`]: the records are removals (`remove_node` / `remove_edge`).
+pub const BATCH_REMOVE: u32 = 2;
+
+/// The header of a batch of node or edge records. 24 bytes.
+///
+/// `sequence` numbers every batch and control record of a session, over the node, edge
+/// and control streams together, from 0: the receiver applies them in that order.
+///
+/// ```
+/// let h = roadmap_monitor::client::BatchHeader { session: 1, sequence: 0, kind: roadmap_monitor::client::BATCH_ADD, count: 3 };
+/// assert_eq!(std::mem::size_of_val(&h), 24);
+/// ```
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("roadmap_monitor::BatchHeader")
+)]
+pub struct BatchHeader {
+    /// The session the batch belongs to (from the [`Hello`]).
+    pub session: u64,
+    /// Position in the session's stream of batches and control records.
+    pub sequence: u64,
+    /// [`BATCH_ADD`] or [`BATCH_REMOVE`].
+    pub kind: u32,
+    /// The number of records; must equal the slice length.
+    pub count: u32,
+}
+
+/// [`ControlRecord::kind`]: a checkpoint marker.
+pub const CONTROL_CHECKPOINT: u32 = 1;
+/// [`ControlRecord::kind`]: the planner ends the session.
+pub const CONTROL_GOODBYE: u32 = 2;
+
+/// A checkpoint marker, or the end of a session. 32 bytes.
+///
+/// ```
+/// let c = roadmap_monitor::client::ControlRecord { session: 1, sequence: 4, number: 1, kind: roadmap_monitor::client::CONTROL_CHECKPOINT, reserved: 0 };
+/// assert_eq!(std::mem::size_of_val(&c), 32);
+/// ```
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("roadmap_monitor::ControlRecord")
+)]
+pub struct ControlRecord {
+    /// The session.
+    pub session: u64,
+    /// Position in the session's stream (see [`BatchHeader::sequence`]).
+    pub sequence: u64,
+    /// For a checkpoint: its 1-based number as the planner counts them.
+    pub number: u64,
+    /// [`CONTROL_CHECKPOINT`] or [`CONTROL_GOODBYE`].
+    pub kind: u32,
+    /// Always 0.
+    pub reserved: u32,
+}
+
+/// A witness configuration sent by the planner in its hello. 264 bytes.
+///
+/// ```
+/// let w = roadmap_monitor::client::WitnessRecord::new(&[0.5, 0.5]).unwrap();
+/// assert_eq!(w.configuration(), &[0.5, 0.5]);
+/// ```
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("roadmap_monitor::WitnessRecord")
+)]
+pub struct WitnessRecord {
+    /// How many of `values` are used.
+    pub dimension: u32,
+    /// Always 0.
+    pub reserved: u32,
+    /// The configuration, padded with zeros.
+    pub values: [f64; MAX_DIMENSION],
+}
+
+impl WitnessRecord {
+    /// A record for `q`, or `None` when it has more than [`MAX_DIMENSION`] values.
+    ///
+    /// ```
+    /// assert!(roadmap_monitor::client::WitnessRecord::new(&[0.0; 40]).is_none());
+    /// ```
+    pub fn new(q: &[f64]) -> Option<Self> {
+        let node = NodeRecord::new(0, q)?;
+        Some(Self {
+            dimension: node.dimension,
+            reserved: 0,
+            values: node.values,
+        })
+    }
+
+    /// The configuration; empty when `dimension` is out of range.
+    ///
+    /// ```
+    /// let mut w = roadmap_monitor::client::WitnessRecord::new(&[0.5]).unwrap();
+    /// w.dimension = 40;
+    /// assert!(w.configuration().is_empty());
+    /// ```
+    pub fn configuration(&self) -> &[f64] {
+        self.values.get(..self.dimension as usize).unwrap_or(&[])
+    }
+}
+
+/// Opens a session: the header of the hello message, whose payload is the planner's
+/// witness records (possibly none). 48 bytes.
+///
+/// ```
+/// let h = roadmap_monitor::client::Hello::default();
+/// assert_eq!(std::mem::size_of_val(&h), 48);
+/// ```
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("roadmap_monitor::Hello")
+)]
+pub struct Hello {
+    /// A number the planner picks for this session (nonzero), echoed in every report.
+    pub session: u64,
+    /// `LoadedScene::fingerprint` of the scene the planner plans in (0: do not check).
+    pub scene_fingerprint: u64,
+    /// High 64 bits of the planner's iceoryx2 node id (for dead-node detection).
+    pub planner_node_high: u64,
+    /// Low 64 bits of the planner's iceoryx2 node id.
+    pub planner_node_low: u64,
+    /// [`PROTOCOL_VERSION`].
+    pub protocol_version: u32,
+    /// The dimension of the planner's configurations.
+    pub dimension: u32,
+    /// The number of witness records that follow (0: the sidecar uses its own).
+    pub witness_count: u32,
+    /// Always 0.
+    pub flags: u32,
+}
+
+/// [`ReportRecord::kind`]: the hello was accepted (checkpoint 0, figures of the empty roadmap).
+pub const REPORT_ACCEPTED: u32 = 1;
+/// [`ReportRecord::kind`]: the hello was refused; `status` and `message` say why.
+pub const REPORT_REFUSED: u32 = 2;
+/// [`ReportRecord::kind`]: the report of a checkpoint.
+pub const REPORT_CHECKPOINT: u32 = 3;
+/// [`ReportRecord::kind`]: the last report of a session whose planner left or died.
+pub const REPORT_FINAL: u32 = 4;
+
+/// [`ReportRecord::status`]: all is well.
+pub const STATUS_OK: u32 = 0;
+/// [`ReportRecord::status`]: the hello's dimension is not the sidecar scene's.
+pub const STATUS_DIMENSION_MISMATCH: u32 = 1;
+/// [`ReportRecord::status`]: the hello's scene fingerprint is not the sidecar scene's.
+pub const STATUS_SCENE_MISMATCH: u32 = 2;
+/// [`ReportRecord::status`]: the hello's protocol version is not [`PROTOCOL_VERSION`].
+pub const STATUS_PROTOCOL_MISMATCH: u32 = 3;
+/// [`ReportRecord::status`]: the hello's witnesses cannot be used.
+pub const STATUS_BAD_WITNESSES: u32 = 4;
+/// [`ReportRecord::status`]: the sidecar serves another session now.
+pub const STATUS_BUSY: u32 = 5;
+
+/// Length of [`ReportRecord::stopped_by`].
+pub const STOPPED_BY_LEN: usize = 64;
+/// Length of [`ReportRecord::message`].
+pub const MESSAGE_LEN: usize = 256;
+
+/// What the monitor says back: the SPEC §6 `replay` figures, `converged`, the criterion
+/// that stopped it, and counts of rejected input. 568 bytes.
+///
+/// Text fields are UTF-8, padded with NUL bytes (a full field has no NUL).
+///
+/// ```
+/// let r = roadmap_monitor::client::ReportRecord::default();
+/// assert_eq!(r.stopped_by_name(), None);
+/// ```
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(
+    feature = "ipc",
+    derive(ZeroCopySend),
+    type_name("roadmap_monitor::ReportRecord")
+)]
+pub struct ReportRecord {
+    /// The session of the hello this answers.
+    pub session: u64,
+    /// The checkpoint's number, 1-based (0 for the hello's answer).
+    pub checkpoint: u64,
+    /// Nodes.
+    pub nodes: u64,
+    /// Distinct edges.
+    pub edges: u64,
+    /// Connected components.
+    pub components: u64,
+    /// Usable components.
+    pub usable_components: u64,
+    /// Size of the largest component.
+    pub largest_component: u64,
+    /// Witnesses `W`.
+    pub witnesses: u64,
+    /// Witnesses that see a usable component.
+    pub witness_connectable: u64,
+    /// `witness_connectable / W`.
+    pub coverage: f64,
+    /// Witness pairs that see one same usable component.
+    pub witness_queries: u64,
+    /// `witness_queries / (W (W - 1) / 2)`.
+    pub connectivity: f64,
+    /// Nodes in usable components over nodes.
+    pub efficiency: f64,
+    /// Revealing nodes against the previous checkpoint.
+    pub revealing: u64,
+    /// Trapped nodes against the previous checkpoint.
+    pub trapped: u64,
+    /// Nodes added since the previous checkpoint.
+    pub new_nodes: u64,
+    /// Visibility queries so far.
+    pub oracle_calls: u64,
+    /// Events applied so far in this session.
+    pub accepted_events: u64,
+    /// Node records refused (duplicate id, bad dimension, NaN, out of bounds).
+    pub rejected_nodes: u64,
+    /// Edge records refused (unknown node, self-loop).
+    pub rejected_edges: u64,
+    /// Removal records refused.
+    pub rejected_removals: u64,
+    /// Whole messages refused (wrong session, sequence, kind, or count).
+    pub rejected_messages: u64,
+    /// High 64 bits of the sidecar's iceoryx2 node id.
+    pub sidecar_node_high: u64,
+    /// Low 64 bits of the sidecar's iceoryx2 node id.
+    pub sidecar_node_low: u64,
+    /// [`REPORT_ACCEPTED`], [`REPORT_REFUSED`], [`REPORT_CHECKPOINT`] or [`REPORT_FINAL`].
+    pub kind: u32,
+    /// [`STATUS_OK`] or why the hello was refused.
+    pub status: u32,
+    /// 1 when converged, else 0.
+    pub converged: u32,
+    /// The monitor's dimension.
+    pub dimension: u32,
+    /// Name of the criterion that holds (empty: none).
+    pub stopped_by: [u8; STOPPED_BY_LEN],
+    /// Why a hello was refused, or the last rejection of this session.
+    pub message: [u8; MESSAGE_LEN],
+}
+
+impl Default for ReportRecord {
+    fn default() -> Self {
+        Self {
+            session: 0,
+            checkpoint: 0,
+            nodes: 0,
+            edges: 0,
+            components: 0,
+            usable_components: 0,
+            largest_component: 0,
+            witnesses: 0,
+            witness_connectable: 0,
+            coverage: 0.0,
+            witness_queries: 0,
+            connectivity: 0.0,
+            efficiency: 0.0,
+            revealing: 0,
+            trapped: 0,
+            new_nodes: 0,
+            oracle_calls: 0,
+            accepted_events: 0,
+            rejected_nodes: 0,
+            rejected_edges: 0,
+            rejected_removals: 0,
+            rejected_messages: 0,
+            sidecar_node_high: 0,
+            sidecar_node_low: 0,
+            kind: 0,
+            status: STATUS_OK,
+            converged: 0,
+            dimension: 0,
+            stopped_by: [0; STOPPED_BY_LEN],
+            message: [0; MESSAGE_LEN],
+        }
+    }
+}
+
+/// Copies `text` into a NUL-padded field, cut at a character boundary when too long.
+pub(crate) fn write_text(field: &mut [u8], text: &str) {
+    field.fill(0);
+    let mut end = text.len().min(field.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    field[..end].copy_from_slice(&text.as_bytes()[..end]);
+}
+
+/// The text of a NUL-padded field (invalid UTF-8 is replaced).
+pub(crate) fn read_text(field: &[u8]) -> String {
+    let end = field.iter().position(|&b| b == 0).unwrap_or(field.len());
+    String::from_utf8_lossy(&field[..end]).into_owned()
+}
+
+impl ReportRecord {
+    /// The name of the criterion that holds, or `None`.
+    ///
+    /// ```
+    /// let r = roadmap_monitor::client::ReportRecord::default();
+    /// assert!(r.stopped_by_name().is_none());
+    /// ```
+    pub fn stopped_by_name(&self) -> Option<String> {
+        let name = read_text(&self.stopped_by);
+        (!name.is_empty()).then_some(name)
+    }
+
+    /// The message text (empty when there is none).
+    ///
+    /// ```
+    /// assert_eq!(roadmap_monitor::client::ReportRecord::default().message_text(), "");
+    /// ```
+    pub fn message_text(&self) -> String {
+        read_text(&self.message)
+    }
+}

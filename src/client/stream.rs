@@ -1,0 +1,444 @@
+//! A monitor fed by a stream of records: validates, applies, counts what it refuses, and
+//! passes every accepted event through one sink.
+
+use super::records::{
+    write_text, NodeRecord, ReportRecord, MAX_DIMENSION, REPORT_CHECKPOINT, STATUS_OK,
+};
+use super::sink::{EventRef, EventSink, NoSink};
+use crate::{CheckpointReport, EventError, Figures, Monitor, Visibility};
+
+/// How much input a stream's receiver refused, by kind.
+///
+/// ```
+/// let r = roadmap_monitor::client::RejectedCounts { nodes: 1, edges: 2, removals: 0, messages: 1 };
+/// assert_eq!(r.total(), 4);
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RejectedCounts {
+    /// Node records refused (duplicate id, bad dimension, value not finite, out of bounds).
+    pub nodes: u64,
+    /// Edge records refused (unknown node, self-loop).
+    pub edges: u64,
+    /// Removal records refused.
+    pub removals: u64,
+    /// Whole messages refused (wrong session, sequence, kind, or record count).
+    pub messages: u64,
+}
+
+impl RejectedCounts {
+    /// All refusals together.
+    ///
+    /// ```
+    /// assert_eq!(roadmap_monitor::client::RejectedCounts::default().total(), 0);
+    /// ```
+    pub fn total(&self) -> u64 {
+        self.nodes + self.edges + self.removals + self.messages
+    }
+}
+
+/// A checkpoint's report as a streaming client sees it: the monitor's
+/// [`CheckpointReport`] plus what the receiver refused so far.
+///
+/// ```
+/// use roadmap_monitor::{client::StreamReport, Monitor, MonitorConfig, space::BoxesSpace};
+/// let mut m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+/// let r = StreamReport::from_report(m.checkpoint());
+/// assert_eq!((r.report.checkpoint, r.rejected.total()), (1, 0));
+/// # Ok::<(), roadmap_monitor::BuildError>(())
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct StreamReport {
+    /// The monitor's report.
+    pub report: CheckpointReport,
+    /// Input refused so far in this session.
+    pub rejected: RejectedCounts,
+    /// Events applied so far in this session.
+    pub accepted_events: u64,
+    /// The last refusal's reason, if any.
+    pub last_rejection: Option<String>,
+}
+
+impl StreamReport {
+    /// A report with nothing refused.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::StreamReport, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let mut m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+    /// assert!(StreamReport::from_report(m.checkpoint()).last_rejection.is_none());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn from_report(report: CheckpointReport) -> Self {
+        Self {
+            report,
+            rejected: RejectedCounts::default(),
+            accepted_events: 0,
+            last_rejection: None,
+        }
+    }
+
+    /// The wire form, with `kind` [`REPORT_CHECKPOINT`] and `session`; the sidecar node id
+    /// fields are left 0. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::StreamReport, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let mut m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+    /// let r = StreamReport::from_report(m.checkpoint());
+    /// assert_eq!(StreamReport::from_record(&r.to_record(9, 2)), r);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn to_record(&self, session: u64, dimension: usize) -> ReportRecord {
+        let f = &self.report.figures;
+        let mut record = ReportRecord {
+            session,
+            checkpoint: self.report.checkpoint,
+            nodes: f.nodes,
+            edges: f.edges,
+            components: f.components,
+            usable_components: f.usable_components,
+            largest_component: f.largest_component,
+            witnesses: f.witnesses,
+            witness_connectable: f.witness_connectable,
+            coverage: f.coverage,
+            witness_queries: f.witness_queries,
+            connectivity: f.connectivity,
+            efficiency: f.efficiency,
+            revealing: self.report.revealing,
+            trapped: self.report.trapped,
+            new_nodes: self.report.new_nodes,
+            oracle_calls: self.report.oracle_calls,
+            accepted_events: self.accepted_events,
+            rejected_nodes: self.rejected.nodes,
+            rejected_edges: self.rejected.edges,
+            rejected_removals: self.rejected.removals,
+            rejected_messages: self.rejected.messages,
+            kind: REPORT_CHECKPOINT,
+            status: STATUS_OK,
+            converged: self.report.converged as u32,
+            dimension: dimension as u32,
+            ..ReportRecord::default()
+        };
+        write_text(
+            &mut record.stopped_by,
+            self.report.stopped_by.as_deref().unwrap_or(""),
+        );
+        write_text(
+            &mut record.message,
+            self.last_rejection.as_deref().unwrap_or(""),
+        );
+        record
+    }
+
+    /// The report a wire record carries. O(1).
+    ///
+    /// ```
+    /// let r = roadmap_monitor::client::StreamReport::from_record(&Default::default());
+    /// assert_eq!(r.report.checkpoint, 0);
+    /// ```
+    pub fn from_record(record: &ReportRecord) -> Self {
+        let message = record.message_text();
+        Self {
+            report: CheckpointReport {
+                checkpoint: record.checkpoint,
+                figures: Figures {
+                    nodes: record.nodes,
+                    edges: record.edges,
+                    components: record.components,
+                    usable_components: record.usable_components,
+                    largest_component: record.largest_component,
+                    witnesses: record.witnesses,
+                    witness_connectable: record.witness_connectable,
+                    coverage: record.coverage,
+                    witness_queries: record.witness_queries,
+                    connectivity: record.connectivity,
+                    efficiency: record.efficiency,
+                },
+                revealing: record.revealing,
+                trapped: record.trapped,
+                new_nodes: record.new_nodes,
+                oracle_calls: record.oracle_calls,
+                converged: record.converged != 0,
+                stopped_by: record.stopped_by_name(),
+            },
+            rejected: RejectedCounts {
+                nodes: record.rejected_nodes,
+                edges: record.rejected_edges,
+                removals: record.rejected_removals,
+                messages: record.rejected_messages,
+            },
+            accepted_events: record.accepted_events,
+            last_rejection: (!message.is_empty()).then_some(message),
+        }
+    }
+}
+
+/// A [`Monitor`] fed by a record stream: each event goes through
+/// [`accept`](Self::accept), which applies it, counts a refusal by kind (never panics),
+/// and hands an accepted event to the [`EventSink`].
+///
+/// ```
+/// use roadmap_monitor::{client::{EventRef, StreamMonitor}, Monitor, MonitorConfig, space::BoxesSpace};
+/// let monitor = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+/// let mut s = StreamMonitor::new(monitor);
+/// s.accept(EventRef::Node { id: 0, q: &[0.5, 0.5] });
+/// s.accept(EventRef::Node { id: 1, q: &[0.5, f64::NAN] });
+/// s.accept(EventRef::Edge { a: 0, b: 9 });
+/// let r = s.checkpoint();
+/// assert_eq!((r.report.figures.nodes, r.rejected.nodes, r.rejected.edges), (1, 1, 1));
+/// # Ok::<(), roadmap_monitor::BuildError>(())
+/// ```
+pub struct StreamMonitor<V: Visibility> {
+    monitor: Monitor<V>,
+    rejected: RejectedCounts,
+    accepted_events: u64,
+    last_rejection: Option<String>,
+    events_since_checkpoint: u64,
+    sink: Box<dyn EventSink>,
+}
+
+impl<V: Visibility> StreamMonitor<V> {
+    /// A stream monitor with no sink.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::StreamMonitor, Monitor, MonitorConfig, space::BoxesSpace};
+    /// let s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
+    /// assert_eq!(s.monitor().nodes(), 0);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn new(monitor: Monitor<V>) -> Self {
+        Self::with_sink(monitor, Box::new(NoSink))
+    }
+
+    /// A stream monitor that passes accepted events and reports to `sink`.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::{NoSink, StreamMonitor}, Monitor, MonitorConfig, space::BoxesSpace};
+    /// let s = StreamMonitor::with_sink(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?, Box::new(NoSink));
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn with_sink(monitor: Monitor<V>, sink: Box<dyn EventSink>) -> Self {
+        Self {
+            monitor,
+            rejected: RejectedCounts::default(),
+            accepted_events: 0,
+            last_rejection: None,
+            events_since_checkpoint: 0,
+            sink,
+        }
+    }
+
+    /// The monitor.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::StreamMonitor, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
+    /// assert_eq!(s.monitor().config().dimension(), 2);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn monitor(&self) -> &Monitor<V> {
+        &self.monitor
+    }
+
+    /// The monitor, taken back.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::StreamMonitor, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
+    /// assert_eq!(s.into_monitor().nodes(), 0);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn into_monitor(self) -> Monitor<V> {
+        self.monitor
+    }
+
+    /// Refusals so far.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::StreamMonitor, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
+    /// assert_eq!(s.rejected().total(), 0);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn rejected(&self) -> RejectedCounts {
+        self.rejected
+    }
+
+    /// Whether any event was applied since the last checkpoint (so that a final report
+    /// would say something new).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::{EventRef, StreamMonitor}, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let mut s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
+    /// s.accept(EventRef::Node { id: 0, q: &[0.5, 0.5] });
+    /// assert!(s.has_events_since_checkpoint());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn has_events_since_checkpoint(&self) -> bool {
+        self.events_since_checkpoint > 0
+    }
+
+    /// Applies one event: THE path every streamed event takes. A refused event is counted
+    /// by kind and its reason kept; an accepted one goes to the sink, and a checkpoint's
+    /// report follows it. O(the monitor's cost for the event).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::{EventRef, StreamMonitor}, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let mut s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
+    /// assert!(s.accept(EventRef::Checkpoint).is_some());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn accept(&mut self, event: EventRef<'_>) -> Option<StreamReport> {
+        let result: Result<Option<CheckpointReport>, EventError> = match event {
+            EventRef::Node { id, q } => self
+                .monitor
+                .add_node(id, q)
+                .map(|_| None)
+                .map_err(Into::into),
+            EventRef::Edge { a, b } => self
+                .monitor
+                .add_edge(a, b)
+                .map(|_| None)
+                .map_err(Into::into),
+            EventRef::RemoveEdge { a, b } => self
+                .monitor
+                .remove_edge(a, b)
+                .map(|_| None)
+                .map_err(Into::into),
+            EventRef::RemoveNode { id } => self
+                .monitor
+                .remove_node(id)
+                .map(|_| None)
+                .map_err(Into::into),
+            EventRef::Checkpoint => Ok(Some(self.monitor.checkpoint())),
+        };
+        match result {
+            Ok(report) => {
+                self.accepted_events += 1;
+                self.sink.on_event(event);
+                match report {
+                    Some(report) => {
+                        self.events_since_checkpoint = 0;
+                        self.sink.on_checkpoint(&report);
+                        Some(self.stream_report(report))
+                    }
+                    None => {
+                        self.events_since_checkpoint += 1;
+                        None
+                    }
+                }
+            }
+            Err(error) => {
+                match error {
+                    EventError::Node(_) => self.rejected.nodes += 1,
+                    EventError::Edge(_) => self.rejected.edges += 1,
+                    EventError::RemoveEdge(_) | EventError::RemoveNode(_) => {
+                        self.rejected.removals += 1
+                    }
+                }
+                self.last_rejection = Some(error.to_string());
+                None
+            }
+        }
+    }
+
+    /// Applies a node record, refusing a dimension above [`MAX_DIMENSION`] before the
+    /// monitor sees it.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::{NodeRecord, StreamMonitor}, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let mut s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
+    /// let mut r = NodeRecord::new(1, &[0.5, 0.5]).unwrap();
+    /// r.dimension = 1000;
+    /// s.accept_node_record(&r);
+    /// assert_eq!(s.rejected().nodes, 1);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn accept_node_record(&mut self, record: &NodeRecord) {
+        match record.checked_configuration() {
+            Some(q) => {
+                self.accept(EventRef::Node { id: record.id, q });
+            }
+            None => self.reject_node(format!(
+                "node {}: dimension {} is above {MAX_DIMENSION}",
+                record.id, record.dimension
+            )),
+        }
+    }
+
+    /// Counts a node refused before it reached the monitor.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::StreamMonitor, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let mut s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
+    /// s.reject_node("node 3: bad".into());
+    /// assert_eq!(s.rejected().nodes, 1);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn reject_node(&mut self, reason: String) {
+        self.rejected.nodes += 1;
+        self.last_rejection = Some(reason);
+    }
+
+    /// Counts a whole message refused (wrong session, sequence, kind, record count).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::StreamMonitor, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let mut s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
+    /// s.reject_message("batch 4: count 9 but 3 records".into());
+    /// assert_eq!(s.rejected().messages, 1);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn reject_message(&mut self, reason: String) {
+        self.rejected.messages += 1;
+        self.last_rejection = Some(reason);
+    }
+
+    /// A checkpoint, through [`accept`](Self::accept).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::StreamMonitor, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let mut s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
+    /// assert_eq!(s.checkpoint().report.checkpoint, 1);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn checkpoint(&mut self) -> StreamReport {
+        match self.accept(EventRef::Checkpoint) {
+            Some(report) => report,
+            None => unreachable!("a checkpoint is never refused"),
+        }
+    }
+
+    /// The report of the empty roadmap (checkpoint 0), without making a checkpoint: what a
+    /// receiver answers to a hello. O(W).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::StreamMonitor, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let mut s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).witnesses(vec![vec![0.5, 0.5]]).build()?, BoxesSpace::unit(2))?);
+    /// let r = s.current_figures_report();
+    /// assert_eq!((r.report.checkpoint, r.report.figures.witnesses), (0, 1));
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn current_figures_report(&mut self) -> StreamReport {
+        let figures = self.monitor.figures();
+        let last = self.monitor.last_report().cloned();
+        let report = CheckpointReport {
+            checkpoint: last.as_ref().map_or(0, |r| r.checkpoint),
+            figures,
+            revealing: 0,
+            trapped: 0,
+            new_nodes: 0,
+            oracle_calls: self.monitor.oracle_calls(),
+            converged: self.monitor.converged(),
+            stopped_by: last.and_then(|r| r.stopped_by),
+        };
+        self.stream_report(report)
+    }
+
+    fn stream_report(&self, report: CheckpointReport) -> StreamReport {
+        StreamReport {
+            report,
+            rejected: self.rejected,
+            accepted_events: self.accepted_events,
+            last_rejection: self.last_rejection.clone(),
+        }
+    }
+}

@@ -1,0 +1,17 @@
+//! The sidecar over iceoryx2 shared memory (feature `ipc`): a planner in any process (Rust,
+//! C, C++, Python) streams its roadmap to a `roadmap-monitor sidecar` and reads the
+//! verdict back. The services, their buffers and the overflow policy are described in
+//! `docs/ipc.md`; the record layouts are those of [`crate::client`].
+
+mod client;
+mod services;
+mod sidecar;
+
+pub use client::{ConnectError, ConnectOptions, SidecarClient};
+pub use services::{
+    service_name, ServiceError, CONTROL_BUFFER, EDGE_BUFFER, HELLO_BUFFER, MAX_PORTS,
+    MAX_REPORT_SUBSCRIBERS, NODE_BUFFER, REPORT_BUFFER, VERDICT_CONVERGED, VERDICT_REPORT,
+};
+pub use sidecar::{
+    QuietObserver, SessionEnd, Sidecar, SidecarConfig, SidecarError, SidecarObserver,
+};

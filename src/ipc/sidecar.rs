@@ -1,0 +1,691 @@
+//! The sidecar's loop: one monitor per planner session, fed from shared memory.
+
+use super::services::{
+    create_node, join_id, liveness, split_id, Ipc, Liveness, ServiceError, Services, SidecarPorts,
+    VERDICT_CONVERGED, VERDICT_REPORT,
+};
+use crate::client::{
+    write_text, BatchHeader, ControlRecord, EdgeRecord, EventRef, EventSink, Hello, NodeRecord,
+    ReportRecord, StreamMonitor, StreamReport, BATCH_ADD, BATCH_REMOVE, CONTROL_CHECKPOINT,
+    CONTROL_GOODBYE, PROTOCOL_VERSION, REPORT_ACCEPTED, REPORT_CHECKPOINT, REPORT_FINAL,
+    REPORT_REFUSED, STATUS_BAD_WITNESSES, STATUS_BUSY, STATUS_DIMENSION_MISMATCH,
+    STATUS_PROTOCOL_MISMATCH, STATUS_SCENE_MISMATCH,
+};
+use crate::space::{LoadedScene, StateSpace};
+use crate::{Criterion, Monitor, MonitorConfig, UsableBasis};
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+use std::fmt;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+type Space = Arc<dyn StateSpace + Send + Sync>;
+
+/// How a sidecar runs.
+///
+/// ```
+/// let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+/// let c = roadmap_monitor::ipc::SidecarConfig::new("demo", scene);
+/// assert!(c.witnesses.is_empty() && !c.once);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct SidecarConfig {
+    /// The NAME of `roadmap-monitor/NAME/*`.
+    pub service: String,
+    /// The scene: its dimension and fingerprint are what a hello must match.
+    pub scene: LoadedScene,
+    /// Witnesses used when a hello brings none.
+    pub witnesses: Vec<Vec<f64>>,
+    /// SPEC §2 `x`.
+    pub usable_fraction: f64,
+    /// SPEC §2 basis.
+    pub usable_basis: UsableBasis,
+    /// The convergence criterion.
+    pub criterion: Criterion,
+    /// Exit after the first session ends (goodbye or planner death) instead of waiting for
+    /// the next planner.
+    pub once: bool,
+    /// How often the planner's liveness is checked.
+    pub liveness_interval: Duration,
+}
+
+impl SidecarConfig {
+    /// Defaults: no witnesses of its own, SPEC defaults, serve sessions until stopped,
+    /// liveness every 100 ms.
+    ///
+    /// ```
+    /// # let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+    /// assert_eq!(roadmap_monitor::ipc::SidecarConfig::new("x", scene).usable_fraction, 0.01);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn new(service: &str, scene: LoadedScene) -> Self {
+        Self {
+            service: service.to_string(),
+            scene,
+            witnesses: Vec::new(),
+            usable_fraction: 0.01,
+            usable_basis: UsableBasis::Largest,
+            criterion: Criterion::spec_default(),
+            once: false,
+            liveness_interval: Duration::from_millis(100),
+        }
+    }
+}
+
+/// How a session ended.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::ipc::SessionEnd::PlannerDied.to_string(), "the planner died");
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SessionEnd {
+    /// The planner said goodbye.
+    Goodbye,
+    /// The planner's process died (iceoryx2 dead-node detection) or its node vanished.
+    PlannerDied,
+    /// The sidecar was asked to terminate (SIGTERM, SIGINT).
+    Terminated,
+}
+
+impl fmt::Display for SessionEnd {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Self::Goodbye => "the planner said goodbye",
+            Self::PlannerDied => "the planner died",
+            Self::Terminated => "the sidecar was asked to terminate",
+        })
+    }
+}
+
+/// What a running sidecar tells its owner (the CLI prints it), and where it gets the
+/// [`EventSink`] of each session.
+pub trait SidecarObserver {
+    /// A hello was accepted; returns the sink for this session's events.
+    fn session_started(&mut self, hello: &Hello, witnesses: usize) -> Box<dyn EventSink>;
+    /// A hello was refused.
+    fn session_refused(&mut self, hello: &Hello, reason: &str);
+    /// A report was published (`kind`: `REPORT_CHECKPOINT` or `REPORT_FINAL`).
+    fn report(&mut self, session: u64, kind: u32, report: &StreamReport);
+    /// A session ended.
+    fn session_ended(&mut self, session: u64, end: SessionEnd);
+}
+
+/// An observer that does nothing and records nothing.
+///
+/// ```
+/// use roadmap_monitor::ipc::{QuietObserver, SidecarObserver};
+/// let mut o = QuietObserver;
+/// o.session_ended(1, roadmap_monitor::ipc::SessionEnd::Goodbye);
+/// ```
+#[derive(Clone, Copy, Debug, Default)]
+pub struct QuietObserver;
+
+impl SidecarObserver for QuietObserver {
+    fn session_started(&mut self, _hello: &Hello, _witnesses: usize) -> Box<dyn EventSink> {
+        Box::new(crate::client::NoSink)
+    }
+    fn session_refused(&mut self, _hello: &Hello, _reason: &str) {}
+    fn report(&mut self, _session: u64, _kind: u32, _report: &StreamReport) {}
+    fn session_ended(&mut self, _session: u64, _end: SessionEnd) {}
+}
+
+/// Why a sidecar could not start or run.
+///
+/// ```
+/// let e = roadmap_monitor::ipc::SidecarError::Config("witness 0: bad".into());
+/// assert_eq!(e.to_string(), "witness 0: bad");
+/// ```
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SidecarError {
+    /// iceoryx2 failed.
+    Service(ServiceError),
+    /// The sidecar's own witnesses or options are unusable.
+    Config(String),
+}
+
+impl fmt::Display for SidecarError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Service(e) => e.fmt(f),
+            Self::Config(m) => f.write_str(m),
+        }
+    }
+}
+
+impl std::error::Error for SidecarError {}
+
+impl From<ServiceError> for SidecarError {
+    fn from(e: ServiceError) -> Self {
+        Self::Service(e)
+    }
+}
+
+struct Session {
+    id: u64,
+    planner: u128,
+    stream: StreamMonitor<Space>,
+    expected: u64,
+    stalled_since: Option<Instant>,
+}
+
+/// A sidecar: serves planner sessions on `roadmap-monitor/NAME/*` until stopped.
+///
+/// ```no_run
+/// use roadmap_monitor::ipc::{QuietObserver, Sidecar, SidecarConfig};
+/// let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+/// let mut sidecar = Sidecar::new(SidecarConfig::new("demo", scene))?;
+/// sidecar.run(&mut QuietObserver)?;
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub struct Sidecar {
+    config: SidecarConfig,
+    node: Node<Ipc>,
+    ports: SidecarPorts,
+    _services: Services,
+    session: Option<Session>,
+    nodes_head: Option<Sample<Ipc, [NodeRecord], BatchHeader>>,
+    edges_head: Option<Sample<Ipc, [EdgeRecord], BatchHeader>>,
+    control_head: Option<Sample<Ipc, ControlRecord, ()>>,
+    node_id: (u64, u64),
+    ended: u64,
+}
+
+enum Head {
+    Nodes,
+    Edges,
+    Control,
+}
+
+impl Sidecar {
+    /// Opens the services and checks the sidecar's own witnesses against the scene.
+    ///
+    /// # Errors
+    ///
+    /// [`SidecarError::Config`] for an unusable witness or option; [`SidecarError::Service`]
+    /// when iceoryx2 fails (another sidecar already serves the name, for one).
+    ///
+    /// ```no_run
+    /// # let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+    /// let sidecar = roadmap_monitor::ipc::Sidecar::new(roadmap_monitor::ipc::SidecarConfig::new("demo", scene))?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn new(config: SidecarConfig) -> Result<Self, SidecarError> {
+        build_monitor(&config, config.witnesses.clone()).map_err(SidecarError::Config)?;
+        let node = create_node("roadmap-monitor-sidecar", true)?;
+        let services = Services::open(&node, &config.service)?;
+        let ports = SidecarPorts::create(&services)?;
+        let node_id = split_id(node.id().value());
+        Ok(Self {
+            config,
+            node,
+            ports,
+            _services: services,
+            session: None,
+            nodes_head: None,
+            edges_head: None,
+            control_head: None,
+            node_id,
+            ended: 0,
+        })
+    }
+
+    /// Serves sessions: returns after the first one with `once`, else when asked to
+    /// terminate (SIGINT, SIGTERM).
+    ///
+    /// # Errors
+    ///
+    /// None today; kept for iceoryx2 failures that cannot be worked around.
+    ///
+    /// ```no_run
+    /// # let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+    /// # let mut sidecar = roadmap_monitor::ipc::Sidecar::new(roadmap_monitor::ipc::SidecarConfig::new("demo", scene))?;
+    /// sidecar.run(&mut roadmap_monitor::ipc::QuietObserver)?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn run(&mut self, observer: &mut dyn SidecarObserver) -> Result<(), SidecarError> {
+        let mut last_liveness = Instant::now();
+        loop {
+            let progressed = self.drain(observer);
+            self.poll_hello(observer);
+            if self.config.once && self.ended > 0 {
+                return Ok(());
+            }
+            if !progressed {
+                // Wake on the planner's notification, or look around every 50 ms.
+                let _ = self
+                    .ports
+                    .wake
+                    .timed_wait(|_| {}, Duration::from_millis(50));
+                if self.node.wait(Duration::ZERO).is_err() {
+                    self.end_session(observer, SessionEnd::Terminated);
+                    return Ok(());
+                }
+            }
+            if last_liveness.elapsed() >= self.config.liveness_interval {
+                last_liveness = Instant::now();
+                if let Some(planner) = self.session.as_ref().map(|s| s.planner) {
+                    if liveness(self.node.config(), planner) == Liveness::Gone {
+                        // What it sent before dying is still in shared memory: apply it.
+                        while self.drain(observer) {}
+                        self.flush_stalled(observer);
+                        while self.drain(observer) {}
+                        self.end_session(observer, SessionEnd::PlannerDied);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Applies everything that can be applied in sequence order; true if anything was.
+    fn drain(&mut self, observer: &mut dyn SidecarObserver) -> bool {
+        let mut progressed = false;
+        loop {
+            if self.nodes_head.is_none() {
+                self.nodes_head = self.ports.nodes.receive().ok().flatten();
+            }
+            if self.edges_head.is_none() {
+                self.edges_head = self.ports.edges.receive().ok().flatten();
+            }
+            if self.control_head.is_none() {
+                self.control_head = self.ports.control.receive().ok().flatten();
+            }
+            let heads = [
+                self.nodes_head.as_ref().map(|s| {
+                    (
+                        Head::Nodes,
+                        s.user_header().session,
+                        s.user_header().sequence,
+                    )
+                }),
+                self.edges_head.as_ref().map(|s| {
+                    (
+                        Head::Edges,
+                        s.user_header().session,
+                        s.user_header().sequence,
+                    )
+                }),
+                self.control_head
+                    .as_ref()
+                    .map(|s| (Head::Control, s.payload().session, s.payload().sequence)),
+            ];
+            if heads.iter().all(Option::is_none) {
+                return progressed;
+            }
+            progressed = true;
+            let Some(session) = self.session.as_mut() else {
+                // No session: nothing can be applied; free the planner's buffers.
+                self.nodes_head = None;
+                self.edges_head = None;
+                self.control_head = None;
+                continue;
+            };
+            let expected = session.expected;
+            let mut next = None;
+            let mut stale = None;
+            for (head, s, seq) in heads.iter().flatten() {
+                if *s != session.id || *seq < expected {
+                    stale = Some((
+                        match head {
+                            Head::Nodes => Head::Nodes,
+                            Head::Edges => Head::Edges,
+                            Head::Control => Head::Control,
+                        },
+                        *s,
+                        *seq,
+                    ));
+                } else if *seq == expected {
+                    next = Some(match head {
+                        Head::Nodes => Head::Nodes,
+                        Head::Edges => Head::Edges,
+                        Head::Control => Head::Control,
+                    });
+                }
+            }
+            if let Some((head, s, seq)) = stale {
+                session.stream.reject_message(if s != session.id {
+                    format!("message of session {s}, not {}", session.id)
+                } else {
+                    format!(
+                        "message {seq} repeats or comes after a later one (expected {expected})"
+                    )
+                });
+                self.take(head);
+                continue;
+            }
+            let Some(head) = next else {
+                if heads.iter().all(Option::is_some) {
+                    // Every stream's next message is later than expected: one was lost
+                    // or never sent. Skip the gap.
+                    let min = heads
+                        .iter()
+                        .flatten()
+                        .map(|h| h.2)
+                        .min()
+                        .unwrap_or(expected);
+                    session
+                        .stream
+                        .reject_message(format!("messages {expected}..{min} never arrived"));
+                    session.expected = min;
+                    continue;
+                }
+                // Wait for the other streams, but not forever.
+                let since = *session.stalled_since.get_or_insert_with(Instant::now);
+                if since.elapsed() > Duration::from_millis(500) {
+                    self.flush_stalled(observer);
+                    continue;
+                }
+                return progressed;
+            };
+            session.stalled_since = None;
+            session.expected += 1;
+            match head {
+                Head::Nodes => {
+                    if let Some(sample) = self.nodes_head.take() {
+                        apply_nodes(&mut session.stream, sample.user_header(), sample.payload());
+                    }
+                }
+                Head::Edges => {
+                    if let Some(sample) = self.edges_head.take() {
+                        apply_edges(&mut session.stream, sample.user_header(), sample.payload());
+                    }
+                }
+                Head::Control => {
+                    if let Some(sample) = self.control_head.take() {
+                        let control = *sample.payload();
+                        drop(sample);
+                        match control.kind {
+                            CONTROL_CHECKPOINT => {
+                                let report = session.stream.checkpoint();
+                                let id = session.id;
+                                self.publish(observer, id, REPORT_CHECKPOINT, &report);
+                            }
+                            CONTROL_GOODBYE => {
+                                self.end_session(observer, SessionEnd::Goodbye);
+                                return progressed;
+                            }
+                            kind => session
+                                .stream
+                                .reject_message(format!("control record of unknown kind {kind}")),
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Skips to the earliest message present after waiting too long for a missing one.
+    fn flush_stalled(&mut self, _observer: &mut dyn SidecarObserver) {
+        let Some(session) = self.session.as_mut() else {
+            return;
+        };
+        let min = [
+            self.nodes_head.as_ref().map(|s| s.user_header().sequence),
+            self.edges_head.as_ref().map(|s| s.user_header().sequence),
+            self.control_head.as_ref().map(|s| s.payload().sequence),
+        ]
+        .into_iter()
+        .flatten()
+        .min();
+        if let Some(min) = min {
+            if min > session.expected {
+                session.stream.reject_message(format!(
+                    "messages {}..{min} never arrived",
+                    session.expected
+                ));
+                session.expected = min;
+            }
+        }
+        session.stalled_since = None;
+    }
+
+    fn take(&mut self, head: Head) {
+        match head {
+            Head::Nodes => self.nodes_head = None,
+            Head::Edges => self.edges_head = None,
+            Head::Control => self.control_head = None,
+        }
+    }
+
+    fn publish(
+        &mut self,
+        observer: &mut dyn SidecarObserver,
+        session: u64,
+        kind: u32,
+        report: &StreamReport,
+    ) {
+        let mut record = report.to_record(session, self.config.scene.space.state_dimension());
+        record.kind = kind;
+        record.sidecar_node_high = self.node_id.0;
+        record.sidecar_node_low = self.node_id.1;
+        let _ = self.ports.report.send_copy(record);
+        let _ = self
+            .ports
+            .verdict
+            .notify_with_custom_event_id(EventId::new(VERDICT_REPORT));
+        if report.report.converged {
+            let _ = self
+                .ports
+                .verdict
+                .notify_with_custom_event_id(EventId::new(VERDICT_CONVERGED));
+        }
+        observer.report(session, kind, report);
+    }
+
+    fn end_session(&mut self, observer: &mut dyn SidecarObserver, end: SessionEnd) {
+        let Some(mut session) = self.session.take() else {
+            return;
+        };
+        if session.stream.has_events_since_checkpoint() {
+            let report = session.stream.checkpoint();
+            self.publish(observer, session.id, REPORT_FINAL, &report);
+        }
+        self.nodes_head = None;
+        self.edges_head = None;
+        self.control_head = None;
+        self.ended += 1;
+        observer.session_ended(session.id, end);
+    }
+
+    fn refuse(
+        &mut self,
+        observer: &mut dyn SidecarObserver,
+        hello: &Hello,
+        status: u32,
+        why: &str,
+    ) {
+        let mut record = ReportRecord {
+            session: hello.session,
+            kind: REPORT_REFUSED,
+            status,
+            dimension: self.config.scene.space.state_dimension() as u32,
+            sidecar_node_high: self.node_id.0,
+            sidecar_node_low: self.node_id.1,
+            ..ReportRecord::default()
+        };
+        write_text(&mut record.message, why);
+        let _ = self.ports.report.send_copy(record);
+        let _ = self
+            .ports
+            .verdict
+            .notify_with_custom_event_id(EventId::new(VERDICT_REPORT));
+        observer.session_refused(hello, why);
+    }
+
+    /// Takes a waiting hello, if any.
+    fn poll_hello(&mut self, observer: &mut dyn SidecarObserver) -> Option<()> {
+        let sample = self.ports.hello.receive().ok().flatten()?;
+        let hello = *sample.user_header();
+        let witnesses: Vec<Vec<f64>> = sample
+            .payload()
+            .iter()
+            .map(|w| w.values.get(..w.dimension as usize).map(<[f64]>::to_vec))
+            .collect::<Option<_>>()
+            .unwrap_or_default();
+        let bad_witness_dimension = sample
+            .payload()
+            .iter()
+            .position(|w| w.dimension as usize > crate::client::MAX_DIMENSION);
+        let payload_len = sample.payload().len();
+        drop(sample);
+        if let Some(session) = &self.session {
+            if session.id == hello.session {
+                return None;
+            }
+            if liveness(self.node.config(), session.planner) != Liveness::Gone {
+                let why = format!(
+                    "the sidecar serves session {} of a live planner",
+                    session.id
+                );
+                self.refuse(observer, &hello, STATUS_BUSY, &why);
+                return None;
+            }
+            self.end_session(observer, SessionEnd::PlannerDied);
+        }
+        let dimension = self.config.scene.space.state_dimension();
+        let refusal = if hello.protocol_version != PROTOCOL_VERSION {
+            Some((
+                STATUS_PROTOCOL_MISMATCH,
+                format!(
+                    "protocol version {} but the sidecar speaks {PROTOCOL_VERSION}",
+                    hello.protocol_version
+                ),
+            ))
+        } else if hello.dimension as usize != dimension {
+            Some((
+                STATUS_DIMENSION_MISMATCH,
+                format!(
+                    "dimension {} but scene {} is {dimension}-D",
+                    hello.dimension, self.config.scene.name
+                ),
+            ))
+        } else if hello.scene_fingerprint != 0
+            && hello.scene_fingerprint != self.config.scene.fingerprint
+        {
+            Some((
+                STATUS_SCENE_MISMATCH,
+                format!(
+                    "scene fingerprint {:#018x} but scene {} has {:#018x}",
+                    hello.scene_fingerprint, self.config.scene.name, self.config.scene.fingerprint
+                ),
+            ))
+        } else if hello.witness_count as usize != payload_len {
+            Some((
+                STATUS_BAD_WITNESSES,
+                format!(
+                    "witness_count {} but {payload_len} witness records",
+                    hello.witness_count
+                ),
+            ))
+        } else if let Some(index) = bad_witness_dimension {
+            Some((
+                STATUS_BAD_WITNESSES,
+                format!("witness {index}: dimension above 32"),
+            ))
+        } else {
+            None
+        };
+        if let Some((status, why)) = refusal {
+            self.refuse(observer, &hello, status, &why);
+            return None;
+        }
+        let witnesses = if hello.witness_count > 0 {
+            witnesses
+        } else {
+            self.config.witnesses.clone()
+        };
+        let witness_count = witnesses.len();
+        let monitor = match build_monitor(&self.config, witnesses) {
+            Ok(m) => m,
+            Err(why) => {
+                self.refuse(observer, &hello, STATUS_BAD_WITNESSES, &why);
+                return None;
+            }
+        };
+        let sink = observer.session_started(&hello, witness_count);
+        let mut stream = StreamMonitor::with_sink(monitor, sink);
+        let mut answer = stream.current_figures_report();
+        answer.report.checkpoint = 0;
+        self.nodes_head = None;
+        self.edges_head = None;
+        self.control_head = None;
+        self.session = Some(Session {
+            id: hello.session,
+            planner: join_id(hello.planner_node_high, hello.planner_node_low),
+            stream,
+            expected: 0,
+            stalled_since: None,
+        });
+        let mut record = answer.to_record(hello.session, dimension);
+        record.kind = REPORT_ACCEPTED;
+        record.sidecar_node_high = self.node_id.0;
+        record.sidecar_node_low = self.node_id.1;
+        let _ = self.ports.report.send_copy(record);
+        let _ = self
+            .ports
+            .verdict
+            .notify_with_custom_event_id(EventId::new(VERDICT_REPORT));
+        None
+    }
+}
+
+fn apply_nodes(stream: &mut StreamMonitor<Space>, header: &BatchHeader, records: &[NodeRecord]) {
+    if header.count as usize != records.len() {
+        stream.reject_message(format!(
+            "node batch {}: count {} but {} records",
+            header.sequence,
+            header.count,
+            records.len()
+        ));
+        return;
+    }
+    match header.kind {
+        BATCH_ADD => records.iter().for_each(|r| stream.accept_node_record(r)),
+        BATCH_REMOVE => records.iter().for_each(|r| {
+            stream.accept(EventRef::RemoveNode { id: r.id });
+        }),
+        kind => stream.reject_message(format!(
+            "node batch {}: unknown kind {kind}",
+            header.sequence
+        )),
+    }
+}
+
+fn apply_edges(stream: &mut StreamMonitor<Space>, header: &BatchHeader, records: &[EdgeRecord]) {
+    if header.count as usize != records.len() {
+        stream.reject_message(format!(
+            "edge batch {}: count {} but {} records",
+            header.sequence,
+            header.count,
+            records.len()
+        ));
+        return;
+    }
+    match header.kind {
+        BATCH_ADD => records.iter().for_each(|r| {
+            stream.accept(EventRef::Edge { a: r.a, b: r.b });
+        }),
+        BATCH_REMOVE => records.iter().for_each(|r| {
+            stream.accept(EventRef::RemoveEdge { a: r.a, b: r.b });
+        }),
+        kind => stream.reject_message(format!(
+            "edge batch {}: unknown kind {kind}",
+            header.sequence
+        )),
+    }
+}
+
+/// The monitor of a session: the scene's space, these witnesses, the sidecar's options.
+fn build_monitor(
+    config: &SidecarConfig,
+    witnesses: Vec<Vec<f64>>,
+) -> Result<Monitor<Space>, String> {
+    let monitor_config = MonitorConfig::builder(config.scene.space.state_dimension())
+        .usable_fraction(config.usable_fraction)
+        .usable_basis(config.usable_basis)
+        .criterion(config.criterion.clone())
+        .witnesses(witnesses)
+        .build()
+        .map_err(|e| e.to_string())?;
+    Monitor::new(monitor_config, config.scene.space.clone()).map_err(|e| e.to_string())
+}
