@@ -1,1 +1,329 @@
-//! Placeholder replaced below.
+//! Faults between two real processes: a sidecar killed under a planner, a planner killed
+//! under a sidecar, and malformed messages sent straight over iceoryx2.
+
+mod ipc_common;
+
+use iceoryx2::prelude::*;
+use ipc_common::*;
+use roadmap_monitor::client::*;
+use roadmap_monitor::ipc::{ConnectOptions, SidecarClient};
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+const CHILD_ENV: &str = "ROADMAP_MONITOR_TEST_PLANNER_SERVICE";
+
+fn connect(service: &str) -> SidecarClient {
+    SidecarClient::connect(service, ConnectOptions::new(2)).expect("connects")
+}
+
+#[test]
+fn killed_sidecar_leaves_the_client_disconnected_not_blocked() {
+    let service = unique_service("kill-sidecar");
+    let mut sidecar = SidecarProcess::spawn(&service, &[]);
+    let mut client = connect(&service);
+    client.add_node(0, &[0.1, 0.1]).unwrap();
+    let n = client.checkpoint().unwrap();
+    client.wait_for_report(n, WAIT).unwrap();
+    sidecar.kill(); // SIGKILL
+    let start = Instant::now();
+    let mut id = 1;
+    let error = loop {
+        // Enough nodes to fill every buffer of the dead sidecar.
+        match client.add_node(id, &[0.5, 0.5]) {
+            Ok(()) => id += 1,
+            Err(e) => break e,
+        }
+        assert!(
+            start.elapsed() < WAIT,
+            "the client never noticed the dead sidecar"
+        );
+    };
+    assert_eq!(error, SendError::Disconnected);
+    assert!(client.is_disconnected());
+    assert_eq!(client.checkpoint(), Err(SendError::Disconnected));
+    assert_eq!(client.try_add_edge(0, 1), Err(SendError::Disconnected));
+    assert_eq!(
+        client.wait_for_report(n + 1, Duration::from_secs(5)),
+        Err(WaitError::Disconnected)
+    );
+}
+
+/// Run as a child process by the planner-death tests: connects, streams, then waits to be
+/// killed.
+#[test]
+fn planner_child() {
+    let Ok(service) = std::env::var(CHILD_ENV) else {
+        return; // only meaningful as the child of the tests below
+    };
+    let mut client = connect(&service);
+    for i in 0..50u64 {
+        client.add_node(i, &[0.01 + 0.004 * i as f64, 0.1]).unwrap();
+    }
+    let n = client.checkpoint().unwrap();
+    client.wait_for_report(n, WAIT).unwrap();
+    for i in 50..60u64 {
+        client.add_node(i, &[0.01 + 0.004 * i as f64, 0.2]).unwrap();
+    }
+    client.flush().unwrap();
+    println!("READY");
+    std::thread::sleep(Duration::from_secs(60));
+}
+
+fn spawn_planner_child(service: &str) -> std::process::Child {
+    let mut child = Command::new(std::env::current_exe().unwrap())
+        .args([
+            "--exact",
+            "planner_child",
+            "--nocapture",
+            "--test-threads=1",
+        ])
+        .env(CHILD_ENV, service)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("the planner child starts");
+    let out = child.stdout.take().unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in BufReader::new(out).lines().map_while(Result::ok) {
+            let _ = tx.send(line);
+        }
+    });
+    let start = Instant::now();
+    loop {
+        let left = WAIT.saturating_sub(start.elapsed());
+        match rx.recv_timeout(left) {
+            Ok(line) if line.contains("READY") => break,
+            Ok(_) => continue,
+            Err(_) => panic!("the planner child never got ready"),
+        }
+    }
+    child
+}
+
+fn json_lines(
+    sidecar: &SidecarProcess,
+    until: impl Fn(&serde_json::Value) -> bool,
+) -> Vec<serde_json::Value> {
+    let start = Instant::now();
+    let mut lines = Vec::new();
+    while start.elapsed() < WAIT {
+        if let Ok(line) = sidecar.lines.recv_timeout(Duration::from_millis(100)) {
+            let value: serde_json::Value = serde_json::from_str(&line).expect("a JSON line");
+            let done = until(&value);
+            lines.push(value);
+            if done {
+                return lines;
+            }
+        }
+    }
+    panic!("the sidecar did not print the line waited for; got {lines:?}");
+}
+
+#[test]
+fn killed_planner_is_noticed_and_the_once_sidecar_exits_after_a_final_report() {
+    let service = unique_service("kill-planner-once");
+    let mut sidecar = SidecarProcess::spawn(&service, &["--once"]);
+    let mut planner = spawn_planner_child(&service);
+    planner.kill().unwrap(); // SIGKILL
+    let _ = planner.wait();
+    let lines = json_lines(&sidecar, |v| v["kind"] == "final");
+    let last = lines.last().unwrap();
+    assert_eq!(
+        (last["nodes"].as_u64(), last["checkpoint"].as_u64()),
+        (Some(60), Some(2))
+    );
+    let status = sidecar.wait_exit(WAIT).expect("the sidecar exits");
+    assert!(status.success(), "{status:?}");
+    let stderr: Vec<String> = sidecar.stderr.try_iter().collect();
+    assert!(
+        stderr.iter().any(|l| l.contains("the planner died")),
+        "{stderr:?}"
+    );
+}
+
+#[test]
+fn sidecar_serves_a_new_planner_after_one_dies() {
+    let service = unique_service("kill-planner-again");
+    let sidecar = SidecarProcess::spawn(&service, &[]);
+    let mut planner = spawn_planner_child(&service);
+    planner.kill().unwrap();
+    let _ = planner.wait();
+    json_lines(&sidecar, |v| v["kind"] == "final");
+    let mut client = connect(&service);
+    client.add_node(7, &[0.5, 0.5]).unwrap();
+    let n = client.checkpoint().unwrap();
+    let r = client.wait_for_report(n, WAIT).unwrap();
+    // A fresh monitor: only this planner's node.
+    assert_eq!((r.report.checkpoint, r.report.figures.nodes), (1, 1));
+}
+
+type Ipc = ipc::Service;
+
+/// Sends malformed messages with raw iceoryx2 ports, opened with the documented QoS.
+#[test]
+fn malformed_messages_are_counted_never_fatal() {
+    let service = unique_service("malformed");
+    let _sidecar = SidecarProcess::spawn(&service, &["--once"]);
+    let node = NodeBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .unwrap();
+    let name = |part: &str| -> ServiceName {
+        format!("roadmap-monitor/{service}/{part}")
+            .as_str()
+            .try_into()
+            .unwrap()
+    };
+    let hello = node
+        .service_builder(&name("hello"))
+        .publish_subscribe::<[WitnessRecord]>()
+        .user_header::<Hello>()
+        .enable_safe_overflow(false)
+        .subscriber_max_buffer_size(roadmap_monitor::ipc::HELLO_BUFFER)
+        .history_size(0)
+        .max_publishers(roadmap_monitor::ipc::MAX_PORTS)
+        .max_subscribers(roadmap_monitor::ipc::MAX_PORTS)
+        .open_or_create()
+        .unwrap();
+    let nodes = node
+        .service_builder(&name("nodes"))
+        .publish_subscribe::<[NodeRecord]>()
+        .user_header::<BatchHeader>()
+        .enable_safe_overflow(false)
+        .subscriber_max_buffer_size(roadmap_monitor::ipc::NODE_BUFFER)
+        .history_size(0)
+        .max_publishers(roadmap_monitor::ipc::MAX_PORTS)
+        .max_subscribers(roadmap_monitor::ipc::MAX_PORTS)
+        .open_or_create()
+        .unwrap();
+    let control = node
+        .service_builder(&name("control"))
+        .publish_subscribe::<ControlRecord>()
+        .enable_safe_overflow(false)
+        .subscriber_max_buffer_size(roadmap_monitor::ipc::CONTROL_BUFFER)
+        .history_size(0)
+        .max_publishers(roadmap_monitor::ipc::MAX_PORTS)
+        .max_subscribers(roadmap_monitor::ipc::MAX_PORTS)
+        .open_or_create()
+        .unwrap();
+    let report = node
+        .service_builder(&name("report"))
+        .publish_subscribe::<ReportRecord>()
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(roadmap_monitor::ipc::REPORT_BUFFER)
+        .history_size(1)
+        .max_publishers(roadmap_monitor::ipc::MAX_PORTS)
+        .max_subscribers(roadmap_monitor::ipc::MAX_REPORT_SUBSCRIBERS)
+        .open_or_create()
+        .unwrap();
+    let hello_pub = hello
+        .publisher_builder()
+        .initial_max_slice_len(1)
+        .create()
+        .unwrap();
+    let nodes_pub = nodes
+        .publisher_builder()
+        .initial_max_slice_len(8)
+        .create()
+        .unwrap();
+    let control_pub = control.publisher_builder().create().unwrap();
+    let reports = report
+        .subscriber_builder()
+        .buffer_size(roadmap_monitor::ipc::REPORT_BUFFER)
+        .create()
+        .unwrap();
+    let session = 4242;
+    let id = node.id().value();
+    let header = Hello {
+        session,
+        scene_fingerprint: 0,
+        planner_node_high: (id >> 64) as u64,
+        planner_node_low: id as u64,
+        protocol_version: PROTOCOL_VERSION,
+        dimension: 2,
+        witness_count: 0,
+        flags: 0,
+    };
+    let start = Instant::now();
+    loop {
+        let mut s = hello_pub.loan_slice_uninit(0).unwrap();
+        *s.user_header_mut() = header;
+        if s.write_from_fn(|_| WitnessRecord::new(&[]).unwrap())
+            .send()
+            .unwrap()
+            > 0
+        {
+            break;
+        }
+        assert!(start.elapsed() < WAIT, "no sidecar");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let wait_report = |kind: u32| -> ReportRecord {
+        let start = Instant::now();
+        loop {
+            while let Some(s) = reports.receive().unwrap() {
+                if s.payload().session == session && s.payload().kind == kind {
+                    return *s.payload();
+                }
+            }
+            assert!(start.elapsed() < WAIT, "no report of kind {kind}");
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    };
+    wait_report(REPORT_ACCEPTED);
+    let good = NodeRecord::new(1, &[0.1, 0.1]).unwrap();
+    let mut huge = NodeRecord::new(2, &[0.2, 0.2]).unwrap();
+    huge.dimension = 1000;
+    let nan = NodeRecord::new(3, &[f64::NAN, 0.2]).unwrap();
+    let send = |seq: u64, session: u64, kind: u32, count: u32, records: &[NodeRecord]| {
+        let mut s = nodes_pub.loan_slice_uninit(records.len()).unwrap();
+        *s.user_header_mut() = BatchHeader {
+            session,
+            sequence: seq,
+            kind,
+            count,
+        };
+        assert_eq!(s.write_from_slice(records).send().unwrap(), 1);
+    };
+    send(0, session, BATCH_ADD, 3, &[good, huge, nan]); // 2 bad records
+    send(1, session, BATCH_ADD, 9, &[good]); // count out of range
+    send(2, session, 77, 1, &[good]); // unknown kind
+    send(3, session + 1, BATCH_ADD, 1, &[good]); // another session
+    send(3, session, BATCH_ADD, 0, &[]); // empty: fine
+    control_pub
+        .send_copy(ControlRecord {
+            session,
+            sequence: 4,
+            number: 1,
+            kind: CONTROL_CHECKPOINT,
+            reserved: 0,
+        })
+        .unwrap();
+    let r = wait_report(REPORT_CHECKPOINT);
+    assert_eq!(r.nodes, 1);
+    assert_eq!((r.rejected_nodes, r.rejected_messages), (2, 3));
+    // A control record of unknown kind, then a sequence gap, then a checkpoint.
+    control_pub
+        .send_copy(ControlRecord {
+            session,
+            sequence: 5,
+            number: 0,
+            kind: 99,
+            reserved: 0,
+        })
+        .unwrap();
+    control_pub
+        .send_copy(ControlRecord {
+            session,
+            sequence: 9,
+            number: 2,
+            kind: CONTROL_CHECKPOINT,
+            reserved: 0,
+        })
+        .unwrap();
+    let r = wait_report(REPORT_CHECKPOINT);
+    assert_eq!(r.checkpoint, 2);
+    assert_eq!(r.rejected_messages, 5, "{}", r.message_text());
+}

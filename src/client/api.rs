@@ -182,6 +182,8 @@ pub(crate) trait Transport {
     ) -> Result<(), SendError>;
     /// Sends a control record.
     fn send_control(&mut self, control: ControlRecord, blocking: bool) -> Result<(), SendError>;
+    /// Whether the monitor is known to be gone (cheap; no look-up).
+    fn gone(&self) -> bool;
 }
 
 /// The local batches and the stream's sequence numbering; identical for both clients.
@@ -253,8 +255,11 @@ impl Batcher {
         t: &mut T,
         blocking: bool,
     ) -> Result<(), SendError> {
-        // Removals keep their place: whichever stream holds removals goes in the order
-        // they were made, which `push_*` guarantees by flushing on every kind change.
+        if t.gone() {
+            return Err(SendError::Disconnected);
+        }
+        // Removals are sent on their own right after everything before them, so sending
+        // nodes then edges keeps the order that matters.
         self.send_nodes(t, blocking)?;
         self.send_edges(t, blocking)
     }
@@ -267,6 +272,9 @@ impl Batcher {
         q: &[f64],
         blocking: bool,
     ) -> Result<(), SendError> {
+        if t.gone() {
+            return Err(SendError::Disconnected);
+        }
         let record = NodeRecord::new(id, q).ok_or(SendError::TooManyValues { id, got: q.len() })?;
         if kind != self.node_kind || kind == BATCH_REMOVE || self.edge_kind == BATCH_REMOVE {
             self.flush(t, blocking)?;
@@ -291,6 +299,9 @@ impl Batcher {
         b: u64,
         blocking: bool,
     ) -> Result<(), SendError> {
+        if t.gone() {
+            return Err(SendError::Disconnected);
+        }
         if kind != self.edge_kind || kind == BATCH_REMOVE || self.node_kind == BATCH_REMOVE {
             self.flush(t, blocking)?;
             self.edge_kind = kind;

@@ -120,6 +120,10 @@ impl Transport for ThreadTransport {
         self.send(Command::Control(control), blocking)
             .map_err(|(e, _)| e)
     }
+
+    fn gone(&self) -> bool {
+        self.commands.is_none()
+    }
 }
 
 /// A [`MonitorClient`] whose monitor runs on a background thread: the planner's calls only

@@ -217,6 +217,10 @@ impl Transport for ShmTransport {
     fn send_control(&mut self, control: ControlRecord, blocking: bool) -> Result<(), SendError> {
         self.deliver(blocking, |p| p.control.send_copy(control).ok())
     }
+
+    fn gone(&self) -> bool {
+        self.disconnected
+    }
 }
 
 /// A [`MonitorClient`] whose monitor is a `roadmap-monitor sidecar` process, reached over
