@@ -275,7 +275,7 @@ pub const STOPPED_BY_LEN: usize = 64;
 pub const MESSAGE_LEN: usize = 256;
 
 /// What the monitor says back: the SPEC §6 `replay` figures, `converged`, the criterion
-/// that stopped it, and counts of rejected input. 568 bytes.
+/// that stopped it, and counts of rejected input. 528 bytes.
 ///
 /// Text fields are UTF-8, padded with NUL bytes (a full field has no NUL).
 ///

@@ -1,0 +1,176 @@
+/*
+ * roadmap_monitor.h: the shared-memory records of roadmap-monitor's sidecar, for C and
+ * C++ planners that use iceoryx2's C or C++ bindings.
+ *
+ * Services (all under "roadmap-monitor/NAME/", see docs/ipc.md for buffers and policy):
+ *   hello    publish-subscribe, payload slice of rm_witness_record, user header rm_hello
+ *   nodes    publish-subscribe, payload slice of rm_node_record,    user header rm_batch_header
+ *   edges    publish-subscribe, payload slice of rm_edge_record,    user header rm_batch_header
+ *   control  publish-subscribe, payload rm_control_record
+ *   report   publish-subscribe, payload rm_report_record (sidecar -> planner, history 1)
+ *   wake     event (planner -> sidecar: notify after every send)
+ *   verdict  event (sidecar -> planner: 1 = report published, 2 = converged)
+ *
+ * Each type's iceoryx2 type name is RM_*_TYPE_NAME (C++: the IOX2_TYPE_NAME member);
+ * the layouts equal the Rust types in roadmap_monitor::client (checked by a test).
+ */
+#ifndef ROADMAP_MONITOR_H
+#define ROADMAP_MONITOR_H
+
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define RM_MAX_DIMENSION 32
+#define RM_PROTOCOL_VERSION 1u
+
+#define RM_BATCH_ADD 1u
+#define RM_BATCH_REMOVE 2u
+
+#define RM_CONTROL_CHECKPOINT 1u
+#define RM_CONTROL_GOODBYE 2u
+
+#define RM_REPORT_ACCEPTED 1u
+#define RM_REPORT_REFUSED 2u
+#define RM_REPORT_CHECKPOINT 3u
+#define RM_REPORT_FINAL 4u
+
+#define RM_STATUS_OK 0u
+#define RM_STATUS_DIMENSION_MISMATCH 1u
+#define RM_STATUS_SCENE_MISMATCH 2u
+#define RM_STATUS_PROTOCOL_MISMATCH 3u
+#define RM_STATUS_BAD_WITNESSES 4u
+#define RM_STATUS_BUSY 5u
+
+#define RM_VERDICT_REPORT 1u
+#define RM_VERDICT_CONVERGED 2u
+
+#define RM_STOPPED_BY_LEN 64
+#define RM_MESSAGE_LEN 256
+
+/* Subscriber buffers (messages) and port limits the services are created with. */
+#define RM_HELLO_BUFFER 4
+#define RM_NODE_BUFFER 16
+#define RM_EDGE_BUFFER 32
+#define RM_CONTROL_BUFFER 64
+#define RM_REPORT_BUFFER 16
+#define RM_MAX_PORTS 4
+#define RM_MAX_REPORT_SUBSCRIBERS 16
+
+#define RM_NODE_RECORD_TYPE_NAME "roadmap_monitor::NodeRecord"
+#define RM_EDGE_RECORD_TYPE_NAME "roadmap_monitor::EdgeRecord"
+#define RM_BATCH_HEADER_TYPE_NAME "roadmap_monitor::BatchHeader"
+#define RM_CONTROL_RECORD_TYPE_NAME "roadmap_monitor::ControlRecord"
+#define RM_WITNESS_RECORD_TYPE_NAME "roadmap_monitor::WitnessRecord"
+#define RM_HELLO_TYPE_NAME "roadmap_monitor::Hello"
+#define RM_REPORT_RECORD_TYPE_NAME "roadmap_monitor::ReportRecord"
+
+#ifdef __cplusplus
+#define RM_TYPE_NAME(name) static constexpr const char* IOX2_TYPE_NAME = name;
+#else
+#define RM_TYPE_NAME(name)
+#endif
+
+/* A node: id and the first `dimension` of `values` (the rest 0). 272 bytes. */
+typedef struct rm_node_record {
+    RM_TYPE_NAME(RM_NODE_RECORD_TYPE_NAME)
+    uint64_t id;
+    uint32_t dimension;
+    uint32_t reserved;
+    double values[RM_MAX_DIMENSION];
+} rm_node_record;
+
+/* An undirected edge. 16 bytes. */
+typedef struct rm_edge_record {
+    RM_TYPE_NAME(RM_EDGE_RECORD_TYPE_NAME)
+    uint64_t a;
+    uint64_t b;
+} rm_edge_record;
+
+/* Header of a node or edge batch; `sequence` numbers batches and control records of a
+ * session together, from 0; `count` equals the slice length. 24 bytes. */
+typedef struct rm_batch_header {
+    RM_TYPE_NAME(RM_BATCH_HEADER_TYPE_NAME)
+    uint64_t session;
+    uint64_t sequence;
+    uint32_t kind;
+    uint32_t count;
+} rm_batch_header;
+
+/* A checkpoint marker or the end of a session. 32 bytes. */
+typedef struct rm_control_record {
+    RM_TYPE_NAME(RM_CONTROL_RECORD_TYPE_NAME)
+    uint64_t session;
+    uint64_t sequence;
+    uint64_t number;
+    uint32_t kind;
+    uint32_t reserved;
+} rm_control_record;
+
+/* A witness the planner sends in its hello. 264 bytes. */
+typedef struct rm_witness_record {
+    RM_TYPE_NAME(RM_WITNESS_RECORD_TYPE_NAME)
+    uint32_t dimension;
+    uint32_t reserved;
+    double values[RM_MAX_DIMENSION];
+} rm_witness_record;
+
+/* Opens a session (user header of the hello; the payload is witness_count witnesses).
+ * 48 bytes. */
+typedef struct rm_hello {
+    RM_TYPE_NAME(RM_HELLO_TYPE_NAME)
+    uint64_t session;
+    uint64_t scene_fingerprint;
+    uint64_t planner_node_high;
+    uint64_t planner_node_low;
+    uint32_t protocol_version;
+    uint32_t dimension;
+    uint32_t witness_count;
+    uint32_t flags;
+} rm_hello;
+
+/* The sidecar's answer: SPEC section 6 replay figures, converged, rejected counts.
+ * Text fields are UTF-8, NUL-padded. 528 bytes. */
+typedef struct rm_report_record {
+    RM_TYPE_NAME(RM_REPORT_RECORD_TYPE_NAME)
+    uint64_t session;
+    uint64_t checkpoint;
+    uint64_t nodes;
+    uint64_t edges;
+    uint64_t components;
+    uint64_t usable_components;
+    uint64_t largest_component;
+    uint64_t witnesses;
+    uint64_t witness_connectable;
+    double coverage;
+    uint64_t witness_queries;
+    double connectivity;
+    double efficiency;
+    uint64_t revealing;
+    uint64_t trapped;
+    uint64_t new_nodes;
+    uint64_t oracle_calls;
+    uint64_t accepted_events;
+    uint64_t rejected_nodes;
+    uint64_t rejected_edges;
+    uint64_t rejected_removals;
+    uint64_t rejected_messages;
+    uint64_t sidecar_node_high;
+    uint64_t sidecar_node_low;
+    uint32_t kind;
+    uint32_t status;
+    uint32_t converged;
+    uint32_t dimension;
+    uint8_t stopped_by[RM_STOPPED_BY_LEN];
+    uint8_t message[RM_MESSAGE_LEN];
+} rm_report_record;
+
+#undef RM_TYPE_NAME
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* ROADMAP_MONITOR_H */

@@ -1,0 +1,192 @@
+//! The C header's layouts equal the Rust records: a C program compiled with the system
+//! `cc` prints every size, alignment and field offset, and they are checked against
+//! `std::mem::offset_of!`.
+
+use roadmap_monitor::client::*;
+use std::collections::BTreeMap;
+use std::mem::{align_of, offset_of, size_of};
+use std::process::Command;
+
+const HEADER_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/clients/c");
+
+macro_rules! layout {
+    ($map:ident, $c:literal, $t:ty, [$($f:ident),* $(,)?]) => {
+        $map.insert(format!("{} size", $c), size_of::<$t>());
+        $map.insert(format!("{} align", $c), align_of::<$t>());
+        $( $map.insert(format!("{}.{}", $c, stringify!($f)), offset_of!($t, $f)); )*
+    };
+}
+
+fn rust_layouts() -> BTreeMap<String, usize> {
+    let mut m = BTreeMap::new();
+    layout!(
+        m,
+        "rm_node_record",
+        NodeRecord,
+        [id, dimension, reserved, values]
+    );
+    layout!(m, "rm_edge_record", EdgeRecord, [a, b]);
+    layout!(
+        m,
+        "rm_batch_header",
+        BatchHeader,
+        [session, sequence, kind, count]
+    );
+    layout!(
+        m,
+        "rm_control_record",
+        ControlRecord,
+        [session, sequence, number, kind, reserved]
+    );
+    layout!(
+        m,
+        "rm_witness_record",
+        WitnessRecord,
+        [dimension, reserved, values]
+    );
+    layout!(
+        m,
+        "rm_hello",
+        Hello,
+        [
+            session,
+            scene_fingerprint,
+            planner_node_high,
+            planner_node_low,
+            protocol_version,
+            dimension,
+            witness_count,
+            flags
+        ]
+    );
+    layout!(
+        m,
+        "rm_report_record",
+        ReportRecord,
+        [
+            session,
+            checkpoint,
+            nodes,
+            edges,
+            components,
+            usable_components,
+            largest_component,
+            witnesses,
+            witness_connectable,
+            coverage,
+            witness_queries,
+            connectivity,
+            efficiency,
+            revealing,
+            trapped,
+            new_nodes,
+            oracle_calls,
+            accepted_events,
+            rejected_nodes,
+            rejected_edges,
+            rejected_removals,
+            rejected_messages,
+            sidecar_node_high,
+            sidecar_node_low,
+            kind,
+            status,
+            converged,
+            dimension,
+            stopped_by,
+            message,
+        ]
+    );
+    m
+}
+
+/// The C program: the same list, printed by the C compiler's view of the header.
+fn c_program(layouts: &BTreeMap<String, usize>) -> String {
+    let mut body = String::new();
+    for key in layouts.keys() {
+        let line = if let Some(t) = key.strip_suffix(" size") {
+            format!("printf(\"{key} %zu\\n\", sizeof({t}));")
+        } else if let Some(t) = key.strip_suffix(" align") {
+            format!("printf(\"{key} %zu\\n\", (size_t)_Alignof({t}));")
+        } else {
+            let (t, f) = key.split_once('.').unwrap();
+            format!("printf(\"{key} %zu\\n\", offsetof({t}, {f}));")
+        };
+        body.push_str("    ");
+        body.push_str(&line);
+        body.push('\n');
+    }
+    format!(
+        "#include <stddef.h>\n#include <stdio.h>\n#include \"roadmap_monitor.h\"\nint main(void) {{\n{body}    printf(\"constants %d %u %u %u\\n\", RM_MAX_DIMENSION, RM_PROTOCOL_VERSION, RM_REPORT_FINAL, RM_STATUS_BUSY);\n    return 0;\n}}\n"
+    )
+}
+
+#[test]
+fn c_header_layouts_equal_the_rust_records() {
+    let expected = rust_layouts();
+    let dir = std::env::temp_dir().join(format!("rm-c-layout-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let source = dir.join("layout.c");
+    let binary = dir.join("layout");
+    std::fs::write(&source, c_program(&expected)).unwrap();
+    let compiled = Command::new("cc")
+        .args(["-std=c11", "-Wall", "-Werror", "-I", HEADER_DIR])
+        .arg(&source)
+        .arg("-o")
+        .arg(&binary)
+        .output()
+        .expect("the system C compiler `cc` runs");
+    assert!(
+        compiled.status.success(),
+        "{}",
+        String::from_utf8_lossy(&compiled.stderr)
+    );
+    let run = Command::new(&binary).output().unwrap();
+    assert!(run.status.success());
+    let text = String::from_utf8(run.stdout).unwrap();
+    let mut got = BTreeMap::new();
+    let mut constants = None;
+    for line in text.lines() {
+        if let Some(rest) = line.strip_prefix("constants ") {
+            constants = Some(rest.to_string());
+            continue;
+        }
+        let (key, value) = line.rsplit_once(' ').unwrap();
+        got.insert(key.to_string(), value.parse::<usize>().unwrap());
+    }
+    assert_eq!(got, expected);
+    assert_eq!(
+        constants.as_deref(),
+        Some(format!("{MAX_DIMENSION} {PROTOCOL_VERSION} {REPORT_FINAL} {STATUS_BUSY}").as_str())
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn c_header_compiles_as_cpp_with_iceoryx2_type_names() {
+    let dir = std::env::temp_dir().join(format!("rm-cpp-layout-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let source = dir.join("names.cpp");
+    std::fs::write(
+        &source,
+        "#include \"roadmap_monitor.h\"\n#include <cstring>\n\
+         static_assert(sizeof(rm_node_record) == 272, \"node\");\n\
+         static_assert(sizeof(rm_report_record) == 528, \"report\");\n\
+         int main() { return std::strcmp(rm_node_record::IOX2_TYPE_NAME, \"roadmap_monitor::NodeRecord\"); }\n",
+    )
+    .unwrap();
+    let binary = dir.join("names");
+    let compiled = Command::new("c++")
+        .args(["-std=c++17", "-Wall", "-Werror", "-I", HEADER_DIR])
+        .arg(&source)
+        .arg("-o")
+        .arg(&binary)
+        .output()
+        .expect("the system C++ compiler runs");
+    assert!(
+        compiled.status.success(),
+        "{}",
+        String::from_utf8_lossy(&compiled.stderr)
+    );
+    assert!(Command::new(&binary).status().unwrap().success());
+    let _ = std::fs::remove_dir_all(&dir);
+}
