@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# End to end: OMPL's PRM (Python, PyPI ompl==2.0.1) streams its roadmap over iceoryx2
+# (PyPI iceoryx2==0.10.0) to a release-built `roadmap-monitor sidecar` and stops on
+# convergence. Fails unless the sidecar's node and edge counts equal OMPL's
+# milestoneCount() and edgeCount() and the run ended on convergence.
+set -euo pipefail
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+VENV="${IPC_E2E_VENV:-${TMPDIR:-/tmp}/roadmap-monitor-ipc-venv}"
+WORK="$(mktemp -d)"
+SIDECAR_PID=""
+cleanup() {
+    if [ -n "$SIDECAR_PID" ] && kill -0 "$SIDECAR_PID" 2>/dev/null; then kill "$SIDECAR_PID" 2>/dev/null || true; fi
+    rm -rf "$WORK"
+}
+trap cleanup EXIT
+
+if [ ! -x "$VENV/bin/python" ]; then
+    python3 -m venv "$VENV"
+fi
+"$VENV/bin/pip" install --quiet --disable-pip-version-check ompl==2.0.1 iceoryx2==0.10.0
+
+(cd "$ROOT" && cargo build --release --quiet --bin roadmap-monitor)
+BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release/roadmap-monitor"
+
+# The built-in boxes-2d scene, as a file both sides read.
+cat > "$WORK/scene.json" <<'JSON'
+{"type": "boxes", "lower": [0, 0], "upper": [1, 1], "obstacles": [
+  {"lower": [0.45, 0.0], "upper": [0.55, 0.45]},
+  {"lower": [0.45, 0.52], "upper": [0.55, 1.0]},
+  {"lower": [0.1, 0.7], "upper": [0.35, 0.75]},
+  {"lower": [0.7, 0.2], "upper": [0.75, 0.6]}
+]}
+JSON
+
+SERVICE="ci-e2e-$$"
+"$BIN" sidecar --scene "$WORK/scene.json" --witness-count 200 --seed 1 --service "$SERVICE" --once --json \
+    > "$WORK/sidecar.jsonl" 2> "$WORK/sidecar.err" &
+SIDECAR_PID=$!
+
+set +e
+timeout 150 "$VENV/bin/python" "$ROOT/examples/python/ompl_prm.py" --scene "$WORK/scene.json" \
+    --service "$SERVICE" --slice 0.05 --max-seconds 90 > "$WORK/ompl.json" 2> "$WORK/ompl.err"
+STATUS=$?
+set -e
+for _ in $(seq 1 100); do kill -0 "$SIDECAR_PID" 2>/dev/null || break; sleep 0.1; done
+
+echo "--- planner (stderr, last lines)"; grep -v "nanobind\| - leaked\|skipped remainder" "$WORK/ompl.err" | tail -n 5 || true
+echo "--- sidecar (stderr)"; cat "$WORK/sidecar.err"
+echo "--- result"; cat "$WORK/ompl.json"
+
+"$VENV/bin/python" - "$WORK/ompl.json" "$WORK/sidecar.jsonl" "$STATUS" <<'PY'
+import json, sys
+result_path, sidecar_path, status = sys.argv[1], sys.argv[2], int(sys.argv[3])
+failures = []
+try:
+    r = json.load(open(result_path))
+except Exception as e:
+    print("ipc-e2e: no result from the OMPL example (%s), exit status %d" % (e, status))
+    sys.exit(1)
+lines = [json.loads(l) for l in open(sidecar_path) if l.strip()]
+last = lines[-1] if lines else {}
+if not r.get("converged"):
+    failures.append("the run did not end on convergence")
+if r["sidecar_nodes"] != r["milestones"] or last.get("nodes") != r["milestones"]:
+    failures.append("nodes: sidecar %s, OMPL milestoneCount %s" % (last.get("nodes"), r["milestones"]))
+if r["sidecar_edges"] != r["ompl_edges"] or last.get("edges") != r["ompl_edges"]:
+    failures.append("edges: sidecar %s, OMPL edgeCount %s" % (last.get("edges"), r["ompl_edges"]))
+if r["planner_data_edges"] != 2 * r["ompl_edges"]:
+    failures.append("PlannerData edges %s, expected 2 x edgeCount" % r["planner_data_edges"])
+if r["rejected"] != 0:
+    failures.append("the sidecar rejected %s records" % r["rejected"])
+if not last.get("converged"):
+    failures.append("the sidecar's last report is not converged")
+if failures or status != 0:
+    print("ipc-e2e: FAILED: " + "; ".join(failures or ["exit status %d" % status]))
+    print("0 passed, 1 failed")
+    sys.exit(1)
+print("ipc-e2e: OMPL PRM converged after %d checkpoints: %d milestones, %d edges, equal on both sides"
+      % (r["checkpoints"], r["milestones"], r["ompl_edges"]))
+print("1 passed, 0 failed")
+PY

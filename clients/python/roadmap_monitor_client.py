@@ -1,0 +1,467 @@
+"""Python client of the roadmap-monitor sidecar over iceoryx2 shared memory.
+
+The ctypes records below are byte-for-byte the Rust types of ``roadmap_monitor::client``
+(and ``clients/c/roadmap_monitor.h``), with the same iceoryx2 type names; the services and
+their quality of service are those of ``docs/ipc.md``.
+
+Usage::
+
+    client = SidecarClient("demo", dimension=2)
+    try:
+        client.add_node(0, [0.1, 0.1])
+        n = client.checkpoint()
+        report = client.wait_for_report(n, timeout=5.0)
+    finally:
+        client.close()   # always: ports held at module level are not released at exit
+
+Blocking: ``add_node``/``add_edge`` only append to a local batch; a full batch, ``flush``
+and ``checkpoint`` send, retrying (with short sleeps) while the sidecar's buffer is full.
+Nothing is dropped. If the sidecar dies, calls raise ``Disconnected``.
+"""
+
+import ctypes
+import json
+import os
+import time
+
+import iceoryx2 as iox2
+
+MAX_DIMENSION = 32
+PROTOCOL_VERSION = 1
+BATCH_ADD = 1
+BATCH_REMOVE = 2
+CONTROL_CHECKPOINT = 1
+CONTROL_GOODBYE = 2
+REPORT_ACCEPTED = 1
+REPORT_REFUSED = 2
+REPORT_CHECKPOINT = 3
+REPORT_FINAL = 4
+HELLO_BUFFER = 4
+NODE_BUFFER = 16
+EDGE_BUFFER = 32
+CONTROL_BUFFER = 64
+REPORT_BUFFER = 16
+MAX_PORTS = 4
+MAX_REPORT_SUBSCRIBERS = 16
+
+
+def _named(name):
+    def wrap(cls):
+        cls.type_name = staticmethod(lambda: name)
+        return cls
+
+    return wrap
+
+
+@_named("roadmap_monitor::NodeRecord")
+class NodeRecord(ctypes.Structure):
+    _fields_ = [
+        ("id", ctypes.c_uint64),
+        ("dimension", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+        ("values", ctypes.c_double * MAX_DIMENSION),
+    ]
+
+
+@_named("roadmap_monitor::EdgeRecord")
+class EdgeRecord(ctypes.Structure):
+    _fields_ = [("a", ctypes.c_uint64), ("b", ctypes.c_uint64)]
+
+
+@_named("roadmap_monitor::BatchHeader")
+class BatchHeader(ctypes.Structure):
+    _fields_ = [
+        ("session", ctypes.c_uint64),
+        ("sequence", ctypes.c_uint64),
+        ("kind", ctypes.c_uint32),
+        ("count", ctypes.c_uint32),
+    ]
+
+
+@_named("roadmap_monitor::ControlRecord")
+class ControlRecord(ctypes.Structure):
+    _fields_ = [
+        ("session", ctypes.c_uint64),
+        ("sequence", ctypes.c_uint64),
+        ("number", ctypes.c_uint64),
+        ("kind", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+    ]
+
+
+@_named("roadmap_monitor::WitnessRecord")
+class WitnessRecord(ctypes.Structure):
+    _fields_ = [
+        ("dimension", ctypes.c_uint32),
+        ("reserved", ctypes.c_uint32),
+        ("values", ctypes.c_double * MAX_DIMENSION),
+    ]
+
+
+@_named("roadmap_monitor::Hello")
+class Hello(ctypes.Structure):
+    _fields_ = [
+        ("session", ctypes.c_uint64),
+        ("scene_fingerprint", ctypes.c_uint64),
+        ("planner_node_high", ctypes.c_uint64),
+        ("planner_node_low", ctypes.c_uint64),
+        ("protocol_version", ctypes.c_uint32),
+        ("dimension", ctypes.c_uint32),
+        ("witness_count", ctypes.c_uint32),
+        ("flags", ctypes.c_uint32),
+    ]
+
+
+_REPORT_U64 = [
+    "session", "checkpoint", "nodes", "edges", "components", "usable_components",
+    "largest_component", "witnesses", "witness_connectable",
+]
+
+
+@_named("roadmap_monitor::ReportRecord")
+class ReportRecord(ctypes.Structure):
+    _fields_ = (
+        [(n, ctypes.c_uint64) for n in _REPORT_U64]
+        + [
+            ("coverage", ctypes.c_double),
+            ("witness_queries", ctypes.c_uint64),
+            ("connectivity", ctypes.c_double),
+            ("efficiency", ctypes.c_double),
+        ]
+        + [
+            (n, ctypes.c_uint64)
+            for n in [
+                "revealing", "trapped", "new_nodes", "oracle_calls", "accepted_events",
+                "rejected_nodes", "rejected_edges", "rejected_removals", "rejected_messages",
+                "sidecar_node_high", "sidecar_node_low",
+            ]
+        ]
+        + [
+            ("kind", ctypes.c_uint32),
+            ("status", ctypes.c_uint32),
+            ("converged", ctypes.c_uint32),
+            ("dimension", ctypes.c_uint32),
+            ("stopped_by", ctypes.c_uint8 * 64),
+            ("message", ctypes.c_uint8 * 256),
+        ]
+    )
+
+    def to_dict(self):
+        """The report as a dict with the SPEC section 6 names (text fields decoded)."""
+        out = {}
+        for name, _ in self._fields_:
+            value = getattr(self, name)
+            if name in ("stopped_by", "message"):
+                value = bytes(value).split(b"\0", 1)[0].decode("utf-8", "replace") or None
+            out[name] = value
+        out["converged"] = bool(self.converged)
+        return out
+
+
+class Disconnected(Exception):
+    """The sidecar is gone."""
+
+
+class Refused(Exception):
+    """The sidecar refused the session (wrong dimension or scene, bad witnesses, busy)."""
+
+
+def scene_fingerprint(scene_json_text):
+    """FNV-1a of the scene's canonical JSON (sorted keys, no spaces): the Rust
+    ``LoadedScene::fingerprint``."""
+    canonical = json.dumps(json.loads(scene_json_text), separators=(",", ":"), sort_keys=True)
+    h = 0xCBF29CE484222325
+    for b in canonical.encode("utf-8"):
+        h ^= b
+        h = (h * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
+    return h
+
+
+def _raw(value):
+    """A property or a method: the nanobind bindings have both forms across versions."""
+    return value() if callable(value) else value
+
+
+def _service(name, part):
+    return iox2.ServiceName.new("roadmap-monitor/%s/%s" % (name, part))
+
+
+class SidecarClient:
+    """A planner's session with a ``roadmap-monitor sidecar --service NAME``."""
+
+    def __init__(self, service, dimension, scene_fingerprint=0, witnesses=(),
+                 node_batch=256, edge_batch=1024, connect_timeout=10.0,
+                 liveness_interval=0.1):
+        self.dimension = dimension
+        self.node_batch = node_batch
+        self.edge_batch = edge_batch
+        self.liveness_interval = liveness_interval
+        self._sequence = 0
+        self._checkpoints = 0
+        self._nodes = []
+        self._edges = []
+        self._latest = None
+        self._closed = False
+        self._disconnected = False
+        self._last_check = time.monotonic()
+        iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
+        self.node = (
+            iox2.NodeBuilder.new()
+            .name(iox2.NodeName.new("roadmap-monitor-planner"))
+            .signal_handling_mode(iox2.SignalHandlingMode.Disabled)
+            .create(iox2.ServiceType.Ipc)
+        )
+        self._ports = []
+        try:
+            self._open(service, len(witnesses))
+            self._hello(service, dimension, scene_fingerprint, witnesses, connect_timeout)
+        except BaseException:
+            self._release()
+            raise
+
+    def _port(self, port):
+        self._ports.append(port)
+        return port
+
+    def _open(self, service, witness_count):
+        def pubsub(part, payload, header, buffer, overflow=False, history=0, subscribers=MAX_PORTS):
+            b = self.node.service_builder(_service(service, part)).publish_subscribe(payload)
+            if header is not None:
+                b = b.user_header(header)
+            return (
+                b.enable_safe_overflow(overflow)
+                .subscriber_max_buffer_size(buffer)
+                .history_size(history)
+                .max_publishers(MAX_PORTS)
+                .max_subscribers(subscribers)
+                .open_or_create()
+            )
+
+        discard = iox2.BackpressureStrategy.DiscardData
+        hello = pubsub("hello", iox2.Slice[WitnessRecord], Hello, HELLO_BUFFER)
+        nodes = pubsub("nodes", iox2.Slice[NodeRecord], BatchHeader, NODE_BUFFER)
+        edges = pubsub("edges", iox2.Slice[EdgeRecord], BatchHeader, EDGE_BUFFER)
+        control = pubsub("control", ControlRecord, None, CONTROL_BUFFER)
+        report = pubsub("report", ReportRecord, None, REPORT_BUFFER, True, 1, MAX_REPORT_SUBSCRIBERS)
+        wake = self.node.service_builder(_service(service, "wake")).event().open_or_create()
+        verdict = self.node.service_builder(_service(service, "verdict")).event().open_or_create()
+        self.hello_pub = self._port(
+            hello.publisher_builder().initial_max_slice_len(max(1, witness_count))
+            .backpressure_strategy(discard).create())
+        self.nodes_pub = self._port(
+            nodes.publisher_builder().initial_max_slice_len(self.node_batch)
+            .backpressure_strategy(discard).create())
+        self.edges_pub = self._port(
+            edges.publisher_builder().initial_max_slice_len(self.edge_batch)
+            .backpressure_strategy(discard).create())
+        self.control_pub = self._port(
+            control.publisher_builder().backpressure_strategy(discard).create())
+        self.report_sub = self._port(report.subscriber_builder().buffer_size(REPORT_BUFFER).create())
+        self.wake = self._port(wake.notifier_builder().create())
+        self.verdict = self._port(verdict.listener_builder().create())
+        self._services = [hello, nodes, edges, control, report, wake, verdict]
+
+    def _hello(self, service, dimension, fingerprint, witnesses, timeout):
+        self.session = (time.time_ns() ^ (os.getpid() << 40)) & 0xFFFFFFFFFFFFFFFF or 1
+        node_id = _raw(_raw(self.node.id).value)
+        header = Hello(self.session, fingerprint, node_id >> 64, node_id & 0xFFFFFFFFFFFFFFFF,
+                       PROTOCOL_VERSION, dimension, len(witnesses), 0)
+        records = []
+        for w in witnesses:
+            r = WitnessRecord()
+            r.dimension = len(w)
+            for i, v in enumerate(w):
+                r.values[i] = v
+            records.append(r)
+        deadline = time.monotonic() + timeout
+        while True:
+            if self._send_slice(self.hello_pub, header, WitnessRecord, records) > 0:
+                break
+            if time.monotonic() > deadline:
+                raise TimeoutError("no sidecar on roadmap-monitor/%s/ took the hello" % service)
+            time.sleep(0.005)
+        while True:
+            for r in self._receive_reports():
+                if r.kind == REPORT_ACCEPTED:
+                    self.sidecar_node = (r.sidecar_node_high << 64) | r.sidecar_node_low
+                    self.accepted = r.to_dict()
+                    return
+                if r.kind == REPORT_REFUSED:
+                    raise Refused(r.to_dict()["message"])
+            if time.monotonic() > deadline:
+                raise TimeoutError("the sidecar did not answer the hello")
+            self.verdict.timed_wait(iox2.Duration.from_millis(20))
+
+    def _send_slice(self, publisher, header, record_type, records):
+        sample = publisher.loan_slice_uninit(len(records))
+        ctypes.memmove(sample.user_header_ptr, ctypes.byref(header), ctypes.sizeof(header))
+        if records:
+            array = (record_type * len(records))(*records)
+            ctypes.memmove(sample.payload_ptr, array, ctypes.sizeof(array))
+        sent = sample.assume_init().send()
+        self.wake.notify()
+        return sent
+
+    def _receive_reports(self):
+        out = []
+        while True:
+            sample = self.report_sub.receive()
+            if sample is None:
+                return out
+            record = ReportRecord.from_buffer_copy(sample.payload().contents)
+            sample.delete()
+            if record.session == self.session:
+                out.append(record)
+
+    def _check_alive(self, force=False):
+        if self._disconnected:
+            raise Disconnected("the sidecar is gone")
+        now = time.monotonic()
+        if not force and now - self._last_check < self.liveness_interval:
+            return
+        self._last_check = now
+        alive = False
+        for state in iox2.Node.list(iox2.ServiceType.Ipc, iox2.config.global_config()):
+            view = getattr(state, "_0", None)
+            if view is None:
+                continue
+            if _raw(_raw(view.id).value) == self.sidecar_node:
+                if isinstance(state, iox2.NodeState.Dead):
+                    view.try_remove_stale_resources()
+                else:
+                    alive = True
+                break
+        if not alive:
+            self._disconnected = True
+            raise Disconnected("the sidecar is gone")
+
+    def _deliver(self, send):
+        delay = 0.00002
+        while True:
+            if send() > 0:
+                return
+            self._check_alive()
+            time.sleep(delay)
+            delay = min(delay * 2, 0.001)
+
+    def _header(self, kind, count):
+        return BatchHeader(self.session, self._sequence, kind, count)
+
+    def _send_nodes(self, kind=BATCH_ADD):
+        if not self._nodes:
+            return
+        header = self._header(kind, len(self._nodes))
+        self._deliver(lambda: self._send_slice(self.nodes_pub, header, NodeRecord, self._nodes))
+        self._nodes = []
+        self._sequence += 1
+
+    def _send_edges(self, kind=BATCH_ADD):
+        if not self._edges:
+            return
+        self._send_nodes()
+        header = self._header(kind, len(self._edges))
+        self._deliver(lambda: self._send_slice(self.edges_pub, header, EdgeRecord, self._edges))
+        self._edges = []
+        self._sequence += 1
+
+    def _send_control(self, kind, number):
+        record = ControlRecord(self.session, self._sequence, number, kind, 0)
+
+        def send():
+            sent = self.control_pub.send_copy(record)
+            self.wake.notify()
+            return sent
+
+        self._deliver(send)
+        self._sequence += 1
+
+    def add_node(self, node_id, q):
+        """Adds a node (sent when the batch is full)."""
+        if self._disconnected:
+            raise Disconnected("the sidecar is gone")
+        if len(q) > MAX_DIMENSION:
+            raise ValueError("node %d: %d values, at most 32 can be sent" % (node_id, len(q)))
+        if len(self._nodes) >= self.node_batch:
+            self._send_nodes()
+        r = NodeRecord()
+        r.id = node_id
+        r.dimension = len(q)
+        for i, v in enumerate(q):
+            r.values[i] = v
+        self._nodes.append(r)
+
+    def add_edge(self, a, b):
+        """Adds an undirected edge (sent when the batch is full, after pending nodes)."""
+        if self._disconnected:
+            raise Disconnected("the sidecar is gone")
+        if len(self._edges) >= self.edge_batch:
+            self._send_edges()
+        self._edges.append(EdgeRecord(a, b))
+
+    def flush(self):
+        """Sends everything pending, waiting while the sidecar's buffers are full."""
+        self._send_nodes()
+        self._send_edges()
+
+    def checkpoint(self):
+        """Sends everything pending and a checkpoint marker; returns its number."""
+        self.flush()
+        self._checkpoints += 1
+        self._send_control(CONTROL_CHECKPOINT, self._checkpoints)
+        return self._checkpoints
+
+    def _poll(self):
+        self.verdict.try_wait()
+        for r in self._receive_reports():
+            if r.kind in (REPORT_CHECKPOINT, REPORT_FINAL):
+                self._latest = r.to_dict()
+
+    def latest_report(self):
+        """The newest report (a dict), or None. Never blocks."""
+        self._poll()
+        return self._latest
+
+    def converged(self):
+        """Whether the newest report says converged. Never blocks."""
+        report = self.latest_report()
+        return bool(report and report["converged"])
+
+    def wait_for_report(self, checkpoint, timeout=10.0):
+        """Waits for the report of `checkpoint` (or a later one)."""
+        deadline = time.monotonic() + timeout
+        while True:
+            self._poll()
+            if self._latest is not None and self._latest["checkpoint"] >= checkpoint:
+                return self._latest
+            self._check_alive()
+            left = deadline - time.monotonic()
+            if left <= 0:
+                raise TimeoutError("no report for checkpoint %d" % checkpoint)
+            self.verdict.timed_wait(iox2.Duration.from_millis(int(min(left, 0.1) * 1000) + 1))
+
+    def _release(self):
+        for port in reversed(self._ports):
+            try:
+                port.delete()
+            except Exception:
+                pass
+        self._ports = []
+        self._services = []
+        try:
+            self.node.delete()
+        except Exception:
+            pass
+
+    def close(self):
+        """Flushes, ends the session and releases every iceoryx2 port (call it always)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            if not self._disconnected:
+                self.flush()
+                self._send_control(CONTROL_GOODBYE, self._checkpoints)
+        except Disconnected:
+            pass
+        finally:
+            self._release()
