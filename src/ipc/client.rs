@@ -1,7 +1,7 @@
 //! The planner's end: [`SidecarClient`].
 
 use super::services::{
-    create_node, join_id, liveness, split_id, Ipc, Liveness, PlannerPorts, ServiceError, Services,
+    create_node, join_id, split_id, Ipc, Liveness, Peer, PlannerPorts, ServiceError, Services,
 };
 use crate::client::{
     BatchHeader, Batcher, Batching, ControlRecord, EdgeRecord, Hello, MonitorClient, NodeRecord,
@@ -130,7 +130,7 @@ impl From<ServiceError> for ConnectError {
 struct ShmTransport {
     node: Node<Ipc>,
     ports: PlannerPorts,
-    sidecar: u128,
+    sidecar: Peer,
     disconnected: bool,
     last_check: Instant,
     interval: Duration,
@@ -144,7 +144,7 @@ impl ShmTransport {
         }
         if self.last_check.elapsed() >= self.interval {
             self.last_check = Instant::now();
-            if liveness(self.node.config(), self.sidecar) == Liveness::Gone {
+            if self.sidecar.check(self.node.config()) == Liveness::Gone {
                 self.disconnected = true;
                 return Err(SendError::Disconnected);
             }
@@ -349,7 +349,10 @@ impl SidecarClient {
                 message: answer.message_text(),
             });
         }
-        let sidecar = join_id(answer.sidecar_node_high, answer.sidecar_node_low);
+        let sidecar = Peer::new(
+            node.config(),
+            join_id(answer.sidecar_node_high, answer.sidecar_node_low),
+        );
         Ok(Self {
             batcher: Batcher::new(session, options.batching),
             transport: ShmTransport {

@@ -4,6 +4,7 @@
 use crate::client::{
     BatchHeader, ControlRecord, EdgeRecord, Hello, NodeRecord, ReportRecord, WitnessRecord,
 };
+use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -354,6 +355,69 @@ pub(crate) fn liveness(config: &Config, id: u128) -> Liveness {
         return Liveness::Unknown;
     }
     result
+}
+
+/// The process id of node `id`, from one look at the node list.
+fn process_of(config: &Config, id: u128) -> Option<u32> {
+    let mut pid = None;
+    let _ = Node::<Ipc>::list(config, |state| {
+        if state.node_id().value() != id {
+            return CallbackProgression::Continue;
+        }
+        if let NodeState::Alive(view) = &state {
+            pid = view
+                .details()
+                .as_ref()
+                .map(|d| d.process_id().value() as u32);
+        }
+        CallbackProgression::Stop
+    });
+    pid
+}
+
+/// Whether process `pid` runs (not a zombie), from `/proc`; false when unknown.
+fn process_running(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => stat
+            .rsplit_once(')')
+            .and_then(|(_, rest)| rest.trim_start().chars().next())
+            .is_some_and(|state| state != 'Z' && state != 'X'),
+        Err(_) => false,
+    }
+}
+
+/// The other side of a session, watched for death.
+///
+/// iceoryx2's node list is the authority (and the only way to clean up a dead node's
+/// resources), but one listing costs milliseconds; so between listings the peer's process
+/// is probed in `/proc` (microseconds), and the node list is asked only when that probe
+/// says the process is gone, or every `FULL_CHECK` anyway.
+pub(crate) struct Peer {
+    id: u128,
+    pid: Option<u32>,
+    last_full: std::time::Instant,
+}
+
+const FULL_CHECK: std::time::Duration = std::time::Duration::from_secs(5);
+
+impl Peer {
+    pub(crate) fn new(config: &Config, id: u128) -> Self {
+        Self {
+            id,
+            pid: process_of(config, id),
+            last_full: std::time::Instant::now(),
+        }
+    }
+
+    pub(crate) fn check(&mut self, config: &Config) -> Liveness {
+        if let Some(pid) = self.pid {
+            if process_running(pid) && self.last_full.elapsed() < FULL_CHECK {
+                return Liveness::Alive;
+            }
+        }
+        self.last_full = std::time::Instant::now();
+        liveness(config, self.id)
+    }
 }
 
 pub(crate) fn split_id(id: u128) -> (u64, u64) {

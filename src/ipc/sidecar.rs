@@ -1,7 +1,7 @@
 //! The sidecar's loop: one monitor per planner session, fed from shared memory.
 
 use super::services::{
-    create_node, join_id, liveness, split_id, Ipc, Liveness, ServiceError, Services, SidecarPorts,
+    create_node, join_id, split_id, Ipc, Liveness, Peer, ServiceError, Services, SidecarPorts,
     VERDICT_CONVERGED, VERDICT_REPORT,
 };
 use crate::client::{
@@ -163,7 +163,7 @@ impl From<ServiceError> for SidecarError {
 
 struct Session {
     id: u64,
-    planner: u128,
+    planner: Peer,
     stream: StreamMonitor<Space>,
     expected: u64,
     stalled_since: Option<Instant>,
@@ -264,8 +264,9 @@ impl Sidecar {
             }
             if last_liveness.elapsed() >= self.config.liveness_interval {
                 last_liveness = Instant::now();
-                if let Some(planner) = self.session.as_ref().map(|s| s.planner) {
-                    if liveness(self.node.config(), planner) == Liveness::Gone {
+                let config = self.node.config().clone();
+                if let Some(session) = self.session.as_mut() {
+                    if session.planner.check(&config) == Liveness::Gone {
                         // What it sent before dying is still in shared memory: apply it.
                         while self.drain(observer) {}
                         self.flush_stalled(observer);
@@ -528,11 +529,12 @@ impl Sidecar {
             .position(|w| w.dimension as usize > crate::client::MAX_DIMENSION);
         let payload_len = sample.payload().len();
         drop(sample);
-        if let Some(session) = &self.session {
-            if session.id == hello.session {
-                return None;
-            }
-            if liveness(self.node.config(), session.planner) != Liveness::Gone {
+        if self.session.as_ref().is_some_and(|s| s.id == hello.session) {
+            return None;
+        }
+        let config = self.node.config().clone();
+        if let Some(session) = self.session.as_mut() {
+            if session.planner.check(&config) != Liveness::Gone {
                 let why = format!(
                     "the sidecar serves session {} of a live planner",
                     session.id
@@ -611,7 +613,10 @@ impl Sidecar {
         self.control_head = None;
         self.session = Some(Session {
             id: hello.session,
-            planner: join_id(hello.planner_node_high, hello.planner_node_low),
+            planner: Peer::new(
+                self.node.config(),
+                join_id(hello.planner_node_high, hello.planner_node_low),
+            ),
             stream,
             expected: 0,
             stalled_since: None,

@@ -1,0 +1,445 @@
+//! One stream of 1,000,000 events (7-D nodes, each followed by 4 edges to random earlier
+//! nodes) sent three ways with the same batching: over iceoryx2 to a sidecar in a second
+//! process, over a Unix domain socket with bincode frames to an equivalent receiver in a
+//! second process, and in process to a monitor thread. Then checkpoint round trips for the
+//! verdict latency. Prints one JSON object with `--json`.
+//!
+//!     cargo run --release --example bench_ipc -- --json
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use roadmap_monitor::client::{
+    Batching, InProcessClient, InProcessOptions, MonitorClient, StreamReport,
+};
+use roadmap_monitor::ipc::{ConnectOptions, QuietObserver, Sidecar, SidecarClient, SidecarConfig};
+use roadmap_monitor::space::{parse_scene, BoxesSpace};
+use roadmap_monitor::{Monitor, MonitorConfig};
+use serde::{Deserialize, Serialize};
+use std::io::{BufReader, BufWriter, Read, Write};
+use std::os::unix::net::{UnixListener, UnixStream};
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+
+const DIMENSION: usize = 7;
+const EVENTS: usize = 1_000_000;
+const EDGES_PER_NODE: usize = 4;
+const LATENCY_ROUNDS: usize = 400;
+const ROLE: &str = "BENCH_IPC_ROLE";
+
+fn scene_json() -> String {
+    format!(
+        "{{\"type\": \"boxes\", \"lower\": {:?}, \"upper\": {:?}}}",
+        vec![0; DIMENSION],
+        vec![1; DIMENSION]
+    )
+}
+
+enum Ev {
+    Node(u64, [f64; DIMENSION]),
+    Edge(u64, u64),
+}
+
+fn stream() -> Vec<Ev> {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut events = Vec::with_capacity(EVENTS);
+    let mut nodes = 0u64;
+    while events.len() < EVENTS {
+        let mut q = [0.0; DIMENSION];
+        q.iter_mut().for_each(|v| *v = rng.random_range(0.0..1.0));
+        events.push(Ev::Node(nodes, q));
+        if nodes > 0 {
+            for _ in 0..EDGES_PER_NODE {
+                if events.len() < EVENTS {
+                    events.push(Ev::Edge(rng.random_range(0..nodes), nodes));
+                }
+            }
+        }
+        nodes += 1;
+    }
+    events
+}
+
+/// Sends the stream and a final checkpoint; returns (events/s, process CPU ns per event).
+fn send_all<C: MonitorClient>(client: &mut C, events: &[Ev]) -> (f64, f64, StreamReport) {
+    let cpu0 = cpu_ns();
+    let start = Instant::now();
+    for e in events {
+        match e {
+            Ev::Node(id, q) => client.add_node(*id, q).unwrap(),
+            Ev::Edge(a, b) => client.add_edge(*a, *b).unwrap(),
+        }
+    }
+    let n = client.checkpoint().unwrap();
+    let cpu = cpu_ns() - cpu0;
+    let report = client.wait_for_report(n, Duration::from_secs(300)).unwrap();
+    let seconds = start.elapsed().as_secs_f64();
+    (
+        events.len() as f64 / seconds,
+        cpu as f64 / events.len() as f64,
+        report,
+    )
+}
+
+/// Checkpoint round trips on a small growing roadmap: microseconds from the checkpoint
+/// call (nodes already flushed) to its report.
+fn latencies<C: MonitorClient>(client: &mut C) -> Vec<f64> {
+    let mut out = Vec::with_capacity(LATENCY_ROUNDS);
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let base = 10_000_000u64;
+    for round in 0..LATENCY_ROUNDS as u64 {
+        for k in 0..4u64 {
+            let id = base + round * 4 + k;
+            let mut q = [0.0; DIMENSION];
+            q.iter_mut().for_each(|v| *v = rng.random_range(0.0..1.0));
+            client.add_node(id, &q).unwrap();
+            if id > base {
+                client.add_edge(id - 1, id).unwrap();
+            }
+        }
+        client.flush().unwrap();
+        let start = Instant::now();
+        let n = client.checkpoint().unwrap();
+        client.wait_for_report(n, Duration::from_secs(30)).unwrap();
+        out.push(start.elapsed().as_secs_f64() * 1e6);
+    }
+    out
+}
+
+fn percentile(values: &mut [f64], p: f64) -> f64 {
+    values.sort_by(|a, b| a.total_cmp(b));
+    let index = ((values.len() as f64 - 1.0) * p).round() as usize;
+    values[index]
+}
+
+#[repr(C)]
+struct Timeval {
+    sec: i64,
+    usec: i64,
+}
+
+#[repr(C)]
+struct Rusage {
+    utime: Timeval,
+    stime: Timeval,
+    rest: [i64; 14],
+}
+
+extern "C" {
+    fn getrusage(who: i32, usage: *mut Rusage) -> i32;
+}
+
+/// User + system CPU time of this process, in ns.
+fn cpu_ns() -> u64 {
+    let mut usage = Rusage {
+        utime: Timeval { sec: 0, usec: 0 },
+        stime: Timeval { sec: 0, usec: 0 },
+        rest: [0; 14],
+    };
+    // SAFETY: getrusage writes one `struct rusage` (this layout on 64-bit Linux).
+    unsafe { getrusage(0, &mut usage) };
+    let us = |t: &Timeval| t.sec as u64 * 1_000_000 + t.usec as u64;
+    (us(&usage.utime) + us(&usage.stime)) * 1000
+}
+
+struct KillOnDrop(Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn spawn_role(role: &str, arg: &str) -> KillOnDrop {
+    KillOnDrop(
+        Command::new(std::env::current_exe().unwrap())
+            .env(ROLE, role)
+            .arg(arg)
+            .spawn()
+            .expect("the receiver process starts"),
+    )
+}
+
+fn run_sidecar(service: &str) {
+    let scene = parse_scene("bench", &scene_json()).unwrap();
+    let mut config = SidecarConfig::new(service, scene);
+    config.once = true;
+    if let Ok(ms) = std::env::var("BENCH_IPC_LIVENESS_MS") {
+        config.liveness_interval = Duration::from_millis(ms.parse().unwrap());
+    }
+    Sidecar::new(config)
+        .unwrap()
+        .run(&mut QuietObserver)
+        .unwrap();
+}
+
+// ---- the socket path: the same batches, bincode frames with a u32 length prefix ----
+
+#[derive(Serialize, Deserialize)]
+enum Frame {
+    Nodes { ids: Vec<u64>, values: Vec<f64> },
+    Edges(Vec<(u64, u64)>),
+    Checkpoint(u64),
+    Goodbye,
+}
+
+#[derive(Serialize, Deserialize)]
+struct SocketReport {
+    checkpoint: u64,
+    nodes: u64,
+    edges: u64,
+    converged: bool,
+}
+
+fn write_frame<T: Serialize>(w: &mut impl Write, value: &T) {
+    let bytes = bincode::serde::encode_to_vec(value, bincode::config::standard()).unwrap();
+    w.write_all(&(bytes.len() as u32).to_le_bytes()).unwrap();
+    w.write_all(&bytes).unwrap();
+}
+
+fn read_frame<T: for<'de> Deserialize<'de>>(r: &mut impl Read, buf: &mut Vec<u8>) -> Option<T> {
+    let mut len = [0u8; 4];
+    r.read_exact(&mut len).ok()?;
+    buf.resize(u32::from_le_bytes(len) as usize, 0);
+    r.read_exact(buf).ok()?;
+    bincode::serde::decode_from_slice(buf, bincode::config::standard())
+        .ok()
+        .map(|(v, _)| v)
+}
+
+fn run_socket_receiver(path: &str) {
+    let listener = UnixListener::bind(path).unwrap();
+    let (socket, _) = listener.accept().unwrap();
+    let mut reader = BufReader::with_capacity(1 << 20, socket.try_clone().unwrap());
+    let mut writer = socket;
+    let config = MonitorConfig::builder(DIMENSION).build().unwrap();
+    let mut monitor = Monitor::new(config, BoxesSpace::unit(DIMENSION)).unwrap();
+    let mut buf = Vec::new();
+    while let Some(frame) = read_frame::<Frame>(&mut reader, &mut buf) {
+        match frame {
+            Frame::Nodes { ids, values } => {
+                for (id, q) in ids.iter().zip(values.chunks_exact(DIMENSION)) {
+                    let _ = monitor.add_node(*id, q);
+                }
+            }
+            Frame::Edges(edges) => {
+                for (a, b) in edges {
+                    let _ = monitor.add_edge(a, b);
+                }
+            }
+            Frame::Checkpoint(_) => {
+                let r = monitor.checkpoint();
+                write_frame(
+                    &mut writer,
+                    &SocketReport {
+                        checkpoint: r.checkpoint,
+                        nodes: r.figures.nodes,
+                        edges: r.figures.edges,
+                        converged: r.converged,
+                    },
+                );
+            }
+            Frame::Goodbye => break,
+        }
+    }
+}
+
+struct SocketClient {
+    writer: BufWriter<UnixStream>,
+    reader: UnixStream,
+    ids: Vec<u64>,
+    values: Vec<f64>,
+    edges: Vec<(u64, u64)>,
+    batching: Batching,
+    checkpoints: u64,
+    buf: Vec<u8>,
+}
+
+impl SocketClient {
+    fn connect(path: &str) -> Self {
+        let start = Instant::now();
+        let stream = loop {
+            match UnixStream::connect(path) {
+                Ok(s) => break s,
+                Err(_) if start.elapsed() < Duration::from_secs(10) => {
+                    std::thread::sleep(Duration::from_millis(5))
+                }
+                Err(e) => panic!("{path}: {e}"),
+            }
+        };
+        Self {
+            writer: BufWriter::with_capacity(1 << 16, stream.try_clone().unwrap()),
+            reader: stream,
+            ids: Vec::new(),
+            values: Vec::new(),
+            edges: Vec::new(),
+            batching: Batching::default(),
+            checkpoints: 0,
+            buf: Vec::new(),
+        }
+    }
+    fn send_nodes(&mut self) {
+        if !self.ids.is_empty() {
+            let frame = Frame::Nodes {
+                ids: std::mem::take(&mut self.ids),
+                values: std::mem::take(&mut self.values),
+            };
+            write_frame(&mut self.writer, &frame);
+        }
+    }
+    fn send_edges(&mut self) {
+        if !self.edges.is_empty() {
+            self.send_nodes();
+            write_frame(
+                &mut self.writer,
+                &Frame::Edges(std::mem::take(&mut self.edges)),
+            );
+        }
+    }
+    fn add_node(&mut self, id: u64, q: &[f64]) {
+        if self.ids.len() >= self.batching.nodes {
+            self.send_nodes();
+        }
+        self.ids.push(id);
+        self.values.extend_from_slice(q);
+    }
+    fn add_edge(&mut self, a: u64, b: u64) {
+        if self.edges.len() >= self.batching.edges {
+            self.send_edges();
+        }
+        self.edges.push((a, b));
+    }
+    fn checkpoint_and_wait(&mut self) -> SocketReport {
+        self.send_nodes();
+        self.send_edges();
+        self.checkpoints += 1;
+        write_frame(&mut self.writer, &Frame::Checkpoint(self.checkpoints));
+        self.writer.flush().unwrap();
+        read_frame(&mut self.reader, &mut self.buf).expect("a report")
+    }
+}
+
+fn main() {
+    if let Ok(role) = std::env::var(ROLE) {
+        let arg = std::env::args().nth(1).unwrap_or_default();
+        match role.as_str() {
+            "sidecar" => run_sidecar(&arg),
+            "socket" => run_socket_receiver(&arg),
+            _ => {}
+        }
+        return;
+    }
+    let json = std::env::args().any(|a| a == "--json");
+    let events = stream();
+    let tag = std::process::id();
+
+    // iceoryx2 to a sidecar process.
+    let service = format!("bench-{tag}");
+    let _sidecar = spawn_role("sidecar", &service);
+    let mut options = ConnectOptions::new(DIMENSION);
+    options.connect_timeout = Duration::from_secs(30);
+    let mut client = SidecarClient::connect(&service, options).unwrap();
+    let (iceoryx2_eps, planner_ns, iceoryx2_report) = send_all(&mut client, &events);
+    drop(client);
+    // Latency on a fresh, small roadmap.
+    let latency_service = format!("bench-latency-{tag}");
+    let _latency_sidecar = spawn_role("sidecar", &latency_service);
+    let mut options = ConnectOptions::new(DIMENSION);
+    options.connect_timeout = Duration::from_secs(30);
+    if let Ok(ms) = std::env::var("BENCH_IPC_LIVENESS_MS") {
+        options.liveness_interval = Duration::from_millis(ms.parse().unwrap());
+    }
+    let mut client = SidecarClient::connect(&latency_service, options).unwrap();
+    let mut iceoryx2_latency = latencies(&mut client);
+    if std::env::var("BENCH_IPC_DEBUG").is_ok() {
+        for (i, l) in iceoryx2_latency.iter().enumerate() {
+            if *l > 300.0 {
+                eprintln!("slow round {i}: {l:.1} us");
+            }
+        }
+    }
+    drop(client);
+
+    // Unix domain socket with bincode frames to a receiver process.
+    let path = std::env::temp_dir().join(format!("bench-ipc-{tag}.sock"));
+    let _ = std::fs::remove_file(&path);
+    let path_text = path.to_string_lossy().to_string();
+    let receiver = spawn_role("socket", &path_text);
+    let mut socket = SocketClient::connect(&path_text);
+    let start = Instant::now();
+    for e in &events {
+        match e {
+            Ev::Node(id, q) => socket.add_node(*id, q),
+            Ev::Edge(a, b) => socket.add_edge(*a, *b),
+        }
+    }
+    let socket_report = socket.checkpoint_and_wait();
+    let socket_eps = events.len() as f64 / start.elapsed().as_secs_f64();
+    write_frame(&mut socket.writer, &Frame::Goodbye);
+    let _ = socket.writer.flush();
+    drop(receiver);
+    let _ = std::fs::remove_file(&path);
+    // Latency on a fresh receiver, the same rounds as over iceoryx2.
+    let receiver = spawn_role("socket", &path_text);
+    let mut socket = SocketClient::connect(&path_text);
+    let mut socket_latency = Vec::with_capacity(LATENCY_ROUNDS);
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let base = 10_000_000u64;
+    for round in 0..LATENCY_ROUNDS as u64 {
+        for k in 0..4u64 {
+            let id = base + round * 4 + k;
+            let mut q = [0.0; DIMENSION];
+            q.iter_mut().for_each(|v| *v = rng.random_range(0.0..1.0));
+            socket.add_node(id, &q);
+            if id > base {
+                socket.add_edge(id - 1, id);
+            }
+        }
+        socket.send_nodes();
+        socket.send_edges();
+        socket.writer.flush().unwrap();
+        let t = Instant::now();
+        socket.checkpoint_and_wait();
+        socket_latency.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    write_frame(&mut socket.writer, &Frame::Goodbye);
+    let _ = socket.writer.flush();
+    drop(receiver);
+    let _ = std::fs::remove_file(&path);
+
+    // In process: a monitor thread.
+    let config = MonitorConfig::builder(DIMENSION).build().unwrap();
+    let monitor = Monitor::new(config, BoxesSpace::unit(DIMENSION)).unwrap();
+    let mut inprocess = InProcessClient::spawn(monitor, InProcessOptions::default());
+    let (inprocess_eps, _, inprocess_report) = send_all(&mut inprocess, &events);
+    drop(inprocess);
+
+    assert_eq!(iceoryx2_report.report, inprocess_report.report);
+    assert_eq!(
+        (socket_report.nodes, socket_report.edges),
+        (
+            inprocess_report.report.figures.nodes,
+            inprocess_report.report.figures.edges
+        )
+    );
+    let result = serde_json::json!({
+        "events": events.len(),
+        "dimension": DIMENSION,
+        "batching": {"nodes": Batching::default().nodes, "edges": Batching::default().edges},
+        "iceoryx2_events_per_s": iceoryx2_eps.round(),
+        "socket_events_per_s": socket_eps.round(),
+        "inprocess_events_per_s": inprocess_eps.round(),
+        "iceoryx2_over_inprocess": (iceoryx2_eps / inprocess_eps * 1000.0).round() / 1000.0,
+        "planner_ns_per_event": (planner_ns * 10.0).round() / 10.0,
+        "verdict_latency_us_p50": (percentile(&mut iceoryx2_latency, 0.5) * 10.0).round() / 10.0,
+        "verdict_latency_us_p99": (percentile(&mut iceoryx2_latency, 0.99) * 10.0).round() / 10.0,
+        "socket_verdict_latency_us_p50": (percentile(&mut socket_latency, 0.5) * 10.0).round() / 10.0,
+        "socket_verdict_latency_us_p99": (percentile(&mut socket_latency, 0.99) * 10.0).round() / 10.0,
+        "latency_rounds": LATENCY_ROUNDS,
+    });
+    if json {
+        println!("{result}");
+    } else {
+        println!("{}", serde_json::to_string_pretty(&result).unwrap());
+    }
+}
