@@ -171,3 +171,94 @@ fn sidecar_refuses_a_mismatched_dimension_and_scene() {
         other => panic!("expected a refusal, got {:?}", other.err()),
     }
 }
+
+/// A local planner that answers only once the test opens the gate.
+struct Gated(std::sync::Arc<(std::sync::Mutex<bool>, std::sync::Condvar)>);
+
+impl roadmap_monitor::Visibility for Gated {
+    fn visible(&self, _p: &[f64], _q: &[f64]) -> bool {
+        let (lock, open) = &*self.0;
+        let mut is_open = lock.lock().unwrap();
+        while !*is_open {
+            is_open = open.wait(is_open).unwrap();
+        }
+        true
+    }
+}
+
+#[test]
+fn in_process_checkpoint_never_waits_for_visibility_queries() {
+    let gate = std::sync::Arc::new((std::sync::Mutex::new(false), std::sync::Condvar::new()));
+    let config = MonitorConfig::builder(2)
+        .witnesses(vec![vec![0.5, 0.5]])
+        .build()
+        .unwrap();
+    let monitor = Monitor::new(config, Gated(gate.clone())).unwrap();
+    let mut client = InProcessClient::spawn(monitor, InProcessOptions::default());
+    client.add_node(1, &[0.1, 0.1]).unwrap();
+    // The monitor thread blocks in its first visibility query; the planner does not.
+    let n = client.checkpoint().unwrap();
+    assert!(client.latest_report().is_none());
+    assert!(!client.converged());
+    client.add_node(2, &[0.2, 0.2]).unwrap();
+    let second = client.checkpoint().unwrap();
+    assert!(client.latest_report().is_none());
+    *gate.0.lock().unwrap() = true;
+    gate.1.notify_all();
+    assert_eq!(
+        client
+            .wait_for_report(n, WAIT)
+            .unwrap()
+            .report
+            .figures
+            .witness_connectable,
+        1
+    );
+    assert_eq!(
+        client
+            .wait_for_report(second, WAIT)
+            .unwrap()
+            .report
+            .figures
+            .nodes,
+        2
+    );
+}
+
+#[test]
+fn in_process_try_forms_say_full_when_the_queue_is_full() {
+    let gate = std::sync::Arc::new((std::sync::Mutex::new(false), std::sync::Condvar::new()));
+    let config = MonitorConfig::builder(2)
+        .witnesses(vec![vec![0.5, 0.5]])
+        .build()
+        .unwrap();
+    let monitor = Monitor::new(config, Gated(gate.clone())).unwrap();
+    let options = InProcessOptions {
+        queue_batches: 2,
+        batching: roadmap_monitor::client::Batching { nodes: 1, edges: 1 },
+    };
+    let mut client = InProcessClient::spawn(monitor, options);
+    client.add_node(1, &[0.1, 0.1]).unwrap();
+    client.checkpoint().unwrap(); // the thread now waits at the gate
+    let mut taken = 0;
+    let full = loop {
+        match client.try_add_node(10 + taken, &[0.3, 0.3]) {
+            Ok(()) => taken += 1,
+            Err(e) => break e,
+        }
+        assert!(taken < 100, "the queue never filled");
+    };
+    assert_eq!(full, roadmap_monitor::client::SendError::Full);
+    *gate.0.lock().unwrap() = true;
+    gate.1.notify_all();
+    let n = client.checkpoint().unwrap(); // the plain form waits for room instead
+    assert_eq!(
+        client
+            .wait_for_report(n, WAIT)
+            .unwrap()
+            .report
+            .figures
+            .nodes,
+        1 + taken
+    );
+}

@@ -327,3 +327,41 @@ fn malformed_messages_are_counted_never_fatal() {
     assert_eq!(r.checkpoint, 2);
     assert_eq!(r.rejected_messages, 5, "{}", r.message_text());
 }
+
+fn signal(pid: u32, name: &str) {
+    let status = Command::new("kill")
+        .args([name, &pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+}
+
+/// A stopped sidecar fills up: the `try_` forms say `Full`, the plain forms wait, and once
+/// it runs again every node arrives (back-pressure, nothing dropped).
+#[test]
+fn a_stalled_sidecar_pushes_back_and_loses_nothing() {
+    let service = unique_service("stall");
+    let sidecar = SidecarProcess::spawn(&service, &["--once"]);
+    let mut client = connect(&service);
+    let pid = sidecar.child.id();
+    signal(pid, "-STOP");
+    let mut taken = 0u64;
+    let full = loop {
+        match client.try_add_node(taken, &[0.5, 0.5]) {
+            Ok(()) => taken += 1,
+            Err(e) => break e,
+        }
+        assert!(taken < 1_000_000, "the sidecar's buffers never filled");
+    };
+    assert_eq!(full, SendError::Full);
+    let resume = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(300));
+        signal(pid, "-CONT");
+    });
+    let n = client.checkpoint().unwrap(); // waits until the sidecar has room again
+    let report = client.wait_for_report(n, WAIT).unwrap();
+    resume.join().unwrap();
+    assert_eq!(report.report.figures.nodes, taken);
+    // All at one configuration, yet distinct ids: nothing refused.
+    assert_eq!(report.rejected.total(), 0);
+}
