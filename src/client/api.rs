@@ -337,6 +337,7 @@ impl Batcher {
         Ok(number)
     }
 
+    #[cfg_attr(not(feature = "ipc"), allow(dead_code))]
     pub(crate) fn control<T: Transport>(
         &mut self,
         t: &mut T,

@@ -9,9 +9,11 @@ mod records;
 mod sink;
 mod stream;
 
+#[cfg(feature = "ipc")]
 pub(crate) use api::{Batcher, Transport};
 pub use api::{Batching, MonitorClient, SendError, WaitError};
 pub use inprocess::{InProcessClient, InProcessOptions};
+#[cfg(feature = "ipc")]
 pub(crate) use records::write_text;
 pub use records::*;
 pub use sink::{EventRef, EventSink, NoSink};

@@ -6,10 +6,18 @@
 use iceoryx2::prelude::ZeroCopySend;
 
 /// The most values a configuration can have on the shared-memory path (SPEC §1).
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::MAX_DIMENSION, 32);
+/// ```
 pub const MAX_DIMENSION: usize = 32;
 
 /// Version of the record layouts and service set; a [`Hello`] of another version is
 /// refused.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 1);
+/// ```
 pub const PROTOCOL_VERSION: u32 = 1;
 
 /// A node: its id and configuration (the first `dimension` of `values`; the rest are
@@ -103,8 +111,16 @@ pub struct EdgeRecord {
 }
 
 /// [`BatchHeader::kind`]: the records are insertions.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::BATCH_ADD, 1);
+/// ```
 pub const BATCH_ADD: u32 = 1;
 /// [`BatchHeader::kind`]: the records are removals (`remove_node` / `remove_edge`).
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::BATCH_REMOVE, 2);
+/// ```
 pub const BATCH_REMOVE: u32 = 2;
 
 /// The header of a batch of node or edge records. 24 bytes.
@@ -135,8 +151,16 @@ pub struct BatchHeader {
 }
 
 /// [`ControlRecord::kind`]: a checkpoint marker.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::CONTROL_CHECKPOINT, 1);
+/// ```
 pub const CONTROL_CHECKPOINT: u32 = 1;
 /// [`ControlRecord::kind`]: the planner ends the session.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::CONTROL_GOODBYE, 2);
+/// ```
 pub const CONTROL_GOODBYE: u32 = 2;
 
 /// A checkpoint marker, or the end of a session. 32 bytes.
@@ -248,30 +272,78 @@ pub struct Hello {
 }
 
 /// [`ReportRecord::kind`]: the hello was accepted (checkpoint 0, figures of the empty roadmap).
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::REPORT_ACCEPTED, 1);
+/// ```
 pub const REPORT_ACCEPTED: u32 = 1;
 /// [`ReportRecord::kind`]: the hello was refused; `status` and `message` say why.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::REPORT_REFUSED, 2);
+/// ```
 pub const REPORT_REFUSED: u32 = 2;
 /// [`ReportRecord::kind`]: the report of a checkpoint.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::REPORT_CHECKPOINT, 3);
+/// ```
 pub const REPORT_CHECKPOINT: u32 = 3;
 /// [`ReportRecord::kind`]: the last report of a session whose planner left or died.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::REPORT_FINAL, 4);
+/// ```
 pub const REPORT_FINAL: u32 = 4;
 
 /// [`ReportRecord::status`]: all is well.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::STATUS_OK, 0);
+/// ```
 pub const STATUS_OK: u32 = 0;
 /// [`ReportRecord::status`]: the hello's dimension is not the sidecar scene's.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::STATUS_DIMENSION_MISMATCH, 1);
+/// ```
 pub const STATUS_DIMENSION_MISMATCH: u32 = 1;
 /// [`ReportRecord::status`]: the hello's scene fingerprint is not the sidecar scene's.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::STATUS_SCENE_MISMATCH, 2);
+/// ```
 pub const STATUS_SCENE_MISMATCH: u32 = 2;
 /// [`ReportRecord::status`]: the hello's protocol version is not [`PROTOCOL_VERSION`].
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::STATUS_PROTOCOL_MISMATCH, 3);
+/// ```
 pub const STATUS_PROTOCOL_MISMATCH: u32 = 3;
 /// [`ReportRecord::status`]: the hello's witnesses cannot be used.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::STATUS_BAD_WITNESSES, 4);
+/// ```
 pub const STATUS_BAD_WITNESSES: u32 = 4;
 /// [`ReportRecord::status`]: the sidecar serves another session now.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::STATUS_BUSY, 5);
+/// ```
 pub const STATUS_BUSY: u32 = 5;
 
 /// Length of [`ReportRecord::stopped_by`].
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::STOPPED_BY_LEN, 64);
+/// ```
 pub const STOPPED_BY_LEN: usize = 64;
 /// Length of [`ReportRecord::message`].
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::MESSAGE_LEN, 256);
+/// ```
 pub const MESSAGE_LEN: usize = 256;
 
 /// What the monitor says back: the SPEC §6 `replay` figures, `converged`, the criterion

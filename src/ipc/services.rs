@@ -13,24 +13,60 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
 
 /// Subscriber buffer of `hello` (messages).
+///
+/// ```
+/// assert_eq!(roadmap_monitor::ipc::HELLO_BUFFER, 4);
+/// ```
 pub const HELLO_BUFFER: usize = 4;
 /// Subscriber buffer of `nodes` (batches).
+///
+/// ```
+/// assert_eq!(roadmap_monitor::ipc::NODE_BUFFER, 16);
+/// ```
 pub const NODE_BUFFER: usize = 16;
 /// Subscriber buffer of `edges` (batches).
+///
+/// ```
+/// assert_eq!(roadmap_monitor::ipc::EDGE_BUFFER, 32);
+/// ```
 pub const EDGE_BUFFER: usize = 32;
 /// Subscriber buffer of `control` (records).
+///
+/// ```
+/// assert_eq!(roadmap_monitor::ipc::CONTROL_BUFFER, 64);
+/// ```
 pub const CONTROL_BUFFER: usize = 64;
 /// Subscriber buffer of `report` (reports; the oldest is overwritten when full).
+///
+/// ```
+/// assert_eq!(roadmap_monitor::ipc::REPORT_BUFFER, 16);
+/// ```
 pub const REPORT_BUFFER: usize = 16;
 /// Publishers and subscribers a stream service admits (a live planner and stale ones
 /// waiting for dead-node cleanup).
+///
+/// ```
+/// assert_eq!(roadmap_monitor::ipc::MAX_PORTS, 4);
+/// ```
 pub const MAX_PORTS: usize = 4;
 /// Subscribers the `report` service admits.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::ipc::MAX_REPORT_SUBSCRIBERS, 16);
+/// ```
 pub const MAX_REPORT_SUBSCRIBERS: usize = 16;
 
 /// [`EventId`] on `verdict`: a report was published.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::ipc::VERDICT_REPORT, 1);
+/// ```
 pub const VERDICT_REPORT: usize = 1;
 /// [`EventId`] on `verdict`: the monitor says converged.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::ipc::VERDICT_CONVERGED, 2);
+/// ```
 pub const VERDICT_CONVERGED: usize = 2;
 
 /// Why a service could not be opened: names the service and what iceoryx2 said.

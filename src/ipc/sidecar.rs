@@ -99,7 +99,23 @@ impl fmt::Display for SessionEnd {
 }
 
 /// What a running sidecar tells its owner (the CLI prints it), and where it gets the
-/// [`EventSink`] of each session.
+/// [`EventSink`] of each session: a recorder (`--record FILE`) returns its sink from
+/// [`session_started`](Self::session_started).
+///
+/// ```
+/// use roadmap_monitor::client::{EventSink, Hello, NoSink, StreamReport};
+/// use roadmap_monitor::ipc::{SessionEnd, SidecarObserver};
+/// struct Count(u64);
+/// impl SidecarObserver for Count {
+///     fn session_started(&mut self, _: &Hello, _: usize) -> Box<dyn EventSink> { Box::new(NoSink) }
+///     fn session_refused(&mut self, _: &Hello, _: &str) {}
+///     fn report(&mut self, _: u64, _: u32, _: &StreamReport) { self.0 += 1; }
+///     fn session_ended(&mut self, _: u64, _: SessionEnd) {}
+/// }
+/// let mut c = Count(0);
+/// c.session_ended(1, SessionEnd::Goodbye);
+/// assert_eq!(c.0, 0);
+/// ```
 pub trait SidecarObserver {
     /// A hello was accepted; returns the sink for this session's events.
     fn session_started(&mut self, hello: &Hello, witnesses: usize) -> Box<dyn EventSink>;
@@ -579,13 +595,13 @@ impl Sidecar {
                     hello.witness_count
                 ),
             ))
-        } else if let Some(index) = bad_witness_dimension {
-            Some((
-                STATUS_BAD_WITNESSES,
-                format!("witness {index}: dimension above 32"),
-            ))
         } else {
-            None
+            bad_witness_dimension.map(|index| {
+                (
+                    STATUS_BAD_WITNESSES,
+                    format!("witness {index}: dimension above 32"),
+                )
+            })
         };
         if let Some((status, why)) = refusal {
             self.refuse(observer, &hello, status, &why);
