@@ -262,3 +262,19 @@ fn in_process_try_forms_say_full_when_the_queue_is_full() {
         1 + taken
     );
 }
+
+#[test]
+fn a_second_sidecar_on_the_same_name_refuses_to_start() {
+    let service = unique_service("twice");
+    let _first = SidecarProcess::spawn(&service, &[]);
+    // The first one is up once it answers a planner.
+    drop(sidecar_client(&service, Vec::new()));
+    let mut second = SidecarProcess::spawn(&service, &[]);
+    let status = second.wait_exit(WAIT).expect("the second sidecar exits");
+    assert_eq!(status.code(), Some(1));
+    let stderr: Vec<String> = second.stderr.iter().take(1).collect();
+    assert!(
+        stderr[0].contains("another sidecar already serves"),
+        "{stderr:?}"
+    );
+}

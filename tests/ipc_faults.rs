@@ -365,3 +365,24 @@ fn a_stalled_sidecar_pushes_back_and_loses_nothing() {
     // All at one configuration, yet distinct ids: nothing refused.
     assert_eq!(report.rejected.total(), 0);
 }
+
+#[test]
+fn a_sidecar_restarted_after_sigkill_takes_over_the_name() {
+    let service = unique_service("restart");
+    let mut first = SidecarProcess::spawn(&service, &[]);
+    drop(connect(&service));
+    first.kill(); // SIGKILL: its ports stay behind until cleaned up
+    let _second = SidecarProcess::spawn(&service, &["--once"]);
+    let mut client = connect(&service);
+    client.add_node(1, &[0.5, 0.5]).unwrap();
+    let n = client.checkpoint().unwrap();
+    assert_eq!(
+        client
+            .wait_for_report(n, WAIT)
+            .unwrap()
+            .report
+            .figures
+            .nodes,
+        1
+    );
+}

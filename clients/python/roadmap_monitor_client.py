@@ -6,13 +6,13 @@ their quality of service are those of ``docs/ipc.md``.
 
 Usage::
 
-    client = SidecarClient("demo", dimension=2)
-    try:
+    with SidecarClient("demo", dimension=2) as client:   # or try/finally client.close()
         client.add_node(0, [0.1, 0.1])
         n = client.checkpoint()
         report = client.wait_for_report(n, timeout=5.0)
-    finally:
-        client.close()   # always: ports held at module level are not released at exit
+
+Always close the client (``close()`` or the ``with`` block): ports held at module level
+are not released at interpreter exit.
 
 Blocking: ``add_node``/``add_edge`` only append to a local batch; a full batch, ``flush``
 and ``checkpoint`` send, retrying (with short sleeps) while the sidecar's buffer is full.
@@ -451,6 +451,13 @@ class SidecarClient:
             self.node.delete()
         except Exception:
             pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
 
     def close(self):
         """Flushes, ends the session and releases every iceoryx2 port (call it always)."""

@@ -158,6 +158,8 @@ pub enum SidecarError {
     Service(ServiceError),
     /// The sidecar's own witnesses or options are unusable.
     Config(String),
+    /// Another live sidecar already serves this name.
+    Busy(String),
 }
 
 impl fmt::Display for SidecarError {
@@ -165,6 +167,7 @@ impl fmt::Display for SidecarError {
         match self {
             Self::Service(e) => e.fmt(f),
             Self::Config(m) => f.write_str(m),
+            Self::Busy(name) => write!(f, "another sidecar already serves roadmap-monitor/{name}/"),
         }
     }
 }
@@ -229,7 +232,12 @@ impl Sidecar {
     pub fn new(config: SidecarConfig) -> Result<Self, SidecarError> {
         build_monitor(&config, config.witnesses.clone()).map_err(SidecarError::Config)?;
         let node = create_node("roadmap-monitor-sidecar", true)?;
+        // A killed sidecar's ports linger until someone removes them.
+        node.try_cleanup_dead_nodes();
         let services = Services::open(&node, &config.service)?;
+        if services.nodes.dynamic_config().number_of_subscribers() > 0 {
+            return Err(SidecarError::Busy(config.service.clone()));
+        }
         let ports = SidecarPorts::create(&services)?;
         let node_id = split_id(node.id().value());
         Ok(Self {
