@@ -22,6 +22,39 @@ fi
 (cd "$ROOT" && cargo build --release --quiet --bin roadmap-monitor)
 BIN="${CARGO_TARGET_DIR:-$ROOT/target}/release/roadmap-monitor"
 
+# The Python ctypes records equal the C header (which a cargo test holds equal to Rust):
+# Python writes a C program from its own _fields_, cc compiles it, both print offsets.
+"$VENV/bin/python" - "$ROOT" "$WORK" <<'PY'
+import ctypes, os, subprocess, sys
+root, work = sys.argv[1], sys.argv[2]
+sys.path.insert(0, os.path.join(root, "clients", "python"))
+import roadmap_monitor_client as rmc
+types = {"rm_node_record": rmc.NodeRecord, "rm_edge_record": rmc.EdgeRecord,
+         "rm_batch_header": rmc.BatchHeader, "rm_control_record": rmc.ControlRecord,
+         "rm_witness_record": rmc.WitnessRecord, "rm_hello": rmc.Hello,
+         "rm_report_record": rmc.ReportRecord}
+lines, expected = [], []
+for c_name, t in types.items():
+    lines.append('printf("%s size %%zu\\n", sizeof(%s));' % (c_name, c_name))
+    expected.append("%s size %d" % (c_name, ctypes.sizeof(t)))
+    for field, _ in t._fields_:
+        lines.append('printf("%s.%s %%zu\\n", offsetof(%s, %s));' % (c_name, field, c_name, field))
+        expected.append("%s.%s %d" % (c_name, field, getattr(t, field).offset))
+source = os.path.join(work, "py_layout.c")
+with open(source, "w") as f:
+    f.write('#include <stddef.h>\n#include <stdio.h>\n#include "roadmap_monitor.h"\nint main(void) {\n%s\nreturn 0;\n}\n' % "\n".join(lines))
+binary = os.path.join(work, "py_layout")
+subprocess.run(["cc", "-std=c11", "-I", os.path.join(root, "clients", "c"), source, "-o", binary], check=True)
+got = subprocess.run([binary], check=True, capture_output=True, text=True).stdout.split("\n")[:-1]
+if got != expected:
+    print("ipc-e2e: Python ctypes layouts differ from clients/c/roadmap_monitor.h:")
+    for g, e in zip(got, expected):
+        if g != e:
+            print("  C: %s   Python: %s" % (g, e))
+    sys.exit(1)
+print("ipc-e2e: Python ctypes layouts equal the C header (%d fields)" % len(expected))
+PY
+
 # The built-in boxes-2d scene, as a file both sides read.
 cat > "$WORK/scene.json" <<'JSON'
 {"type": "boxes", "lower": [0, 0], "upper": [1, 1], "obstacles": [

@@ -174,10 +174,10 @@ impl ShmTransport {
             if !blocking {
                 return Err(SendError::Full);
             }
-            if tries < 64 {
+            if tries < 8 {
                 std::thread::yield_now();
             } else {
-                let micros = (20u64 << ((tries - 64) / 16).min(6)).min(1000);
+                let micros = (20u64 << ((tries - 8) / 16).min(6)).min(1000);
                 std::thread::sleep(Duration::from_micros(micros));
             }
             tries = tries.saturating_add(1);
