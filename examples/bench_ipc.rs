@@ -12,7 +12,7 @@ use roadmap_monitor::client::{
     Batching, InProcessClient, InProcessOptions, MonitorClient, StreamReport,
 };
 use roadmap_monitor::ipc::{ConnectOptions, QuietObserver, Sidecar, SidecarClient, SidecarConfig};
-use roadmap_monitor::space::{parse_scene, BoxesSpace};
+use roadmap_monitor::space::{BoxesSpace, parse_scene};
 use roadmap_monitor::{Monitor, MonitorConfig};
 use serde::{Deserialize, Serialize};
 use std::io::{BufReader, BufWriter, Read, Write};

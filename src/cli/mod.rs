@@ -5,6 +5,12 @@
 
 use clap::{Parser, Subcommand};
 
+pub mod common;
+mod compare;
+mod eval;
+#[cfg(feature = "scene")]
+mod render;
+mod replay;
 #[cfg(feature = "ipc")]
 mod sidecar;
 use std::fmt;
@@ -56,6 +62,15 @@ enum Command {
     /// Run a monitor in its own process, fed by planners over iceoryx2 shared memory.
     #[cfg(feature = "ipc")]
     Sidecar(sidecar::Args),
+    /// The SPEC §2 figures of one roadmap.
+    Eval(eval::Args),
+    /// Replays an event stream; one report per checkpoint (SPEC §6).
+    Replay(replay::Args),
+    /// The SPEC §3 figures of two roadmaps over the same scene.
+    Compare(compare::Args),
+    /// Draw a scene (and a roadmap over it) as SVG.
+    #[cfg(feature = "scene")]
+    Render(render::Args),
 }
 
 /// Runs the command line and returns the process exit status.
@@ -71,6 +86,11 @@ pub fn main() -> i32 {
     let result: Result<(), CliError> = match cli.command {
         #[cfg(feature = "ipc")]
         Command::Sidecar(args) => sidecar::run(args),
+        Command::Eval(args) => eval::run(args),
+        Command::Replay(args) => replay::run(args),
+        Command::Compare(args) => compare::run(args),
+        #[cfg(feature = "scene")]
+        Command::Render(args) => render::run(args),
     };
     match result {
         Ok(()) => 0,

@@ -1,7 +1,7 @@
 //! `roadmap-monitor sidecar`: a monitor in its own process, fed over iceoryx2.
 
 use super::CliError;
-use crate::client::{EventSink, Hello, NoSink, StreamReport, REPORT_FINAL};
+use crate::client::{EventSink, Hello, NoSink, REPORT_FINAL, StreamReport};
 use crate::ipc::{SessionEnd, Sidecar, SidecarConfig, SidecarObserver};
 use crate::space::load_scene;
 use crate::{Criterion, MonitorConfig, UsableBasis};
@@ -49,30 +49,7 @@ pub struct Args {
 }
 
 fn read_witness_file(path: &str) -> Result<Vec<Vec<f64>>, CliError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::bad_input(format!("{path}: cannot read: {e}")))?;
-    let value: serde_json::Value = serde_json::from_str(&text).map_err(|e| {
-        CliError::bad_input(format!("{path}: line {}: malformed JSON: {e}", e.line()))
-    })?;
-    let list = value
-        .get("witnesses")
-        .and_then(|w| w.as_array())
-        .ok_or_else(|| CliError::bad_input(format!("{path}: witnesses: missing or not a list")))?;
-    list.iter()
-        .enumerate()
-        .map(|(i, w)| {
-            w.as_array()
-                .and_then(|values| {
-                    values
-                        .iter()
-                        .map(|v| v.as_f64())
-                        .collect::<Option<Vec<f64>>>()
-                })
-                .ok_or_else(|| {
-                    CliError::bad_input(format!("{path}: witnesses[{i}]: not a list of numbers"))
-                })
-        })
-        .collect()
+    crate::io::read_witnesses(path).map_err(|e| CliError::bad_input(e.to_string()))
 }
 
 struct Printer {
@@ -120,8 +97,12 @@ impl SidecarObserver for Printer {
             let r = &report.report;
             println!(
                 "checkpoint {}: {} nodes, {} edges, coverage {:.4}, connectivity {:.4}, converged {}",
-                r.checkpoint, r.figures.nodes, r.figures.edges, r.figures.coverage,
-                r.figures.connectivity, r.converged
+                r.checkpoint,
+                r.figures.nodes,
+                r.figures.edges,
+                r.figures.coverage,
+                r.figures.connectivity,
+                r.converged
             );
         }
     }
@@ -139,7 +120,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         other => {
             return Err(CliError::bad_input(format!(
                 "--usable-basis: expected largest or total, got {other}"
-            )))
+            )));
         }
     };
     let mut config = SidecarConfig::new(&args.service, scene.clone());

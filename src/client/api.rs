@@ -1,8 +1,8 @@
 //! The interface every client offers a planner, its errors, and the batching they share.
 
 use super::records::{
-    BatchHeader, ControlRecord, EdgeRecord, NodeRecord, BATCH_ADD, BATCH_REMOVE,
-    CONTROL_CHECKPOINT, MAX_DIMENSION,
+    BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_CHECKPOINT, ControlRecord, EdgeRecord,
+    MAX_DIMENSION, NodeRecord,
 };
 use super::stream::StreamReport;
 use std::fmt;

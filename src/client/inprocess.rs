@@ -2,7 +2,7 @@
 
 use super::api::{Batcher, Batching, MonitorClient, SendError, Transport, WaitError};
 use super::records::{
-    BatchHeader, ControlRecord, EdgeRecord, NodeRecord, BATCH_ADD, BATCH_REMOVE, CONTROL_GOODBYE,
+    BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_GOODBYE, ControlRecord, EdgeRecord, NodeRecord,
 };
 use super::sink::{EventRef, EventSink, NoSink};
 use super::stream::{StreamMonitor, StreamReport};

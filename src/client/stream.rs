@@ -2,7 +2,7 @@
 //! passes every accepted event through one sink.
 
 use super::records::{
-    write_text, NodeRecord, ReportRecord, MAX_DIMENSION, REPORT_CHECKPOINT, STATUS_OK,
+    MAX_DIMENSION, NodeRecord, REPORT_CHECKPOINT, ReportRecord, STATUS_OK, write_text,
 };
 use super::sink::{EventRef, EventSink, NoSink};
 use crate::{CheckpointReport, EventError, Figures, Monitor, Visibility};

@@ -1,13 +1,13 @@
 //! The planner's end: [`SidecarClient`].
 
 use super::services::{
-    create_node, join_id, split_id, Ipc, Liveness, Peer, PlannerPorts, ServiceError, Services,
+    Ipc, Liveness, Peer, PlannerPorts, ServiceError, Services, create_node, join_id, split_id,
 };
 use crate::client::{
-    BatchHeader, Batcher, Batching, ControlRecord, EdgeRecord, Hello, MonitorClient, NodeRecord,
-    SendError, StreamReport, Transport, WaitError, WitnessRecord, BATCH_ADD, BATCH_REMOVE,
-    CONTROL_GOODBYE, PROTOCOL_VERSION, REPORT_ACCEPTED, REPORT_CHECKPOINT, REPORT_FINAL,
-    REPORT_REFUSED,
+    BATCH_ADD, BATCH_REMOVE, BatchHeader, Batcher, Batching, CONTROL_GOODBYE, ControlRecord,
+    EdgeRecord, Hello, MonitorClient, NodeRecord, PROTOCOL_VERSION, REPORT_ACCEPTED,
+    REPORT_CHECKPOINT, REPORT_FINAL, REPORT_REFUSED, SendError, StreamReport, Transport, WaitError,
+    WitnessRecord,
 };
 use iceoryx2::prelude::*;
 use std::fmt;

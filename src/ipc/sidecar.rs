@@ -1,15 +1,15 @@
 //! The sidecar's loop: one monitor per planner session, fed from shared memory.
 
 use super::services::{
-    create_node, join_id, split_id, Ipc, Liveness, Peer, ServiceError, Services, SidecarPorts,
-    VERDICT_CONVERGED, VERDICT_REPORT,
+    Ipc, Liveness, Peer, ServiceError, Services, SidecarPorts, VERDICT_CONVERGED, VERDICT_REPORT,
+    create_node, join_id, split_id,
 };
 use crate::client::{
-    write_text, BatchHeader, ControlRecord, EdgeRecord, EventRef, EventSink, Hello, NodeRecord,
-    ReportRecord, StreamMonitor, StreamReport, BATCH_ADD, BATCH_REMOVE, CONTROL_CHECKPOINT,
-    CONTROL_GOODBYE, PROTOCOL_VERSION, REPORT_ACCEPTED, REPORT_CHECKPOINT, REPORT_FINAL,
-    REPORT_REFUSED, STATUS_BAD_WITNESSES, STATUS_BUSY, STATUS_DIMENSION_MISMATCH,
-    STATUS_PROTOCOL_MISMATCH, STATUS_SCENE_MISMATCH,
+    BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_CHECKPOINT, CONTROL_GOODBYE, ControlRecord,
+    EdgeRecord, EventRef, EventSink, Hello, NodeRecord, PROTOCOL_VERSION, REPORT_ACCEPTED,
+    REPORT_CHECKPOINT, REPORT_FINAL, REPORT_REFUSED, ReportRecord, STATUS_BAD_WITNESSES,
+    STATUS_BUSY, STATUS_DIMENSION_MISMATCH, STATUS_PROTOCOL_MISMATCH, STATUS_SCENE_MISMATCH,
+    StreamMonitor, StreamReport, write_text,
 };
 use crate::space::{LoadedScene, StateSpace};
 use crate::{Criterion, Monitor, MonitorConfig, UsableBasis};

@@ -5,7 +5,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use roadmap_monitor::client::{MonitorClient, StreamReport};
-use roadmap_monitor::space::{load_scene, BoxesSpace};
+use roadmap_monitor::space::{BoxesSpace, load_scene};
 use roadmap_monitor::{Event, Monitor, MonitorConfig, Visibility};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
