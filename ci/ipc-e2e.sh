@@ -15,7 +15,12 @@ cleanup() {
 trap cleanup EXIT
 
 if [ ! -x "$VENV/bin/python" ]; then
-    python3 -m venv "$VENV"
+    if ! python3 -m venv "$VENV" 2>/dev/null; then
+        # Debian ships venv separately.
+        rm -rf "$VENV"
+        apt-get update -qq && apt-get install -y -qq python3-venv >/dev/null
+        python3 -m venv "$VENV"
+    fi
 fi
 "$VENV/bin/pip" install --quiet --disable-pip-version-check ompl==2.0.1 iceoryx2==0.10.0
 
