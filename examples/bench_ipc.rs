@@ -124,7 +124,7 @@ struct Rusage {
     rest: [i64; 14],
 }
 
-extern "C" {
+unsafe extern "C" {
     fn getrusage(who: i32, usage: *mut Rusage) -> i32;
 }
 
