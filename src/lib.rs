@@ -63,6 +63,7 @@
 //! - `add_edge` returns whether the edge was new; a repeated edge changes nothing.
 #![deny(missing_docs)]
 
+pub mod client;
 pub mod compare;
 mod config;
 mod criteria;
@@ -70,6 +71,8 @@ pub mod error;
 pub mod event;
 pub mod io;
 pub mod log;
+#[cfg(feature = "ipc")]
+pub mod ipc;
 mod monitor;
 mod report;
 pub mod sampler;

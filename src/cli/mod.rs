@@ -16,6 +16,8 @@ mod eval;
 #[cfg(feature = "scene")]
 mod render;
 mod replay;
+#[cfg(feature = "ipc")]
+mod sidecar;
 use std::fmt;
 
 /// A failed command: its exit status and the one line for standard error.
@@ -62,23 +64,26 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
-    /// The SPEC §2 figures of one roadmap.
-    Eval(eval::Args),
-    /// Replays an event stream; one report per checkpoint (SPEC §6).
-    Replay(replay::Args),
-    /// The SPEC §3 figures of two roadmaps over the same scene.
-    Compare(compare::Args),
-    /// Draw a scene (and a roadmap over it) as SVG.
-    #[cfg(feature = "scene")]
-    Render(render::Args),
-    /// Converts an event file between JSON lines and the binary log.
-    Convert(convert::Args),
-    /// Tries many stopping rules on one recorded run.
-    Criteria(criteria::Args),
     /// Grow a PRM with one sampler, watch it with the monitor, stop at convergence.
     Run(run::Args),
     /// Reproduce the paper's study (Sections 4 and 5) on a scene.
     Study(study::Args),
+    /// The SPEC §2 figures of one roadmap.
+    Eval(eval::Args),
+    /// The SPEC §3 figures of two roadmaps over the same scene.
+    Compare(compare::Args),
+    /// Replays an event stream; one report per checkpoint (SPEC §6).
+    Replay(replay::Args),
+    /// Tries many stopping rules on one recorded run.
+    Criteria(criteria::Args),
+    /// Converts an event file between JSON lines and the binary log.
+    Convert(convert::Args),
+    /// Run a monitor in its own process, fed by planners over iceoryx2 shared memory.
+    #[cfg(feature = "ipc")]
+    Sidecar(sidecar::Args),
+    /// Draw a scene (and a roadmap over it) as SVG.
+    #[cfg(feature = "scene")]
+    Render(render::Args),
 }
 
 /// Runs the command line and returns the process exit status.
@@ -92,6 +97,8 @@ pub fn main() -> i32 {
         }
     };
     let result: Result<(), CliError> = match cli.command {
+        #[cfg(feature = "ipc")]
+        Command::Sidecar(args) => sidecar::run(args),
         Command::Eval(args) => eval::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Compare(args) => compare::run(args),
