@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// The scene `run` and `study` use when none is named.
-pub const DEFAULT_SCENE: &str = "boxes-2d";
+pub const DEFAULT_SCENE: &str = "hook-2d";
 
 /// Seed of the uniform witnesses unless `--witness-seed` says otherwise.
 pub const DEFAULT_WITNESS_SEED: u64 = 20_050_012;
