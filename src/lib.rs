@@ -70,9 +70,9 @@ mod criteria;
 pub mod error;
 pub mod event;
 pub mod io;
-pub mod log;
 #[cfg(feature = "ipc")]
 pub mod ipc;
+pub mod log;
 mod monitor;
 mod report;
 pub mod sampler;

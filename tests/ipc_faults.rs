@@ -386,3 +386,67 @@ fn a_sidecar_restarted_after_sigkill_takes_over_the_name() {
         1
     );
 }
+
+/// `sidecar --record FILE` killed with SIGKILL mid-run keeps every checkpoint it had
+/// flushed: the log read back replays to the same reports the sidecar published.
+#[test]
+fn a_recording_sidecar_killed_mid_run_keeps_every_flushed_checkpoint() {
+    let service = unique_service("record-kill");
+    let dir = std::env::temp_dir().join(format!("rm-record-{service}"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("run.rmlog");
+    let log_arg = log.to_str().unwrap().to_string();
+    let mut sidecar = SidecarProcess::spawn(&service, &["--record", &log_arg]);
+    let mut client = connect(&service);
+    let mut published = Vec::new();
+    let mut id = 0u64;
+    for step in 0..4u64 {
+        for _ in 0..25 {
+            let q = [0.02 + 0.0095 * (id % 100) as f64, 0.05 + 0.2 * step as f64];
+            client.add_node(id, &q).unwrap();
+            if id % 25 != 0 {
+                client.add_edge(id - 1, id).unwrap();
+            }
+            id += 1;
+        }
+        let n = client.checkpoint().unwrap();
+        published.push(client.wait_for_report(n, WAIT).unwrap());
+    }
+    // More events after the last checkpoint, not flushed as a checkpoint: may be lost.
+    for extra in 0..10 {
+        client.add_node(id + extra, &[0.9, 0.95]).unwrap();
+    }
+    client.flush().unwrap();
+    sidecar.kill(); // SIGKILL
+    let read = roadmap_monitor::log::LogReader::open(&log)
+        .unwrap()
+        .read_all();
+    let checkpoints = read
+        .events
+        .iter()
+        .filter(|e| **e == roadmap_monitor::Event::Checkpoint)
+        .count();
+    assert!(
+        checkpoints >= published.len(),
+        "{checkpoints} checkpoints in the log, {} published",
+        published.len()
+    );
+    // Replaying the log gives the figures the sidecar published.
+    let scene = roadmap_monitor::space::load_scene("boxes-2d").unwrap();
+    let config = read.header.config.clone();
+    let mut monitor = roadmap_monitor::Monitor::new(config, scene.space.clone()).unwrap();
+    let mut replayed = Vec::new();
+    for event in &read.events {
+        if let Some(report) = monitor.apply(event).unwrap() {
+            replayed.push(report);
+        }
+    }
+    for (sent, again) in published.iter().zip(&replayed) {
+        assert_eq!(sent.report.figures, again.figures);
+        assert_eq!(
+            (sent.report.revealing, sent.report.trapped),
+            (again.revealing, again.trapped)
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -113,7 +113,7 @@ fn run_works_with_no_arguments_and_stops_at_max_nodes() {
         String::from_utf8_lossy(&output.stderr)
     );
     let stdout = String::from_utf8(output.stdout).unwrap();
-    assert!(stdout.contains("basic on boxes-2d"), "{stdout}");
+    assert!(stdout.contains("basic on hook-2d"), "{stdout}");
     assert!(stdout.contains("coverage"), "{stdout}");
 
     let output = run(&[

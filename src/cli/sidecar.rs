@@ -1,9 +1,11 @@
 //! `roadmap-monitor sidecar`: a monitor in its own process, fed over iceoryx2.
 
 use super::CliError;
-use crate::client::{EventSink, Hello, NoSink, REPORT_FINAL, StreamReport};
+use crate::client::{EventRef, EventSink, Hello, NoSink, REPORT_FINAL, StreamReport};
 use crate::ipc::{SessionEnd, Sidecar, SidecarConfig, SidecarObserver};
+use crate::log::{LogHeader, Recorder, SyncFile};
 use crate::space::load_scene;
+use crate::{CheckpointReport, Event};
 use crate::{Criterion, MonitorConfig, UsableBasis};
 
 #[derive(clap::Args, Debug)]
@@ -46,6 +48,56 @@ pub struct Args {
     /// Print one JSON object per report on standard output.
     #[arg(long)]
     json: bool,
+    /// Record every accepted event to this binary event log, flushed to disk at every
+    /// checkpoint (session 2 and later get `.2`, `.3`, ... appended).
+    #[arg(long)]
+    record: Option<std::path::PathBuf>,
+}
+
+/// Records a session's accepted events; a write failure is reported once and recording
+/// stops, the sidecar goes on.
+struct RecordingSink {
+    recorder: Option<Recorder<SyncFile>>,
+    path: std::path::PathBuf,
+}
+
+impl RecordingSink {
+    fn fail(&mut self, error: impl std::fmt::Display) {
+        eprintln!(
+            "roadmap-monitor sidecar: {}: recording stopped: {error}",
+            self.path.display()
+        );
+        self.recorder = None;
+    }
+}
+
+impl EventSink for RecordingSink {
+    fn on_event(&mut self, event: EventRef<'_>) {
+        let Some(recorder) = self.recorder.as_mut() else {
+            return;
+        };
+        let result = match event {
+            EventRef::Node { id, q } => recorder.record_node(id, q),
+            EventRef::Edge { a, b } => recorder.record_edges(a, &[b]),
+            EventRef::Checkpoint => return, // recorded with its report
+            other => recorder.record(&other.to_event()),
+        };
+        if let Err(e) = result {
+            self.fail(e);
+        }
+    }
+
+    fn on_checkpoint(&mut self, _report: &CheckpointReport) {
+        let Some(recorder) = self.recorder.as_mut() else {
+            return;
+        };
+        let result = recorder
+            .record(&Event::Checkpoint)
+            .and_then(|()| recorder.flush());
+        if let Err(e) = result {
+            self.fail(e);
+        }
+    }
 }
 
 fn read_witness_file(path: &str) -> Result<Vec<Vec<f64>>, CliError> {
@@ -54,15 +106,41 @@ fn read_witness_file(path: &str) -> Result<Vec<Vec<f64>>, CliError> {
 
 struct Printer {
     json: bool,
+    record: Option<std::path::PathBuf>,
+    scene_name: String,
+    scene_fingerprint: u64,
+    sessions: u64,
 }
 
 impl SidecarObserver for Printer {
-    fn session_started(&mut self, hello: &Hello, witnesses: usize) -> Box<dyn EventSink> {
+    fn session_started(&mut self, hello: &Hello, config: &MonitorConfig) -> Box<dyn EventSink> {
         eprintln!(
             "roadmap-monitor sidecar: session {} started ({} witnesses)",
-            hello.session, witnesses
+            hello.session,
+            config.witness_count()
         );
-        Box::new(NoSink)
+        self.sessions += 1;
+        let Some(base) = &self.record else {
+            return Box::new(NoSink);
+        };
+        let path = if self.sessions == 1 {
+            base.clone()
+        } else {
+            let mut name = base.clone().into_os_string();
+            name.push(format!(".{}", self.sessions));
+            name.into()
+        };
+        let header = LogHeader::new(config.clone())
+            .with_scene(self.scene_name.clone(), self.scene_fingerprint);
+        let mut sink = RecordingSink {
+            recorder: None,
+            path: path.clone(),
+        };
+        match Recorder::create(&path, &header) {
+            Ok(recorder) => sink.recorder = Some(recorder),
+            Err(e) => sink.fail(e),
+        }
+        Box::new(sink)
     }
 
     fn session_refused(&mut self, hello: &Hello, reason: &str) {
@@ -150,7 +228,14 @@ pub fn run(args: Args) -> Result<(), CliError> {
         scene.name,
         scene.space.state_dimension()
     );
+    let mut printer = Printer {
+        json: args.json,
+        record: args.record.clone(),
+        scene_name: scene.name.clone(),
+        scene_fingerprint: scene.fingerprint,
+        sessions: 0,
+    };
     sidecar
-        .run(&mut Printer { json: args.json })
+        .run(&mut printer)
         .map_err(|e| CliError::failure(e.to_string()))
 }

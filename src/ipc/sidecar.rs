@@ -105,9 +105,10 @@ impl fmt::Display for SessionEnd {
 /// ```
 /// use roadmap_monitor::client::{EventSink, Hello, NoSink, StreamReport};
 /// use roadmap_monitor::ipc::{SessionEnd, SidecarObserver};
+/// use roadmap_monitor::MonitorConfig;
 /// struct Count(u64);
 /// impl SidecarObserver for Count {
-///     fn session_started(&mut self, _: &Hello, _: usize) -> Box<dyn EventSink> { Box::new(NoSink) }
+///     fn session_started(&mut self, _: &Hello, _: &MonitorConfig) -> Box<dyn EventSink> { Box::new(NoSink) }
 ///     fn session_refused(&mut self, _: &Hello, _: &str) {}
 ///     fn report(&mut self, _: u64, _: u32, _: &StreamReport) { self.0 += 1; }
 ///     fn session_ended(&mut self, _: u64, _: SessionEnd) {}
@@ -117,8 +118,9 @@ impl fmt::Display for SessionEnd {
 /// assert_eq!(c.0, 0);
 /// ```
 pub trait SidecarObserver {
-    /// A hello was accepted; returns the sink for this session's events.
-    fn session_started(&mut self, hello: &Hello, witnesses: usize) -> Box<dyn EventSink>;
+    /// A hello was accepted and the session's monitor built from `config`; returns the
+    /// sink for this session's events (where a recorder hooks in).
+    fn session_started(&mut self, hello: &Hello, config: &MonitorConfig) -> Box<dyn EventSink>;
     /// A hello was refused.
     fn session_refused(&mut self, hello: &Hello, reason: &str);
     /// A report was published (`kind`: `REPORT_CHECKPOINT` or `REPORT_FINAL`).
@@ -138,7 +140,7 @@ pub trait SidecarObserver {
 pub struct QuietObserver;
 
 impl SidecarObserver for QuietObserver {
-    fn session_started(&mut self, _hello: &Hello, _witnesses: usize) -> Box<dyn EventSink> {
+    fn session_started(&mut self, _hello: &Hello, _config: &MonitorConfig) -> Box<dyn EventSink> {
         Box::new(crate::client::NoSink)
     }
     fn session_refused(&mut self, _hello: &Hello, _reason: &str) {}
@@ -620,7 +622,6 @@ impl Sidecar {
         } else {
             self.config.witnesses.clone()
         };
-        let witness_count = witnesses.len();
         let monitor = match build_monitor(&self.config, witnesses) {
             Ok(m) => m,
             Err(why) => {
@@ -628,7 +629,7 @@ impl Sidecar {
                 return None;
             }
         };
-        let sink = observer.session_started(&hello, witness_count);
+        let sink = observer.session_started(&hello, monitor.config());
         let mut stream = StreamMonitor::with_sink(monitor, sink);
         let mut answer = stream.current_figures_report();
         answer.report.checkpoint = 0;
