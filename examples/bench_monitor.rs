@@ -15,7 +15,15 @@
 //!   using edges and self-visibility, and asking only what the figure needs (witnesses
 //!   against usable components only).
 //!
+//! - `record_overhead`: that bookkeeping run with a binary event log synced at every
+//!   checkpoint (one every 100,000 nodes) over the run without (`examples/bench_record.rs`,
+//!   fastest of three each);
+//!
 //! Options: `--json`, `--nodes N` (default 20000), `--events-nodes N` (default 1000000).
+
+#[path = "bench_record.rs"]
+#[allow(dead_code)]
+mod bench_record;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -301,6 +309,8 @@ fn main() {
 
     // First, while the process is small, so that the peak is the monitor's own.
     let (events_per_s, bytes_per_node) = events_throughput(event_nodes);
+    // Recording's cost on the same kind of stream (examples/bench_record.rs).
+    let record = bench_record::measure(event_nodes, 3);
 
     let scene = load_scene("boxes-4d").expect("built-in scene");
     let space: &BoxesSpace = scene.boxes.as_deref().expect("a boxes scene");
@@ -372,6 +382,8 @@ fn main() {
         "events_nodes": event_nodes,
         "events_per_s": events_per_s,
         "bytes_per_node": bytes_per_node,
+        "record_overhead": record["record_overhead"],
+        "record": record,
     });
     if json {
         println!("{out}");

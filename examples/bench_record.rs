@@ -105,18 +105,9 @@ fn with<W: Write>(
     (start.elapsed().as_secs_f64(), bytes)
 }
 
-fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let json = args.iter().any(|a| a == "--json");
-    let option = |name: &str, default: u64| -> u64 {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(default)
-    };
-    let nodes = option("--nodes", 1_000_000);
-    let repeat = option("--repeat", 3).max(1);
+/// The recording measurement on `nodes` nodes, the fastest of `repeat` runs of each
+/// variant: one JSON object (bench_monitor reports it too).
+pub fn measure(nodes: u64, repeat: u64) -> serde_json::Value {
     let space = BoxesSpace::unit(7);
     let config = MonitorConfig::builder(7).build().unwrap();
     let path = std::env::temp_dir().join(format!("bench_record-{}.rmlog", std::process::id()));
@@ -145,7 +136,7 @@ fn main() {
     }
     let _ = std::fs::remove_file(&path);
     let events = nodes + nodes.saturating_sub(1) * EDGES as u64 + nodes / CHECKPOINT_EVERY;
-    let out = serde_json::json!({
+    serde_json::json!({
         "nodes": nodes,
         "dimension": 7,
         "edges_per_node": EDGES,
@@ -159,7 +150,21 @@ fn main() {
         "log_bytes": log_bytes,
         "bytes_per_event": log_bytes as f64 / events as f64,
         "target_record_overhead": 1.3,
-    });
+    })
+}
+
+#[allow(dead_code)] // bench_monitor includes this file for `measure`
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let json = args.iter().any(|a| a == "--json");
+    let option = |name: &str, default: u64| -> u64 {
+        args.iter()
+            .position(|a| a == name)
+            .and_then(|i| args.get(i + 1))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(default)
+    };
+    let out = measure(option("--nodes", 1_000_000), option("--repeat", 3).max(1));
     if json {
         println!("{out}");
     } else {
