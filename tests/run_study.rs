@@ -15,6 +15,8 @@ fn a_small_study_writes_tables_and_figures() {
     let dir = std::env::temp_dir().join(format!("roadmap-monitor-study-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     let output = study(&[
+        "--scene",
+        "boxes-2d",
         "--runs",
         "2",
         "--steps",
