@@ -74,6 +74,7 @@ fn events_throughput(nodes: u64) -> (f64, f64) {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let start = Instant::now();
     let mut monitor = Monitor::new(MonitorConfig::builder(7).build().unwrap(), &space).unwrap();
+    monitor.reserve(nodes as usize, 10 * nodes as usize);
     let mut q = [0.0f64; 7];
     let mut others = [0u64; 10];
     let mut events = 0u64;

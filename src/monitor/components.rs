@@ -172,6 +172,15 @@ mod tests {
 }
 
 impl UnionFind {
+    /// Room for `additional` more nodes.
+    pub(crate) fn reserve(&mut self, additional: usize) {
+        use super::idmap::reserve_huge;
+        reserve_huge(&mut self.parent, additional);
+        reserve_huge(&mut self.size, additional);
+        reserve_huge(&mut self.roots, additional);
+        reserve_huge(&mut self.root_position, additional);
+    }
+
     /// Hints the cache about a coming `find(x)`.
     #[inline]
     pub(crate) fn prefetch(&self, x: u32) {

@@ -67,6 +67,12 @@ pub(crate) struct EdgeStore {
 }
 
 impl EdgeStore {
+    /// Room for `nodes` more nodes and `edges` more edges.
+    pub(crate) fn reserve(&mut self, nodes: usize, edges: usize) {
+        super::idmap::reserve_huge(&mut self.start, nodes);
+        super::idmap::reserve_huge(&mut self.older, edges);
+    }
+
     pub(crate) fn push_node(&mut self) {
         self.start.push(self.older.len() as u32);
     }

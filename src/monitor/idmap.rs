@@ -21,6 +21,9 @@ pub(crate) struct IdMap {
     pub(crate) len: u32,
     pub(crate) slots: Vec<Slot>,
     pub(crate) shift: u32,
+    /// Ids announced by `reserve`, for sizing the table once when it is first needed.
+    #[serde(default)]
+    pub(crate) reserved: usize,
 }
 
 #[inline]
@@ -35,6 +38,7 @@ impl IdMap {
             len: 0,
             slots: Vec::new(),
             shift: 64,
+            reserved: 0,
         }
     }
 
@@ -74,7 +78,8 @@ impl IdMap {
                 return;
             }
             self.identity = false;
-            self.rehash(((index as usize + 1) * 2).next_power_of_two().max(16));
+            let wanted = (index as usize + 1).max(self.reserved);
+            self.rehash((wanted * 2).next_power_of_two().max(16));
             for existing in 0..index {
                 self.place(existing as u64, existing);
             }
@@ -83,6 +88,14 @@ impl IdMap {
         }
         self.place(id, index);
         self.len += 1;
+    }
+
+    /// Room for `total` ids without growing the table again.
+    pub(crate) fn reserve(&mut self, total: usize) {
+        self.reserved = self.reserved.max(total);
+        if !self.identity && total * 2 > self.slots.len() {
+            self.rehash((total * 2).next_power_of_two());
+        }
     }
 
     fn rehash(&mut self, capacity: usize) {
@@ -140,6 +153,12 @@ pub(crate) fn advise_huge_pages<T>(items: &[T]) {
     }
     #[cfg(not(target_os = "linux"))]
     let _ = items;
+}
+
+/// `Vec::reserve`, with huge pages advised for the new room before it is touched.
+pub(crate) fn reserve_huge<T>(items: &mut Vec<T>, additional: usize) {
+    items.reserve(additional);
+    advise_huge_pages(items.spare_capacity_mut());
 }
 
 #[inline(always)]

@@ -252,6 +252,27 @@ impl<V: Visibility> Monitor<V> {
         self.id_map.get(id).filter(|&i| !self.is_dead(i))
     }
 
+    /// Makes room for `nodes` more nodes and `edges` more edges, as `Vec::reserve` does,
+    /// so that the insert path never reallocates or rehashes; on Linux the large arrays
+    /// are backed by transparent huge pages. Optional: a planner that knows its budget
+    /// calls it once.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+    /// m.reserve(1000, 10_000);
+    /// m.add_node(7, &[0.5, 0.5])?;
+    /// assert_eq!(m.nodes(), 1);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn reserve(&mut self, nodes: usize, edges: usize) {
+        idmap::reserve_huge(&mut self.ids, nodes);
+        idmap::reserve_huge(&mut self.configurations, nodes * self.config.dimension());
+        self.id_map.reserve(self.ids.len() + nodes);
+        self.components.reserve(nodes);
+        self.edges.reserve(nodes, edges);
+    }
+
     /// Adds the undirected edge between nodes `a` and `b`. Returns `false` when the edge
     /// was already there (a repeated edge changes nothing). O(1) amortized; no visibility
     /// query.
