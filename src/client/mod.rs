@@ -3,6 +3,51 @@
 //! iceoryx2 shared memory (`ipc::SidecarClient`, feature `ipc`), and the fixed-layout
 //! records both stream.
 
+/// The sending half of [`MonitorClient`], the same for every client made of a `batcher`
+/// and a `transport`: the plain forms wait while the queue is full, the `try_` forms
+/// return at once.
+macro_rules! forward_to_batcher {
+    () => {
+        fn add_node(&mut self, id: u64, q: &[f64]) -> Result<(), SendError> {
+            self.batcher
+                .node(&mut self.transport, BATCH_ADD, id, q, true)
+        }
+        fn try_add_node(&mut self, id: u64, q: &[f64]) -> Result<(), SendError> {
+            self.batcher
+                .node(&mut self.transport, BATCH_ADD, id, q, false)
+        }
+        fn add_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
+            self.batcher
+                .edge(&mut self.transport, BATCH_ADD, a, b, true)
+        }
+        fn try_add_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
+            self.batcher
+                .edge(&mut self.transport, BATCH_ADD, a, b, false)
+        }
+        fn remove_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
+            self.batcher
+                .edge(&mut self.transport, BATCH_REMOVE, a, b, true)
+        }
+        fn remove_node(&mut self, id: u64) -> Result<(), SendError> {
+            self.batcher
+                .node(&mut self.transport, BATCH_REMOVE, id, &[], true)
+        }
+        fn checkpoint(&mut self) -> Result<u64, SendError> {
+            self.batcher.checkpoint(&mut self.transport, true)
+        }
+        fn try_checkpoint(&mut self) -> Result<u64, SendError> {
+            self.batcher.checkpoint(&mut self.transport, false)
+        }
+        fn flush(&mut self) -> Result<(), SendError> {
+            self.batcher.flush(&mut self.transport, true)
+        }
+        fn try_flush(&mut self) -> Result<(), SendError> {
+            self.batcher.flush(&mut self.transport, false)
+        }
+    };
+}
+pub(crate) use forward_to_batcher;
+
 mod api;
 mod inprocess;
 mod records;

@@ -449,42 +449,7 @@ fn new_session_id() -> u64 {
 }
 
 impl MonitorClient for SidecarClient {
-    fn add_node(&mut self, id: u64, q: &[f64]) -> Result<(), SendError> {
-        self.batcher
-            .node(&mut self.transport, BATCH_ADD, id, q, true)
-    }
-    fn try_add_node(&mut self, id: u64, q: &[f64]) -> Result<(), SendError> {
-        self.batcher
-            .node(&mut self.transport, BATCH_ADD, id, q, false)
-    }
-    fn add_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
-        self.batcher
-            .edge(&mut self.transport, BATCH_ADD, a, b, true)
-    }
-    fn try_add_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
-        self.batcher
-            .edge(&mut self.transport, BATCH_ADD, a, b, false)
-    }
-    fn remove_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
-        self.batcher
-            .edge(&mut self.transport, BATCH_REMOVE, a, b, true)
-    }
-    fn remove_node(&mut self, id: u64) -> Result<(), SendError> {
-        self.batcher
-            .node(&mut self.transport, BATCH_REMOVE, id, &[], true)
-    }
-    fn checkpoint(&mut self) -> Result<u64, SendError> {
-        self.batcher.checkpoint(&mut self.transport, true)
-    }
-    fn try_checkpoint(&mut self) -> Result<u64, SendError> {
-        self.batcher.checkpoint(&mut self.transport, false)
-    }
-    fn flush(&mut self) -> Result<(), SendError> {
-        self.batcher.flush(&mut self.transport, true)
-    }
-    fn try_flush(&mut self) -> Result<(), SendError> {
-        self.batcher.flush(&mut self.transport, false)
-    }
+    crate::client::forward_to_batcher!();
     fn latest_report(&mut self) -> Option<StreamReport> {
         self.poll();
         let _ = self.transport.check_alive();
