@@ -42,6 +42,45 @@ impl std::fmt::Display for UsableBasis {
     }
 }
 
+/// How the monitor finds out what a removed edge split (the figures are the same with
+/// each; only the cost differs). See `docs/design.md` for the measurements behind the
+/// default.
+///
+/// ```
+/// use roadmap_monitor::SplitSearch;
+/// assert_eq!(SplitSearch::default(), SplitSearch::Lockstep);
+/// assert_eq!("one-sided".parse::<SplitSearch>(), Ok(SplitSearch::OneSided));
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SplitSearch {
+    /// Search from both ends of the removed edge in lockstep: O(smaller part) when the
+    /// component splits, and usually a few nodes when it does not (the searches meet).
+    #[default]
+    Lockstep,
+    /// Search from one end until the other end or the whole side is found: the way
+    /// OMPL's LazyPRM and PMPL relabel a component. O(that side) when it splits.
+    OneSided,
+    /// Recompute all components from scratch once per removal call
+    /// ([`Monitor::remove_edges`](crate::Monitor::remove_edges) takes a batch):
+    /// O(nodes + edges) each time. For comparison.
+    Rebuild,
+}
+
+impl std::str::FromStr for SplitSearch {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "lockstep" => Ok(Self::Lockstep),
+            "one-sided" => Ok(Self::OneSided),
+            "rebuild" => Ok(Self::Rebuild),
+            other => Err(format!(
+                "unknown split search {other:?} (lockstep, one-sided or rebuild)"
+            )),
+        }
+    }
+}
+
 /// Checks a configuration's dimension and values.
 pub(crate) fn check_configuration(q: &[f64], dimension: usize) -> Result<(), ConfigurationError> {
     if q.len() != dimension {
@@ -82,6 +121,8 @@ pub struct MonitorConfig {
     usable_basis: UsableBasis,
     witnesses: Vec<f64>,
     criterion: Criterion,
+    #[serde(default)]
+    split_search: SplitSearch,
 }
 
 impl MonitorConfig {
@@ -100,7 +141,20 @@ impl MonitorConfig {
             usable_basis: UsableBasis::Largest,
             witnesses: Ok(Vec::new()),
             criterion: Criterion::spec_default(),
+            split_search: SplitSearch::default(),
         }
+    }
+
+    /// How removed edges are searched for splits.
+    ///
+    /// ```
+    /// use roadmap_monitor::{MonitorConfig, SplitSearch};
+    /// let c = MonitorConfig::builder(2).split_search(SplitSearch::Rebuild).build()?;
+    /// assert_eq!(c.split_search(), SplitSearch::Rebuild);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn split_search(&self) -> SplitSearch {
+        self.split_search
     }
 
     /// The dimension of configurations.
@@ -192,6 +246,7 @@ impl MonitorConfig {
             usable_basis: self.usable_basis,
             witnesses: Ok(self.witnesses().map(<[f64]>::to_vec).collect()),
             criterion: self.criterion.clone(),
+            split_search: self.split_search,
         }
     }
 }
@@ -204,6 +259,7 @@ pub struct MonitorConfigBuilder {
     usable_basis: UsableBasis,
     witnesses: Result<Vec<Vec<f64>>, BuildError>,
     criterion: Criterion,
+    split_search: SplitSearch,
 }
 
 impl MonitorConfigBuilder {
@@ -284,6 +340,19 @@ impl MonitorConfigBuilder {
         self
     }
 
+    /// How removed edges are searched for splits (default [`SplitSearch::Lockstep`]).
+    ///
+    /// ```
+    /// use roadmap_monitor::{MonitorConfig, SplitSearch};
+    /// let c = MonitorConfig::builder(1).split_search(SplitSearch::OneSided).build()?;
+    /// assert_eq!(c.split_search(), SplitSearch::OneSided);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn split_search(mut self, search: SplitSearch) -> Self {
+        self.split_search = search;
+        self
+    }
+
     /// Checks everything and builds the config.
     ///
     /// # Errors
@@ -317,6 +386,7 @@ impl MonitorConfigBuilder {
             usable_basis: self.usable_basis,
             witnesses: flat,
             criterion: self.criterion,
+            split_search: self.split_search,
         })
     }
 }

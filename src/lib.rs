@@ -82,7 +82,7 @@ pub mod scene;
 pub mod space;
 mod visibility;
 
-pub use config::{MonitorConfig, MonitorConfigBuilder, UsableBasis};
+pub use config::{MonitorConfig, MonitorConfigBuilder, SplitSearch, UsableBasis};
 pub use criteria::{CheckpointStats, Criterion, Verdict};
 pub use error::*;
 pub use event::Event;

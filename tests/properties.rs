@@ -11,7 +11,7 @@ use rand_chacha::ChaCha8Rng;
 use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{
     AddEdgeError, AddNodeError, CheckpointReport, Criterion, Event, Monitor, MonitorConfig,
-    UsableBasis, Visibility,
+    SplitSearch, UsableBasis, Visibility,
 };
 use std::collections::HashSet;
 use std::sync::Mutex;
@@ -62,6 +62,7 @@ struct Case {
     /// Events a correct monitor must refuse, with the position they are tried at.
     garbage: Vec<(usize, Event)>,
     removals: bool,
+    split_search: SplitSearch,
 }
 
 fn make_case(seed: u64) -> Case {
@@ -75,7 +76,12 @@ fn make_case(seed: u64) -> Case {
             .map(|_| rng.random_range(0.0..=1.0))
             .collect::<Vec<f64>>()
     };
-    let w = rng.random_range(0..10usize);
+    // Sometimes more than one 64-witness column.
+    let w = if rng.random_bool(0.1) {
+        rng.random_range(60..80usize)
+    } else {
+        rng.random_range(0..10usize)
+    };
     let witnesses = (0..w).map(|_| point(&mut rng)).collect();
     let x =
         [0.0, 0.01, 0.2, 0.35, 0.5, 1.0, rng.random_range(0.0..1.0)][rng.random_range(0..7usize)];
@@ -93,6 +99,11 @@ fn make_case(seed: u64) -> Case {
     let length = rng.random_range(5..70usize);
     let id_style = rng.random_range(0..3u8);
     let removals = rng.random_bool(0.4);
+    let split_search = [
+        SplitSearch::Lockstep,
+        SplitSearch::OneSided,
+        SplitSearch::Rebuild,
+    ][rng.random_range(0..3usize)];
     let mut edges: Vec<(u64, u64)> = Vec::new();
     let mut removed: Vec<(u64, Vec<f64>)> = Vec::new();
     while events.len() < length {
@@ -207,6 +218,7 @@ fn make_case(seed: u64) -> Case {
         events,
         garbage,
         removals,
+        split_search,
     }
 }
 
@@ -216,12 +228,16 @@ fn config(case: &Case) -> MonitorConfig {
         .usable_fraction(case.x)
         .usable_basis(case.basis)
         .criterion(Criterion::spec(case.window, case.eps, case.rho))
+        .split_search(case.split_search)
         .build()
         .unwrap()
 }
 
 fn check_case(seed: u64) {
     let case = make_case(seed);
+    if std::env::var_os("SHOW_CASE").is_some() {
+        eprintln!("{:?}\n{:#?}", case.split_search, case.events);
+    }
     let recording = Recording {
         space: &case.space,
         asked: Mutex::new(HashSet::new()),
@@ -241,6 +257,11 @@ fn check_case(seed: u64) {
             );
         }
         let clean_report = monitor.apply(event).unwrap();
+        if std::env::var_os("SHOW_CASE").is_some() {
+            if let Err(e) = Monitor::restore(monitor.snapshot(), &case.space) {
+                panic!("after event {at} {event:?}: {e}");
+            }
+        }
         let dirty_report = dirty.apply(event).unwrap();
         match event {
             Event::Node { id, q } => model.nodes.push((*id, q.clone())),
@@ -311,14 +332,14 @@ fn check_case(seed: u64) {
         assert_eq!(report.checkpoint as usize, history.len());
         previous = model.clone();
     }
-    // Removals rebuild the witness sightings (union-find cannot split), which asks again.
-    if !case.removals {
-        assert_eq!(
-            *recording.repeated.lock().unwrap(),
-            0,
-            "seed {seed}: a question was asked twice"
-        );
-    }
+    // Visibility never changes: not even removals make a question worth asking twice.
+    assert_eq!(
+        *recording.repeated.lock().unwrap(),
+        0,
+        "seed {seed}: a question was asked twice ({:?}, removals {})",
+        case.split_search,
+        case.removals
+    );
 }
 
 proptest! {
@@ -331,7 +352,8 @@ proptest! {
 
 #[test]
 fn fixed_seeds() {
-    for seed in 0..200 {
+    let only: Option<u64> = std::env::var("ONLY_SEED").ok().and_then(|s| s.parse().ok());
+    for seed in only.map_or(0..200, |s| s..s + 1) {
         check_case(seed);
     }
 }

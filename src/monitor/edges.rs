@@ -81,6 +81,10 @@ impl EdgeStore {
         self.count
     }
 
+    pub(crate) fn node_count(&self) -> usize {
+        self.start.len()
+    }
+
     fn nodes(&self) -> u32 {
         self.start.len() as u32
     }

@@ -5,7 +5,9 @@
 //! with `n` (asked, or known visible by an edge, or known from the other side). Every
 //! visible answer is written on both nodes' lists. The pair `(n, m)` is known iff
 //! `m < w_n` or `n < w_m` or an edge joins them; it is visible iff an edge joins them or
-//! `m` is on `n`'s list.
+//! `m` is on `n`'s list. A scan that passes a pair without asking because an edge joins
+//! it writes the pair down (`through_edge`): if that edge is removed, the pair is asked
+//! then, and only then (a pair asked before its edge came is known already).
 
 use super::edges::EdgeStore;
 use crate::visibility::Visibility;
@@ -15,8 +17,10 @@ use serde::{Deserialize, Serialize};
 pub(crate) struct Knowledge {
     pub(crate) watermark: Vec<u32>,
     pub(crate) found: Vec<Vec<u32>>,
-    /// Pairs known only through an edge that has been removed since: asked again, once.
+    /// Pairs known only through an edge that has been removed since: asked, once.
     pub(crate) reask: Vec<Vec<u32>>,
+    /// Per node `n`: the nodes `n`'s scan passed without asking because an edge joined them.
+    pub(crate) through_edge: Vec<Vec<u32>>,
     /// Scratch: `mark[m] == generation` iff `m` neighbours the node being scanned.
     #[serde(skip)]
     mark: Vec<u32>,
@@ -29,6 +33,7 @@ impl Knowledge {
         self.watermark.resize(nodes, 0);
         self.found.resize_with(nodes, Vec::new);
         self.reask.resize_with(nodes, Vec::new);
+        self.through_edge.resize_with(nodes, Vec::new);
         self.mark.resize(nodes, 0);
     }
 
@@ -39,8 +44,15 @@ impl Knowledge {
         if ia >= self.watermark.len() || ib >= self.watermark.len() {
             return; // never compared: the scan will ask it
         }
-        let known = b < self.watermark[ia] || a < self.watermark[ib];
-        if known && !self.found[ia].contains(&b) {
+        let mut take = |n: usize, m: u32| match self.through_edge[n].iter().position(|&x| x == m) {
+            Some(at) => {
+                self.through_edge[n].swap_remove(at);
+                true
+            }
+            None => false,
+        };
+        let passed = take(ia, b) | take(ib, a);
+        if passed && !self.found[ia].contains(&b) {
             self.reask[ia].push(b);
             self.reask[ib].push(a);
         }
@@ -107,8 +119,11 @@ impl Knowledge {
         }
         let at = |i: u32| &configurations[i as usize * dimension..(i as usize + 1) * dimension];
         for m in start..end {
-            if m == n || self.mark[m as usize] == self.generation || n < self.watermark[m as usize]
-            {
+            if m == n || n < self.watermark[m as usize] {
+                continue;
+            }
+            if self.mark[m as usize] == self.generation {
+                self.through_edge[n as usize].push(m);
                 continue;
             }
             *calls += 1;

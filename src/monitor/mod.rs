@@ -5,9 +5,10 @@ mod edges;
 mod idmap;
 mod knowledge;
 mod snapshot;
+mod split;
 mod witness;
 
-use crate::config::{MonitorConfig, UsableBasis, check_configuration};
+use crate::config::{MonitorConfig, SplitSearch, UsableBasis, check_configuration};
 use crate::criteria::CheckpointStats;
 use crate::error::{
     AddEdgeError, AddNodeError, BuildError, ConfigurationError, EventError, RemoveEdgeError,
@@ -16,13 +17,14 @@ use crate::error::{
 use crate::event::Event;
 use crate::report::{CheckpointDetails, CheckpointReport, Figures};
 use crate::visibility::Visibility;
-use components::{ComponentLayer, UnionFind};
+use components::{ComponentLayer, Components};
 use edges::EdgeStore;
 use idmap::IdMap;
 use knowledge::Knowledge;
 use serde::{Deserialize, Serialize};
+use split::SplitFinder;
 use std::collections::HashSet;
-use witness::WitnessState;
+use witness::{Oracle, WitnessState};
 
 /// The most nodes a monitor indexes (indices are `u32`, one value is reserved).
 const MAX_NODES: usize = u32::MAX as usize - 1;
@@ -87,7 +89,9 @@ pub struct Monitor<V> {
     ids: Vec<u64>,
     id_map: IdMap,
     configurations: Vec<f64>,
-    components: UnionFind,
+    components: Components,
+    /// Scratch for the searches that find splits.
+    finder: SplitFinder,
     edges: EdgeStore,
     witnesses: WitnessState,
     knowledge: Knowledge,
@@ -140,7 +144,8 @@ impl<V: Visibility> Monitor<V> {
             ids: Vec::new(),
             id_map: IdMap::new(),
             configurations: Vec::new(),
-            components: UnionFind::default(),
+            components: Components::default(),
+            finder: SplitFinder::default(),
             edges: EdgeStore::default(),
             witnesses,
             knowledge: Knowledge::default(),
@@ -200,8 +205,8 @@ impl<V: Visibility> Monitor<V> {
     pub fn add_node(&mut self, id: u64, q: &[f64]) -> Result<(), AddNodeError> {
         if let Some(index) = self.check_node(id, q)? {
             self.dead.remove(&index);
-            self.components.revive(index);
-            self.witnesses.revive_node(index);
+            let root = self.components.revive(index);
+            self.witnesses.revive(index, root);
             return Ok(());
         }
         let index = self.ids.len() as u32;
@@ -368,9 +373,12 @@ impl<V: Visibility> Monitor<V> {
     /// invalid). Only present edges prove visibility: the pair becomes an ordinary question
     /// for the local planner again, in every comparison.
     ///
-    /// Cost: the component layer is union-find, which cannot split, so the components are
-    /// rebuilt (O(nodes + edges)) and the witnesses' sightings are evaluated again at the
-    /// next read. Exact, not yet fast.
+    /// Cost: with the default [`SplitSearch::Lockstep`], a search from both ends that
+    /// stops when they meet (usually within a few nodes in a roadmap) or when one side is
+    /// exhausted, which is then the smaller part of a split: O(smaller part + its edges).
+    /// A split moves that part to a component of its own, and the witness sets of both
+    /// parts are recomputed from the nodes that back them; a witness left without a
+    /// backing node in a part is asked about that part's nodes it was never asked about.
     ///
     /// # Errors
     ///
@@ -390,23 +398,52 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn remove_edge(&mut self, a: u64, b: u64) -> Result<(), RemoveEdgeError> {
-        let ia = self.live_index(a).ok_or(RemoveEdgeError::UnknownNode(a))?;
-        let ib = self.live_index(b).ok_or(RemoveEdgeError::UnknownNode(b))?;
-        if ia == ib || !self.edges.remove(ia, ib) {
-            return Err(RemoveEdgeError::NoSuchEdge(a, b));
+        self.remove_edges(&[(a, b)]).map(|_| ())
+    }
+
+    /// Removes a batch of edges, as a lazy PRM does after checking a path: the same as one
+    /// [`remove_edge`](Self::remove_edge) per pair, except that with
+    /// [`SplitSearch::Rebuild`] the components are rebuilt once for the whole batch.
+    /// Returns the number of edges removed.
+    ///
+    /// # Errors
+    ///
+    /// [`RemoveEdgeError`] for the first pair that is not a present edge (or repeats one
+    /// of the batch); then no edge is removed.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig, RemoveEdgeError};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// for id in 0..3 { m.add_node(id, &[id as f64 / 2.0])?; }
+    /// m.add_edges(0, &[1, 2])?;
+    /// assert_eq!(m.remove_edges(&[(0, 1), (1, 0)]), Err(RemoveEdgeError::NoSuchEdge(1, 0)));
+    /// assert_eq!(m.remove_edges(&[(0, 1), (2, 0)])?, 2);
+    /// assert_eq!((m.edges(), m.components()), (0, 3));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn remove_edges(&mut self, pairs: &[(u64, u64)]) -> Result<usize, RemoveEdgeError> {
+        let mut batch = HashSet::with_capacity(pairs.len());
+        let mut resolved = Vec::with_capacity(pairs.len());
+        for &(a, b) in pairs {
+            let ia = self.live_index(a).ok_or(RemoveEdgeError::UnknownNode(a))?;
+            let ib = self.live_index(b).ok_or(RemoveEdgeError::UnknownNode(b))?;
+            let fresh = batch.insert((ia.min(ib), ia.max(ib)));
+            if ia == ib || !fresh || !self.edges.contains(ia, ib) {
+                return Err(RemoveEdgeError::NoSuchEdge(a, b));
+            }
+            resolved.push((ia, ib));
         }
-        self.knowledge.edge_removed(ia, ib);
-        self.rebuild_components();
-        Ok(())
+        self.remove_present_edges(&resolved);
+        Ok(resolved.len())
     }
 
     /// Removes node `id` and its edges (a planner pruning its roadmap). The id may come
     /// back later with the same configuration (it is the same node again, without its
-    /// edges); with another configuration it is refused
-    /// ([`AddNodeError::ChangedConfiguration`]). A removed node still counts as a node of
-    /// the previous checkpoint's roadmap for revealing and trapped nodes.
+    /// edges, and what was asked about it is still known); with another configuration it
+    /// is refused ([`AddNodeError::ChangedConfiguration`]). A removed node still counts as
+    /// a node of the previous checkpoint's roadmap for revealing and trapped nodes.
     ///
-    /// Cost: as [`remove_edge`](Self::remove_edge).
+    /// Cost: one [`remove_edge`](Self::remove_edge) per edge of the node.
     ///
     /// # Errors
     ///
@@ -431,29 +468,94 @@ impl<V: Visibility> Monitor<V> {
         let index = self
             .live_index(id)
             .ok_or(RemoveNodeError::UnknownNode(id))?;
+        self.witnesses.forget_pending(index);
         self.edges.sync_adjacency();
-        let neighbours: Vec<u32> = self.edges.neighbours(index).collect();
-        for m in neighbours {
-            self.edges.remove(index, m);
-            self.knowledge.edge_removed(index, m);
-        }
+        let removed: Vec<(u32, u32)> = self.edges.neighbours(index).map(|m| (index, m)).collect();
+        // Dead from now on, so that it backs no witness sighting while its edges go.
         self.dead.insert(index);
-        self.rebuild_components();
+        self.remove_present_edges(&removed);
+        if self.config.split_search() != SplitSearch::Rebuild {
+            let root = self.components.find(index);
+            self.witnesses.retire(root);
+            self.components.retire(index);
+        }
         Ok(())
     }
 
-    fn rebuild_components(&mut self) {
-        let edges = &self.edges;
-        self.components
-            .rebuild(self.ids.len() as u32, &mut |union| {
-                edges.for_each(|a, b| union(a, b))
-            });
-        for &d in &self.dead {
-            self.components.retire(d);
+    /// Removes the present edges `removed`, keeping components and witness sets exact.
+    fn remove_present_edges(&mut self, removed: &[(u32, u32)]) {
+        let search = self.config.split_search();
+        if search == SplitSearch::Rebuild {
+            for &(a, b) in removed {
+                self.edges.remove(a, b);
+                self.knowledge.edge_removed(a, b);
+            }
+            self.rebuild_components();
+            return;
         }
+        self.edges.sync_adjacency();
+        // One at a time: a search is exact only when the components were before the edge
+        // went (with two edges gone, the rest of a split need not be connected).
+        for &(a, b) in removed {
+            self.edges.remove(a, b);
+            self.knowledge.edge_removed(a, b);
+            let part = match search {
+                SplitSearch::OneSided => self.finder.one_sided(&self.edges, a, b),
+                _ => self.finder.lockstep(&self.edges, a, b),
+            };
+            if let Some(moved) = part {
+                self.split(a, &moved);
+            }
+        }
+    }
+
+    /// `moved` (one part of node `a`'s component, now disconnected from the rest)
+    /// becomes a component of its own.
+    fn split(&mut self, a: u32, moved: &[u32]) {
+        self.evaluate_witnesses(); // with the components as they were
+        let root = self.components.find(a);
+        let moved_root = self.components.split_off(root, moved);
+        let oracle = Oracle {
+            configurations: &self.configurations,
+            dimension: self.config.dimension(),
+            visibility: &self.visibility,
+        };
         let dead = &self.dead;
-        self.witnesses
-            .reset((0..self.ids.len() as u32).filter(|i| !dead.contains(i)));
+        let is_dead = |n: u32| !dead.is_empty() && dead.contains(&n);
+        let nodes = self.ids.len() as u32;
+        let rest = |c: &mut Components| (0..nodes).filter(|&n| c.find(n) == root).collect();
+        self.oracle_calls += self.witnesses.split(
+            root,
+            moved_root,
+            moved,
+            &is_dead,
+            &mut self.components,
+            rest,
+            &oracle,
+        );
+    }
+
+    /// Recomputes the components from the edges ([`SplitSearch::Rebuild`]).
+    fn rebuild_components(&mut self) {
+        self.evaluate_witnesses();
+        let nodes = self.ids.len() as u32;
+        let dead = &self.dead;
+        let is_dead = |n: u32| dead.contains(&n);
+        let old_slot = self
+            .witnesses
+            .slots_of_nodes(nodes, &is_dead, &mut self.components);
+        let edges = &self.edges;
+        self.components.rebuild(nodes, &is_dead, &mut |union| {
+            edges.for_each(|a, b| union(a, b))
+        });
+        let oracle = Oracle {
+            configurations: &self.configurations,
+            dimension: self.config.dimension(),
+            visibility: &self.visibility,
+        };
+        self.oracle_calls +=
+            self.witnesses
+                .regroup(&old_slot, &is_dead, &mut self.components, &oracle);
     }
 
     /// Applies one event; a `checkpoint` event returns its report.
@@ -531,6 +633,28 @@ impl<V: Visibility> Monitor<V> {
     /// ```
     pub fn largest_component(&self) -> u64 {
         self.components.largest() as u64
+    }
+
+    /// The size of every component, largest first. O(components log components); for
+    /// plots and debugging, not the hot path.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// for id in 0..3 { m.add_node(id, &[id as f64 / 2.0])?; }
+    /// m.add_edge(0, 2)?;
+    /// assert_eq!(m.component_sizes(), vec![2, 1]);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn component_sizes(&self) -> Vec<u64> {
+        let mut sizes: Vec<u64> = self
+            .components
+            .roots()
+            .iter()
+            .map(|&r| self.components.size(r) as u64)
+            .collect();
+        sizes.sort_unstable_by(|a, b| b.cmp(a));
+        sizes
     }
 
     /// Whether node `id` exists. O(1).
@@ -640,12 +764,12 @@ impl<V: Visibility> Monitor<V> {
 
     fn evaluate_witnesses(&mut self) {
         if self.witnesses.has_pending() {
-            self.oracle_calls += self.witnesses.evaluate(
-                &mut self.components,
-                &self.configurations,
-                self.config.dimension(),
-                &self.visibility,
-            );
+            let oracle = Oracle {
+                configurations: &self.configurations,
+                dimension: self.config.dimension(),
+                visibility: &self.visibility,
+            };
+            self.oracle_calls += self.witnesses.evaluate(&mut self.components, &oracle);
         }
     }
 

@@ -1,10 +1,10 @@
 //! Snapshots of a monitor: its whole state but the local planner, and back.
 
-use super::components::UnionFind;
+use super::components::Components;
 use super::edges::EdgeStore;
 use super::idmap::{EMPTY, IdMap};
 use super::knowledge::Knowledge;
-use super::witness::{NO_SLOT, WitnessState};
+use super::witness::WitnessState;
 use super::{LastCheckpoint, MAX_NODES, Monitor};
 use crate::criteria::CheckpointStats;
 use crate::log::{PortableConfig, Snapshot, SnapshotError};
@@ -19,7 +19,7 @@ struct StateRef<'a> {
     ids: &'a [u64],
     id_map: &'a IdMap,
     configurations: &'a [f64],
-    components: &'a UnionFind,
+    components: &'a Components,
     edges: &'a EdgeStore,
     witnesses: &'a WitnessState,
     knowledge: &'a Knowledge,
@@ -39,7 +39,7 @@ struct State {
     ids: Vec<u64>,
     id_map: IdMap,
     configurations: Vec<f64>,
-    components: UnionFind,
+    components: Components,
     edges: EdgeStore,
     witnesses: WitnessState,
     knowledge: Knowledge,
@@ -190,9 +190,15 @@ impl<V: Visibility> Monitor<V> {
                     .all(|&i| (i as usize) < state.previous_nodes as usize),
             "removed nodes at the previous checkpoint: an index is repeated or out of range",
         )?;
-        let roots = check_components(&state.components, n, &dead)?;
+        let roots = state
+            .components
+            .validate(n, &|x| dead.contains(&x))
+            .map_err(invalid)?;
         check_edges(&state.edges, n)?;
-        check_witnesses(&state.witnesses, &config, n, &roots)?;
+        state
+            .witnesses
+            .validate(&config, n, &roots)
+            .map_err(invalid)?;
         let nb = state.previous_nodes as usize;
         ensure(nb <= n, "previous_nodes exceeds the nodes")?;
         ensure(
@@ -201,11 +207,18 @@ impl<V: Visibility> Monitor<V> {
         )?;
         let k = &state.knowledge;
         ensure(
-            k.watermark.len() == nb && k.found.len() == nb && k.reask.len() == nb,
+            k.watermark.len() == nb
+                && k.found.len() == nb
+                && k.reask.len() == nb
+                && k.through_edge.len() == nb,
             "knowledge: length does not match previous_nodes",
         )?;
         ensure(
-            k.reask.iter().flatten().all(|&m| (m as usize) < nb),
+            k.reask
+                .iter()
+                .chain(&k.through_edge)
+                .flatten()
+                .all(|&m| (m as usize) < nb),
             "knowledge: a node to ask again is out of range",
         )?;
         ensure(
@@ -236,6 +249,7 @@ impl<V: Visibility> Monitor<V> {
             id_map: state.id_map,
             configurations: state.configurations,
             components: state.components,
+            finder: Default::default(),
             edges: state.edges,
             witnesses: state.witnesses,
             knowledge: state.knowledge,
@@ -287,85 +301,6 @@ fn check_id_map(map: &IdMap, ids: &[u64]) -> Result<(), SnapshotError> {
             .all(|(i, &id)| map.get(id) == Some(i as u32)),
         "id map: does not map the ids to their nodes",
     )
-}
-
-/// Checks the union-find and returns, per node, its root. Removed (`dead`) nodes are
-/// retired singletons: their own parent, of size 1, and not in the root list.
-fn check_components(
-    uf: &UnionFind,
-    n: usize,
-    dead: &HashSet<u32>,
-) -> Result<Vec<u32>, SnapshotError> {
-    ensure(
-        uf.parent.len() == n && uf.size.len() == n && uf.root_position.len() == n,
-        "components: lengths do not match the nodes",
-    )?;
-    ensure(
-        uf.parent.iter().all(|&p| (p as usize) < n),
-        "components: a parent is out of range",
-    )?;
-    ensure(
-        dead.iter()
-            .all(|&d| uf.parent[d as usize] == d && uf.size[d as usize] == 1),
-        "components: a removed node is not a retired singleton",
-    )?;
-    let self_parents = (0..n).filter(|&i| uf.parent[i] as usize == i).count();
-    ensure(
-        uf.roots.len() + dead.len() == self_parents,
-        "components: the root list does not match the parents",
-    )?;
-    for (k, &r) in uf.roots.iter().enumerate() {
-        ensure(
-            (r as usize) < n
-                && uf.parent[r as usize] == r
-                && uf.root_position[r as usize] as usize == k
-                && !dead.contains(&r),
-            "components: a bad root entry",
-        )?;
-    }
-    // Roots of every node, following parents; a cycle would make `find` loop forever.
-    const UNKNOWN: u32 = u32::MAX;
-    let mut root_of = vec![UNKNOWN; n];
-    let mut path = Vec::new();
-    for start in 0..n {
-        let mut x = start;
-        while root_of[x] == UNKNOWN {
-            let p = uf.parent[x] as usize;
-            if p == x {
-                root_of[x] = x as u32;
-                break;
-            }
-            path.push(x);
-            ensure(path.len() <= n, "components: the parents form a cycle")?;
-            x = p;
-        }
-        let root = root_of[x];
-        for y in path.drain(..) {
-            root_of[y] = root;
-        }
-    }
-    let mut members = vec![0u32; n];
-    for &r in &root_of {
-        members[r as usize] += 1;
-    }
-    ensure(
-        uf.roots
-            .iter()
-            .chain(dead)
-            .all(|&r| members[r as usize] == uf.size[r as usize]),
-        "components: a size does not match its members",
-    )?;
-    let largest = uf
-        .roots
-        .iter()
-        .map(|&r| uf.size[r as usize])
-        .max()
-        .unwrap_or(0);
-    ensure(
-        uf.largest == largest,
-        "components: the largest size is wrong",
-    )?;
-    Ok(root_of)
 }
 
 fn check_edges(e: &EdgeStore, n: usize) -> Result<(), SnapshotError> {
@@ -431,73 +366,5 @@ fn check_edges(e: &EdgeStore, n: usize) -> Result<(), SnapshotError> {
             && e.stamp_owner as usize <= n,
         "edges: sync marks are out of range",
     )?;
-    Ok(())
-}
-
-fn check_witnesses(
-    w: &WitnessState,
-    config: &crate::MonitorConfig,
-    n: usize,
-    root_of: &[u32],
-) -> Result<(), SnapshotError> {
-    let count = config.witness_count();
-    ensure(
-        w.count == count
-            && w.dimension == config.dimension()
-            && w.points.iter().eq(config.witnesses().flatten()),
-        "witnesses: do not match the config",
-    )?;
-    if count == 0 {
-        return ensure(
-            w.slot_of.is_empty() && w.pending.is_empty() && w.columns.is_empty(),
-            "witnesses: state without witnesses",
-        );
-    }
-    ensure(
-        w.slot_of.len() == n,
-        "witnesses: slots do not match the nodes",
-    )?;
-    ensure(
-        w.pending.iter().all(|&i| (i as usize) < n),
-        "witnesses: a pending node is out of range",
-    )?;
-    ensure(
-        w.columns.len() == count.div_ceil(64),
-        "witnesses: column count does not match the witnesses",
-    )?;
-    let slots = w.columns[0].len();
-    ensure(
-        w.columns.iter().all(|c| c.len() == slots),
-        "witnesses: columns of different lengths",
-    )?;
-    if count % 64 != 0 {
-        let spare = !((1u64 << (count % 64)) - 1);
-        ensure(
-            w.columns[w.columns.len() - 1]
-                .iter()
-                .all(|bits| bits & spare == 0),
-            "witnesses: bits set past the last witness",
-        )?;
-    }
-    let mut owner = vec![false; slots];
-    for (i, &slot) in w.slot_of.iter().enumerate() {
-        if slot == NO_SLOT {
-            continue;
-        }
-        ensure(
-            root_of[i] as usize == i,
-            "witnesses: a node that is no root holds a slot",
-        )?;
-        ensure(
-            (slot as usize) < slots && !std::mem::replace(&mut owner[slot as usize], true),
-            "witnesses: a slot is out of range or shared",
-        )?;
-    }
-    for &slot in &w.free_slots {
-        ensure(
-            (slot as usize) < slots && !std::mem::replace(&mut owner[slot as usize], true),
-            "witnesses: a free slot is out of range or in use",
-        )?;
-    }
     Ok(())
 }
