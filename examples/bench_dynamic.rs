@@ -8,7 +8,7 @@
 //!   visible earlier nodes (about 2,000,000 edges), a checkpoint every 4,000 nodes, 200
 //!   witnesses, and about 20,000 edge removals in batches of 100, interleaved with the
 //!   insertions: every 2,000 nodes a batch of random present edges (with all the edges of
-//!   one random node among them, which splits that node off), and every 10,000 nodes a
+//!   one random node among them, which splits that node off), and every 20,000 nodes a
 //!   "new obstacle": every edge that leaves a ball around a random node (its 150 nearest
 //!   nodes) goes, which splits the ball off unless it hangs on by other paths, several
 //!   batches in a row;
@@ -18,6 +18,12 @@
 //!   that side, is found;
 //! - `rebuild_s`: the same with [`SplitSearch::Rebuild`]: all components recomputed from
 //!   scratch once per removal batch of 100;
+//! - `dynamic_removal_s`, `bfs_removal_s`, `rebuild_removal_s`: the part of each run
+//!   spent inside `remove_edges` (the split searches, moving parts, recomputing the parts'
+//!   witness sets and asking the witnesses that lost their backing nodes). The witness
+//!   questions about nodes added since the last read, which every strategy asks anyway,
+//!   are asked just before each removal batch in all three runs, so that they are not
+//!   charged to the removal;
 //! - `agree`: the three gave identical figures at every checkpoint; `splits` (components
 //!   gained by removal batches), `largest_split_off` (per batch, the nodes of all the
 //!   parts that split off but the largest part; the maximum over batches, measured outside
@@ -91,7 +97,7 @@ fn stream(space: &BoxesSpace, nodes: usize, seed: u64) -> Stream {
     let mut present = EdgeSet::default();
     let mut steps = Vec::new();
     let (mut edges, mut removals) = (0u64, 0u64);
-    let mut push_removals = |steps: &mut Vec<Step>, pairs: Vec<(u64, u64)>, count: &mut u64| {
+    let push_removals = |steps: &mut Vec<Step>, pairs: Vec<(u64, u64)>, count: &mut u64| {
         for batch in pairs.chunks(100) {
             *count += batch.len() as u64;
             steps.push(Step::Remove(batch.to_vec()));
@@ -141,7 +147,7 @@ fn stream(space: &BoxesSpace, nodes: usize, seed: u64) -> Stream {
             }
             push_removals(&mut steps, batch, &mut removals);
         }
-        if n % 10_000 == 0 {
+        if n % 20_000 == 0 {
             // A new obstacle: cut every edge leaving a ball of nodes.
             let centre = points[rng.random_range(0..n)];
             let ball: std::collections::HashSet<u64> = tree
@@ -195,6 +201,7 @@ struct Run {
     seconds: f64,
     keys: Vec<Key>,
     oracle_calls: u64,
+    removal_seconds: f64,
     splits: u64,
     largest_split_off: u64,
 }
@@ -221,6 +228,7 @@ fn run(space: &BoxesSpace, config: MonitorConfig, stream: &Stream) -> Run {
     let mut keys = Vec::new();
     let (mut splits, mut largest_split_off) = (0u64, 0u64);
     let mut untimed = std::time::Duration::ZERO;
+    let mut removing = std::time::Duration::ZERO;
     let start = Instant::now();
     for step in &stream.steps {
         match step {
@@ -234,7 +242,10 @@ fn run(space: &BoxesSpace, config: MonitorConfig, stream: &Stream) -> Run {
                 let aside = Instant::now();
                 let before = monitor.component_sizes();
                 untimed += aside.elapsed();
+                monitor.figures(); // the pending witness questions, asked in every run
+                let removal = Instant::now();
                 monitor.remove_edges(pairs).expect("present edges");
+                removing += removal.elapsed();
                 let aside = Instant::now();
                 let after = monitor.component_sizes();
                 splits += (after.len() as u64).saturating_sub(before.len() as u64);
@@ -249,6 +260,7 @@ fn run(space: &BoxesSpace, config: MonitorConfig, stream: &Stream) -> Run {
         seconds,
         keys,
         oracle_calls: monitor.oracle_calls(),
+        removal_seconds: removing.as_secs_f64(),
         splits,
         largest_split_off,
     }
@@ -290,6 +302,11 @@ fn main() {
         "rebuild_s": rebuild.seconds,
         "rebuild_over_dynamic": rebuild.seconds / dynamic.seconds,
         "bfs_over_dynamic": bfs.seconds / dynamic.seconds,
+        "dynamic_removal_s": dynamic.removal_seconds,
+        "bfs_removal_s": bfs.removal_seconds,
+        "rebuild_removal_s": rebuild.removal_seconds,
+        "rebuild_over_dynamic_removal": rebuild.removal_seconds / dynamic.removal_seconds,
+        "bfs_over_dynamic_removal": bfs.removal_seconds / dynamic.removal_seconds,
         "agree": agree,
         "splits": dynamic.splits,
         "largest_split_off": dynamic.largest_split_off,
