@@ -466,3 +466,104 @@ fn knowledge_from_a_removed_edge_is_asked_again() {
     let report = m.checkpoint();
     assert_eq!((report.trapped, report.figures.usable_components), (0, 1));
 }
+
+/// Removal in batches (one rebuild per batch with `SplitSearch::Rebuild`) gives the same
+/// figures as one edge at a time, with every split search, and no question twice.
+fn batches_agree(seed: u64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let space = common::random_space(2, 3, &mut || rng.random_range(0.0..1.0));
+    let point = |rng: &mut ChaCha8Rng| vec![rng.random_range(0.0..1.0), rng.random_range(0.0..1.0)];
+    let witnesses: Vec<Vec<f64>> = (0..rng.random_range(0..70))
+        .map(|_| point(&mut rng))
+        .collect();
+    // A stream of node, edge (any pair: lazy PRM edges need not be visible), batch and
+    // checkpoint steps.
+    let mut steps: Vec<(u8, Vec<(u64, u64)>, Vec<f64>)> = Vec::new();
+    let mut present: Vec<(u64, u64)> = Vec::new();
+    let mut nodes = 0u64;
+    for _ in 0..rng.random_range(20..120) {
+        let roll: f64 = rng.random_range(0.0..1.0);
+        if roll < 0.3 || nodes < 2 {
+            steps.push((0, Vec::new(), point(&mut rng)));
+            nodes += 1;
+        } else if roll < 0.75 {
+            let (a, b) = (rng.random_range(0..nodes), rng.random_range(0..nodes));
+            if a != b && !present.contains(&(a.min(b), a.max(b))) {
+                present.push((a.min(b), a.max(b)));
+                steps.push((1, vec![(a, b)], Vec::new()));
+            }
+        } else if roll < 0.9 && !present.is_empty() {
+            let k = rng.random_range(1..=present.len().min(6));
+            let batch: Vec<(u64, u64)> = (0..k)
+                .map(|_| present.swap_remove(rng.random_range(0..present.len())))
+                .collect();
+            steps.push((2, batch, Vec::new()));
+        } else {
+            steps.push((3, Vec::new(), Vec::new()));
+        }
+    }
+    steps.push((3, Vec::new(), Vec::new()));
+    let mut outcomes = Vec::new();
+    for search in [
+        SplitSearch::Lockstep,
+        SplitSearch::OneSided,
+        SplitSearch::Rebuild,
+    ] {
+        for batched in [false, true] {
+            let recording = Recording {
+                space: &space,
+                asked: Mutex::new(HashSet::new()),
+                repeated: Mutex::new(0),
+            };
+            let config = MonitorConfig::builder(2)
+                .witnesses(witnesses.clone())
+                .usable_fraction(0.3)
+                .split_search(search)
+                .build()
+                .unwrap();
+            let mut m = Monitor::new(config, &recording).unwrap();
+            let mut figures = Vec::new();
+            let mut next_id = 0u64;
+            for (kind, pairs, q) in &steps {
+                match kind {
+                    0 => {
+                        m.add_node(next_id, q).unwrap();
+                        next_id += 1;
+                    }
+                    1 => {
+                        m.add_edge(pairs[0].0, pairs[0].1).unwrap();
+                    }
+                    2 if batched => {
+                        assert_eq!(m.remove_edges(pairs).unwrap(), pairs.len());
+                    }
+                    2 => {
+                        for &(a, b) in pairs {
+                            m.remove_edge(b, a).unwrap();
+                        }
+                    }
+                    _ => {
+                        let r = m.checkpoint();
+                        figures.push((r.figures, r.revealing, r.trapped, m.component_sizes()));
+                    }
+                }
+            }
+            assert_eq!(
+                *recording.repeated.lock().unwrap(),
+                0,
+                "seed {seed}: {search:?} batched {batched} asked twice"
+            );
+            outcomes.push(((search, batched), figures));
+        }
+    }
+    for (what, figures) in &outcomes[1..] {
+        assert_eq!(figures, &outcomes[0].1, "seed {seed}: {what:?} differs");
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 60, .. ProptestConfig::default() })]
+    #[test]
+    fn removal_batches_and_split_searches_agree(seed in any::<u64>()) {
+        batches_agree(seed);
+    }
+}
