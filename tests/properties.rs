@@ -235,8 +235,13 @@ fn config(case: &Case) -> MonitorConfig {
 
 fn check_case(seed: u64) {
     let case = make_case(seed);
+    // Debugging aid: SHOW_CASE=1 ONLY_SEED=N prints the case and checks that the state
+    // after every event passes the snapshot validation.
     if std::env::var_os("SHOW_CASE").is_some() {
-        eprintln!("{:?}\n{:#?}", case.split_search, case.events);
+        eprintln!(
+            "{:?} x {} {:?} w {:?}\n{:#?}",
+            case.split_search, case.x, case.basis, case.witnesses, case.events
+        );
     }
     let recording = Recording {
         space: &case.space,
@@ -256,7 +261,18 @@ fn check_case(seed: u64) {
                 "seed {seed}: accepted bad event {bad:?}"
             );
         }
-        let clean_report = monitor.apply(event).unwrap();
+        // The clean monitor takes single edges as one-edge batches now and then (their
+        // unions are deferred); the dirty one goes through a snapshot now and then.
+        let clean_report = match event {
+            Event::Edge { a, b } if (seed ^ at as u64) % 3 == 0 => {
+                monitor.add_edges(*a, &[*b]).unwrap();
+                None
+            }
+            _ => monitor.apply(event).unwrap(),
+        };
+        if (seed ^ at as u64) % 11 == 0 {
+            dirty = Monitor::restore(dirty.snapshot(), &case.space).unwrap();
+        }
         if std::env::var_os("SHOW_CASE").is_some() {
             if let Err(e) = Monitor::restore(monitor.snapshot(), &case.space) {
                 panic!("after event {at} {event:?}: {e}");
@@ -270,6 +286,19 @@ fn check_case(seed: u64) {
             Event::RemoveNode { id } => model.remove_node(*id),
             Event::Checkpoint => {}
         }
+        let labels = model.components();
+        let mut sizes = std::collections::HashMap::new();
+        for l in &labels {
+            *sizes.entry(*l).or_insert(0u64) += 1;
+        }
+        assert_eq!(
+            (monitor.components(), monitor.largest_component()),
+            (
+                sizes.len() as u64,
+                sizes.values().copied().max().unwrap_or(0)
+            ),
+            "seed {seed}: accessors after event {at}"
+        );
         let Some(report): Option<CheckpointReport> = clean_report else {
             continue;
         };

@@ -1,11 +1,12 @@
 //! Snapshots of a monitor: its whole state but the local planner, and back.
 
-use super::components::Components;
+use super::components::{ComponentLayer, Components};
 use super::edges::EdgeStore;
 use super::idmap::{EMPTY, IdMap};
 use super::knowledge::Knowledge;
 use super::witness::WitnessState;
 use super::{LastCheckpoint, MAX_NODES, Monitor};
+use crate::config::SplitSearch;
 use crate::criteria::CheckpointStats;
 use crate::log::{PortableConfig, Snapshot, SnapshotError};
 use crate::visibility::Visibility;
@@ -30,6 +31,8 @@ struct StateRef<'a> {
     history: &'a [CheckpointStats],
     oracle_calls: u64,
     last: &'a LastCheckpoint,
+    /// Not part of the portable config (it changes costs, never figures).
+    split_search: SplitSearch,
 }
 
 /// The state as read back; same fields, same order.
@@ -50,6 +53,7 @@ struct State {
     history: Vec<CheckpointStats>,
     oracle_calls: u64,
     last: LastCheckpoint,
+    split_search: SplitSearch,
 }
 
 fn sorted(set: &HashSet<u32>) -> Vec<u32> {
@@ -81,14 +85,28 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn snapshot(&self) -> Snapshot {
+        // Deferred unions are written done.
+        let (settled_components, settled_witnesses);
+        let (components, witnesses) = if self.deferred_unions.is_empty() {
+            (&self.components, &self.witnesses)
+        } else {
+            let (mut c, mut w) = (self.components.clone(), self.witnesses.clone());
+            for &(a, b) in &self.deferred_unions {
+                if let Some(merge) = c.union(a, b) {
+                    w.merge(merge);
+                }
+            }
+            (settled_components, settled_witnesses) = (c, w);
+            (&settled_components, &settled_witnesses)
+        };
         let state = StateRef {
             config: PortableConfig::from_config(&self.config),
             ids: &self.ids,
             id_map: &self.id_map,
             configurations: &self.configurations,
-            components: &self.components,
+            components,
             edges: &self.edges,
-            witnesses: &self.witnesses,
+            witnesses,
             knowledge: &self.knowledge,
             // Sorted, so that equal monitors give equal snapshots.
             dead: sorted(&self.dead),
@@ -98,6 +116,7 @@ impl<V: Visibility> Monitor<V> {
             history: &self.history,
             oracle_calls: self.oracle_calls,
             last: &self.last,
+            split_search: self.config.split_search(),
         };
         let payload = bincode::serde::encode_to_vec(&state, bincode::config::standard())
             .expect("the monitor's state encodes");
@@ -153,6 +172,12 @@ impl<V: Visibility> Monitor<V> {
         let config = state
             .config
             .into_config()
+            .and_then(|c| {
+                c.to_builder()
+                    .split_search(state.split_search)
+                    .build()
+                    .map_err(|e| e.to_string())
+            })
             .map_err(|e| invalid(format!("config: {e}")))?;
         if let Some(got) = visibility.dimension() {
             if got != config.dimension() {
@@ -250,6 +275,7 @@ impl<V: Visibility> Monitor<V> {
             configurations: state.configurations,
             components: state.components,
             finder: Default::default(),
+            deferred_unions: Vec::new(),
             edges: state.edges,
             witnesses: state.witnesses,
             knowledge: state.knowledge,
