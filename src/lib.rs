@@ -9,6 +9,13 @@
 //! and incrementally as a planner streams node and edge insertions, at a cost
 //! proportional to what changed, and equal to a recomputation from the definitions.
 //!
+//! Roadmaps may also shrink: [`Monitor::remove_edge`], [`Monitor::remove_edges`] and
+//! [`Monitor::remove_node`] (a lazy PRM dropping edges it found invalid, a planner
+//! pruning) keep every figure exact. Components split by a search from both ends of the
+//! removed edge in lockstep, whose cost is bounded by the smaller part
+//! ([`SplitSearch`]); witness sightings are kept as facts, so no question is ever asked
+//! twice, with or without removals.
+//!
 //! The vocabulary is a planner engineer's: the user implements [`Visibility`] (the local
 //! planner, OMPL's `MotionValidator`), builds an immutable [`MonitorConfig`], and composes
 //! stopping rules from [`Criterion`]s with `&` and `|` (OMPL's termination conditions).
