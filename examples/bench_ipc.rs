@@ -26,6 +26,14 @@ const EDGES_PER_NODE: usize = 4;
 const LATENCY_ROUNDS: usize = 400;
 const ROLE: &str = "BENCH_IPC_ROLE";
 
+/// How long each side polls before blocking (`BENCH_IPC_SPIN_US`: both; unset: the
+/// defaults of `SidecarConfig` and `ConnectOptions`; 0: block at once).
+fn spin() -> Option<Duration> {
+    std::env::var("BENCH_IPC_SPIN_US")
+        .ok()
+        .map(|us| Duration::from_micros(us.parse().unwrap()))
+}
+
 fn scene_json() -> String {
     format!(
         "{{\"type\": \"boxes\", \"lower\": {:?}, \"upper\": {:?}}}",
@@ -105,6 +113,17 @@ fn latencies<C: MonitorClient>(client: &mut C) -> Vec<f64> {
     out
 }
 
+/// With `BENCH_IPC_DEBUG` set: the rounds slower than 300 µs, on standard error.
+fn print_slow_rounds(path: &str, rounds: &[f64]) {
+    if std::env::var("BENCH_IPC_DEBUG").is_ok() {
+        for (i, l) in rounds.iter().enumerate() {
+            if *l > 300.0 {
+                eprintln!("{path}: slow round {i}: {l:.1} us");
+            }
+        }
+    }
+}
+
 fn percentile(values: &mut [f64], p: f64) -> f64 {
     values.sort_by(|a, b| a.total_cmp(b));
     let index = ((values.len() as f64 - 1.0) * p).round() as usize;
@@ -150,6 +169,18 @@ impl Drop for KillOnDrop {
     }
 }
 
+impl KillOnDrop {
+    /// Waits (at most 30 s, then kills) for the process to exit by itself: a sidecar with
+    /// `once` does after the goodbye. Its exit (freeing a million-event monitor) would
+    /// otherwise run beside the next measurement.
+    fn wait_exit(mut self) {
+        let start = Instant::now();
+        while matches!(self.0.try_wait(), Ok(None)) && start.elapsed() < Duration::from_secs(30) {
+            std::thread::sleep(Duration::from_millis(1));
+        }
+    }
+}
+
 fn spawn_role(role: &str, arg: &str) -> KillOnDrop {
     KillOnDrop(
         Command::new(std::env::current_exe().unwrap())
@@ -164,6 +195,9 @@ fn run_sidecar(service: &str) {
     let scene = parse_scene("bench", &scene_json()).unwrap();
     let mut config = SidecarConfig::new(service, scene);
     config.once = true;
+    if let Some(spin) = spin() {
+        config.idle_spin = spin;
+    }
     if let Ok(ms) = std::env::var("BENCH_IPC_LIVENESS_MS") {
         config.liveness_interval = Duration::from_millis(ms.parse().unwrap());
     }
@@ -207,10 +241,65 @@ fn read_frame<T: for<'de> Deserialize<'de>>(r: &mut impl Read, buf: &mut Vec<u8>
         .map(|(v, _)| v)
 }
 
+/// A socket read that first polls (`recv` with `MSG_DONTWAIT`) for as long as the
+/// iceoryx2 side polls before blocking, so that both transports wait alike.
+struct SpinRead {
+    stream: UnixStream,
+    spin: Duration,
+}
+
+impl SpinRead {
+    fn new(stream: UnixStream, spin: Duration) -> Self {
+        Self { stream, spin }
+    }
+}
+
+impl Read for SpinRead {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        use std::os::fd::AsRawFd;
+        let start = Instant::now();
+        while start.elapsed() < self.spin {
+            // SAFETY: recv writes at most `buf.len()` bytes into `buf`.
+            let n = unsafe {
+                libc::recv(
+                    self.stream.as_raw_fd(),
+                    buf.as_mut_ptr().cast(),
+                    buf.len(),
+                    libc::MSG_DONTWAIT,
+                )
+            };
+            if n >= 0 {
+                return Ok(n as usize);
+            }
+            let e = std::io::Error::last_os_error();
+            if e.kind() != std::io::ErrorKind::WouldBlock
+                && e.kind() != std::io::ErrorKind::Interrupted
+            {
+                return Err(e);
+            }
+            std::thread::yield_now();
+        }
+        self.stream.read(buf)
+    }
+}
+
+/// The receiver polls as long as the sidecar does (`SidecarConfig::idle_spin`).
+fn receiver_spin() -> Duration {
+    spin().unwrap_or(Duration::from_micros(40))
+}
+
+/// The socket client polls as long as `SidecarClient` does (`ConnectOptions::report_spin`).
+fn client_spin() -> Duration {
+    spin().unwrap_or_else(|| ConnectOptions::new(DIMENSION).report_spin)
+}
+
 fn run_socket_receiver(path: &str) {
     let listener = UnixListener::bind(path).unwrap();
     let (socket, _) = listener.accept().unwrap();
-    let mut reader = BufReader::with_capacity(1 << 20, socket.try_clone().unwrap());
+    let mut reader = BufReader::with_capacity(
+        1 << 20,
+        SpinRead::new(socket.try_clone().unwrap(), receiver_spin()),
+    );
     let mut writer = socket;
     let config = MonitorConfig::builder(DIMENSION).build().unwrap();
     let mut monitor = Monitor::new(config, BoxesSpace::unit(DIMENSION)).unwrap();
@@ -246,7 +335,7 @@ fn run_socket_receiver(path: &str) {
 
 struct SocketClient {
     writer: BufWriter<UnixStream>,
-    reader: UnixStream,
+    reader: SpinRead,
     ids: Vec<u64>,
     values: Vec<f64>,
     edges: Vec<(u64, u64)>,
@@ -269,7 +358,7 @@ impl SocketClient {
         };
         Self {
             writer: BufWriter::with_capacity(1 << 16, stream.try_clone().unwrap()),
-            reader: stream,
+            reader: SpinRead::new(stream, client_spin()),
             ids: Vec::new(),
             values: Vec::new(),
             edges: Vec::new(),
@@ -335,29 +424,31 @@ fn main() {
 
     // iceoryx2 to a sidecar process.
     let service = format!("bench-{tag}");
-    let _sidecar = spawn_role("sidecar", &service);
+    let sidecar = spawn_role("sidecar", &service);
     let mut options = ConnectOptions::new(DIMENSION);
     options.connect_timeout = Duration::from_secs(30);
+    if let Some(spin) = spin() {
+        options.report_spin = spin;
+    }
     let mut client = SidecarClient::connect(&service, options).unwrap();
     let (iceoryx2_eps, planner_ns, iceoryx2_report) = send_all(&mut client, &events);
     drop(client);
+    // As the socket receiver below is gone before its latency rounds.
+    sidecar.wait_exit();
     // Latency on a fresh, small roadmap.
     let latency_service = format!("bench-latency-{tag}");
     let _latency_sidecar = spawn_role("sidecar", &latency_service);
     let mut options = ConnectOptions::new(DIMENSION);
     options.connect_timeout = Duration::from_secs(30);
+    if let Some(spin) = spin() {
+        options.report_spin = spin;
+    }
     if let Ok(ms) = std::env::var("BENCH_IPC_LIVENESS_MS") {
         options.liveness_interval = Duration::from_millis(ms.parse().unwrap());
     }
     let mut client = SidecarClient::connect(&latency_service, options).unwrap();
     let mut iceoryx2_latency = latencies(&mut client);
-    if std::env::var("BENCH_IPC_DEBUG").is_ok() {
-        for (i, l) in iceoryx2_latency.iter().enumerate() {
-            if *l > 300.0 {
-                eprintln!("slow round {i}: {l:.1} us");
-            }
-        }
-    }
+    print_slow_rounds("iceoryx2", &iceoryx2_latency);
     drop(client);
 
     // Unix domain socket with bincode frames to a receiver process.
@@ -402,6 +493,7 @@ fn main() {
         socket.checkpoint_and_wait();
         socket_latency.push(t.elapsed().as_secs_f64() * 1e6);
     }
+    print_slow_rounds("socket", &socket_latency);
     write_frame(&mut socket.writer, &Frame::Goodbye);
     let _ = socket.writer.flush();
     drop(receiver);

@@ -52,6 +52,11 @@ pub struct Args {
     /// checkpoint (session 2 and later get `.2`, `.3`, ... appended).
     #[arg(long)]
     record: Option<std::path::PathBuf>,
+    /// Microseconds to keep polling for the planner's next message before blocking (a
+    /// message within it costs no wake-up; at most this much CPU time per pause; 0: block
+    /// at once).
+    #[arg(long, default_value_t = 40)]
+    idle_spin_us: u64,
 }
 
 /// Records a session's accepted events; a write failure is reported once and recording
@@ -206,6 +211,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     config.usable_basis = basis;
     config.criterion = Criterion::spec(args.window, args.eps, args.rho);
     config.once = args.once;
+    config.idle_spin = std::time::Duration::from_micros(args.idle_spin_us);
     if let Some(path) = &args.witnesses {
         config.witnesses = read_witness_file(path)?;
     } else if let Some(count) = args.witness_count {

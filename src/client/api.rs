@@ -184,6 +184,10 @@ pub(crate) trait Transport {
     fn send_control(&mut self, control: ControlRecord, blocking: bool) -> Result<(), SendError>;
     /// Whether the monitor is known to be gone (cheap; no look-up).
     fn gone(&self) -> bool;
+    /// Called once at the end of every client call that may have sent something: a
+    /// transport that must wake its receiver does it here, once per call rather than once
+    /// per message (a checkpoint sends nodes, edges and a control record in one go).
+    fn end_of_call(&mut self) {}
 }
 
 /// The local batches and the stream's sequence numbering; identical for both clients.
@@ -255,6 +259,12 @@ impl Batcher {
         t: &mut T,
         blocking: bool,
     ) -> Result<(), SendError> {
+        let result = self.send_pending(t, blocking);
+        t.end_of_call();
+        result
+    }
+
+    fn send_pending<T: Transport>(&mut self, t: &mut T, blocking: bool) -> Result<(), SendError> {
         if t.gone() {
             return Err(SendError::Disconnected);
         }
@@ -272,12 +282,25 @@ impl Batcher {
         q: &[f64],
         blocking: bool,
     ) -> Result<(), SendError> {
+        let result = self.push_node(t, kind, id, q, blocking);
+        t.end_of_call();
+        result
+    }
+
+    fn push_node<T: Transport>(
+        &mut self,
+        t: &mut T,
+        kind: u32,
+        id: u64,
+        q: &[f64],
+        blocking: bool,
+    ) -> Result<(), SendError> {
         if t.gone() {
             return Err(SendError::Disconnected);
         }
         let record = NodeRecord::new(id, q).ok_or(SendError::TooManyValues { id, got: q.len() })?;
         if kind != self.node_kind || kind == BATCH_REMOVE || self.edge_kind == BATCH_REMOVE {
-            self.flush(t, blocking)?;
+            self.send_pending(t, blocking)?;
             self.node_kind = kind;
             self.edge_kind = BATCH_ADD;
         }
@@ -299,11 +322,24 @@ impl Batcher {
         b: u64,
         blocking: bool,
     ) -> Result<(), SendError> {
+        let result = self.push_edge(t, kind, a, b, blocking);
+        t.end_of_call();
+        result
+    }
+
+    fn push_edge<T: Transport>(
+        &mut self,
+        t: &mut T,
+        kind: u32,
+        a: u64,
+        b: u64,
+        blocking: bool,
+    ) -> Result<(), SendError> {
         if t.gone() {
             return Err(SendError::Disconnected);
         }
         if kind != self.edge_kind || kind == BATCH_REMOVE || self.node_kind == BATCH_REMOVE {
-            self.flush(t, blocking)?;
+            self.send_pending(t, blocking)?;
             self.edge_kind = kind;
             self.node_kind = BATCH_ADD;
         }
@@ -322,7 +358,17 @@ impl Batcher {
         t: &mut T,
         blocking: bool,
     ) -> Result<u64, SendError> {
-        self.flush(t, blocking)?;
+        let result = self.send_checkpoint(t, blocking);
+        t.end_of_call();
+        result
+    }
+
+    fn send_checkpoint<T: Transport>(
+        &mut self,
+        t: &mut T,
+        blocking: bool,
+    ) -> Result<u64, SendError> {
+        self.send_pending(t, blocking)?;
         let number = self.checkpoints + 1;
         let control = ControlRecord {
             session: self.session,
@@ -344,7 +390,19 @@ impl Batcher {
         kind: u32,
         blocking: bool,
     ) -> Result<(), SendError> {
-        self.flush(t, blocking)?;
+        let result = self.send_control(t, kind, blocking);
+        t.end_of_call();
+        result
+    }
+
+    #[cfg_attr(not(feature = "ipc"), allow(dead_code))]
+    fn send_control<T: Transport>(
+        &mut self,
+        t: &mut T,
+        kind: u32,
+        blocking: bool,
+    ) -> Result<(), SendError> {
+        self.send_pending(t, blocking)?;
         let control = ControlRecord {
             session: self.session,
             sequence: self.sequence,

@@ -33,14 +33,21 @@ pub struct ConnectOptions {
     pub connect_timeout: Duration,
     /// How often, at most, the client asks the node list whether the sidecar still lives.
     pub liveness_interval: Duration,
+    /// How long [`wait_for_report`](MonitorClient::wait_for_report) polls the `report`
+    /// service before it blocks on `verdict` (see `docs/ipc.md`, *Latency*): a report
+    /// that comes within it is taken without a wake-up; costs at most this much CPU time
+    /// per wait. Zero: block at once.
+    pub report_spin: Duration,
 }
 
 impl ConnectOptions {
     /// Options for `dimension`-D configurations, no scene check, no witnesses, 10 s to
-    /// connect, liveness checked every 100 ms.
+    /// connect, liveness checked every 100 ms, 40 µs of polling before blocking for a
+    /// report.
     ///
     /// ```
-    /// assert_eq!(roadmap_monitor::ipc::ConnectOptions::new(3).connect_timeout.as_secs(), 10);
+    /// let o = roadmap_monitor::ipc::ConnectOptions::new(3);
+    /// assert_eq!((o.connect_timeout.as_secs(), o.report_spin.as_micros()), (10, 40));
     /// ```
     pub fn new(dimension: usize) -> Self {
         Self {
@@ -50,6 +57,7 @@ impl ConnectOptions {
             batching: Batching::default(),
             connect_timeout: Duration::from_secs(10),
             liveness_interval: Duration::from_millis(100),
+            report_spin: Duration::from_micros(40),
         }
     }
 }
@@ -134,6 +142,9 @@ struct ShmTransport {
     disconnected: bool,
     last_check: Instant,
     interval: Duration,
+    report_spin: Duration,
+    /// A sample was delivered since the last `wake` notification.
+    wake_owed: bool,
 }
 
 impl ShmTransport {
@@ -154,7 +165,8 @@ impl ShmTransport {
 
     /// Retries `attempt` (which returns how many subscribers got the sample) until the
     /// sidecar took it; backs off from yielding to 1 ms sleeps so a waiting planner costs
-    /// little CPU.
+    /// little CPU. A delivered sample only marks `wake` as owed (one notification at the
+    /// end of the call); a full buffer notifies at once, so that the sidecar drains it.
     fn deliver(
         &mut self,
         blocking: bool,
@@ -165,11 +177,12 @@ impl ShmTransport {
         }
         let mut tries: u32 = 0;
         loop {
-            let delivered = attempt(&self.ports).unwrap_or(0) > 0;
-            let _ = self.ports.wake.notify();
-            if delivered {
+            if attempt(&self.ports).unwrap_or(0) > 0 {
+                self.wake_owed = true;
                 return Ok(());
             }
+            self.wake_owed = false;
+            let _ = self.ports.wake.notify();
             self.check_alive()?;
             if !blocking {
                 return Err(SendError::Full);
@@ -220,6 +233,12 @@ impl Transport for ShmTransport {
 
     fn gone(&self) -> bool {
         self.disconnected
+    }
+
+    fn end_of_call(&mut self) {
+        if std::mem::take(&mut self.wake_owed) {
+            let _ = self.ports.wake.notify();
+        }
     }
 }
 
@@ -362,6 +381,8 @@ impl SidecarClient {
                 disconnected: false,
                 last_check: Instant::now(),
                 interval: options.liveness_interval,
+                report_spin: options.report_spin,
+                wake_owed: false,
             },
             latest: None,
             final_seen: false,
@@ -415,6 +436,11 @@ impl SidecarClient {
 
     fn poll(&mut self) {
         let _ = self.transport.ports.verdict.try_wait(|_| {});
+        self.receive_reports();
+    }
+
+    /// Takes every report waiting in shared memory.
+    fn receive_reports(&mut self) {
         while let Ok(Some(sample)) = self.transport.ports.report.receive() {
             let r = *sample.payload();
             if r.session != self.batcher.session {
@@ -469,6 +495,18 @@ impl MonitorClient for SidecarClient {
         timeout: Duration,
     ) -> Result<StreamReport, WaitError> {
         let start = Instant::now();
+        // Poll shared memory first (no system call): a report that comes within
+        // `report_spin` costs no wake-up.
+        while start.elapsed() < self.transport.report_spin {
+            self.receive_reports();
+            if let Some(r) = &self.latest {
+                if r.report.checkpoint >= checkpoint {
+                    return Ok(r.clone());
+                }
+            }
+            // Hands the CPU over if the sidecar waits for it on this one.
+            std::thread::yield_now();
+        }
         loop {
             self.poll();
             if let Some(r) = &self.latest {
@@ -476,6 +514,7 @@ impl MonitorClient for SidecarClient {
                     return Ok(r.clone());
                 }
             }
+            // Rate-limited inside: at most one /proc probe per liveness interval.
             if self.transport.check_alive().is_err() {
                 return Err(WaitError::Disconnected);
             }
@@ -486,6 +525,8 @@ impl MonitorClient for SidecarClient {
                     waited: timeout,
                 });
             }
+            // Wake on the sidecar's `verdict` notification (it follows every report);
+            // the timeout only bounds how long a dead sidecar goes unnoticed.
             let _ = self
                 .transport
                 .ports

@@ -46,17 +46,24 @@ pub struct SidecarConfig {
     /// Exit after the first session ends (goodbye or planner death) instead of waiting for
     /// the next planner.
     pub once: bool,
-    /// How often the planner's liveness is checked.
+    /// How often the planner's liveness is checked (only while the sidecar has nothing to
+    /// apply, so never between a message and its handling).
     pub liveness_interval: Duration,
+    /// How long the sidecar keeps polling the planner's streams after the last message
+    /// before it blocks (see `docs/ipc.md`, *Latency*): a message that comes within it is
+    /// taken without a wake-up; costs at most this much CPU time per pause in the stream.
+    /// Zero: block at once.
+    pub idle_spin: Duration,
 }
 
 impl SidecarConfig {
     /// Defaults: no witnesses of its own, SPEC defaults, serve sessions until stopped,
-    /// liveness every 100 ms.
+    /// liveness every 100 ms, 40 µs of polling before blocking.
     ///
     /// ```
     /// # let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
-    /// assert_eq!(roadmap_monitor::ipc::SidecarConfig::new("x", scene).usable_fraction, 0.01);
+    /// let c = roadmap_monitor::ipc::SidecarConfig::new("x", scene);
+    /// assert_eq!((c.usable_fraction, c.idle_spin.as_micros()), (0.01, 40));
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn new(service: &str, scene: LoadedScene) -> Self {
@@ -69,9 +76,16 @@ impl SidecarConfig {
             criterion: Criterion::spec_default(),
             once: false,
             liveness_interval: Duration::from_millis(100),
+            idle_spin: IDLE_SPIN,
         }
     }
 }
+
+/// [`SidecarConfig::idle_spin`] by default.
+const IDLE_SPIN: Duration = Duration::from_micros(40);
+
+/// The longest the sidecar blocks without looking at signals and housekeeping.
+const MAX_IDLE_WAIT: Duration = Duration::from_millis(50);
 
 /// How a session ended.
 ///
@@ -272,35 +286,67 @@ impl Sidecar {
     pub fn run(&mut self, observer: &mut dyn SidecarObserver) -> Result<(), SidecarError> {
         let mut last_liveness = Instant::now();
         loop {
-            let progressed = self.drain(observer);
+            // Apply whatever is there; loop at once while messages keep coming, and keep
+            // looking a little longer before going to sleep.
+            if self.drain(observer) || self.spin(observer) {
+                continue;
+            }
             self.poll_hello(observer);
             if self.config.once && self.ended > 0 {
                 return Ok(());
             }
-            if !progressed {
-                // Wake on the planner's notification, or look around every 50 ms.
-                let _ = self
-                    .ports
-                    .wake
-                    .timed_wait(|_| {}, Duration::from_millis(50));
-                if self.node.wait(Duration::ZERO).is_err() {
-                    self.end_session(observer, SessionEnd::Terminated);
+            // Idle: housekeeping now, when it cannot delay a message already received.
+            if last_liveness.elapsed() >= self.config.liveness_interval {
+                last_liveness = Instant::now();
+                self.check_planner(observer);
+                if self.config.once && self.ended > 0 {
                     return Ok(());
                 }
             }
-            if last_liveness.elapsed() >= self.config.liveness_interval {
-                last_liveness = Instant::now();
-                let config = self.node.config().clone();
-                if let Some(session) = self.session.as_mut() {
-                    if session.planner.check(&config) == Liveness::Gone {
-                        // What it sent before dying is still in shared memory: apply it.
-                        while self.drain(observer) {}
-                        self.flush_stalled(observer);
-                        while self.drain(observer) {}
-                        self.end_session(observer, SessionEnd::PlannerDied);
-                    }
-                }
+            // Block until the planner notifies `wake` (it does after every send), or until
+            // the next housekeeping is due.
+            let until_housekeeping = self
+                .config
+                .liveness_interval
+                .saturating_sub(last_liveness.elapsed())
+                .clamp(Duration::from_millis(1), MAX_IDLE_WAIT);
+            let _ = self.ports.wake.timed_wait(|_| {}, until_housekeeping);
+            if self.node.wait(Duration::ZERO).is_err() {
+                self.end_session(observer, SessionEnd::Terminated);
+                return Ok(());
             }
+        }
+    }
+
+    /// Polls the streams (shared memory only, no system call) for up to `idle_spin`; true
+    /// as soon as something was applied.
+    fn spin(&mut self, observer: &mut dyn SidecarObserver) -> bool {
+        if self.config.idle_spin.is_zero() {
+            return false;
+        }
+        let start = Instant::now();
+        while start.elapsed() < self.config.idle_spin {
+            // Hands the CPU over if the planner waits for it on this one.
+            std::thread::yield_now();
+            if self.drain(observer) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Ends the session if its planner died, after applying what it sent before dying.
+    fn check_planner(&mut self, observer: &mut dyn SidecarObserver) {
+        let config = self.node.config().clone();
+        let Some(session) = self.session.as_mut() else {
+            return;
+        };
+        if session.planner.check(&config) == Liveness::Gone {
+            // What it sent before dying is still in shared memory: apply it.
+            while self.drain(observer) {}
+            self.flush_stalled(observer);
+            while self.drain(observer) {}
+            self.end_session(observer, SessionEnd::PlannerDied);
         }
     }
 
