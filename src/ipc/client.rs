@@ -252,7 +252,9 @@ impl Transport for ShmTransport {
 /// [`ConnectOptions::liveness_interval`] on any call, the client asks iceoryx2's node list
 /// whether the sidecar still lives; once it is dead every call returns
 /// [`SendError::Disconnected`] (and [`is_disconnected`](MonitorClient::is_disconnected) is
-/// true). Dropping the client flushes and ends the session.
+/// true). [`wait_for_report`](MonitorClient::wait_for_report) polls the `report` service
+/// for [`ConnectOptions::report_spin`], then blocks on the sidecar's `verdict` event (no
+/// sleep). Dropping the client flushes and ends the session.
 ///
 /// Not `Send`: keep it on the planner's thread.
 ///
