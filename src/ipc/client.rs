@@ -497,7 +497,7 @@ impl MonitorClient for SidecarClient {
         timeout: Duration,
     ) -> Result<StreamReport, WaitError> {
         let start = Instant::now();
-        // Poll shared memory first (no system call): a report that comes within
+        // Poll shared memory first (yielding between looks): a report that comes within
         // `report_spin` costs no wake-up.
         while start.elapsed() < self.transport.report_spin {
             self.receive_reports();

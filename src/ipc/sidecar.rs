@@ -303,8 +303,8 @@ impl Sidecar {
                     return Ok(());
                 }
             }
-            // Block until the planner notifies `wake` (it does after every send), or until
-            // the next housekeeping is due.
+            // Block until the planner notifies `wake` (once per client call that sent
+            // something), or until the next housekeeping is due.
             let until_housekeeping = self
                 .config
                 .liveness_interval
@@ -318,8 +318,8 @@ impl Sidecar {
         }
     }
 
-    /// Polls the streams (shared memory only, no system call) for up to `idle_spin`; true
-    /// as soon as something was applied.
+    /// Polls the streams (shared memory; the CPU is yielded between looks) for up to
+    /// `idle_spin`; true as soon as something was applied.
     fn spin(&mut self, observer: &mut dyn SidecarObserver) -> bool {
         if self.config.idle_spin.is_zero() {
             return false;
