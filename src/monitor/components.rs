@@ -146,58 +146,6 @@ impl Components {
         }
     }
 
-    /// The root of node `x` without compressing paths (for `&self` readers).
-    fn find_readonly(&self, x: u32) -> u32 {
-        let mut g = self.group(x);
-        loop {
-            let p = self.parent[g as usize];
-            if p == g {
-                return g;
-            }
-            g = p;
-        }
-    }
-
-    /// (number of components, largest size) as they will be once `unions` are done.
-    /// O(unions^2 + unions x depth): for a few deferred unions.
-    pub(crate) fn with_unions(&self, unions: &[(u32, u32)]) -> (usize, u32) {
-        if unions.is_empty() {
-            return (self.roots.len(), self.largest);
-        }
-        // A tiny union-find over the roots the unions touch: (root, parent slot, size).
-        let mut touched: Vec<(u32, usize, u32)> = Vec::with_capacity(2 * unions.len());
-        let slot = |touched: &mut Vec<(u32, usize, u32)>, root: u32, size: u32| match touched
-            .iter()
-            .position(|t| t.0 == root)
-        {
-            Some(at) => at,
-            None => {
-                touched.push((root, touched.len(), size));
-                touched.len() - 1
-            }
-        };
-        fn top(touched: &[(u32, usize, u32)], mut at: usize) -> usize {
-            while touched[at].1 != at {
-                at = touched[at].1;
-            }
-            at
-        }
-        let (mut components, mut largest) = (self.roots.len(), self.largest);
-        for &(a, b) in unions {
-            let (ra, rb) = (self.find_readonly(a), self.find_readonly(b));
-            let sa = slot(&mut touched, ra, self.size[ra as usize]);
-            let sb = slot(&mut touched, rb, self.size[rb as usize]);
-            let (ta, tb) = (top(&touched, sa), top(&touched, sb));
-            if ta != tb {
-                touched[tb].1 = ta;
-                touched[ta].2 += touched[tb].2;
-                largest = largest.max(touched[ta].2);
-                components -= 1;
-            }
-        }
-        (components, largest)
-    }
-
     /// Checks a restored layer for `n` nodes (those in `dead` retired); returns the root
     /// of every group, or what is wrong.
     pub(crate) fn validate(

@@ -26,9 +26,6 @@ use split::SplitFinder;
 use std::collections::HashSet;
 use witness::{Oracle, WitnessState};
 
-/// `add_edges` batches up to this long have their unions deferred to the next call.
-const DEFER_UNIONS_UP_TO: usize = 32;
-
 /// The most nodes a monitor indexes (indices are `u32`, one value is reserved).
 const MAX_NODES: usize = u32::MAX as usize - 1;
 
@@ -95,10 +92,6 @@ pub struct Monitor<V> {
     components: Components,
     /// Scratch for the searches that find splits.
     finder: SplitFinder,
-    /// The unions of the last short [`add_edges`](Self::add_edges) batch, done at the
-    /// start of the next call: their parents were prefetched, so the loads have landed by
-    /// then, and the batch's id lookups are in flight meanwhile. Every read sees them.
-    deferred_unions: Vec<(u32, u32)>,
     edges: EdgeStore,
     witnesses: WitnessState,
     knowledge: Knowledge,
@@ -153,7 +146,6 @@ impl<V: Visibility> Monitor<V> {
             configurations: Vec::new(),
             components: Components::default(),
             finder: SplitFinder::default(),
-            deferred_unions: Vec::with_capacity(DEFER_UNIONS_UP_TO),
             edges: EdgeStore::default(),
             witnesses,
             knowledge: Knowledge::default(),
@@ -212,7 +204,6 @@ impl<V: Visibility> Monitor<V> {
     /// ```
     pub fn add_node(&mut self, id: u64, q: &[f64]) -> Result<(), AddNodeError> {
         if let Some(index) = self.check_node(id, q)? {
-            self.apply_deferred_unions();
             self.dead.remove(&index);
             let root = self.components.revive(index);
             self.witnesses.revive(index, root);
@@ -312,7 +303,6 @@ impl<V: Visibility> Monitor<V> {
         if ia == ib {
             return Err(AddEdgeError::SelfLoop(a));
         }
-        self.apply_deferred_unions();
         Ok(self.insert_edge(ia, ib))
     }
 
@@ -330,16 +320,6 @@ impl<V: Visibility> Monitor<V> {
         if let Some(merge) = self.components.union(ia, ib) {
             self.witnesses.merge(merge);
         }
-    }
-
-    /// Completes the unions deferred by the last `add_edges`.
-    #[inline]
-    fn apply_deferred_unions(&mut self) {
-        for i in 0..self.deferred_unions.len() {
-            let (a, b) = self.deferred_unions[i];
-            self.union(a, b);
-        }
-        self.deferred_unions.clear();
     }
 
     /// Adds the edges from node `a` to each of `others`, as a planner does after
@@ -363,12 +343,6 @@ impl<V: Visibility> Monitor<V> {
         let ia = self.live_index(a).ok_or(AddEdgeError::UnknownNode(a))?;
         for &b in others {
             self.id_map.prefetch(b);
-        }
-        // While the lookups are in flight: the last batch's unions (not observable, so
-        // doing them before a refusal leaves the monitor as it was).
-        self.apply_deferred_unions();
-        if others.len() <= DEFER_UNIONS_UP_TO {
-            return self.add_edges_deferred(ia, a, others);
         }
         let mut resolved = [0u32; 32];
         let mut added = 0;
@@ -395,28 +369,6 @@ impl<V: Visibility> Monitor<V> {
             }
             for &ib in &resolved[..chunk.len()] {
                 added += self.insert_edge(ia, ib) as u64;
-            }
-        }
-        Ok(added)
-    }
-
-    /// A short batch: edges stored now, unions at the next call or read.
-    #[inline]
-    fn add_edges_deferred(&mut self, ia: u32, a: u64, others: &[u64]) -> Result<u64, AddEdgeError> {
-        let mut resolved = [0u32; DEFER_UNIONS_UP_TO];
-        for (slot, &b) in resolved.iter_mut().zip(others) {
-            let ib = self.live_index(b).ok_or(AddEdgeError::UnknownNode(b))?;
-            if ib == ia {
-                return Err(AddEdgeError::SelfLoop(a));
-            }
-            *slot = ib;
-        }
-        let mut added = 0;
-        for &ib in &resolved[..others.len()] {
-            if self.edges.insert(ia, ib) {
-                added += 1;
-                self.components.prefetch(ib);
-                self.deferred_unions.push((ia, ib));
             }
         }
         Ok(added)
@@ -475,7 +427,6 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn remove_edges(&mut self, pairs: &[(u64, u64)]) -> Result<usize, RemoveEdgeError> {
-        self.apply_deferred_unions();
         let mut batch = HashSet::with_capacity(pairs.len());
         let mut resolved = Vec::with_capacity(pairs.len());
         for &(a, b) in pairs {
@@ -522,7 +473,6 @@ impl<V: Visibility> Monitor<V> {
         let index = self
             .live_index(id)
             .ok_or(RemoveNodeError::UnknownNode(id))?;
-        self.apply_deferred_unions();
         self.witnesses.forget_pending(index);
         self.edges.sync_adjacency();
         let removed: Vec<(u32, u32)> = self.edges.neighbours(index).map(|m| (index, m)).collect();
@@ -674,8 +624,7 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn components(&self) -> u64 {
-        let (components, _) = self.components.with_unions(&self.deferred_unions);
-        components as u64
+        self.components.roots().len() as u64
     }
 
     /// Size of the largest component (0 when empty). O(1).
@@ -688,8 +637,7 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn largest_component(&self) -> u64 {
-        let (_, largest) = self.components.with_unions(&self.deferred_unions);
-        largest as u64
+        self.components.largest() as u64
     }
 
     /// The size of every component, largest first. O(components log components); for
@@ -704,17 +652,7 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn component_sizes(&self) -> Vec<u64> {
-        let settled;
-        let components = if self.deferred_unions.is_empty() {
-            &self.components
-        } else {
-            let mut c = self.components.clone();
-            for &(a, b) in &self.deferred_unions {
-                c.union(a, b);
-            }
-            settled = c;
-            &settled
-        };
+        let components = &self.components;
         let mut sizes: Vec<u64> = components
             .roots()
             .iter()
@@ -830,7 +768,6 @@ impl<V: Visibility> Monitor<V> {
     }
 
     fn evaluate_witnesses(&mut self) {
-        self.apply_deferred_unions();
         if self.witnesses.has_pending() {
             let oracle = Oracle {
                 configurations: &self.configurations,
@@ -862,7 +799,7 @@ impl<V: Visibility> Monitor<V> {
     }
 
     fn figures_and_coverage(&mut self) -> (Figures, Vec<u64>) {
-        self.evaluate_witnesses(); // and the deferred unions
+        self.evaluate_witnesses();
         let threshold = self.usable_threshold();
         let components = &self.components;
         let usable = |root: &u32| {

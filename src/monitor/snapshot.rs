@@ -1,6 +1,6 @@
 //! Snapshots of a monitor: its whole state but the local planner, and back.
 
-use super::components::{ComponentLayer, Components};
+use super::components::Components;
 use super::edges::EdgeStore;
 use super::idmap::{EMPTY, IdMap};
 use super::knowledge::Knowledge;
@@ -85,20 +85,7 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn snapshot(&self) -> Snapshot {
-        // Deferred unions are written done.
-        let (settled_components, settled_witnesses);
-        let (components, witnesses) = if self.deferred_unions.is_empty() {
-            (&self.components, &self.witnesses)
-        } else {
-            let (mut c, mut w) = (self.components.clone(), self.witnesses.clone());
-            for &(a, b) in &self.deferred_unions {
-                if let Some(merge) = c.union(a, b) {
-                    w.merge(merge);
-                }
-            }
-            (settled_components, settled_witnesses) = (c, w);
-            (&settled_components, &settled_witnesses)
-        };
+        let (components, witnesses) = (&self.components, &self.witnesses);
         let state = StateRef {
             config: PortableConfig::from_config(&self.config),
             ids: &self.ids,
@@ -275,7 +262,6 @@ impl<V: Visibility> Monitor<V> {
             configurations: state.configurations,
             components: state.components,
             finder: Default::default(),
-            deferred_unions: Vec::new(),
             edges: state.edges,
             witnesses: state.witnesses,
             knowledge: state.knowledge,
