@@ -117,3 +117,36 @@ print("ipc-e2e: OMPL PRM converged after %d checkpoints: %d milestones, %d edges
       % (r["checkpoints"], r["milestones"], r["ompl_edges"]))
 print("1 passed, 0 failed")
 PY
+
+# Removals from Python: a path cut in two, then a node pruned, over the same wire.
+SERVICE="ci-e2e-remove-$$"
+"$BIN" sidecar --scene "$WORK/scene.json" --witness-count 20 --seed 2 --service "$SERVICE" --once --json \
+    > "$WORK/remove.jsonl" 2> "$WORK/remove.err" &
+SIDECAR_PID=$!
+"$VENV/bin/python" - "$ROOT" "$SERVICE" <<'PY'
+import os, sys
+sys.path.insert(0, os.path.join(sys.argv[1], "clients", "python"))
+import roadmap_monitor_client as rmc
+client = rmc.SidecarClient(sys.argv[2], 2)
+try:
+    for i in range(4):
+        client.add_node(i, [0.1 + 0.05 * i, 0.2])
+    for a, b in [(0, 1), (1, 2), (2, 3)]:
+        client.add_edge(a, b)
+    first = client.wait_for_report(client.checkpoint())
+    client.remove_edge(2, 1)
+    second = client.wait_for_report(client.checkpoint())
+    client.remove_node(3)
+    third = client.wait_for_report(client.checkpoint())
+finally:
+    client.close()
+got = [(r["nodes"], r["edges"], r["components"], r["rejected_removals"]) for r in (first, second, third)]
+want = [(4, 3, 1, 0), (4, 2, 2, 0), (3, 1, 2, 0)]
+if got != want:
+    print("ipc-e2e: removals from Python: got %s, want %s" % (got, want))
+    print("0 passed, 1 failed")
+    sys.exit(1)
+print("ipc-e2e: removals from Python: (nodes, edges, components) %s" % [g[:3] for g in got])
+print("1 passed, 0 failed")
+PY
+for _ in $(seq 1 100); do kill -0 "$SIDECAR_PID" 2>/dev/null || break; sleep 0.1; done

@@ -398,6 +398,26 @@ class SidecarClient:
             self._send_edges()
         self._edges.append(EdgeRecord(a, b))
 
+    def remove_edge(self, a, b):
+        """Removes an edge (a lazy PRM dropping an invalid one). Everything pending goes
+        first, so the sidecar sees the events in the order they were made."""
+        if self._disconnected:
+            raise Disconnected("the sidecar is gone")
+        self.flush()
+        self._edges.append(EdgeRecord(a, b))
+        self._send_edges(BATCH_REMOVE)
+
+    def remove_node(self, node_id):
+        """Removes a node and its edges; everything pending goes first."""
+        if self._disconnected:
+            raise Disconnected("the sidecar is gone")
+        self.flush()
+        r = NodeRecord()
+        r.id = node_id
+        r.dimension = 0
+        self._nodes.append(r)
+        self._send_nodes(BATCH_REMOVE)
+
     def flush(self):
         """Sends everything pending, waiting while the sidecar's buffers are full."""
         self._send_nodes()
