@@ -34,8 +34,11 @@
 use kiddo::SquaredEuclidean;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+#[path = "shared/compared.rs"]
+mod compared;
+use compared::{Compared, compared};
 use roadmap_monitor::space::{BoxesSpace, load_scene};
-use roadmap_monitor::{CheckpointReport, Monitor, MonitorConfig, SplitSearch, Visibility};
+use roadmap_monitor::{Monitor, MonitorConfig, SplitSearch, Visibility};
 use std::collections::HashMap;
 use std::time::Instant;
 
@@ -180,26 +183,9 @@ fn stream(space: &BoxesSpace, nodes: usize, seed: u64) -> Stream {
     }
 }
 
-type Key = (u64, u64, u64, u64, u64, u64, u64, u64, u64);
-
-fn key(r: &CheckpointReport) -> Key {
-    let f = &r.figures;
-    (
-        f.nodes,
-        f.edges,
-        f.components,
-        f.usable_components,
-        f.largest_component,
-        f.witness_connectable,
-        f.witness_queries,
-        r.revealing,
-        r.trapped,
-    )
-}
-
 struct Run {
     seconds: f64,
-    keys: Vec<Key>,
+    keys: Vec<Compared>,
     oracle_calls: u64,
     removal_seconds: f64,
     splits: u64,
@@ -252,7 +238,7 @@ fn run(space: &BoxesSpace, config: MonitorConfig, stream: &Stream) -> Run {
                 largest_split_off = largest_split_off.max(split_off(&before, &after));
                 untimed += aside.elapsed();
             }
-            Step::Checkpoint => keys.push(key(&monitor.checkpoint())),
+            Step::Checkpoint => keys.push(compared(&monitor.checkpoint())),
         }
     }
     let seconds = (start.elapsed() - untimed).as_secs_f64();

@@ -27,8 +27,11 @@ mod bench_record;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+#[path = "shared/compared.rs"]
+mod compared;
+use compared::{Compared, compared};
 use roadmap_monitor::space::{BoxesSpace, load_scene};
-use roadmap_monitor::{CheckpointReport, Monitor, MonitorConfig, UsableBasis, Visibility};
+use roadmap_monitor::{Monitor, MonitorConfig, UsableBasis, Visibility};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -166,24 +169,6 @@ fn workload(space: &BoxesSpace, nodes: usize, seed: u64) -> Vec<Step> {
     steps
 }
 
-/// The figures compared between the two ways.
-type Figures = (u64, u64, u64, u64, u64, u64, u64, u64, u64);
-
-fn key(r: &CheckpointReport) -> Figures {
-    let f = &r.figures;
-    (
-        f.nodes,
-        f.edges,
-        f.components,
-        f.usable_components,
-        f.largest_component,
-        f.witness_connectable,
-        f.witness_queries,
-        r.revealing,
-        r.trapped,
-    )
-}
-
 /// Everything from scratch at one checkpoint.
 struct Recompute<'a> {
     oracle: &'a Counting<'a>,
@@ -204,7 +189,7 @@ fn find(parent: &mut [usize], mut x: usize) -> usize {
 }
 
 impl Recompute<'_> {
-    fn checkpoint(&mut self) -> Figures {
+    fn checkpoint(&mut self) -> Compared {
         let n = self.points.len();
         let mut parent: Vec<usize> = (0..n).collect();
         let mut size = vec![1usize; n];
@@ -337,7 +322,7 @@ fn main() {
                 if verbose {
                     eprintln!("{}", report.to_json());
                 }
-                incremental.push(key(&report));
+                incremental.push(compared(&report));
             }
         }
     }
