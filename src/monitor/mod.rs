@@ -56,7 +56,11 @@ struct LastCheckpoint {
 ///   component it already sees, and never twice about the same node;
 /// - revealing and trapped nodes are decided against the previous checkpoint's roadmap
 ///   with node-to-node knowledge that persists, so a pair of nodes is asked at most once
-///   over the whole run; edges prove visibility for free.
+///   over the whole run; edges prove visibility for free;
+/// - [`remove_edge`](Self::remove_edge) and [`remove_node`](Self::remove_node) split
+///   components by a search from both ends of the removed edge, at a cost bounded by the
+///   smaller part ([`SplitSearch`](crate::SplitSearch)); what was asked stays known, so
+///   removals never make a question worth asking twice.
 ///
 /// Every figure equals a brute-force recomputation from SPEC.md's definitions (the
 /// property tests in `tests/` hold it to that).
