@@ -51,7 +51,7 @@ impl Knowledge {
             }
             None => false,
         };
-        let passed = take(ia, b) | take(ib, a);
+        let passed = take(ia, b) | take(ib, a); // `|`: off both lists
         if passed && !self.found[ia].contains(&b) {
             self.reask[ia].push(b);
             self.reask[ib].push(a);

@@ -494,27 +494,25 @@ impl<V: Visibility> Monitor<V> {
     /// Removes the present edges `removed`, keeping components and witness sets exact.
     fn remove_present_edges(&mut self, removed: &[(u32, u32)]) {
         let search = self.config.split_search();
-        if search == SplitSearch::Rebuild {
-            for &(a, b) in removed {
-                self.edges.remove(a, b);
-                self.knowledge.edge_removed(a, b);
-            }
-            self.rebuild_components();
-            return;
+        if search != SplitSearch::Rebuild {
+            self.edges.sync_adjacency();
         }
-        self.edges.sync_adjacency();
         // One at a time: a search is exact only when the components were before the edge
         // went (with two edges gone, the rest of a split need not be connected).
         for &(a, b) in removed {
             self.edges.remove(a, b);
             self.knowledge.edge_removed(a, b);
             let part = match search {
+                SplitSearch::Lockstep => self.finder.lockstep(&self.edges, a, b),
                 SplitSearch::OneSided => self.finder.one_sided(&self.edges, a, b),
-                _ => self.finder.lockstep(&self.edges, a, b),
+                SplitSearch::Rebuild => None,
             };
             if let Some(moved) = part {
                 self.split(a, &moved);
             }
+        }
+        if search == SplitSearch::Rebuild {
+            self.rebuild_components();
         }
     }
 
