@@ -29,7 +29,8 @@
 //!   parts that split off but the largest part; the maximum over batches, measured outside
 //!   the timing), `removals`, `edges`, and each run's oracle calls.
 //!
-//! The stream is generated before any timing. Options: `--json`, `--nodes N`.
+//! The stream is generated before any timing. Options: `--json`, `--nodes N`, and
+//! `--profile dynamic|bfs|rebuild` (one run alone, for a profiler).
 
 use kiddo::SquaredEuclidean;
 use rand::{RngExt, SeedableRng};
@@ -273,6 +274,21 @@ fn main() {
             .build()
             .expect("witnesses")
     };
+    if let Some(only) = args
+        .iter()
+        .position(|a| a == "--profile")
+        .and_then(|i| args.get(i + 1))
+    {
+        // One run alone, for a profiler: no comparison, no JSON.
+        let search = match only.as_str() {
+            "dynamic" => SplitSearch::Lockstep,
+            "bfs" => SplitSearch::OneSided,
+            _ => SplitSearch::Rebuild,
+        };
+        let alone = run(&space, config(search), &stream);
+        println!("{only}: {} s, {} s removing", alone.seconds, alone.removal_seconds);
+        return;
+    }
     let dynamic = run(&space, config(SplitSearch::Lockstep), &stream);
     let bfs = run(&space, config(SplitSearch::OneSided), &stream);
     let rebuild = run(&space, config(SplitSearch::Rebuild), &stream);

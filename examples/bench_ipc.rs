@@ -285,7 +285,10 @@ impl Read for SpinRead {
 
 /// The receiver polls as long as the sidecar does (`SidecarConfig::idle_spin`).
 fn receiver_spin() -> Duration {
-    spin().unwrap_or(Duration::from_micros(40))
+    spin().unwrap_or_else(|| {
+        let scene = parse_scene("bench", &scene_json()).unwrap();
+        SidecarConfig::new("bench", scene).idle_spin
+    })
 }
 
 /// The socket client polls as long as `SidecarClient` does (`ConnectOptions::report_spin`).

@@ -55,7 +55,7 @@ pub struct Args {
     /// Microseconds to keep polling for the planner's next message before blocking (a
     /// message within it costs no wake-up; at most this much CPU time per pause; 0: block
     /// at once).
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = crate::ipc::IDLE_SPIN.as_micros() as u64)]
     idle_spin_us: u64,
 }
 

@@ -42,12 +42,12 @@ pub struct ConnectOptions {
 
 impl ConnectOptions {
     /// Options for `dimension`-D configurations, no scene check, no witnesses, 10 s to
-    /// connect, liveness checked every 100 ms, 40 µs of polling before blocking for a
+    /// connect, liveness checked every 100 ms, 200 µs of polling before blocking for a
     /// report.
     ///
     /// ```
     /// let o = roadmap_monitor::ipc::ConnectOptions::new(3);
-    /// assert_eq!((o.connect_timeout.as_secs(), o.report_spin.as_micros()), (10, 40));
+    /// assert_eq!((o.connect_timeout.as_secs(), o.report_spin.as_micros()), (10, 200));
     /// ```
     pub fn new(dimension: usize) -> Self {
         Self {
@@ -57,7 +57,7 @@ impl ConnectOptions {
             batching: Batching::default(),
             connect_timeout: Duration::from_secs(10),
             liveness_interval: Duration::from_millis(100),
-            report_spin: Duration::from_micros(40),
+            report_spin: Duration::from_micros(200),
         }
     }
 }

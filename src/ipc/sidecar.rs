@@ -58,12 +58,12 @@ pub struct SidecarConfig {
 
 impl SidecarConfig {
     /// Defaults: no witnesses of its own, SPEC defaults, serve sessions until stopped,
-    /// liveness every 100 ms, 40 µs of polling before blocking.
+    /// liveness every 100 ms, 200 µs of polling before blocking.
     ///
     /// ```
     /// # let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
     /// let c = roadmap_monitor::ipc::SidecarConfig::new("x", scene);
-    /// assert_eq!((c.usable_fraction, c.idle_spin.as_micros()), (0.01, 40));
+    /// assert_eq!((c.usable_fraction, c.idle_spin.as_micros()), (0.01, 200));
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn new(service: &str, scene: LoadedScene) -> Self {
@@ -81,8 +81,10 @@ impl SidecarConfig {
     }
 }
 
-/// [`SidecarConfig::idle_spin`] by default.
-const IDLE_SPIN: Duration = Duration::from_micros(40);
+/// [`SidecarConfig::idle_spin`] by default (also the CLI's `--idle-spin-us`): long enough
+/// that a planner's next message or checkpoint almost always comes while the sidecar still
+/// polls (docs/ipc.md, "Measured").
+pub(crate) const IDLE_SPIN: Duration = Duration::from_micros(200);
 
 /// The longest the sidecar blocks without looking at signals and housekeeping.
 const MAX_IDLE_WAIT: Duration = Duration::from_millis(50);
