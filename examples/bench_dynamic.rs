@@ -286,7 +286,10 @@ fn main() {
             _ => SplitSearch::Rebuild,
         };
         let alone = run(&space, config(search), &stream);
-        println!("{only}: {} s, {} s removing", alone.seconds, alone.removal_seconds);
+        println!(
+            "{only}: {} s, {} s removing",
+            alone.seconds, alone.removal_seconds
+        );
         return;
     }
     let dynamic = run(&space, config(SplitSearch::Lockstep), &stream);

@@ -91,6 +91,19 @@ impl Components {
         }
     }
 
+    /// The root of node `x`'s component, without shortening paths (for a `&self` look-up
+    /// beside other borrows). Paths are short: unions are by size and `find` halves them.
+    pub(crate) fn root_of(&self, x: u32) -> u32 {
+        let mut g = self.group(x);
+        loop {
+            let p = self.parent[g as usize];
+            if p == g {
+                return g;
+            }
+            g = p;
+        }
+    }
+
     /// A new group, a root of `size` live nodes.
     fn new_root(&mut self, size: u32) -> u32 {
         let g = self.parent.len() as u32;

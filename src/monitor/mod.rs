@@ -34,6 +34,23 @@ fn bit(bits: &[u64], i: u32) -> bool {
     bits[(i / 64) as usize] >> (i % 64) & 1 == 1
 }
 
+/// The nodes of `start`'s component, by a search over the present edges (adjacency in
+/// sync). O(component + its edges).
+fn component_nodes(edges: &EdgeStore, start: u32) -> Vec<u32> {
+    let mut seen = HashSet::from([start]);
+    let mut nodes = vec![start];
+    let mut next = 0;
+    while let Some(&x) = nodes.get(next) {
+        next += 1;
+        for m in edges.neighbours(x) {
+            if seen.insert(m) {
+                nodes.push(m);
+            }
+        }
+    }
+    nodes
+}
+
 /// What the last checkpoint left for [`Monitor::checkpoint_details`].
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
 struct LastCheckpoint {
@@ -107,6 +124,12 @@ pub struct Monitor<V> {
     /// Bit per node: in a usable component at the previous checkpoint.
     previous_usable: Vec<u64>,
     previous_nodes: u32,
+    /// The live nodes outside usable components at the previous checkpoint, and one node
+    /// of each usable one; exact while no node or edge was removed since (then the next
+    /// checkpoint visits only what changed, else it scans every node).
+    previous_unusable: Vec<u32>,
+    previous_representatives: Vec<u32>,
+    previous_lists_exact: bool,
     history: Vec<CheckpointStats>,
     oracle_calls: u64,
     last: LastCheckpoint,
@@ -157,6 +180,9 @@ impl<V: Visibility> Monitor<V> {
             dead_at_previous: HashSet::new(),
             previous_usable: Vec::new(),
             previous_nodes: 0,
+            previous_unusable: Vec::new(),
+            previous_representatives: Vec::new(),
+            previous_lists_exact: true,
             history: Vec::new(),
             oracle_calls: 0,
             last: LastCheckpoint::default(),
@@ -482,6 +508,7 @@ impl<V: Visibility> Monitor<V> {
         let removed: Vec<(u32, u32)> = self.edges.neighbours(index).map(|m| (index, m)).collect();
         // Dead from now on, so that it backs no witness sighting while its edges go.
         self.dead.insert(index);
+        self.previous_lists_exact = false;
         self.remove_present_edges(&removed);
         if self.config.split_search() != SplitSearch::Rebuild {
             let root = self.components.find(index);
@@ -493,6 +520,9 @@ impl<V: Visibility> Monitor<V> {
 
     /// Removes the present edges `removed`, keeping components and witness sets exact.
     fn remove_present_edges(&mut self, removed: &[(u32, u32)]) {
+        if !removed.is_empty() {
+            self.previous_lists_exact = false;
+        }
         let search = self.config.split_search();
         if search != SplitSearch::Rebuild {
             self.edges.sync_adjacency();
@@ -859,8 +889,10 @@ impl<V: Visibility> Monitor<V> {
     /// Closes a checkpoint: the figures now, revealing and trapped nodes against the
     /// roadmap at the previous checkpoint, and the criterion's verdict.
     ///
-    /// Cost: the deferred witness queries, O(nodes) bookkeeping, and node-to-node queries
-    /// only for pairs never asked before (each pair at most once per run).
+    /// Cost: the deferred witness queries, bookkeeping in O(new nodes + nodes outside
+    /// usable components + components that fell below the threshold) while nothing was
+    /// removed since the previous checkpoint (O(nodes) after removals), and node-to-node
+    /// queries only for pairs never asked before (each pair at most once per run).
     ///
     /// ```
     /// # use roadmap_monitor::{space::{AlignedBox, BoxesSpace}, Monitor, MonitorConfig};
@@ -884,33 +916,35 @@ impl<V: Visibility> Monitor<V> {
         self.edges.sync_adjacency();
         self.knowledge.grow(n as usize);
         let threshold = self.usable_threshold();
-        let mut usable_now = vec![0u64; (n as usize).div_ceil(64)];
-        for i in 0..n {
-            if self.is_dead(i) {
-                continue;
-            }
-            let root = self.components.find(i);
-            let size = self.components.size(root);
-            if size as f64 >= threshold {
-                usable_now[(i / 64) as usize] |= 1 << (i % 64);
-            }
-        }
+        let usable = |size: u32| size >= 1 && size as f64 >= threshold;
+        let (dead, dead_at_previous) = (&self.dead, &self.dead_at_previous);
+        let is_dead = |i: u32| !dead.is_empty() && dead.contains(&i);
+        // Only nodes outside the previous checkpoint's usable components can be revealing
+        // or trapped: the new ones, those that came back, and those that were not usable.
+        let revived = dead_at_previous.iter().copied().filter(|&i| !is_dead(i));
+        let new_nodes = ((nb..n).filter(|&i| !is_dead(i)).count() + revived.clone().count()) as u64;
+        let mut judged: Vec<u32> = if self.previous_lists_exact {
+            let mut judged = std::mem::take(&mut self.previous_unusable);
+            judged.extend((nb..n).filter(|&i| !is_dead(i)));
+            judged.extend(revived);
+            judged.sort_unstable();
+            judged
+        } else {
+            let previous = &self.previous_usable;
+            (0..n)
+                .filter(|&i| !is_dead(i) && !(i < nb && bit(previous, i)))
+                .collect()
+        };
         let previous = &self.previous_usable;
         let in_previous = |m: u32| m < nb && bit(previous, m);
+        let components = &self.components;
+        let usable_now = |m: u32| !is_dead(m) && usable(components.size(components.root_of(m)));
         let (mut revealing, mut trapped) = (Vec::new(), Vec::new());
         let dimension = self.config.dimension();
         let mut calls = 0u64;
-        let mut new_nodes = 0u64;
-        let (dead, dead_at_previous) = (&self.dead, &self.dead_at_previous);
-        for i in 0..n {
-            if !dead.is_empty() && dead.contains(&i) {
-                continue;
-            }
-            if i >= nb || (!dead_at_previous.is_empty() && dead_at_previous.contains(&i)) {
-                new_nodes += 1;
-            }
-            let (in_a, in_b) = (bit(&usable_now, i), in_previous(i));
-            if in_a && !in_b {
+        let mut now_usable = Vec::new();
+        judged.retain(|&i| {
+            if usable_now(i) {
                 if !self.knowledge.sees(
                     i,
                     nb,
@@ -923,8 +957,10 @@ impl<V: Visibility> Monitor<V> {
                 ) {
                     revealing.push(i);
                 }
-            } else if !in_a && !in_b {
-                let target = |m: u32| bit(&usable_now, m) || in_previous(m);
+                now_usable.push(i);
+                false
+            } else {
+                let target = |m: u32| usable_now(m) || in_previous(m);
                 if !self.knowledge.sees(
                     i,
                     n,
@@ -937,10 +973,12 @@ impl<V: Visibility> Monitor<V> {
                 ) {
                     trapped.push(i);
                 }
+                true
             }
-        }
+        });
         self.oracle_calls += calls;
-        self.previous_usable = usable_now;
+        // `judged` now holds the judged nodes outside usable components.
+        self.carry_usable_to_next(n, threshold, judged, &now_usable);
         self.previous_nodes = n;
         self.dead_at_previous = self.dead.clone();
         self.history.push(CheckpointStats {
@@ -968,6 +1006,75 @@ impl<V: Visibility> Monitor<V> {
             covered,
         };
         report
+    }
+
+    /// Leaves for the next checkpoint which nodes are in usable components now, given the
+    /// judged nodes (every live node outside the previous usable components) split into
+    /// `unusable` and `now_usable`. Without removals since the previous checkpoint,
+    /// components only merged, so a component usable then is inside one component now,
+    /// which either is usable or fell below a risen threshold: only the latter are
+    /// visited. Cost: O(judged + previous usable components + nodes of those that fell),
+    /// else O(nodes).
+    fn carry_usable_to_next(
+        &mut self,
+        n: u32,
+        threshold: f64,
+        mut unusable: Vec<u32>,
+        now_usable: &[u32],
+    ) {
+        let usable = |size: u32| size >= 1 && size as f64 >= threshold;
+        let words = (n as usize).div_ceil(64);
+        let mut bits = std::mem::take(&mut self.previous_usable);
+        let mut representatives = Vec::new();
+        let mut roots_seen = HashSet::new();
+        if self.previous_lists_exact {
+            let nb = self.previous_nodes;
+            bits.resize(words, 0);
+            let mut fallen = HashSet::new();
+            for &r in &self.previous_representatives {
+                let root = self.components.find(r);
+                if usable(self.components.size(root)) {
+                    if roots_seen.insert(root) {
+                        representatives.push(r);
+                    }
+                } else if fallen.insert(root) {
+                    for m in component_nodes(&self.edges, r) {
+                        if m < nb && bit(&bits, m) {
+                            bits[(m / 64) as usize] &= !(1 << (m % 64));
+                            unusable.push(m);
+                        }
+                    }
+                }
+            }
+            for &i in now_usable {
+                bits[(i / 64) as usize] |= 1 << (i % 64);
+                if roots_seen.insert(self.components.find(i)) {
+                    representatives.push(i);
+                }
+            }
+        } else {
+            bits.clear();
+            bits.resize(words, 0);
+            unusable.clear();
+            for i in 0..n {
+                if !self.dead.is_empty() && self.dead.contains(&i) {
+                    continue;
+                }
+                let root = self.components.find(i);
+                if usable(self.components.size(root)) {
+                    bits[(i / 64) as usize] |= 1 << (i % 64);
+                    if roots_seen.insert(root) {
+                        representatives.push(i);
+                    }
+                } else {
+                    unusable.push(i);
+                }
+            }
+        }
+        self.previous_usable = bits;
+        self.previous_unusable = unusable;
+        self.previous_representatives = representatives;
+        self.previous_lists_exact = true;
     }
 
     /// The ids behind the last checkpoint's counts: revealing nodes, trapped nodes, and the

@@ -269,6 +269,10 @@ impl<V: Visibility> Monitor<V> {
             dead_at_previous,
             previous_usable: state.previous_usable,
             previous_nodes: state.previous_nodes,
+            // Not in snapshots: the next checkpoint scans every node once.
+            previous_unusable: Vec::new(),
+            previous_representatives: Vec::new(),
+            previous_lists_exact: false,
             history: state.history,
             oracle_calls: state.oracle_calls,
             last: state.last,
