@@ -47,6 +47,10 @@ impl Visibility for Counting<'_> {
         self.calls.fetch_add(1, Ordering::Relaxed);
         self.space.visible(p, q)
     }
+    fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
+        self.calls.fetch_add(1, Ordering::Relaxed);
+        self.space.visible_inside(p, q)
+    }
     fn contains(&self, q: &[f64]) -> bool {
         self.space.contains(q)
     }
@@ -227,7 +231,7 @@ impl Recompute<'_> {
             for (ci, r) in usable_roots.iter().enumerate() {
                 if members[r]
                     .iter()
-                    .any(|&m| self.oracle.visible(witness, &self.points[m]))
+                    .any(|&m| self.oracle.visible_inside(witness, &self.points[m]))
                 {
                     sees[wi].push(ci);
                 }
@@ -251,7 +255,7 @@ impl Recompute<'_> {
                     m != i
                         && target(m)
                         && !adjacency[i].contains(&m)
-                        && self.oracle.visible(&self.points[i], &self.points[m])
+                        && self.oracle.visible_inside(&self.points[i], &self.points[m])
                 })
         };
         let (mut revealing, mut trapped) = (0u64, 0u64);

@@ -34,6 +34,20 @@ pub trait Visibility: Sync {
     /// dimension.
     fn visible(&self, p: &[f64], q: &[f64]) -> bool;
 
+    /// [`visible`](Self::visible) for two configurations that [`contains`](Self::contains)
+    /// accepted; the monitor asks only about such pairs (it refuses nodes and witnesses
+    /// outside the bounds), so an implementation may skip its bounds checks here. It must
+    /// answer as `visible` does for such pairs. The default calls `visible`.
+    ///
+    /// ```
+    /// use roadmap_monitor::{space::BoxesSpace, Visibility};
+    /// let space = BoxesSpace::unit(2);
+    /// assert!(space.visible_inside(&[0.1, 0.1], &[0.9, 0.9]));
+    /// ```
+    fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
+        self.visible(p, q)
+    }
+
     /// Whether `q` lies within the bounds of the space. A node or witness outside them
     /// is bad input. Unbounded spaces keep the default, which accepts every point.
     fn contains(&self, q: &[f64]) -> bool {
@@ -53,6 +67,9 @@ impl<V: Visibility + ?Sized> Visibility for &V {
     fn visible(&self, p: &[f64], q: &[f64]) -> bool {
         (**self).visible(p, q)
     }
+    fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
+        (**self).visible_inside(p, q)
+    }
     fn contains(&self, q: &[f64]) -> bool {
         (**self).contains(q)
     }
@@ -65,6 +82,9 @@ impl<V: Visibility + ?Sized + Send> Visibility for Box<V> {
     fn visible(&self, p: &[f64], q: &[f64]) -> bool {
         (**self).visible(p, q)
     }
+    fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
+        (**self).visible_inside(p, q)
+    }
     fn contains(&self, q: &[f64]) -> bool {
         (**self).contains(q)
     }
@@ -76,6 +96,9 @@ impl<V: Visibility + ?Sized + Send> Visibility for Box<V> {
 impl<V: Visibility + ?Sized + Send> Visibility for std::sync::Arc<V> {
     fn visible(&self, p: &[f64], q: &[f64]) -> bool {
         (**self).visible(p, q)
+    }
+    fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
+        (**self).visible_inside(p, q)
     }
     fn contains(&self, q: &[f64]) -> bool {
         (**self).contains(q)

@@ -596,3 +596,27 @@ proptest! {
         batches_agree(seed);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 200, .. ProptestConfig::default() })]
+    /// The monitor asks `visible_inside` (no bounds checks) about nodes and witnesses it
+    /// accepted; for such pairs it must answer as `visible` does.
+    #[test]
+    fn visible_inside_answers_as_visible_for_contained_pairs(seed in any::<u64>()) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let d = rng.random_range(1..=6usize);
+        let obstacles = rng.random_range(0..8usize);
+        let mut unit = || rng.random_range(0.0..1.0);
+        let space = common::random_space(d, obstacles, &mut unit);
+        let mut point = || {
+            (0..d)
+                .map(|_| [0.0, 1.0, rng.random_range(0.0..=1.0)][rng.random_range(0..3usize)])
+                .collect::<Vec<f64>>()
+        };
+        for _ in 0..50 {
+            let (p, q) = (point(), point());
+            prop_assert!(space.contains(&p) && space.contains(&q));
+            prop_assert_eq!(space.visible(&p, &q), space.visible_inside(&p, &q));
+        }
+    }
+}

@@ -78,7 +78,7 @@ impl Knowledge {
                 continue;
             }
             *calls += 1;
-            if visibility.visible(at(n), at(m)) {
+            if visibility.visible_inside(at(n), at(m)) {
                 self.found[n as usize].push(m);
                 self.found[m as usize].push(n);
             }
@@ -127,7 +127,7 @@ impl Knowledge {
                 continue;
             }
             *calls += 1;
-            if visibility.visible(at(n), at(m)) {
+            if visibility.visible_inside(at(n), at(m)) {
                 self.found[n as usize].push(m);
                 self.found[m as usize].push(n);
                 if target(m) {

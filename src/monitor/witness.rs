@@ -95,7 +95,7 @@ fn ask<V: Visibility>(
             *asked |= mask;
             calls += 1;
             let q = &oracle.configurations[n as usize * d..(n as usize + 1) * d];
-            if oracle.visibility.visible(witness, q) {
+            if oracle.visibility.visible_inside(witness, q) {
                 column.seen[n as usize] |= mask;
                 column.backers[bit].push(n);
                 column.sets[slot as usize] |= mask;

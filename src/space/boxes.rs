@@ -257,9 +257,11 @@ fn check_box(lower: &[f64], upper: &[f64], dimension: usize, at: &str) -> Result
 
 impl Visibility for BoxesSpace {
     fn visible(&self, p: &[f64], q: &[f64]) -> bool {
-        self.bounds.contains(p)
-            && self.bounds.contains(q)
-            && !self.obstacles.iter().any(|b| b.meets_segment(p, q))
+        self.bounds.contains(p) && self.bounds.contains(q) && self.visible_inside(p, q)
+    }
+
+    fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
+        !self.obstacles.iter().any(|b| b.meets_segment(p, q))
     }
 
     fn contains(&self, q: &[f64]) -> bool {
