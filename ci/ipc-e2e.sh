@@ -34,7 +34,7 @@ import ctypes, os, subprocess, sys
 root, work = sys.argv[1], sys.argv[2]
 sys.path.insert(0, os.path.join(root, "clients", "python"))
 import roadmap_monitor_client as rmc
-types = {"rm_node_record": rmc.NodeRecord, "rm_edge_record": rmc.EdgeRecord,
+types = {"rm_node_word": rmc.NodeWord, "rm_edge_record": rmc.EdgeRecord,
          "rm_batch_header": rmc.BatchHeader, "rm_control_record": rmc.ControlRecord,
          "rm_witness_record": rmc.WitnessRecord, "rm_hello": rmc.Hello,
          "rm_report_record": rmc.ReportRecord}

@@ -19,12 +19,7 @@ macro_rules! layout {
 
 fn rust_layouts() -> BTreeMap<String, usize> {
     let mut m = BTreeMap::new();
-    layout!(
-        m,
-        "rm_node_record",
-        NodeRecord,
-        [id, dimension, reserved, values]
-    );
+    layout!(m, "rm_node_word", NodeWord, [bits]);
     layout!(m, "rm_edge_record", EdgeRecord, [a, b]);
     layout!(
         m,
@@ -116,7 +111,7 @@ fn c_program(layouts: &BTreeMap<String, usize>) -> String {
         body.push('\n');
     }
     format!(
-        "#include <stddef.h>\n#include <stdio.h>\n#include \"roadmap_monitor.h\"\nint main(void) {{\n{body}    printf(\"constants %d %u %u %u\\n\", RM_MAX_DIMENSION, RM_PROTOCOL_VERSION, RM_REPORT_FINAL, RM_STATUS_BUSY);\n    return 0;\n}}\n"
+        "#include <stddef.h>\n#include <stdio.h>\n#include \"roadmap_monitor.h\"\nint main(void) {{\n{body}    printf(\"constants %d %u %u %u\\n\", RM_MAX_DIMENSION, RM_PROTOCOL_VERSION, RM_REPORT_FINAL, RM_STATUS_BUSY);\n    printf(\"batch words %llu %llu %llu\\n\", (unsigned long long)rm_node_batch_words(RM_BATCH_ADD, 256, 7), (unsigned long long)rm_node_batch_words(RM_BATCH_REMOVE, 3, 7), (unsigned long long)rm_node_batch_words(77, 1, 7));\n    return 0;\n}}\n"
     )
 }
 
@@ -145,7 +140,12 @@ fn c_header_layouts_equal_the_rust_records() {
     let text = String::from_utf8(run.stdout).unwrap();
     let mut got = BTreeMap::new();
     let mut constants = None;
+    let mut batch_words = None;
     for line in text.lines() {
+        if let Some(rest) = line.strip_prefix("batch words ") {
+            batch_words = Some(rest.to_string());
+            continue;
+        }
         if let Some(rest) = line.strip_prefix("constants ") {
             constants = Some(rest.to_string());
             continue;
@@ -158,6 +158,17 @@ fn c_header_layouts_equal_the_rust_records() {
         constants.as_deref(),
         Some(format!("{MAX_DIMENSION} {PROTOCOL_VERSION} {REPORT_FINAL} {STATUS_BUSY}").as_str())
     );
+    // The header's rm_node_batch_words is node_batch_words (0 for None).
+    let words = |kind, count| node_batch_words(kind, count, 7).unwrap_or(0);
+    assert_eq!(
+        batch_words,
+        Some(format!(
+            "{} {} {}",
+            words(BATCH_ADD, 256),
+            words(BATCH_REMOVE, 3),
+            words(77, 1)
+        ))
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -169,9 +180,9 @@ fn c_header_compiles_as_cpp_with_iceoryx2_type_names() {
     std::fs::write(
         &source,
         "#include \"roadmap_monitor.h\"\n#include <cstring>\n\
-         static_assert(sizeof(rm_node_record) == 272, \"node\");\n\
+         static_assert(sizeof(rm_node_word) == 8, \"node word\");\n\
          static_assert(sizeof(rm_report_record) == 528, \"report\");\n\
-         int main() { return std::strcmp(rm_node_record::IOX2_TYPE_NAME, \"roadmap_monitor::NodeRecord\"); }\n",
+         int main() { return std::strcmp(rm_node_word::IOX2_TYPE_NAME, \"roadmap_monitor::NodeWord\"); }\n",
     )
     .unwrap();
     let binary = dir.join("names");

@@ -34,7 +34,15 @@ fn counts_rejections<C: MonitorClient>(client: &mut C) {
     client.add_node(1, &[0.1, 0.1]).unwrap();
     client.add_node(2, &[0.2, f64::NAN]).unwrap(); // NaN
     client.add_node(1, &[0.3, 0.3]).unwrap(); // duplicate id
-    client.add_node(3, &[0.3, 0.3, 0.3]).unwrap(); // wrong dimension
+    // Node batches are packed by the session's dimension: refused at once, nothing taken.
+    assert_eq!(
+        client.add_node(3, &[0.3, 0.3, 0.3]),
+        Err(roadmap_monitor::client::SendError::WrongDimension {
+            id: 3,
+            expected: 2,
+            got: 3
+        })
+    );
     client.add_node(4, &[5.0, 0.3]).unwrap(); // out of bounds
     client.add_edge(1, 99).unwrap(); // unknown node
     client.add_edge(1, 1).unwrap(); // self-loop
@@ -46,7 +54,7 @@ fn counts_rejections<C: MonitorClient>(client: &mut C) {
     assert_eq!((r.report.figures.nodes, r.report.figures.edges), (2, 1));
     assert_eq!(
         (r.rejected.nodes, r.rejected.edges, r.rejected.removals),
-        (4, 2, 1)
+        (3, 2, 1)
     );
     assert!(r.last_rejection.is_some());
     assert_eq!(

@@ -189,7 +189,7 @@ fn malformed_messages_are_counted_never_fatal() {
         .unwrap();
     let nodes = node
         .service_builder(&name("nodes"))
-        .publish_subscribe::<[NodeRecord]>()
+        .publish_subscribe::<[NodeWord]>()
         .user_header::<BatchHeader>()
         .enable_safe_overflow(false)
         .subscriber_max_buffer_size(roadmap_monitor::ipc::NODE_BUFFER)
@@ -273,29 +273,36 @@ fn malformed_messages_are_counted_never_fatal() {
         }
     };
     wait_report(REPORT_ACCEPTED);
-    let good = NodeRecord::new(1, &[0.1, 0.1]).unwrap();
-    let mut huge = NodeRecord::new(2, &[0.2, 0.2]).unwrap();
-    huge.dimension = 1000;
-    let nan = NodeRecord::new(3, &[f64::NAN, 0.2]).unwrap();
-    let send = |seq: u64, session: u64, kind: u32, count: u32, records: &[NodeRecord]| {
-        let mut s = nodes_pub.loan_slice_uninit(records.len()).unwrap();
+    // 2-D session: an added node is 3 words (id, x, y), a removed one 1 word (id).
+    let node = |id: u64, q: [f64; 2]| {
+        let mut words = Vec::new();
+        NodeWord::push_node(&mut words, id, &q);
+        words
+    };
+    let good = node(1, [0.1, 0.1]);
+    let good_and_nan = [good.clone(), node(3, [f64::NAN, 0.2])].concat();
+    let send = |seq: u64, session: u64, kind: u32, count: u32, words: &[NodeWord]| {
+        let mut s = nodes_pub.loan_slice_uninit(words.len()).unwrap();
         *s.user_header_mut() = BatchHeader {
             session,
             sequence: seq,
             kind,
             count,
         };
-        assert_eq!(s.write_from_slice(records).send().unwrap(), 1);
+        assert_eq!(s.write_from_slice(words).send().unwrap(), 1);
     };
-    send(0, session, BATCH_ADD, 3, &[good, huge, nan]); // 2 bad records
-    send(1, session, BATCH_ADD, 9, &[good]); // count out of range
-    send(2, session, 77, 1, &[good]); // unknown kind
-    send(3, session + 1, BATCH_ADD, 1, &[good]); // another session
-    send(3, session, BATCH_ADD, 0, &[]); // empty: fine
+    send(0, session, BATCH_ADD, 2, &good_and_nan); // 1 bad node
+    send(1, session, BATCH_ADD, 9, &good); // count out of range
+    send(2, session, BATCH_ADD, 1, &good[..2]); // slice not count * (1 + d) words
+    send(3, session, 77, 1, &good); // unknown kind
+    send(4, session + 1, BATCH_ADD, 1, &good); // another session
+    send(4, session, BATCH_ADD, 0, &[]); // empty: fine
+    send(5, session, BATCH_REMOVE, 1, &good); // a removal is ids only, not 1 + d words
+    send(6, session, BATCH_REMOVE, 1, &[NodeWord::id(99)]); // well formed, unknown node
     control_pub
         .send_copy(ControlRecord {
             session,
-            sequence: 4,
+            sequence: 7,
             number: 1,
             kind: CONTROL_CHECKPOINT,
             reserved: 0,
@@ -303,12 +310,17 @@ fn malformed_messages_are_counted_never_fatal() {
         .unwrap();
     let r = wait_report(REPORT_CHECKPOINT);
     assert_eq!(r.nodes, 1);
-    assert_eq!((r.rejected_nodes, r.rejected_messages), (2, 3));
+    assert_eq!(
+        (r.rejected_nodes, r.rejected_removals, r.rejected_messages),
+        (1, 1, 5),
+        "{}",
+        r.message_text()
+    );
     // A control record of unknown kind, then a sequence gap, then a checkpoint.
     control_pub
         .send_copy(ControlRecord {
             session,
-            sequence: 5,
+            sequence: 8,
             number: 0,
             kind: 99,
             reserved: 0,
@@ -317,7 +329,7 @@ fn malformed_messages_are_counted_never_fatal() {
     control_pub
         .send_copy(ControlRecord {
             session,
-            sequence: 9,
+            sequence: 12,
             number: 2,
             kind: CONTROL_CHECKPOINT,
             reserved: 0,
@@ -325,7 +337,7 @@ fn malformed_messages_are_counted_never_fatal() {
         .unwrap();
     let r = wait_report(REPORT_CHECKPOINT);
     assert_eq!(r.checkpoint, 2);
-    assert_eq!(r.rejected_messages, 5, "{}", r.message_text());
+    assert_eq!(r.rejected_messages, 7, "{}", r.message_text());
 }
 
 fn signal(pid: u32, name: &str) {

@@ -4,7 +4,7 @@
  *
  * Services (all under "roadmap-monitor/NAME/", see docs/ipc.md for buffers and policy):
  *   hello    publish-subscribe, payload slice of rm_witness_record, user header rm_hello
- *   nodes    publish-subscribe, payload slice of rm_node_record,    user header rm_batch_header
+ *   nodes    publish-subscribe, payload slice of rm_node_word,      user header rm_batch_header
  *   edges    publish-subscribe, payload slice of rm_edge_record,    user header rm_batch_header
  *   control  publish-subscribe, payload rm_control_record
  *   report   publish-subscribe, payload rm_report_record (sidecar -> planner, history 1)
@@ -24,7 +24,7 @@ extern "C" {
 #endif
 
 #define RM_MAX_DIMENSION 32
-#define RM_PROTOCOL_VERSION 1u
+#define RM_PROTOCOL_VERSION 2u
 
 #define RM_BATCH_ADD 1u
 #define RM_BATCH_REMOVE 2u
@@ -59,7 +59,7 @@ extern "C" {
 #define RM_MAX_PORTS 4
 #define RM_MAX_REPORT_SUBSCRIBERS 16
 
-#define RM_NODE_RECORD_TYPE_NAME "roadmap_monitor::NodeRecord"
+#define RM_NODE_WORD_TYPE_NAME "roadmap_monitor::NodeWord"
 #define RM_EDGE_RECORD_TYPE_NAME "roadmap_monitor::EdgeRecord"
 #define RM_BATCH_HEADER_TYPE_NAME "roadmap_monitor::BatchHeader"
 #define RM_CONTROL_RECORD_TYPE_NAME "roadmap_monitor::ControlRecord"
@@ -73,14 +73,21 @@ extern "C" {
 #define RM_TYPE_NAME(name)
 #endif
 
-/* A node: id and the first `dimension` of `values` (the rest 0). 272 bytes. */
-typedef struct rm_node_record {
-    RM_TYPE_NAME(RM_NODE_RECORD_TYPE_NAME)
-    uint64_t id;
-    uint32_t dimension;
-    uint32_t reserved;
-    double values[RM_MAX_DIMENSION];
-} rm_node_record;
+/* One 8-byte word of a node batch: a node id, or the IEEE-754 bits of one value.
+ * With d the hello's dimension, an add batch (RM_BATCH_ADD) of `count` nodes is
+ * count * (1 + d) words: each node's id, then its d values (as doubles); a removal batch
+ * (RM_BATCH_REMOVE) is `count` words, ids only. Any other length is refused. 8 bytes. */
+typedef struct rm_node_word {
+    RM_TYPE_NAME(RM_NODE_WORD_TYPE_NAME)
+    uint64_t bits;
+} rm_node_word;
+
+/* The length, in words, of a node batch (0 for an unknown kind). */
+static inline uint64_t rm_node_batch_words(uint32_t kind, uint32_t count, uint32_t dimension) {
+    if (kind == RM_BATCH_ADD) return (uint64_t)count * (1u + (uint64_t)dimension);
+    if (kind == RM_BATCH_REMOVE) return count;
+    return 0;
+}
 
 /* An undirected edge. 16 bytes. */
 typedef struct rm_edge_record {
@@ -90,7 +97,8 @@ typedef struct rm_edge_record {
 } rm_edge_record;
 
 /* Header of a node or edge batch; `sequence` numbers batches and control records of a
- * session together, from 0; `count` equals the slice length. 24 bytes. */
+ * session together, from 0; `count` is the number of nodes or edges (an edge batch's
+ * slice length; a node batch's is rm_node_batch_words). 24 bytes. */
 typedef struct rm_batch_header {
     RM_TYPE_NAME(RM_BATCH_HEADER_TYPE_NAME)
     uint64_t session;

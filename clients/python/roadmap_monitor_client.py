@@ -22,12 +22,13 @@ Nothing is dropped. If the sidecar dies, calls raise ``Disconnected``.
 import ctypes
 import json
 import os
+import struct
 import time
 
 import iceoryx2 as iox2
 
 MAX_DIMENSION = 32
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 BATCH_ADD = 1
 BATCH_REMOVE = 2
 CONTROL_CHECKPOINT = 1
@@ -53,14 +54,22 @@ def _named(name):
     return wrap
 
 
-@_named("roadmap_monitor::NodeRecord")
-class NodeRecord(ctypes.Structure):
-    _fields_ = [
-        ("id", ctypes.c_uint64),
-        ("dimension", ctypes.c_uint32),
-        ("reserved", ctypes.c_uint32),
-        ("values", ctypes.c_double * MAX_DIMENSION),
-    ]
+@_named("roadmap_monitor::NodeWord")
+class NodeWord(ctypes.Structure):
+    """One 8-byte word of a node batch: an id, or a value's IEEE-754 bits. An add batch of
+    ``count`` nodes is ``count * (1 + d)`` words (each id, then its d values), a removal
+    batch ``count`` words (ids only); d is the hello's dimension."""
+
+    _fields_ = [("bits", ctypes.c_uint64)]
+
+
+def node_batch_words(kind, count, dimension):
+    """The slice length, in NodeWords, of a node batch (None for an unknown kind)."""
+    if kind == BATCH_ADD:
+        return count * (1 + dimension)
+    if kind == BATCH_REMOVE:
+        return count
+    return None
 
 
 @_named("roadmap_monitor::EdgeRecord")
@@ -198,7 +207,10 @@ class SidecarClient:
         self.liveness_interval = liveness_interval
         self._sequence = 0
         self._checkpoints = 0
-        self._nodes = []
+        # Pending batches, packed as they go on the wire (native byte order, like ctypes).
+        self._node_format = struct.Struct("=Q%dd" % dimension)
+        self._nodes = bytearray()
+        self._node_count = 0
         self._edges = []
         self._latest = None
         self._closed = False
@@ -239,7 +251,7 @@ class SidecarClient:
 
         discard = iox2.BackpressureStrategy.DiscardData
         hello = pubsub("hello", iox2.Slice[WitnessRecord], Hello, HELLO_BUFFER)
-        nodes = pubsub("nodes", iox2.Slice[NodeRecord], BatchHeader, NODE_BUFFER)
+        nodes = pubsub("nodes", iox2.Slice[NodeWord], BatchHeader, NODE_BUFFER)
         edges = pubsub("edges", iox2.Slice[EdgeRecord], BatchHeader, EDGE_BUFFER)
         control = pubsub("control", ControlRecord, None, CONTROL_BUFFER)
         report = pubsub("report", ReportRecord, None, REPORT_BUFFER, True, 1, MAX_REPORT_SUBSCRIBERS)
@@ -249,7 +261,8 @@ class SidecarClient:
             hello.publisher_builder().initial_max_slice_len(max(1, witness_count))
             .backpressure_strategy(discard).create())
         self.nodes_pub = self._port(
-            nodes.publisher_builder().initial_max_slice_len(self.node_batch)
+            nodes.publisher_builder()
+            .initial_max_slice_len(max(1, node_batch_words(BATCH_ADD, self.node_batch, self.dimension)))
             .backpressure_strategy(discard).create())
         self.edges_pub = self._port(
             edges.publisher_builder().initial_max_slice_len(self.edge_batch)
@@ -293,11 +306,15 @@ class SidecarClient:
             self.verdict.timed_wait(iox2.Duration.from_millis(20))
 
     def _send_slice(self, publisher, header, record_type, records):
-        sample = publisher.loan_slice_uninit(len(records))
+        array = (record_type * len(records))(*records)
+        return self._send_bytes(publisher, header, len(records), bytes(array))
+
+    def _send_bytes(self, publisher, header, elements, payload):
+        """Sends `elements` slice elements whose bytes are `payload`."""
+        sample = publisher.loan_slice_uninit(elements)
         ctypes.memmove(sample.user_header_ptr, ctypes.byref(header), ctypes.sizeof(header))
-        if records:
-            array = (record_type * len(records))(*records)
-            ctypes.memmove(sample.payload_ptr, array, ctypes.sizeof(array))
+        if payload:
+            ctypes.memmove(sample.payload_ptr, payload, len(payload))
         sent = sample.assume_init().send()
         self.wake.notify()
         return sent
@@ -348,11 +365,14 @@ class SidecarClient:
         return BatchHeader(self.session, self._sequence, kind, count)
 
     def _send_nodes(self, kind=BATCH_ADD):
-        if not self._nodes:
+        if not self._node_count:
             return
-        header = self._header(kind, len(self._nodes))
-        self._deliver(lambda: self._send_slice(self.nodes_pub, header, NodeRecord, self._nodes))
-        self._nodes = []
+        header = self._header(kind, self._node_count)
+        payload = bytes(self._nodes)
+        words = len(payload) // ctypes.sizeof(NodeWord)
+        self._deliver(lambda: self._send_bytes(self.nodes_pub, header, words, payload))
+        self._nodes = bytearray()
+        self._node_count = 0
         self._sequence += 1
 
     def _send_edges(self, kind=BATCH_ADD):
@@ -381,14 +401,14 @@ class SidecarClient:
             raise Disconnected("the sidecar is gone")
         if len(q) > MAX_DIMENSION:
             raise ValueError("node %d: %d values, at most 32 can be sent" % (node_id, len(q)))
-        if len(self._nodes) >= self.node_batch:
+        if len(q) != self.dimension:
+            # Node batches are packed by the session's dimension.
+            raise ValueError("node %d: %d values, the session is %d-D"
+                             % (node_id, len(q), self.dimension))
+        if self._node_count >= self.node_batch:
             self._send_nodes()
-        r = NodeRecord()
-        r.id = node_id
-        r.dimension = len(q)
-        for i, v in enumerate(q):
-            r.values[i] = v
-        self._nodes.append(r)
+        self._nodes += self._node_format.pack(node_id, *q)
+        self._node_count += 1
 
     def add_edge(self, a, b):
         """Adds an undirected edge (sent when the batch is full, after pending nodes)."""
@@ -412,10 +432,8 @@ class SidecarClient:
         if self._disconnected:
             raise Disconnected("the sidecar is gone")
         self.flush()
-        r = NodeRecord()
-        r.id = node_id
-        r.dimension = 0
-        self._nodes.append(r)
+        self._nodes += struct.pack("=Q", node_id)  # a removal batch carries ids only
+        self._node_count = 1
         self._send_nodes(BATCH_REMOVE)
 
     def flush(self):

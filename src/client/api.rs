@@ -2,7 +2,7 @@
 
 use super::records::{
     BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_CHECKPOINT, ControlRecord, EdgeRecord,
-    MAX_DIMENSION, NodeRecord,
+    MAX_DIMENSION, NodeWord,
 };
 use super::stream::StreamReport;
 use std::fmt;
@@ -28,6 +28,16 @@ pub enum SendError {
         /// How many values it has.
         got: usize,
     },
+    /// A configuration's length is not the session's dimension: node batches are packed
+    /// by that dimension, so the node cannot be sent (nothing was taken).
+    WrongDimension {
+        /// The node's id.
+        id: u64,
+        /// The session's dimension.
+        expected: usize,
+        /// How many values it has.
+        got: usize,
+    },
 }
 
 impl fmt::Display for SendError {
@@ -38,6 +48,10 @@ impl fmt::Display for SendError {
             Self::TooManyValues { id, got } => write!(
                 f,
                 "node {id}: configuration has {got} values, at most {MAX_DIMENSION} can be sent"
+            ),
+            Self::WrongDimension { id, expected, got } => write!(
+                f,
+                "node {id}: configuration has {got} values, the session is {expected}-D"
             ),
         }
     }
@@ -166,11 +180,12 @@ impl Default for Batching {
 
 /// How a batcher hands batches to the monitor.
 pub(crate) trait Transport {
-    /// Sends node records. `blocking`: wait while full; else `Err(Full)`.
+    /// Sends a node batch (`header.count` nodes packed into `words`). `blocking`: wait
+    /// while full; else `Err(Full)`.
     fn send_nodes(
         &mut self,
         header: BatchHeader,
-        records: &mut Vec<NodeRecord>,
+        words: &mut Vec<NodeWord>,
         blocking: bool,
     ) -> Result<(), SendError>;
     /// Sends edge records.
@@ -197,14 +212,18 @@ pub(crate) struct Batcher {
     sequence: u64,
     checkpoints: u64,
     batching: Batching,
+    /// The session's dimension: every added node is `1 + dimension` words.
+    dimension: usize,
     node_kind: u32,
-    nodes: Vec<NodeRecord>,
+    /// The pending node batch, packed as it goes on the wire.
+    node_words: Vec<NodeWord>,
+    node_count: usize,
     edge_kind: u32,
     edges: Vec<EdgeRecord>,
 }
 
 impl Batcher {
-    pub(crate) fn new(session: u64, batching: Batching) -> Self {
+    pub(crate) fn new(session: u64, dimension: usize, batching: Batching) -> Self {
         let batching = Batching {
             nodes: batching.nodes.max(1),
             edges: batching.edges.max(1),
@@ -214,8 +233,10 @@ impl Batcher {
             sequence: 0,
             checkpoints: 0,
             batching,
+            dimension,
             node_kind: BATCH_ADD,
-            nodes: Vec::with_capacity(batching.nodes),
+            node_words: Vec::with_capacity(batching.nodes * (1 + dimension)),
+            node_count: 0,
             edge_kind: BATCH_ADD,
             edges: Vec::with_capacity(batching.edges),
         }
@@ -231,12 +252,13 @@ impl Batcher {
     }
 
     fn send_nodes<T: Transport>(&mut self, t: &mut T, blocking: bool) -> Result<(), SendError> {
-        if self.nodes.is_empty() {
+        if self.node_count == 0 {
             return Ok(());
         }
-        let header = self.header(self.node_kind, self.nodes.len());
-        t.send_nodes(header, &mut self.nodes, blocking)?;
-        self.nodes.clear();
+        let header = self.header(self.node_kind, self.node_count);
+        t.send_nodes(header, &mut self.node_words, blocking)?;
+        self.node_words.clear();
+        self.node_count = 0;
         self.sequence += 1;
         Ok(())
     }
@@ -298,16 +320,31 @@ impl Batcher {
         if t.gone() {
             return Err(SendError::Disconnected);
         }
-        let record = NodeRecord::new(id, q).ok_or(SendError::TooManyValues { id, got: q.len() })?;
+        if q.len() > MAX_DIMENSION {
+            return Err(SendError::TooManyValues { id, got: q.len() });
+        }
+        if kind == BATCH_ADD && q.len() != self.dimension {
+            return Err(SendError::WrongDimension {
+                id,
+                expected: self.dimension,
+                got: q.len(),
+            });
+        }
         if kind != self.node_kind || kind == BATCH_REMOVE || self.edge_kind == BATCH_REMOVE {
             self.send_pending(t, blocking)?;
             self.node_kind = kind;
             self.edge_kind = BATCH_ADD;
         }
-        if self.nodes.len() >= self.batching.nodes {
+        if self.node_count >= self.batching.nodes {
             self.send_nodes(t, blocking)?;
         }
-        self.nodes.push(record);
+        if kind == BATCH_REMOVE {
+            // Removal batches carry ids only (`node_batch_words`).
+            self.node_words.push(NodeWord::id(id));
+        } else {
+            NodeWord::push_node(&mut self.node_words, id, q);
+        }
+        self.node_count += 1;
         if kind == BATCH_REMOVE {
             self.send_nodes(t, blocking)?;
         }

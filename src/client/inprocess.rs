@@ -2,7 +2,7 @@
 
 use super::api::{Batcher, Batching, MonitorClient, SendError, Transport, WaitError};
 use super::records::{
-    BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_GOODBYE, ControlRecord, EdgeRecord, NodeRecord,
+    BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_GOODBYE, ControlRecord, EdgeRecord, NodeWord,
 };
 use super::sink::{EventRef, EventSink, NoSink};
 use super::stream::{StreamMonitor, StreamReport};
@@ -36,7 +36,7 @@ impl Default for InProcessOptions {
 }
 
 enum Command {
-    Nodes(BatchHeader, Vec<NodeRecord>),
+    Nodes(BatchHeader, Vec<NodeWord>),
     Edges(BatchHeader, Vec<EdgeRecord>),
     Control(ControlRecord),
 }
@@ -49,9 +49,11 @@ struct Shared {
 
 struct ThreadTransport {
     commands: Option<SyncSender<Command>>,
-    spare_nodes: Receiver<Vec<NodeRecord>>,
+    spare_nodes: Receiver<Vec<NodeWord>>,
     spare_edges: Receiver<Vec<EdgeRecord>>,
-    capacity: Batching,
+    /// Words of a full node batch (a new buffer's capacity).
+    node_words: usize,
+    edges: usize,
 }
 
 impl ThreadTransport {
@@ -76,19 +78,19 @@ impl Transport for ThreadTransport {
     fn send_nodes(
         &mut self,
         header: BatchHeader,
-        records: &mut Vec<NodeRecord>,
+        words: &mut Vec<NodeWord>,
         blocking: bool,
     ) -> Result<(), SendError> {
         // Hand the batch over and take a recycled buffer back in its place.
         let spare = self
             .spare_nodes
             .try_recv()
-            .unwrap_or_else(|_| Vec::with_capacity(self.capacity.nodes));
-        let batch = std::mem::replace(records, spare);
+            .unwrap_or_else(|_| Vec::with_capacity(self.node_words));
+        let batch = std::mem::replace(words, spare);
         match self.send(Command::Nodes(header, batch), blocking) {
             Ok(()) => Ok(()),
             Err((e, Command::Nodes(_, batch))) => {
-                *records = batch;
+                *words = batch;
                 Err(e)
             }
             Err((e, _)) => Err(e),
@@ -104,7 +106,7 @@ impl Transport for ThreadTransport {
         let spare = self
             .spare_edges
             .try_recv()
-            .unwrap_or_else(|_| Vec::with_capacity(self.capacity.edges));
+            .unwrap_or_else(|_| Vec::with_capacity(self.edges));
         let batch = std::mem::replace(records, spare);
         match self.send(Command::Edges(header, batch), blocking) {
             Ok(()) => Ok(()),
@@ -185,6 +187,7 @@ impl<V: Visibility + Send + 'static> InProcessClient<V> {
         options: InProcessOptions,
         sink: Box<dyn EventSink>,
     ) -> Self {
+        let dimension = monitor.config().dimension();
         let (commands, inbox) = mpsc::sync_channel(options.queue_batches.max(1));
         let (spare_nodes_tx, spare_nodes) = mpsc::channel();
         let (spare_edges_tx, spare_edges) = mpsc::channel();
@@ -203,16 +206,10 @@ impl<V: Visibility + Send + 'static> InProcessClient<V> {
                 };
                 while let Ok(command) = inbox.recv() {
                     match command {
-                        Command::Nodes(header, mut records) => {
-                            for r in &records {
-                                if header.kind == BATCH_REMOVE {
-                                    stream.accept(EventRef::RemoveNode { id: r.id });
-                                } else {
-                                    stream.accept_node_record(r);
-                                }
-                            }
-                            records.clear();
-                            let _ = spare_nodes_tx.send(records);
+                        Command::Nodes(header, mut words) => {
+                            stream.accept_node_batch(&header, &words);
+                            words.clear();
+                            let _ = spare_nodes_tx.send(words);
                         }
                         Command::Edges(header, mut records) => {
                             for r in &records {
@@ -243,12 +240,13 @@ impl<V: Visibility + Send + 'static> InProcessClient<V> {
             })
             .expect("the monitor thread starts");
         Self {
-            batcher: Batcher::new(1, options.batching),
+            batcher: Batcher::new(1, dimension, options.batching),
             transport: ThreadTransport {
                 commands: Some(commands),
                 spare_nodes,
                 spare_edges,
-                capacity: options.batching,
+                node_words: options.batching.nodes * (1 + dimension),
+                edges: options.batching.edges,
             },
             shared,
             worker: Some(worker),

@@ -13,80 +13,108 @@ use iceoryx2::prelude::ZeroCopySend;
 pub const MAX_DIMENSION: usize = 32;
 
 /// Version of the record layouts and service set; a [`Hello`] of another version is
-/// refused.
+/// refused. Version 2 packs node batches into [`NodeWord`]s (version 1 sent fixed
+/// 272-byte node records).
 ///
 /// ```
-/// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 1);
+/// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 2);
 /// ```
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
-/// A node: its id and configuration (the first `dimension` of `values`; the rest are
-/// ignored and should be 0). 272 bytes.
+/// One 8-byte word of a node batch: a node id, or the bits of one configuration value
+/// (`f64::to_bits`). The `nodes` stream's payload is a slice of these.
+///
+/// An add batch ([`BATCH_ADD`]) holds each node as `1 + d` words, its id then its `d`
+/// values, `d` being the session's dimension (fixed by the [`Hello`]): 72 bytes for a 7-D
+/// node where a fixed 32-value record would take 272. A removal batch ([`BATCH_REMOVE`])
+/// holds ids only, one word per node. See [`node_batch_words`].
 ///
 /// ```
-/// use roadmap_monitor::client::NodeRecord;
-/// let r = NodeRecord::new(7, &[0.25, 0.5]).unwrap();
-/// assert_eq!((r.id, r.dimension, r.configuration()), (7, 2, &[0.25, 0.5][..]));
-/// assert!(NodeRecord::new(1, &[0.0; 33]).is_none());
+/// use roadmap_monitor::client::NodeWord;
+/// let mut batch = Vec::new();
+/// NodeWord::push_node(&mut batch, 7, &[0.25, 0.5]);
+/// assert_eq!(batch, [NodeWord::id(7), NodeWord::value(0.25), NodeWord::value(0.5)]);
+/// assert_eq!((batch[0].as_id(), batch[2].as_value()), (7, 0.5));
 /// ```
 #[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 #[cfg_attr(
     feature = "ipc",
     derive(ZeroCopySend),
-    type_name("roadmap_monitor::NodeRecord")
+    type_name("roadmap_monitor::NodeWord")
 )]
-pub struct NodeRecord {
-    /// The planner's id for the node.
-    pub id: u64,
-    /// How many of `values` are used.
-    pub dimension: u32,
-    /// Always 0.
-    pub reserved: u32,
-    /// The configuration, padded with zeros.
-    pub values: [f64; MAX_DIMENSION],
+pub struct NodeWord {
+    /// The id, or the value's bits.
+    pub bits: u64,
 }
 
-impl NodeRecord {
-    /// A record for node `id` at `q`, or `None` when `q` has more than [`MAX_DIMENSION`]
-    /// values. O(d).
+impl NodeWord {
+    /// The word of a node id.
     ///
     /// ```
-    /// assert_eq!(roadmap_monitor::client::NodeRecord::new(3, &[1.0]).unwrap().values[1], 0.0);
+    /// assert_eq!(roadmap_monitor::client::NodeWord::id(3).bits, 3);
     /// ```
-    pub fn new(id: u64, q: &[f64]) -> Option<Self> {
-        if q.len() > MAX_DIMENSION {
-            return None;
+    pub fn id(id: u64) -> Self {
+        Self { bits: id }
+    }
+
+    /// The word of a configuration value (its bits, NaN included).
+    ///
+    /// ```
+    /// assert!(roadmap_monitor::client::NodeWord::value(f64::NAN).as_value().is_nan());
+    /// ```
+    pub fn value(value: f64) -> Self {
+        Self {
+            bits: value.to_bits(),
         }
-        let mut values = [0.0; MAX_DIMENSION];
-        values[..q.len()].copy_from_slice(q);
-        Some(Self {
-            id,
-            dimension: q.len() as u32,
-            reserved: 0,
-            values,
-        })
     }
 
-    /// The configuration, or `None` when `dimension` is out of range (a malformed record).
+    /// The word read as a node id.
     ///
     /// ```
-    /// let mut r = roadmap_monitor::client::NodeRecord::new(3, &[1.0]).unwrap();
-    /// r.dimension = 99;
-    /// assert!(r.checked_configuration().is_none());
+    /// assert_eq!(roadmap_monitor::client::NodeWord { bits: 9 }.as_id(), 9);
     /// ```
-    pub fn checked_configuration(&self) -> Option<&[f64]> {
-        self.values.get(..self.dimension as usize)
+    pub fn as_id(self) -> u64 {
+        self.bits
     }
 
-    /// The configuration; empty when `dimension` is out of range.
+    /// The word read as a configuration value.
     ///
     /// ```
-    /// let r = roadmap_monitor::client::NodeRecord::new(3, &[1.0, 2.0]).unwrap();
-    /// assert_eq!(r.configuration(), &[1.0, 2.0]);
+    /// assert_eq!(roadmap_monitor::client::NodeWord::value(-1.5).as_value(), -1.5);
     /// ```
-    pub fn configuration(&self) -> &[f64] {
-        self.checked_configuration().unwrap_or(&[])
+    pub fn as_value(self) -> f64 {
+        f64::from_bits(self.bits)
+    }
+
+    /// Appends node `id` at `q` to an add batch: `1 + q.len()` words. O(d).
+    ///
+    /// ```
+    /// let mut batch = Vec::new();
+    /// roadmap_monitor::client::NodeWord::push_node(&mut batch, 1, &[0.5; 7]);
+    /// assert_eq!(batch.len(), 8);
+    /// ```
+    pub fn push_node(batch: &mut Vec<Self>, id: u64, q: &[f64]) {
+        batch.push(Self::id(id));
+        batch.extend(q.iter().map(|&v| Self::value(v)));
+    }
+}
+
+/// The slice length, in [`NodeWord`]s, of a node batch of `count` nodes of kind `kind` in a
+/// `dimension`-D session: `count * (1 + dimension)` for [`BATCH_ADD`], `count` for
+/// [`BATCH_REMOVE`] (ids only); `None` for an unknown kind or a length that overflows.
+///
+/// ```
+/// use roadmap_monitor::client::{node_batch_words, BATCH_ADD, BATCH_REMOVE};
+/// assert_eq!(node_batch_words(BATCH_ADD, 256, 7), Some(2048));
+/// assert_eq!(node_batch_words(BATCH_REMOVE, 1, 7), Some(1));
+/// assert_eq!(node_batch_words(77, 1, 7), None);
+/// ```
+pub fn node_batch_words(kind: u32, count: usize, dimension: usize) -> Option<usize> {
+    match kind {
+        BATCH_ADD => count.checked_mul(dimension.checked_add(1)?),
+        BATCH_REMOVE => Some(count),
+        _ => None,
     }
 }
 
@@ -123,7 +151,7 @@ pub const BATCH_ADD: u32 = 1;
 /// ```
 pub const BATCH_REMOVE: u32 = 2;
 
-/// The header of a batch of node or edge records. 24 bytes.
+/// The header of a batch of nodes ([`NodeWord`]s) or edges ([`EdgeRecord`]s). 24 bytes.
 ///
 /// `sequence` numbers every batch and control record of a session, over the node, edge
 /// and control streams together, from 0: the receiver applies them in that order.
@@ -146,7 +174,8 @@ pub struct BatchHeader {
     pub sequence: u64,
     /// [`BATCH_ADD`] or [`BATCH_REMOVE`].
     pub kind: u32,
-    /// The number of records; must equal the slice length.
+    /// The number of records (nodes or edges); the slice length must be
+    /// [`node_batch_words`] of it for a node batch, and equal it for an edge batch.
     pub count: u32,
 }
 
@@ -218,11 +247,15 @@ impl WitnessRecord {
     /// assert!(roadmap_monitor::client::WitnessRecord::new(&[0.0; 40]).is_none());
     /// ```
     pub fn new(q: &[f64]) -> Option<Self> {
-        let node = NodeRecord::new(0, q)?;
+        if q.len() > MAX_DIMENSION {
+            return None;
+        }
+        let mut values = [0.0; MAX_DIMENSION];
+        values[..q.len()].copy_from_slice(q);
         Some(Self {
-            dimension: node.dimension,
+            dimension: q.len() as u32,
             reserved: 0,
-            values: node.values,
+            values,
         })
     }
 
@@ -263,7 +296,8 @@ pub struct Hello {
     pub planner_node_low: u64,
     /// [`PROTOCOL_VERSION`].
     pub protocol_version: u32,
-    /// The dimension of the planner's configurations.
+    /// The dimension `d` of the planner's configurations (1..=32): every node of the
+    /// session is sent as `1 + d` [`NodeWord`]s.
     pub dimension: u32,
     /// The number of witness records that follow (0: the sidecar uses its own).
     pub witness_count: u32,

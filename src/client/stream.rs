@@ -2,7 +2,8 @@
 //! passes every accepted event through one sink.
 
 use super::records::{
-    MAX_DIMENSION, NodeRecord, REPORT_CHECKPOINT, ReportRecord, STATUS_OK, write_text,
+    BATCH_REMOVE, BatchHeader, MAX_DIMENSION, NodeWord, REPORT_CHECKPOINT, ReportRecord, STATUS_OK,
+    node_batch_words, write_text,
 };
 use super::sink::{EventRef, EventSink, NoSink};
 use crate::{CheckpointReport, EventError, Figures, Monitor, Visibility};
@@ -340,27 +341,61 @@ impl<V: Visibility> StreamMonitor<V> {
         }
     }
 
-    /// Applies a node record, refusing a dimension above [`MAX_DIMENSION`] before the
-    /// monitor sees it.
+    /// Applies a node batch (packed [`NodeWord`]s, see [`node_batch_words`]): the path of
+    /// every node from either client. A batch of unknown kind, or whose slice length is not
+    /// what `header.count` nodes of the monitor's dimension take, is refused whole as a
+    /// malformed message; otherwise each node goes through [`accept`](Self::accept).
+    /// O(words + the monitor's cost).
     ///
     /// ```
-    /// # use roadmap_monitor::{client::{NodeRecord, StreamMonitor}, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # use roadmap_monitor::{client::{BatchHeader, NodeWord, StreamMonitor, BATCH_ADD}, Monitor, MonitorConfig, space::BoxesSpace};
     /// # let mut s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
-    /// let mut r = NodeRecord::new(1, &[0.5, 0.5]).unwrap();
-    /// r.dimension = 1000;
-    /// s.accept_node_record(&r);
-    /// assert_eq!(s.rejected().nodes, 1);
+    /// let mut words = Vec::new();
+    /// NodeWord::push_node(&mut words, 1, &[0.5, 0.5]);
+    /// let header = BatchHeader { session: 1, sequence: 0, kind: BATCH_ADD, count: 1 };
+    /// s.accept_node_batch(&header, &words);
+    /// s.accept_node_batch(&header, &words[..2]); // one word short: malformed
+    /// assert_eq!((s.monitor().nodes(), s.rejected().messages), (1, 1));
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
-    pub fn accept_node_record(&mut self, record: &NodeRecord) {
-        match record.checked_configuration() {
-            Some(q) => {
-                self.accept(EventRef::Node { id: record.id, q });
+    pub fn accept_node_batch(&mut self, header: &BatchHeader, words: &[NodeWord]) {
+        let dimension = self.monitor.config().dimension();
+        let count = header.count as usize;
+        let Some(expected) = node_batch_words(header.kind, count, dimension) else {
+            return self.reject_message(format!(
+                "node batch {}: unknown kind {}",
+                header.sequence, header.kind
+            ));
+        };
+        if words.len() != expected {
+            return self.reject_message(format!(
+                "node batch {}: count {count} needs {expected} words, got {}",
+                header.sequence,
+                words.len()
+            ));
+        }
+        if header.kind == BATCH_REMOVE {
+            for word in words {
+                self.accept(EventRef::RemoveNode { id: word.as_id() });
             }
-            None => self.reject_node(format!(
-                "node {}: dimension {} is above {MAX_DIMENSION}",
-                record.id, record.dimension
-            )),
+            return;
+        }
+        if dimension > MAX_DIMENSION {
+            // No client sends more values (SendError::TooManyValues); keeps `q` on the stack.
+            return self.reject_message(format!(
+                "node batch {}: dimension {dimension} is above {MAX_DIMENSION}",
+                header.sequence
+            ));
+        }
+        let mut q = [0.0; MAX_DIMENSION];
+        for node in words.chunks_exact(1 + dimension) {
+            for (value, word) in q.iter_mut().zip(&node[1..]) {
+                *value = word.as_value();
+            }
+            self.accept(EventRef::Node {
+                id: node[0].as_id(),
+                q: &q[..dimension],
+            });
         }
     }
 

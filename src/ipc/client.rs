@@ -5,7 +5,7 @@ use super::services::{
 };
 use crate::client::{
     BATCH_ADD, BATCH_REMOVE, BatchHeader, Batcher, Batching, CONTROL_GOODBYE, ControlRecord,
-    EdgeRecord, Hello, MonitorClient, NodeRecord, PROTOCOL_VERSION, REPORT_ACCEPTED,
+    EdgeRecord, Hello, MonitorClient, NodeWord, PROTOCOL_VERSION, REPORT_ACCEPTED,
     REPORT_CHECKPOINT, REPORT_FINAL, REPORT_REFUSED, SendError, StreamReport, Transport, WaitError,
     WitnessRecord,
 };
@@ -202,14 +202,14 @@ impl Transport for ShmTransport {
     fn send_nodes(
         &mut self,
         header: BatchHeader,
-        records: &mut Vec<NodeRecord>,
+        words: &mut Vec<NodeWord>,
         blocking: bool,
     ) -> Result<(), SendError> {
-        let records: &[NodeRecord] = records;
+        let words: &[NodeWord] = words;
         self.deliver(blocking, |p| {
-            let mut sample = p.nodes.loan_slice_uninit(records.len()).ok()?;
+            let mut sample = p.nodes.loan_slice_uninit(words.len()).ok()?;
             *sample.user_header_mut() = header;
-            sample.write_from_slice(records).send().ok()
+            sample.write_from_slice(words).send().ok()
         })
     }
 
@@ -306,7 +306,7 @@ impl SidecarClient {
         let ports = PlannerPorts::create(
             &services,
             witnesses.len(),
-            options.batching.nodes,
+            options.batching.nodes * (1 + options.dimension),
             options.batching.edges,
         )?;
         let session = new_session_id();
@@ -375,7 +375,7 @@ impl SidecarClient {
             join_id(answer.sidecar_node_high, answer.sidecar_node_low),
         );
         Ok(Self {
-            batcher: Batcher::new(session, options.batching),
+            batcher: Batcher::new(session, options.dimension, options.batching),
             transport: ShmTransport {
                 node,
                 ports,

@@ -2,7 +2,7 @@
 //! same quality of service on both sides.
 
 use crate::client::{
-    BatchHeader, ControlRecord, EdgeRecord, Hello, NodeRecord, ReportRecord, WitnessRecord,
+    BatchHeader, ControlRecord, EdgeRecord, Hello, NodeWord, ReportRecord, WitnessRecord,
 };
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
@@ -106,7 +106,7 @@ pub(crate) type Ipc = ipc::Service;
 pub(crate) struct Services {
     pub name: String,
     pub hello: PortFactory<Ipc, [WitnessRecord], Hello>,
-    pub nodes: PortFactory<Ipc, [NodeRecord], BatchHeader>,
+    pub nodes: PortFactory<Ipc, [NodeWord], BatchHeader>,
     pub edges: PortFactory<Ipc, [EdgeRecord], BatchHeader>,
     pub control: PortFactory<Ipc, ControlRecord, ()>,
     pub report: PortFactory<Ipc, ReportRecord, ()>,
@@ -164,7 +164,7 @@ impl Services {
         let (full, s) = service(name, "nodes")?;
         let nodes = node
             .service_builder(&s)
-            .publish_subscribe::<[NodeRecord]>()
+            .publish_subscribe::<[NodeWord]>()
             .user_header::<BatchHeader>()
             .enable_safe_overflow(false)
             .subscriber_max_buffer_size(NODE_BUFFER)
@@ -239,7 +239,7 @@ impl Services {
 /// The planner's ports.
 pub(crate) struct PlannerPorts {
     pub hello: Publisher<Ipc, [WitnessRecord], Hello>,
-    pub nodes: Publisher<Ipc, [NodeRecord], BatchHeader>,
+    pub nodes: Publisher<Ipc, [NodeWord], BatchHeader>,
     pub edges: Publisher<Ipc, [EdgeRecord], BatchHeader>,
     pub control: Publisher<Ipc, ControlRecord, ()>,
     pub report: Subscriber<Ipc, ReportRecord, ()>,
@@ -251,7 +251,7 @@ impl PlannerPorts {
     pub(crate) fn create(
         s: &Services,
         witnesses: usize,
-        node_batch: usize,
+        node_batch_words: usize,
         edge_batch: usize,
     ) -> Result<Self, ServiceError> {
         Ok(Self {
@@ -265,7 +265,7 @@ impl PlannerPorts {
             nodes: s
                 .nodes
                 .publisher_builder()
-                .initial_max_slice_len(node_batch.max(1))
+                .initial_max_slice_len(node_batch_words.max(1))
                 .backpressure_strategy(BackpressureStrategy::DiscardData)
                 .create()
                 .map_err(|e| s.err("nodes", e))?,
@@ -305,7 +305,7 @@ impl PlannerPorts {
 /// The sidecar's ports.
 pub(crate) struct SidecarPorts {
     pub hello: Subscriber<Ipc, [WitnessRecord], Hello>,
-    pub nodes: Subscriber<Ipc, [NodeRecord], BatchHeader>,
+    pub nodes: Subscriber<Ipc, [NodeWord], BatchHeader>,
     pub edges: Subscriber<Ipc, [EdgeRecord], BatchHeader>,
     pub control: Subscriber<Ipc, ControlRecord, ()>,
     pub report: Publisher<Ipc, ReportRecord, ()>,

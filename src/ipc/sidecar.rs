@@ -6,7 +6,7 @@ use super::services::{
 };
 use crate::client::{
     BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_CHECKPOINT, CONTROL_GOODBYE, ControlRecord,
-    EdgeRecord, EventRef, EventSink, Hello, NodeRecord, PROTOCOL_VERSION, REPORT_ACCEPTED,
+    EdgeRecord, EventRef, EventSink, Hello, NodeWord, PROTOCOL_VERSION, REPORT_ACCEPTED,
     REPORT_CHECKPOINT, REPORT_FINAL, REPORT_REFUSED, ReportRecord, STATUS_BAD_WITNESSES,
     STATUS_BUSY, STATUS_DIMENSION_MISMATCH, STATUS_PROTOCOL_MISMATCH, STATUS_SCENE_MISMATCH,
     StreamMonitor, StreamReport, write_text,
@@ -221,7 +221,7 @@ pub struct Sidecar {
     ports: SidecarPorts,
     _services: Services,
     session: Option<Session>,
-    nodes_head: Option<Sample<Ipc, [NodeRecord], BatchHeader>>,
+    nodes_head: Option<Sample<Ipc, [NodeWord], BatchHeader>>,
     edges_head: Option<Sample<Ipc, [EdgeRecord], BatchHeader>>,
     control_head: Option<Sample<Ipc, ControlRecord, ()>>,
     node_id: (u64, u64),
@@ -457,7 +457,9 @@ impl Sidecar {
             match head {
                 Head::Nodes => {
                     if let Some(sample) = self.nodes_head.take() {
-                        apply_nodes(&mut session.stream, sample.user_header(), sample.payload());
+                        session
+                            .stream
+                            .accept_node_batch(sample.user_header(), sample.payload());
                     }
                 }
                 Head::Edges => {
@@ -704,28 +706,6 @@ impl Sidecar {
             .verdict
             .notify_with_custom_event_id(EventId::new(VERDICT_REPORT));
         None
-    }
-}
-
-fn apply_nodes(stream: &mut StreamMonitor<Space>, header: &BatchHeader, records: &[NodeRecord]) {
-    if header.count as usize != records.len() {
-        stream.reject_message(format!(
-            "node batch {}: count {} but {} records",
-            header.sequence,
-            header.count,
-            records.len()
-        ));
-        return;
-    }
-    match header.kind {
-        BATCH_ADD => records.iter().for_each(|r| stream.accept_node_record(r)),
-        BATCH_REMOVE => records.iter().for_each(|r| {
-            stream.accept(EventRef::RemoveNode { id: r.id });
-        }),
-        kind => stream.reject_message(format!(
-            "node batch {}: unknown kind {kind}",
-            header.sequence
-        )),
     }
 }
 
