@@ -138,12 +138,19 @@ try:
     second = client.wait_for_report(client.checkpoint())
     client.remove_node(3)
     third = client.wait_for_report(client.checkpoint())
+    # Node batches are packed by the session's dimension: another length is refused here.
+    try:
+        client.add_node(9, [0.5, 0.5, 0.5])
+        wrong_dimension = "taken"
+    except ValueError:
+        wrong_dimension = "refused"
 finally:
     client.close()
 got = [(r["nodes"], r["edges"], r["components"], r["rejected_removals"]) for r in (first, second, third)]
 want = [(4, 3, 1, 0), (4, 2, 2, 0), (3, 1, 2, 0)]
-if got != want:
-    print("ipc-e2e: removals from Python: got %s, want %s" % (got, want))
+if got != want or wrong_dimension != "refused":
+    print("ipc-e2e: removals from Python: got %s, want %s; a 3-D node in a 2-D session was %s"
+          % (got, want, wrong_dimension))
     print("0 passed, 1 failed")
     sys.exit(1)
 print("ipc-e2e: removals from Python: (nodes, edges, components) %s" % [g[:3] for g in got])
