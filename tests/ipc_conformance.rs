@@ -29,6 +29,36 @@ fn equals_direct_monitor<C: MonitorClient>(client: &mut C, seed: u64) {
     assert!(!client.is_disconnected());
 }
 
+/// Node removals (ids-only batches) interleaved with additions (packed batches) give the
+/// reports of a monitor fed directly.
+fn removals_equal_direct_monitor<C: MonitorClient>(client: &mut C) {
+    let mut events = prm_stream(150, 50, 0.2, 6);
+    let added: Vec<(u64, Vec<f64>)> = events
+        .iter()
+        .filter_map(|e| match e {
+            roadmap_monitor::Event::Node { id, q } => Some((*id, q.clone())),
+            _ => None,
+        })
+        .collect();
+    for (id, q) in added.iter().step_by(5) {
+        events.push(roadmap_monitor::Event::RemoveNode { id: *id });
+        // A node at the same (free) place under a new id, so kinds alternate.
+        events.push(roadmap_monitor::Event::Node {
+            id: id + 100_000,
+            q: q.clone(),
+        });
+    }
+    events.push(roadmap_monitor::Event::Checkpoint);
+    let expected = reference_reports(&events, witnesses(30, 7));
+    let got = stream_through(client, &events);
+    assert_eq!(
+        got.iter().map(|r| &r.report).collect::<Vec<_>>(),
+        expected.iter().map(|r| &r.report).collect::<Vec<_>>()
+    );
+    assert_eq!(got.last().map(|r| r.rejected.total()), Some(0));
+    assert_eq!(got.last().map(|r| r.report.figures.nodes), Some(150));
+}
+
 /// Bad records are refused, counted, and leave the roadmap as it was.
 fn counts_rejections<C: MonitorClient>(client: &mut C) {
     client.add_node(1, &[0.1, 0.1]).unwrap();
@@ -109,6 +139,18 @@ fn sidecar_equals_direct_monitor() {
     let service = unique_service("equal");
     let _sidecar = SidecarProcess::spawn(&service, &["--once"]);
     equals_direct_monitor(&mut sidecar_client(&service, witnesses(40, 5)), 1);
+}
+
+#[test]
+fn in_process_removals_equal_direct_monitor() {
+    removals_equal_direct_monitor(&mut in_process(witnesses(30, 7)));
+}
+
+#[test]
+fn sidecar_removals_equal_direct_monitor() {
+    let service = unique_service("removals");
+    let _sidecar = SidecarProcess::spawn(&service, &["--once"]);
+    removals_equal_direct_monitor(&mut sidecar_client(&service, witnesses(30, 7)));
 }
 
 #[test]
