@@ -178,6 +178,17 @@ impl Default for Batching {
     }
 }
 
+impl Batching {
+    /// The [`NodeWord`]s a full node batch of `dimension`-D nodes takes (what a node
+    /// publisher's slice and a batch buffer are sized for). No client sends more than
+    /// [`MAX_DIMENSION`] values, so a larger `dimension` counts as that.
+    pub(crate) fn node_words(&self, dimension: usize) -> usize {
+        self.nodes
+            .max(1)
+            .saturating_mul(1 + dimension.min(MAX_DIMENSION))
+    }
+}
+
 /// How a batcher hands batches to the monitor.
 pub(crate) trait Transport {
     /// Sends a node batch (`header.count` nodes packed into `words`). `blocking`: wait
@@ -235,7 +246,7 @@ impl Batcher {
             batching,
             dimension,
             node_kind: BATCH_ADD,
-            node_words: Vec::with_capacity(batching.nodes * (1 + dimension)),
+            node_words: Vec::with_capacity(batching.node_words(dimension)),
             node_count: 0,
             edge_kind: BATCH_ADD,
             edges: Vec::with_capacity(batching.edges),

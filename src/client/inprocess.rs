@@ -245,7 +245,7 @@ impl<V: Visibility + Send + 'static> InProcessClient<V> {
                 commands: Some(commands),
                 spare_nodes,
                 spare_edges,
-                node_words: options.batching.nodes * (1 + dimension),
+                node_words: options.batching.node_words(dimension),
                 edges: options.batching.edges,
             },
             shared,

@@ -306,7 +306,7 @@ impl SidecarClient {
         let ports = PlannerPorts::create(
             &services,
             witnesses.len(),
-            options.batching.nodes * (1 + options.dimension),
+            options.batching.node_words(options.dimension),
             options.batching.edges,
         )?;
         let session = new_session_id();
