@@ -1,8 +1,12 @@
 //! One stream of 1,000,000 events (7-D nodes, each followed by 4 edges to random earlier
 //! nodes) sent three ways with the same batching: over iceoryx2 to a sidecar in a second
 //! process, over a Unix domain socket with bincode frames to an equivalent receiver in a
-//! second process, and in process to a monitor thread. Then checkpoint round trips for the
-//! verdict latency. Prints one JSON object with `--json`.
+//! second process, and in process to a monitor thread. Each path runs
+//! `THROUGHPUT_REPEATS` (5) times in rotating order, each time to a fresh receiver. The
+//! machine's speed drifts, so iceoryx2 / in-process is taken within each repetition and
+//! the three events/s figures reported are those of the repetition with the median ratio;
+//! `planner_ns_per_event` is the median; the `_runs` arrays hold every repetition. Then checkpoint
+//! round trips for the verdict latency. Prints one JSON object with `--json`.
 //!
 //!     cargo run --release --example bench_ipc -- --json
 
@@ -24,6 +28,8 @@ const DIMENSION: usize = 7;
 const EVENTS: usize = 1_000_000;
 const EDGES_PER_NODE: usize = 4;
 const LATENCY_ROUNDS: usize = 400;
+/// How many times each throughput path runs (rotating order).
+const THROUGHPUT_REPEATS: usize = 5;
 const ROLE: &str = "BENCH_IPC_ROLE";
 
 /// How long each side polls before blocking (`BENCH_IPC_SPIN_US`: both; unset: the
@@ -122,6 +128,11 @@ fn print_slow_rounds(path: &str, rounds: &[f64]) {
             }
         }
     }
+}
+
+/// The events/s of each run, rounded.
+fn rates<R>(runs: &[(f64, R)]) -> Vec<f64> {
+    runs.iter().map(|r| r.0.round()).collect()
 }
 
 fn percentile(values: &mut [f64], p: f64) -> f64 {
@@ -411,6 +422,64 @@ impl SocketClient {
     }
 }
 
+/// The client options of every iceoryx2 run: a generous connect timeout, and the polling
+/// of `BENCH_IPC_SPIN_US` when set.
+fn bench_options() -> ConnectOptions {
+    let mut options = ConnectOptions::new(DIMENSION);
+    options.connect_timeout = Duration::from_secs(30);
+    if let Some(spin) = spin() {
+        options.report_spin = spin;
+    }
+    options
+}
+
+/// The stream over iceoryx2 to a fresh sidecar process: events/s, the planner's CPU ns per
+/// event, and the final report. Returns once the sidecar has exited, so that freeing its
+/// monitor does not run beside the next measurement.
+fn iceoryx2_throughput(events: &[Ev], tag: u32, repeat: usize) -> (f64, f64, StreamReport) {
+    let service = format!("bench-{tag}-{repeat}");
+    let sidecar = spawn_role("sidecar", &service);
+    let mut client = SidecarClient::connect(&service, bench_options()).unwrap();
+    let result = send_all(&mut client, events);
+    drop(client);
+    sidecar.wait_exit();
+    result
+}
+
+/// The stream over a Unix domain socket to a fresh receiver process: events/s and the
+/// receiver's final report.
+fn socket_throughput(events: &[Ev], tag: u32) -> (f64, SocketReport) {
+    let path = std::env::temp_dir().join(format!("bench-ipc-{tag}.sock"));
+    let _ = std::fs::remove_file(&path);
+    let path_text = path.to_string_lossy().to_string();
+    let receiver = spawn_role("socket", &path_text);
+    let mut socket = SocketClient::connect(&path_text);
+    let start = Instant::now();
+    for e in events {
+        match e {
+            Ev::Node(id, q) => socket.add_node(*id, q),
+            Ev::Edge(a, b) => socket.add_edge(*a, *b),
+        }
+    }
+    let report = socket.checkpoint_and_wait();
+    let eps = events.len() as f64 / start.elapsed().as_secs_f64();
+    write_frame(&mut socket.writer, &Frame::Goodbye);
+    let _ = socket.writer.flush();
+    receiver.wait_exit();
+    let _ = std::fs::remove_file(&path);
+    (eps, report)
+}
+
+/// The stream in process, to a monitor thread: events/s and the final report.
+fn inprocess_throughput(events: &[Ev]) -> (f64, StreamReport) {
+    let config = MonitorConfig::builder(DIMENSION).build().unwrap();
+    let monitor = Monitor::new(config, BoxesSpace::unit(DIMENSION)).unwrap();
+    let mut inprocess = InProcessClient::spawn(monitor, InProcessOptions::default());
+    let (eps, _, report) = send_all(&mut inprocess, events);
+    drop(inprocess);
+    (eps, report)
+}
+
 fn main() {
     if let Ok(role) = std::env::var(ROLE) {
         let arg = std::env::args().nth(1).unwrap_or_default();
@@ -425,27 +494,62 @@ fn main() {
     let events = stream();
     let tag = std::process::id();
 
-    // iceoryx2 to a sidecar process.
-    let service = format!("bench-{tag}");
-    let sidecar = spawn_role("sidecar", &service);
-    let mut options = ConnectOptions::new(DIMENSION);
-    options.connect_timeout = Duration::from_secs(30);
-    if let Some(spin) = spin() {
-        options.report_spin = spin;
+    // Throughput: each path several times, in rotating order, so that a slow moment of
+    // the machine does not decide a ratio.
+    let (mut iceoryx2_runs, mut planner_runs, mut socket_runs, mut inprocess_runs) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for repeat in 0..THROUGHPUT_REPEATS {
+        for path in 0..3 {
+            match (path + repeat) % 3 {
+                0 => {
+                    let (eps, planner_ns, report) = iceoryx2_throughput(&events, tag, repeat);
+                    iceoryx2_runs.push((eps, report));
+                    planner_runs.push(planner_ns);
+                }
+                1 => socket_runs.push(socket_throughput(&events, tag)),
+                _ => inprocess_runs.push(inprocess_throughput(&events)),
+            }
+        }
     }
-    let mut client = SidecarClient::connect(&service, options).unwrap();
-    let (iceoryx2_eps, planner_ns, iceoryx2_report) = send_all(&mut client, &events);
-    drop(client);
-    // As the socket receiver below is gone before its latency rounds.
-    sidecar.wait_exit();
+    for ((_, iceoryx2), (_, inprocess)) in iceoryx2_runs.iter().zip(&inprocess_runs) {
+        assert_eq!(iceoryx2.report, inprocess.report);
+    }
+    for ((_, socket), (_, inprocess)) in socket_runs.iter().zip(&inprocess_runs) {
+        assert_eq!(
+            (socket.nodes, socket.edges),
+            (
+                inprocess.report.figures.nodes,
+                inprocess.report.figures.edges
+            )
+        );
+    }
+    let (iceoryx2_rates, socket_rates, inprocess_rates) = (
+        rates(&iceoryx2_runs),
+        rates(&socket_runs),
+        rates(&inprocess_runs),
+    );
+    // The machine's speed drifts within a run, so the ratio is taken within each
+    // repetition (its two runs are close in time) and the repetition with the median
+    // ratio gives the three reported rates.
+    let ratios: Vec<f64> = iceoryx2_rates
+        .iter()
+        .zip(&inprocess_rates)
+        .map(|(i, p)| i / p)
+        .collect();
+    let mut order: Vec<usize> = (0..ratios.len()).collect();
+    order.sort_by(|&a, &b| ratios[a].total_cmp(&ratios[b]));
+    let median = order[order.len() / 2];
+    let (iceoryx2_eps, socket_eps, inprocess_eps) = (
+        iceoryx2_rates[median],
+        socket_rates[median],
+        inprocess_rates[median],
+    );
+    let planner_ns = percentile(&mut planner_runs.clone(), 0.5);
+
     // Latency on a fresh, small roadmap.
     let latency_service = format!("bench-latency-{tag}");
     let _latency_sidecar = spawn_role("sidecar", &latency_service);
-    let mut options = ConnectOptions::new(DIMENSION);
-    options.connect_timeout = Duration::from_secs(30);
-    if let Some(spin) = spin() {
-        options.report_spin = spin;
-    }
+    let mut options = bench_options();
     if let Ok(ms) = std::env::var("BENCH_IPC_LIVENESS_MS") {
         options.liveness_interval = Duration::from_millis(ms.parse().unwrap());
     }
@@ -454,26 +558,10 @@ fn main() {
     print_slow_rounds("iceoryx2", &iceoryx2_latency);
     drop(client);
 
-    // Unix domain socket with bincode frames to a receiver process.
+    // Socket latency on a fresh receiver, the same rounds as over iceoryx2.
     let path = std::env::temp_dir().join(format!("bench-ipc-{tag}.sock"));
     let _ = std::fs::remove_file(&path);
     let path_text = path.to_string_lossy().to_string();
-    let receiver = spawn_role("socket", &path_text);
-    let mut socket = SocketClient::connect(&path_text);
-    let start = Instant::now();
-    for e in &events {
-        match e {
-            Ev::Node(id, q) => socket.add_node(*id, q),
-            Ev::Edge(a, b) => socket.add_edge(*a, *b),
-        }
-    }
-    let socket_report = socket.checkpoint_and_wait();
-    let socket_eps = events.len() as f64 / start.elapsed().as_secs_f64();
-    write_frame(&mut socket.writer, &Frame::Goodbye);
-    let _ = socket.writer.flush();
-    drop(receiver);
-    let _ = std::fs::remove_file(&path);
-    // Latency on a fresh receiver, the same rounds as over iceoryx2.
     let receiver = spawn_role("socket", &path_text);
     let mut socket = SocketClient::connect(&path_text);
     let mut socket_latency = Vec::with_capacity(LATENCY_ROUNDS);
@@ -502,21 +590,6 @@ fn main() {
     drop(receiver);
     let _ = std::fs::remove_file(&path);
 
-    // In process: a monitor thread.
-    let config = MonitorConfig::builder(DIMENSION).build().unwrap();
-    let monitor = Monitor::new(config, BoxesSpace::unit(DIMENSION)).unwrap();
-    let mut inprocess = InProcessClient::spawn(monitor, InProcessOptions::default());
-    let (inprocess_eps, _, inprocess_report) = send_all(&mut inprocess, &events);
-    drop(inprocess);
-
-    assert_eq!(iceoryx2_report.report, inprocess_report.report);
-    assert_eq!(
-        (socket_report.nodes, socket_report.edges),
-        (
-            inprocess_report.report.figures.nodes,
-            inprocess_report.report.figures.edges
-        )
-    );
     let result = serde_json::json!({
         "events": events.len(),
         "dimension": DIMENSION,
@@ -531,6 +604,11 @@ fn main() {
         "socket_verdict_latency_us_p50": (percentile(&mut socket_latency, 0.5) * 10.0).round() / 10.0,
         "socket_verdict_latency_us_p99": (percentile(&mut socket_latency, 0.99) * 10.0).round() / 10.0,
         "latency_rounds": LATENCY_ROUNDS,
+        "throughput_repeats": THROUGHPUT_REPEATS,
+        "iceoryx2_events_per_s_runs": iceoryx2_rates,
+        "socket_events_per_s_runs": socket_rates,
+        "inprocess_events_per_s_runs": inprocess_rates,
+        "planner_ns_per_event_runs": planner_runs.iter().map(|v| (v * 10.0).round() / 10.0).collect::<Vec<f64>>(),
     });
     if json {
         println!("{result}");
