@@ -29,6 +29,10 @@
 //!   parts that split off but the largest part; the maximum over batches, measured outside
 //!   the timing), `removals`, `edges`, and each run's oracle calls.
 //!
+//! Each of the three runs `--repeats R` (3) times in rotating order; the `_s` figures are
+//! the medians (the machine's speed drifts, and the work all three share is most of each
+//! run), the `_s_runs` arrays every run; `agree` covers every run.
+//!
 //! The stream is generated before any timing. Options: `--json`, `--nodes N`, and
 //! `--profile dynamic|bfs|rebuild` (one run alone, for a profiler).
 
@@ -274,16 +278,24 @@ fn main() {
             .build()
             .expect("witnesses")
     };
-    if let Some(only) = args
+    let repeats = args
         .iter()
-        .position(|a| a == "--profile")
+        .position(|a| a == "--repeats")
         .and_then(|i| args.get(i + 1))
-    {
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(3usize)
+        .max(1);
+    if let Some(at) = args.iter().position(|a| a == "--profile") {
         // One run alone, for a profiler: no comparison, no JSON.
-        let search = match only.as_str() {
+        let only = args.get(at + 1).map_or("", String::as_str);
+        let search = match only {
             "dynamic" => SplitSearch::Lockstep,
             "bfs" => SplitSearch::OneSided,
-            _ => SplitSearch::Rebuild,
+            "rebuild" => SplitSearch::Rebuild,
+            _ => {
+                eprintln!("bench_dynamic: --profile takes dynamic, bfs or rebuild");
+                std::process::exit(2);
+            }
         };
         let alone = run(&space, config(search), &stream);
         println!(
@@ -292,26 +304,65 @@ fn main() {
         );
         return;
     }
-    let dynamic = run(&space, config(SplitSearch::Lockstep), &stream);
-    let bfs = run(&space, config(SplitSearch::OneSided), &stream);
-    let rebuild = run(&space, config(SplitSearch::Rebuild), &stream);
-    let agree = dynamic.keys == bfs.keys && dynamic.keys == rebuild.keys;
+    // Each strategy `repeats` times, in rotating order: the machine's speed drifts, and
+    // the shared work (insertions, witness questions) is most of each run. The medians
+    // are reported, every run in the `_runs` arrays.
+    let searches = [
+        SplitSearch::Lockstep,
+        SplitSearch::OneSided,
+        SplitSearch::Rebuild,
+    ];
+    let mut runs: [Vec<Run>; 3] = Default::default();
+    for repeat in 0..repeats {
+        for k in 0..3 {
+            let which = (k + repeat) % 3;
+            runs[which].push(run(&space, config(searches[which]), &stream));
+        }
+    }
+    let agree = runs
+        .iter()
+        .flatten()
+        .all(|r| r.keys == runs[0][0].keys && r.oracle_calls == runs[0][0].oracle_calls);
+    let median = |runs: &[Run], of: fn(&Run) -> f64| {
+        let mut values: Vec<f64> = runs.iter().map(of).collect();
+        values.sort_by(f64::total_cmp);
+        values[values.len() / 2]
+    };
+    let seconds = |r: &Run| r.seconds;
+    let removal = |r: &Run| r.removal_seconds;
+    let all = |runs: &[Run], of: fn(&Run) -> f64| runs.iter().map(of).collect::<Vec<f64>>();
+    let [dynamic_runs, bfs_runs, rebuild_runs] = &runs;
+    let (dynamic, bfs, rebuild) = (&dynamic_runs[0], &bfs_runs[0], &rebuild_runs[0]);
+    let (dynamic_s, bfs_s, rebuild_s) = (
+        median(dynamic_runs, seconds),
+        median(bfs_runs, seconds),
+        median(rebuild_runs, seconds),
+    );
+    let (dynamic_removal_s, bfs_removal_s, rebuild_removal_s) = (
+        median(dynamic_runs, removal),
+        median(bfs_runs, removal),
+        median(rebuild_runs, removal),
+    );
     let out = serde_json::json!({
         "nodes": nodes,
         "edges": stream.edges,
         "removals": stream.removals,
         "checkpoints": dynamic.keys.len(),
         "witnesses": 200,
-        "dynamic_s": dynamic.seconds,
-        "bfs_s": bfs.seconds,
-        "rebuild_s": rebuild.seconds,
-        "rebuild_over_dynamic": rebuild.seconds / dynamic.seconds,
-        "bfs_over_dynamic": bfs.seconds / dynamic.seconds,
-        "dynamic_removal_s": dynamic.removal_seconds,
-        "bfs_removal_s": bfs.removal_seconds,
-        "rebuild_removal_s": rebuild.removal_seconds,
-        "rebuild_over_dynamic_removal": rebuild.removal_seconds / dynamic.removal_seconds,
-        "bfs_over_dynamic_removal": bfs.removal_seconds / dynamic.removal_seconds,
+        "repeats": repeats,
+        "dynamic_s": dynamic_s,
+        "bfs_s": bfs_s,
+        "rebuild_s": rebuild_s,
+        "rebuild_over_dynamic": rebuild_s / dynamic_s,
+        "bfs_over_dynamic": bfs_s / dynamic_s,
+        "dynamic_removal_s": dynamic_removal_s,
+        "bfs_removal_s": bfs_removal_s,
+        "rebuild_removal_s": rebuild_removal_s,
+        "rebuild_over_dynamic_removal": rebuild_removal_s / dynamic_removal_s,
+        "bfs_over_dynamic_removal": bfs_removal_s / dynamic_removal_s,
+        "dynamic_s_runs": all(dynamic_runs, seconds),
+        "bfs_s_runs": all(bfs_runs, seconds),
+        "rebuild_s_runs": all(rebuild_runs, seconds),
         "agree": agree,
         "splits": dynamic.splits,
         "largest_split_off": dynamic.largest_split_off,

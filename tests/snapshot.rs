@@ -256,3 +256,28 @@ fn cut_and_foreign_snapshots_are_errors() {
         Err(SnapshotError::Truncated { .. })
     ));
 }
+
+/// The monitor asks only about configurations inside the bounds (`visible_inside`), so a
+/// restore into a space that leaves a node out is refused, naming the node.
+#[test]
+fn restore_refuses_a_node_outside_the_new_bounds() {
+    let config = MonitorConfig::builder(2)
+        .witnesses(vec![vec![0.25, 0.25]])
+        .build()
+        .unwrap();
+    let unit = BoxesSpace::unit(2);
+    let mut monitor = Monitor::new(config, &unit).unwrap();
+    monitor.add_node(3, &[0.25, 0.1]).unwrap();
+    monitor.add_node(7, &[0.25, 0.9]).unwrap();
+    let small = BoxesSpace::new(vec![0.0, 0.0], vec![1.0, 0.5], vec![]).unwrap();
+    let refused = Monitor::restore(monitor.snapshot(), &small);
+    assert!(matches!(
+        refused,
+        Err(SnapshotError::NodeOutOfBounds { id: 7 })
+    ));
+    assert_eq!(
+        refused.err().unwrap().to_string(),
+        "snapshot: node 7 is outside the visibility's bounds"
+    );
+    assert!(Monitor::restore(monitor.snapshot(), &unit).is_ok());
+}

@@ -200,8 +200,11 @@ class SidecarClient:
 
     def __init__(self, service, dimension, scene_fingerprint=0, witnesses=(),
                  node_batch=256, edge_batch=1024, connect_timeout=10.0,
-                 liveness_interval=0.1):
+                 liveness_interval=0.1, report_spin=200e-6):
         self.dimension = dimension
+        # Seconds wait_for_report polls before it blocks, as the Rust client's
+        # ConnectOptions::report_spin: a report within it costs no wake-up.
+        self.report_spin = report_spin
         self.node_batch = node_batch
         self.edge_batch = edge_batch
         self.liveness_interval = liveness_interval
@@ -465,8 +468,15 @@ class SidecarClient:
         return bool(report and report["converged"])
 
     def wait_for_report(self, checkpoint, timeout=10.0):
-        """Waits for the report of `checkpoint` (or a later one)."""
-        deadline = time.monotonic() + timeout
+        """Waits for the report of `checkpoint` (or a later one): polls for
+        ``report_spin`` seconds (yielding), then blocks on the sidecar's verdict event."""
+        start = time.monotonic()
+        deadline = start + timeout
+        while time.monotonic() - start < self.report_spin:
+            self._poll()
+            if self._latest is not None and self._latest["checkpoint"] >= checkpoint:
+                return self._latest
+            time.sleep(0)
         while True:
             self._poll()
             if self._latest is not None and self._latest["checkpoint"] >= checkpoint:

@@ -60,6 +60,12 @@ pub enum SnapshotError {
         /// Its position in the witness list.
         index: usize,
     },
+    /// A node of the snapshot lies outside the given visibility's bounds (the monitor
+    /// never asks about such a node: it refuses it when added).
+    NodeOutOfBounds {
+        /// The node's id.
+        id: u64,
+    },
 }
 
 impl fmt::Display for SnapshotError {
@@ -89,6 +95,9 @@ impl fmt::Display for SnapshotError {
                     f,
                     "snapshot: witness {index} is outside the visibility's bounds"
                 )
+            }
+            Self::NodeOutOfBounds { id } => {
+                write!(f, "snapshot: node {id} is outside the visibility's bounds")
             }
         }
     }

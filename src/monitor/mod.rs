@@ -538,7 +538,7 @@ impl<V: Visibility> Monitor<V> {
                 SplitSearch::Rebuild => None,
             };
             if let Some(moved) = part {
-                self.split(a, &moved);
+                self.split(a, b, &moved);
             }
         }
         if search == SplitSearch::Rebuild {
@@ -546,9 +546,9 @@ impl<V: Visibility> Monitor<V> {
         }
     }
 
-    /// `moved` (one part of node `a`'s component, now disconnected from the rest)
-    /// becomes a component of its own.
-    fn split(&mut self, a: u32, moved: &[u32]) {
+    /// `moved` (one part of the component of `a` and `b`, the ends of an edge just
+    /// removed, sorted) becomes a component of its own.
+    fn split(&mut self, a: u32, b: u32, moved: &[u32]) {
         self.evaluate_witnesses(); // with the components as they were
         let root = self.components.find(a);
         let moved_root = self.components.split_off(root, moved);
@@ -560,7 +560,23 @@ impl<V: Visibility> Monitor<V> {
         let dead = &self.dead;
         let is_dead = |n: u32| !dead.is_empty() && dead.contains(&n);
         let nodes = self.ids.len() as u32;
-        let rest = |c: &mut Components| (0..nodes).filter(|&n| c.find(n) == root).collect();
+        let in_rest = if moved.binary_search(&a).is_ok() {
+            b
+        } else {
+            a
+        };
+        let edges = &self.edges;
+        // The rest, in index order, only when a witness lost all its backers there: a
+        // search over its edges when it is small next to the roadmap, else one scan.
+        let rest = |c: &mut Components| {
+            if u64::from(c.size(root)) * 32 < u64::from(nodes) {
+                let mut part = component_nodes(edges, in_rest);
+                part.sort_unstable();
+                part
+            } else {
+                (0..nodes).filter(|&n| c.find(n) == root).collect()
+            }
+        };
         self.oracle_calls += self.witnesses.split(
             root,
             moved_root,
@@ -889,9 +905,11 @@ impl<V: Visibility> Monitor<V> {
     /// Closes a checkpoint: the figures now, revealing and trapped nodes against the
     /// roadmap at the previous checkpoint, and the criterion's verdict.
     ///
-    /// Cost: the deferred witness queries, bookkeeping in O(new nodes + nodes outside
-    /// usable components + components that fell below the threshold) while nothing was
-    /// removed since the previous checkpoint (O(nodes) after removals), and node-to-node
+    /// Cost: the deferred witness queries; bookkeeping in O(components) for the figures,
+    /// plus O(k log k) for the k nodes judged (the new ones and those outside the
+    /// previous usable components) and a walk over each component that fell below the
+    /// threshold, while nothing was removed since the previous checkpoint (O(nodes)
+    /// after removals or a restore); and node-to-node
     /// queries only for pairs never asked before (each pair at most once per run).
     ///
     /// ```
@@ -923,7 +941,10 @@ impl<V: Visibility> Monitor<V> {
         // or trapped: the new ones, those that came back, and those that were not usable.
         let revived = dead_at_previous.iter().copied().filter(|&i| !is_dead(i));
         let new_nodes = ((nb..n).filter(|&i| !is_dead(i)).count() + revived.clone().count()) as u64;
-        let mut judged: Vec<u32> = if self.previous_lists_exact {
+        // Cleared until the lists are whole again, so that a visibility that panics
+        // (and is caught) cannot leave a checkpoint trusting half-taken lists.
+        let incremental = std::mem::replace(&mut self.previous_lists_exact, false);
+        let mut judged: Vec<u32> = if incremental {
             let mut judged = std::mem::take(&mut self.previous_unusable);
             judged.extend((nb..n).filter(|&i| !is_dead(i)));
             judged.extend(revived);
@@ -978,7 +999,7 @@ impl<V: Visibility> Monitor<V> {
         });
         self.oracle_calls += calls;
         // `judged` now holds the judged nodes outside usable components.
-        self.carry_usable_to_next(n, threshold, judged, &now_usable);
+        self.carry_usable_to_next(incremental, n, threshold, judged, &now_usable);
         self.previous_nodes = n;
         self.dead_at_previous = self.dead.clone();
         self.history.push(CheckpointStats {
@@ -1010,13 +1031,14 @@ impl<V: Visibility> Monitor<V> {
 
     /// Leaves for the next checkpoint which nodes are in usable components now, given the
     /// judged nodes (every live node outside the previous usable components) split into
-    /// `unusable` and `now_usable`. Without removals since the previous checkpoint,
-    /// components only merged, so a component usable then is inside one component now,
-    /// which either is usable or fell below a risen threshold: only the latter are
-    /// visited. Cost: O(judged + previous usable components + nodes of those that fell),
-    /// else O(nodes).
+    /// `unusable` and `now_usable`. `incremental`: nothing was removed since the previous
+    /// checkpoint, whose lists were whole. Then components only merged, so a component
+    /// usable then is inside one component now, which either is usable or fell below a
+    /// risen threshold: only the latter are visited. Cost: O(judged + previous usable
+    /// components + nodes of those that fell), else O(nodes).
     fn carry_usable_to_next(
         &mut self,
+        incremental: bool,
         n: u32,
         threshold: f64,
         mut unusable: Vec<u32>,
@@ -1027,7 +1049,7 @@ impl<V: Visibility> Monitor<V> {
         let mut bits = std::mem::take(&mut self.previous_usable);
         let mut representatives = Vec::new();
         let mut roots_seen = HashSet::new();
-        if self.previous_lists_exact {
+        if incremental {
             let nb = self.previous_nodes;
             bits.resize(words, 0);
             let mut fallen = HashSet::new();

@@ -137,7 +137,8 @@ impl<V: Visibility> Monitor<V> {
     /// # Errors
     ///
     /// [`SnapshotError::Decode`], [`SnapshotError::Invalid`] (naming the part),
-    /// [`SnapshotError::VisibilityDimension`], [`SnapshotError::WitnessOutOfBounds`].
+    /// [`SnapshotError::VisibilityDimension`], [`SnapshotError::WitnessOutOfBounds`],
+    /// [`SnapshotError::NodeOutOfBounds`].
     ///
     /// ```
     /// use roadmap_monitor::{log::SnapshotError, space::BoxesSpace, Monitor, MonitorConfig};
@@ -188,6 +189,14 @@ impl<V: Visibility> Monitor<V> {
             "configurations: a value is not finite",
         )?;
         check_id_map(&state.id_map, &state.ids)?;
+        // Every question assumes accepted configurations (`Visibility::visible_inside`).
+        if let Some(i) = state
+            .configurations
+            .chunks_exact(config.dimension().max(1))
+            .position(|q| !visibility.contains(q))
+        {
+            return Err(SnapshotError::NodeOutOfBounds { id: state.ids[i] });
+        }
         let dead: HashSet<u32> = state.dead.iter().copied().collect();
         ensure(
             dead.len() == state.dead.len() && state.dead.iter().all(|&i| (i as usize) < n),
