@@ -472,14 +472,17 @@ class SidecarClient:
         ``report_spin`` seconds (yielding), then blocks on the sidecar's verdict event."""
         start = time.monotonic()
         deadline = start + timeout
-        while time.monotonic() - start < self.report_spin:
+
+        def arrived():
             self._poll()
-            if self._latest is not None and self._latest["checkpoint"] >= checkpoint:
+            return self._latest is not None and self._latest["checkpoint"] >= checkpoint
+
+        while time.monotonic() - start < self.report_spin:
+            if arrived():
                 return self._latest
             time.sleep(0)
         while True:
-            self._poll()
-            if self._latest is not None and self._latest["checkpoint"] >= checkpoint:
+            if arrived():
                 return self._latest
             self._check_alive()
             left = deadline - time.monotonic()

@@ -34,6 +34,17 @@ fn bit(bits: &[u64], i: u32) -> bool {
     bits[(i / 64) as usize] >> (i % 64) & 1 == 1
 }
 
+fn set_bit(bits: &mut [u64], i: u32, on: bool) {
+    let mask = 1 << (i % 64);
+    let word = &mut bits[(i / 64) as usize];
+    *word = if on { *word | mask } else { *word & !mask };
+}
+
+/// SPEC §2: a component of `size` live nodes is usable at `threshold` (x times the basis).
+fn usable_size(size: u32, threshold: f64) -> bool {
+    size >= 1 && size as f64 >= threshold
+}
+
 /// The nodes of `start`'s component, by a search over the present edges (adjacency in
 /// sync). O(component + its edges).
 fn component_nodes(edges: &EdgeStore, start: u32) -> Vec<u32> {
@@ -852,7 +863,7 @@ impl<V: Visibility> Monitor<V> {
         let components = &self.components;
         let usable = |root: &u32| {
             let size = components.size(*root);
-            size >= 1 && size as f64 >= threshold
+            usable_size(size, threshold)
         };
         let roots = components.roots();
         let (mut usable_components, mut usable_nodes) = (0u64, 0u64);
@@ -934,7 +945,7 @@ impl<V: Visibility> Monitor<V> {
         self.edges.sync_adjacency();
         self.knowledge.grow(n as usize);
         let threshold = self.usable_threshold();
-        let usable = |size: u32| size >= 1 && size as f64 >= threshold;
+        let usable = |size: u32| usable_size(size, threshold);
         let (dead, dead_at_previous) = (&self.dead, &self.dead_at_previous);
         let is_dead = |i: u32| !dead.is_empty() && dead.contains(&i);
         // Only nodes outside the previous checkpoint's usable components can be revealing
@@ -1044,7 +1055,7 @@ impl<V: Visibility> Monitor<V> {
         mut unusable: Vec<u32>,
         now_usable: &[u32],
     ) {
-        let usable = |size: u32| size >= 1 && size as f64 >= threshold;
+        let usable = |size: u32| usable_size(size, threshold);
         let words = (n as usize).div_ceil(64);
         let mut bits = std::mem::take(&mut self.previous_usable);
         let mut representatives = Vec::new();
@@ -1062,14 +1073,14 @@ impl<V: Visibility> Monitor<V> {
                 } else if fallen.insert(root) {
                     for m in component_nodes(&self.edges, r) {
                         if m < nb && bit(&bits, m) {
-                            bits[(m / 64) as usize] &= !(1 << (m % 64));
+                            set_bit(&mut bits, m, false);
                             unusable.push(m);
                         }
                     }
                 }
             }
             for &i in now_usable {
-                bits[(i / 64) as usize] |= 1 << (i % 64);
+                set_bit(&mut bits, i, true);
                 if roots_seen.insert(self.components.find(i)) {
                     representatives.push(i);
                 }
@@ -1079,12 +1090,12 @@ impl<V: Visibility> Monitor<V> {
             bits.resize(words, 0);
             unusable.clear();
             for i in 0..n {
-                if !self.dead.is_empty() && self.dead.contains(&i) {
+                if self.is_dead(i) {
                     continue;
                 }
                 let root = self.components.find(i);
                 if usable(self.components.size(root)) {
-                    bits[(i / 64) as usize] |= 1 << (i % 64);
+                    set_bit(&mut bits, i, true);
                     if roots_seen.insert(root) {
                         representatives.push(i);
                     }
