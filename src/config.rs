@@ -140,7 +140,7 @@ impl MonitorConfig {
             usable_fraction: 0.01,
             usable_basis: UsableBasis::Largest,
             witnesses: Ok(Vec::new()),
-            criterion: Criterion::spec_default(),
+            criterion: Criterion::default(),
             split_search: SplitSearch::default(),
         }
     }

@@ -8,10 +8,10 @@ use std::ops::{BitAnd, BitOr};
 ///
 /// ```
 /// use roadmap_monitor::CheckpointStats;
-/// let s = CheckpointStats { coverage: 0.5, connectivity: 0.2, revealing: 3, new_nodes: 100, nodes: 400 };
+/// let s = CheckpointStats { coverage: 0.5, connectivity: 0.2, revealing: 3, new_nodes: 100, nodes: 400, ..Default::default() };
 /// assert_eq!(s.nodes, 400);
 /// ```
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct CheckpointStats {
     /// Witness coverage at this checkpoint.
     pub coverage: f64,
@@ -23,6 +23,37 @@ pub struct CheckpointStats {
     pub new_nodes: u64,
     /// Nodes in the roadmap.
     pub nodes: u64,
+    /// Number of witnesses `W`.
+    pub witnesses: u64,
+    /// Witnesses that see a usable component (the numerator of coverage).
+    pub witness_connectable: u64,
+    /// Witness pairs that see one same usable component (the numerator of connectivity).
+    pub witness_queries: u64,
+    /// Usable components.
+    pub usable_components: u64,
+    /// Trapped nodes against the previous checkpoint.
+    pub trapped: u64,
+}
+
+impl CheckpointStats {
+    /// Whether the roadmap made progress at this checkpoint against `previous`: a witness
+    /// newly sees a usable component or a pair of witnesses newly shares one (the
+    /// numerators of coverage and connectivity changed), the usable components were
+    /// joined, split or added to, or some new node is revealing. This is what
+    /// [`Criterion::Confident`] counts as a change of the roadmap's quality.
+    ///
+    /// ```
+    /// use roadmap_monitor::CheckpointStats;
+    /// let a = CheckpointStats { witness_connectable: 5, new_nodes: 50, ..Default::default() };
+    /// assert!(!a.progress_since(&a));
+    /// assert!(CheckpointStats { usable_components: 2, ..a }.progress_since(&a));
+    /// ```
+    pub fn progress_since(&self, previous: &CheckpointStats) -> bool {
+        self.witness_connectable != previous.witness_connectable
+            || self.witness_queries != previous.witness_queries
+            || self.usable_components != previous.usable_components
+            || self.revealing > 0
+    }
 }
 
 /// The outcome of a criterion at one checkpoint.
@@ -69,7 +100,7 @@ pub struct Verdict {
 /// use roadmap_monitor::Criterion;
 /// // Stop at convergence, or at 5000 nodes at the latest.
 /// let rule = Criterion::spec_default() | Criterion::node_cap(5000);
-/// assert_eq!(rule.name(), "any(convergence,node_cap)");
+/// assert_eq!(rule.name(), "any(spec3b,node_cap)");
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -95,6 +126,68 @@ pub enum Criterion {
         /// Largest fraction of revealing new nodes.
         rho: f64,
     },
+    /// The confident rule (docs/convergence.md): holds when no material gain is left
+    /// (coverage and connectivity both within `tolerance` of 1), or when, with confidence
+    /// `1 - delta`, the chance that one more node makes progress
+    /// ([`CheckpointStats::progress_since`]) is below `bound`.
+    ///
+    /// The second test reads the nodes added since the last checkpoint that made
+    /// progress: `n` such quiet nodes at checkpoint `i` pass when
+    /// `(1 - bound)^n <= delta / (i (i + 1))`. If every node had a chance of at least
+    /// `bound` to make progress, the chance of so long a quiet run at checkpoint `i` is at
+    /// most `delta / (i (i + 1))`, and summed over all checkpoints at most `delta`: the rule
+    /// stays valid although it is checked at every checkpoint.
+    ///
+    /// ```
+    /// use roadmap_monitor::{CheckpointStats, Criterion};
+    /// let rule = Criterion::confident(0.05, 0.01, 0.05)?;
+    /// let quiet = CheckpointStats { witnesses: 100, witness_connectable: 90, coverage: 0.9,
+    ///     witness_queries: 3000, connectivity: 0.6, usable_components: 2, new_nodes: 50,
+    ///     ..Default::default() };
+    /// let first = CheckpointStats { revealing: 50, ..quiet };
+    /// let mut history = vec![first];
+    /// while !rule.evaluate(&history).converged {
+    ///     history.push(quiet);
+    /// }
+    /// // 50 quiet nodes a checkpoint; (0.99)^n <= 0.05 / (i (i + 1)) first at i = 19.
+    /// assert_eq!(history.len(), 19);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    Confident {
+        /// One minus the confidence, in (0, 1).
+        delta: f64,
+        /// The largest chance per node of progress that may be left, in (0, 1].
+        bound: f64,
+        /// A gain of at most this much is not material, in [0, 1].
+        tolerance: f64,
+    },
+    /// Visibility-PRM and SPARS style: holds after at least `nodes` nodes in a row that
+    /// made no progress ([`CheckpointStats::progress_since`]), counted at checkpoints.
+    ///
+    /// ```
+    /// use roadmap_monitor::{CheckpointStats, Criterion};
+    /// let quiet = CheckpointStats { new_nodes: 50, ..Default::default() };
+    /// let history = [CheckpointStats { revealing: 50, ..quiet }, quiet, quiet];
+    /// assert!(Criterion::QuietNodes { nodes: 100 }.evaluate(&history).converged);
+    /// assert!(!Criterion::QuietNodes { nodes: 101 }.evaluate(&history).converged);
+    /// ```
+    QuietNodes {
+        /// Nodes in a row without progress.
+        nodes: u64,
+    },
+    /// PMPL style: holds once coverage is at least this fraction.
+    ///
+    /// ```
+    /// use roadmap_monitor::{CheckpointStats, Criterion};
+    /// let s = CheckpointStats { coverage: 0.96, ..Default::default() };
+    /// assert!(Criterion::CoverageAtLeast { coverage: 0.95 }.evaluate(&[s]).converged);
+    /// ```
+    CoverageAtLeast {
+        /// The coverage to reach, in [0, 1].
+        coverage: f64,
+    },
+    /// Never holds: the run goes on until a limit stops it (`--criterion none`).
+    Never,
     /// A limit: holds once the roadmap has at least this many nodes. Never converged.
     NodeCap {
         /// The node count.
@@ -113,9 +206,10 @@ pub enum Criterion {
     },
 }
 
+/// The crate's default: [`Criterion::confident_default`].
 impl Default for Criterion {
     fn default() -> Self {
-        Self::spec_default()
+        Self::confident_default()
     }
 }
 
@@ -136,7 +230,7 @@ impl Criterion {
     ///
     /// ```
     /// let c = roadmap_monitor::Criterion::spec(5, 0.0, 0.0);
-    /// assert_eq!(c.name(), "convergence");
+    /// assert_eq!(c.name(), "spec3b");
     /// ```
     pub fn spec(window: usize, eps: f64, rho: f64) -> Self {
         Self::All(vec![
@@ -144,7 +238,46 @@ impl Criterion {
             Self::ConnectivityStable { window, eps },
             Self::RevealingRate { window, rho },
         ])
-        .named("convergence")
+        .named("spec3b")
+    }
+
+    /// The confident rule ([`Criterion::Confident`]) with one minus the confidence
+    /// `delta`, the bound on the chance of progress per node `bound`, and the
+    /// gain that is not material `tolerance`, checked.
+    ///
+    /// # Errors
+    ///
+    /// [`BuildError::Criterion`] when `delta` is not in (0, 1), `bound` not in (0, 1] or
+    /// `tolerance` not in [0, 1].
+    ///
+    /// ```
+    /// use roadmap_monitor::Criterion;
+    /// assert_eq!(Criterion::confident(0.05, 0.01, 0.05)?.name(), "confident");
+    /// assert!(Criterion::confident(1.0, 0.01, 0.05).is_err());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn confident(delta: f64, bound: f64, tolerance: f64) -> Result<Self, BuildError> {
+        let rule = Self::Confident {
+            delta,
+            bound,
+            tolerance,
+        };
+        rule.validate()?;
+        Ok(rule)
+    }
+
+    /// The confident rule at its defaults: `delta = 0.05` (95% confidence),
+    /// `bound = CONFIDENT_BOUND`, `tolerance = 0.05`.
+    ///
+    /// ```
+    /// assert_eq!(roadmap_monitor::Criterion::confident_default().name(), "confident");
+    /// ```
+    pub fn confident_default() -> Self {
+        Self::Confident {
+            delta: 0.05,
+            bound: CONFIDENT_BOUND,
+            tolerance: 0.05,
+        }
     }
 
     /// A node cap (a limit, never converged).
@@ -209,6 +342,10 @@ impl Criterion {
     pub fn is_limit(&self) -> bool {
         match self {
             Self::NodeCap { .. } => true,
+            Self::Confident { .. }
+            | Self::QuietNodes { .. }
+            | Self::CoverageAtLeast { .. }
+            | Self::Never => false,
             Self::CoverageStable { .. }
             | Self::ConnectivityStable { .. }
             | Self::RevealingRate { .. } => false,
@@ -230,6 +367,10 @@ impl Criterion {
             Self::ConnectivityStable { .. } => "connectivity_stable".into(),
             Self::RevealingRate { .. } => "revealing_rate".into(),
             Self::NodeCap { .. } => "node_cap".into(),
+            Self::Confident { .. } => "confident".into(),
+            Self::QuietNodes { .. } => "quiet_nodes".into(),
+            Self::CoverageAtLeast { .. } => "coverage_at_least".into(),
+            Self::Never => "none".into(),
             Self::All(parts) => format!("all({})", join_names(parts)),
             Self::Any(parts) => format!("any({})", join_names(parts)),
             Self::Named { name, .. } => name.clone(),
@@ -275,7 +416,36 @@ impl Criterion {
                 check_window(&self.name(), *window)?;
                 check_bound(&self.name(), "rho", *rho)
             }
-            Self::NodeCap { .. } => Ok(()),
+            Self::NodeCap { .. } | Self::QuietNodes { .. } | Self::Never => Ok(()),
+            Self::CoverageAtLeast { coverage } => {
+                if (0.0..=1.0).contains(coverage) {
+                    Ok(())
+                } else {
+                    bad(format!(
+                        "{}: coverage must be in [0, 1], got {coverage}",
+                        self.name()
+                    ))
+                }
+            }
+            Self::Confident {
+                delta,
+                bound,
+                tolerance,
+            } => {
+                let name = self.name();
+                if !(*delta > 0.0 && *delta < 1.0) {
+                    return bad(format!("{name}: delta must be in (0, 1), got {delta}"));
+                }
+                if !(*bound > 0.0 && *bound <= 1.0) {
+                    return bad(format!("{name}: bound must be in (0, 1], got {bound}"));
+                }
+                if !(0.0..=1.0).contains(tolerance) {
+                    return bad(format!(
+                        "{name}: tolerance must be in [0, 1], got {tolerance}"
+                    ));
+                }
+                Ok(())
+            }
             Self::All(parts) | Self::Any(parts) => {
                 if parts.is_empty() {
                     return bad(format!("{}: has no parts", self.name()));
@@ -329,6 +499,23 @@ impl Criterion {
                 (ok, ok)
             }
             Self::NodeCap { nodes } => (history.last().is_some_and(|s| s.nodes >= *nodes), false),
+            Self::Confident {
+                delta,
+                bound,
+                tolerance,
+            } => {
+                let ok = confident(history, *delta, *bound, *tolerance);
+                (ok, ok)
+            }
+            Self::QuietNodes { nodes } => {
+                let ok = history.len() >= 2 && quiet_nodes(history) >= *nodes;
+                (ok, ok)
+            }
+            Self::CoverageAtLeast { coverage } => {
+                let ok = history.last().is_some_and(|s| s.coverage >= *coverage);
+                (ok, ok)
+            }
+            Self::Never => (false, false),
             Self::All(parts) => {
                 let verdicts: Vec<_> = parts.iter().map(|p| p.judge(history)).collect();
                 let holds = verdicts.iter().all(|v| v.0);
@@ -353,6 +540,51 @@ impl Criterion {
             _ => Some(self.name()),
         }
     }
+}
+
+/// The default `bound` of [`Criterion::confident_default`]: the largest chance per node
+/// that one more node still makes progress when the rule stops.
+pub const CONFIDENT_BOUND: f64 = 0.002;
+
+/// Quiet nodes the confident rule needs at checkpoint `i` (1-based): the least `n` with
+/// `(1 - bound)^n <= delta / (i (i + 1))`.
+///
+/// ```
+/// // 95% confidence, at most 1% per node, at the first checkpoint: ln(40) / -ln(0.99).
+/// assert_eq!(roadmap_monitor::confident_quiet_nodes(1, 0.05, 0.01), 368);
+/// ```
+pub fn confident_quiet_nodes(checkpoint: usize, delta: f64, bound: f64) -> u64 {
+    let i = checkpoint.max(1) as f64;
+    let level = delta / (i * (i + 1.0));
+    if bound >= 1.0 {
+        return 1;
+    }
+    (level.ln() / (-bound).ln_1p()).ceil().max(1.0) as u64
+}
+
+fn confident(history: &[CheckpointStats], delta: f64, bound: f64, tolerance: f64) -> bool {
+    let Some(last) = history.last() else {
+        return false;
+    };
+    if history.len() < 2 {
+        return false;
+    }
+    let gain_left = (1.0 - last.coverage).max(1.0 - last.connectivity);
+    if last.witnesses >= 2 && gain_left <= tolerance {
+        return true;
+    }
+    quiet_nodes(history) >= confident_quiet_nodes(history.len(), delta, bound)
+}
+
+/// Nodes added since the last checkpoint that made progress (the first always does:
+/// against the empty roadmap every node is new ground). O(quiet checkpoints).
+fn quiet_nodes(history: &[CheckpointStats]) -> u64 {
+    history
+        .windows(2)
+        .rev()
+        .take_while(|pair| !pair[1].progress_since(&pair[0]))
+        .map(|pair| pair[1].new_nodes)
+        .sum()
 }
 
 fn join_names(parts: &[Criterion]) -> String {
@@ -385,5 +617,97 @@ impl BitOr for Criterion {
     type Output = Criterion;
     fn bitor(self, rhs: Criterion) -> Criterion {
         self.or(rhs)
+    }
+}
+
+impl std::str::FromStr for Criterion {
+    type Err = BuildError;
+
+    /// A criterion by name, as the command line takes it: `spec3b`, `confident` or
+    /// `none`, optionally followed by `:key=value,...` for the rule's parameters
+    /// (`spec3b`: `window`, `eps`, `rho`; `confident`: `delta`, `bound`, `tolerance`).
+    /// Parameters not given take their defaults.
+    ///
+    /// ```
+    /// use roadmap_monitor::Criterion;
+    /// assert_eq!("spec3b".parse::<Criterion>()?, Criterion::spec_default());
+    /// assert_eq!("spec3b:window=4".parse::<Criterion>()?, Criterion::spec(4, 0.01, 0.05));
+    /// assert_eq!("confident:bound=0.01".parse::<Criterion>()?, Criterion::confident(0.05, 0.01, 0.05)?);
+    /// assert_eq!("none".parse::<Criterion>()?, Criterion::Never);
+    /// assert!("confident:delta=2".parse::<Criterion>().is_err());
+    /// assert!("fastest".parse::<Criterion>().is_err());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    fn from_str(text: &str) -> Result<Self, Self::Err> {
+        let bad = |what: String| BuildError::Criterion(what);
+        let (name, params) = match text.split_once(':') {
+            Some((name, params)) => (name.trim(), params),
+            None => (text.trim(), ""),
+        };
+        let mut values = Vec::new();
+        for part in params.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (key, value) = part
+                .split_once('=')
+                .ok_or_else(|| bad(format!("{name}: {part:?} is not key=value")))?;
+            let number: f64 = value
+                .trim()
+                .parse()
+                .map_err(|_| bad(format!("{name}: {key}: {value:?} is not a number")))?;
+            values.push((key.trim().to_string(), number));
+        }
+        let take = |keys: &[&str]| -> Result<Vec<Option<f64>>, BuildError> {
+            if let Some((key, _)) = values.iter().find(|(k, _)| !keys.contains(&k.as_str())) {
+                return Err(bad(format!(
+                    "{name}: unknown parameter {key:?} (it takes {})",
+                    if keys.is_empty() {
+                        "none".to_string()
+                    } else {
+                        keys.join(", ")
+                    }
+                )));
+            }
+            Ok(keys
+                .iter()
+                .map(|key| values.iter().rev().find(|(k, _)| k == key).map(|(_, v)| *v))
+                .collect())
+        };
+        let rule = match name {
+            "spec3b" => {
+                let got = take(&["window", "eps", "rho"])?;
+                let window = match got[0] {
+                    None => 3,
+                    Some(w) if w >= 1.0 && w.fract() == 0.0 && w <= 1e9 => w as usize,
+                    Some(w) => return Err(bad(format!("spec3b: window {w} is not a whole number >= 1"))),
+                };
+                Self::spec(window, got[1].unwrap_or(0.01), got[2].unwrap_or(0.05))
+            }
+            "confident" => {
+                let got = take(&["delta", "bound", "tolerance"])?;
+                let Self::Confident {
+                    delta,
+                    bound,
+                    tolerance,
+                } = Self::confident_default()
+                else {
+                    unreachable!("the default confident rule is a Confident leaf")
+                };
+                Self::Confident {
+                    delta: got[0].unwrap_or(delta),
+                    bound: got[1].unwrap_or(bound),
+                    tolerance: got[2].unwrap_or(tolerance),
+                }
+            }
+            "none" => {
+                take(&[])?;
+                Self::Never
+            }
+            other => {
+                return Err(bad(format!(
+                    "unknown criterion {other:?} (one of spec3b, confident, none)"
+                )));
+            }
+        };
+        rule.validate()?;
+        Ok(rule)
     }
 }

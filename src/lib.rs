@@ -90,7 +90,7 @@ pub mod space;
 mod visibility;
 
 pub use config::{MonitorConfig, MonitorConfigBuilder, SplitSearch, UsableBasis};
-pub use criteria::{CheckpointStats, Criterion, Verdict};
+pub use criteria::{CONFIDENT_BOUND, CheckpointStats, Criterion, Verdict, confident_quiet_nodes};
 pub use error::*;
 pub use event::Event;
 pub use monitor::Monitor;

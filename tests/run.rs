@@ -44,6 +44,8 @@ fn run_stops_on_convergence_and_writes_its_files() {
         "4000",
         "--witness-count",
         "60",
+        "--criterion",
+        "spec3b",
         "--out",
         out.to_str().unwrap(),
         "--json",
@@ -76,7 +78,7 @@ fn run_stops_on_convergence_and_writes_its_files() {
     }
     let last = lines.last().unwrap();
     assert_eq!(last["converged"], true);
-    assert_eq!(last["stopped_by"], "convergence");
+    assert_eq!(last["stopped_by"], "spec3b");
     // SPEC §3b: the last k = 3 checkpoints changed little and revealed little.
     for pair in lines[lines.len() - 4..].windows(2) {
         let dcov = pair[1]["coverage"].as_f64().unwrap() - pair[0]["coverage"].as_f64().unwrap();

@@ -23,31 +23,95 @@ pub struct MonitorArgs {
     pub usable_basis: UsableBasis,
 }
 
-/// `--window`, `--eps`, `--rho` (SPEC §3b) and an optional node cap.
-#[derive(clap::Args, Debug, Clone)]
-pub struct CriterionArgs {
-    /// Checkpoints the convergence test looks back over (k).
-    #[arg(long, default_value_t = 3)]
-    pub window: usize,
-    /// Largest change of coverage and connectivity allowed per checkpoint.
-    #[arg(long, default_value_t = 0.01)]
-    pub eps: f64,
-    /// Largest fraction of new nodes that may be revealing.
-    #[arg(long, default_value_t = 0.05)]
-    pub rho: f64,
-    /// Stop (without converging) once the roadmap has this many nodes.
+/// `--criterion` and the SPEC §3b parameters `--window`, `--eps`, `--rho`: one rule for
+/// every command that takes a convergence criterion.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct CriterionChoice {
+    /// The convergence criterion: confident, spec3b or none, each optionally with
+    /// parameters as NAME:key=value,... (confident: delta, bound, tolerance; spec3b:
+    /// window, eps, rho; docs/convergence.md). Parameters not given take the rule's
+    /// defaults. Without --criterion and without --window/--eps/--rho: the command's
+    /// default (for a recorded run, the run's own criterion; else confident).
+    #[arg(long, value_name = "NAME")]
+    pub criterion: Option<String>,
+    /// SPEC §3b window k [default 3]; selects spec3b when --criterion is not given.
     #[arg(long)]
-    pub max_nodes: Option<u64>,
+    pub window: Option<usize>,
+    /// SPEC §3b largest change eps of coverage and connectivity per checkpoint [default
+    /// 0.01]; selects spec3b when --criterion is not given.
+    #[arg(long, allow_negative_numbers = true)]
+    pub eps: Option<f64>,
+    /// SPEC §3b largest fraction rho of new nodes that may be revealing [default 0.05];
+    /// selects spec3b when --criterion is not given.
+    #[arg(long, allow_negative_numbers = true)]
+    pub rho: Option<f64>,
 }
 
-impl CriterionArgs {
-    pub fn criterion(&self) -> Criterion {
-        let spec = Criterion::spec(self.window, self.eps, self.rho);
-        match self.max_nodes {
-            Some(cap) => spec | Criterion::node_cap(cap),
-            None => spec,
-        }
+impl CriterionChoice {
+    /// Whether any criterion option was given.
+    pub fn given(&self) -> bool {
+        self.criterion.is_some() || self.window.is_some() || self.eps.is_some() || self.rho.is_some()
     }
+
+    /// The criterion these options describe, or `default` when none is given.
+    pub fn resolve(&self, default: Criterion) -> Result<Criterion, CliError> {
+        let spec_flags = self.window.is_some() || self.eps.is_some() || self.rho.is_some();
+        let named = match &self.criterion {
+            None if !spec_flags => return Ok(default),
+            None => Criterion::spec_default(),
+            Some(text) => text
+                .parse::<Criterion>()
+                .map_err(|e| CliError::bad_input(format!("--criterion: {e}")))?,
+        };
+        if !spec_flags {
+            return Ok(named);
+        }
+        let Some((window, eps, rho)) = spec_parameters(&named) else {
+            return Err(CliError::bad_input(format!(
+                "--window/--eps/--rho: apply to --criterion spec3b only, not {}",
+                named.name()
+            )));
+        };
+        let rule = Criterion::spec(
+            self.window.unwrap_or(window),
+            self.eps.unwrap_or(eps),
+            self.rho.unwrap_or(rho),
+        );
+        rule.validate()
+            .map_err(|e| CliError::bad_input(format!("--window/--eps/--rho: {e}")))?;
+        Ok(rule)
+    }
+}
+
+/// The `(window, eps, rho)` of a SPEC §3b criterion as [`Criterion::spec`] builds it.
+fn spec_parameters(rule: &Criterion) -> Option<(usize, f64, f64)> {
+    let Criterion::Named { name, criterion } = rule else {
+        return None;
+    };
+    match (name.as_str(), criterion.as_ref()) {
+        ("spec3b", Criterion::All(parts)) => match parts.as_slice() {
+            [
+                Criterion::CoverageStable { window, eps },
+                Criterion::ConnectivityStable { .. },
+                Criterion::RevealingRate { rho, .. },
+            ] => Some((*window, *eps, *rho)),
+            _ => None,
+        },
+        _ => None,
+    }
+}
+
+/// The criterion of `choice` (else `default`), or'ed with a node cap when one is given.
+pub fn criterion_with_cap(
+    choice: &CriterionChoice,
+    max_nodes: Option<u64>,
+    default: Criterion,
+) -> Result<Criterion, CliError> {
+    let rule = choice.resolve(default)?;
+    Ok(match max_nodes {
+        Some(cap) => rule | Criterion::node_cap(cap),
+        None => rule,
+    })
 }
 
 pub fn scene(arg: &str) -> Result<LoadedScene, CliError> {
@@ -72,7 +136,7 @@ pub fn build_error(error: BuildError, args: &MonitorArgs) -> CliError {
                 .map_or("--witnesses".into(), |p| p.display().to_string())
         ),
         BuildError::UsableFraction(_) => format!("--usable-fraction: {error}"),
-        BuildError::Criterion(_) => format!("--window/--eps/--rho: {error}"),
+        BuildError::Criterion(_) => format!("--criterion: {error}"),
         _ => format!("{}: {error}", args.scene),
     };
     CliError::bad_input(message)

@@ -29,46 +29,19 @@ pub struct RunSettings {
     /// log's, else largest].
     #[arg(long)]
     pub usable_basis: Option<UsableBasis>,
-    /// Checkpoints the convergence test looks back over (k) [default: the log's
-    /// criterion, else 3].
-    #[arg(long)]
-    pub window: Option<usize>,
-    /// Largest change of coverage and connectivity allowed per checkpoint [default:
-    /// 0.01].
-    #[arg(long)]
-    pub eps: Option<f64>,
-    /// Largest fraction of new nodes that may be revealing [default: 0.05].
-    #[arg(long)]
-    pub rho: Option<f64>,
+    #[command(flatten)]
+    pub criterion: common::CriterionChoice,
     /// Stop (without converging) once the roadmap has this many nodes.
     #[arg(long)]
     pub max_nodes: Option<u64>,
 }
 
 impl RunSettings {
-    fn criterion_given(&self) -> bool {
-        self.window.is_some()
-            || self.eps.is_some()
-            || self.rho.is_some()
-            || self.max_nodes.is_some()
-    }
-
-    /// The criterion of the options, or the header's when no criterion option is given.
-    pub fn criterion(&self, header: Option<&LogHeader>) -> Criterion {
-        if !self.criterion_given() {
-            if let Some(h) = header {
-                return h.config.criterion().clone();
-            }
-        }
-        let spec = Criterion::spec(
-            self.window.unwrap_or(3),
-            self.eps.unwrap_or(0.01),
-            self.rho.unwrap_or(0.05),
-        );
-        match self.max_nodes {
-            Some(cap) => spec | Criterion::node_cap(cap),
-            None => spec,
-        }
+    /// The criterion: the one the criterion options describe, else the header's (the
+    /// run's own), else the crate's default; or'ed with `--max-nodes` when given.
+    pub fn criterion(&self, header: Option<&LogHeader>) -> Result<Criterion, CliError> {
+        let own = header.map_or_else(Criterion::default, |h| h.config.criterion().clone());
+        common::criterion_with_cap(&self.criterion, self.max_nodes, own)
     }
 
     /// The scene: `--scene`, else the one the header names; `None` when neither says.
@@ -127,7 +100,7 @@ impl RunSettings {
                     .unwrap_or_default(),
             )
             .witnesses(witnesses)
-            .criterion(self.criterion(header))
+            .criterion(self.criterion(header)?)
             .build();
         config.map_err(|e| {
             let at = match &e {

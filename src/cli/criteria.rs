@@ -185,7 +185,7 @@ pub fn parse_grid(grid: &str) -> Result<Vec<GridRule>, String> {
                         Criterion::ConnectivityStable { window: w, eps: ne },
                         Criterion::RevealingRate { window: w, rho: r },
                     ])
-                    .named("convergence");
+                    .named("spec3b");
                     if let Some(cap) = cap {
                         if *cap < 0.0 || cap.fract() != 0.0 {
                             return Err(format!("max_nodes: {cap} is not a node count"));
@@ -432,6 +432,7 @@ mod tests {
             revealing: 0,
             new_nodes: 10,
             nodes: 10,
+            ..Default::default()
         }; 5];
         for i in 1..=5 {
             assert_eq!(

@@ -50,15 +50,8 @@ pub struct Args {
     /// Usable basis: largest or total.
     #[arg(long, default_value = "largest")]
     pub usable_basis: String,
-    /// Convergence window k (SPEC §3b).
-    #[arg(long, default_value_t = 3)]
-    pub window: usize,
-    /// Largest change eps of coverage and connectivity.
-    #[arg(long, default_value_t = 0.01)]
-    pub eps: f64,
-    /// Largest revealing rate rho.
-    #[arg(long, default_value_t = 0.05)]
-    pub rho: f64,
+    #[command(flatten)]
+    pub criterion: super::common::CriterionChoice,
     /// Attempts per node before a sampler gives up.
     #[arg(long, default_value_t = 100_000)]
     pub max_attempts: u64,
@@ -85,7 +78,7 @@ pub(super) fn parse_setup(
     connect: &str,
     usable_fraction: f64,
     usable_basis: &str,
-    (window, eps, rho): (usize, f64, f64),
+    criterion: &super::common::CriterionChoice,
     max_attempts: u64,
 ) -> Result<Setup, CliError> {
     let scene = load_scene(scene).map_err(|e| CliError::bad_input(format!("--scene {e}")))?;
@@ -106,10 +99,7 @@ pub(super) fn parse_setup(
             )));
         }
     };
-    let criterion = Criterion::spec(window, eps, rho);
-    criterion
-        .validate()
-        .map_err(|e| CliError::bad_input(format!("--window/--eps/--rho: {e}")))?;
+    let criterion = criterion.resolve(Criterion::default())?;
     if max_attempts == 0 {
         return Err(CliError::bad_input("--max-attempts: must be at least 1"));
     }
@@ -179,7 +169,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         &args.connect,
         args.usable_fraction,
         &args.usable_basis,
-        (args.window, args.eps, args.rho),
+        &args.criterion,
         args.max_attempts,
     )?;
     if args.step == 0 {

@@ -32,15 +32,8 @@ pub struct Args {
     /// SPEC §2 basis: largest or total.
     #[arg(long, default_value = "largest")]
     usable_basis: String,
-    /// SPEC §3b window k.
-    #[arg(long, default_value_t = 3)]
-    window: usize,
-    /// SPEC §3b eps.
-    #[arg(long, default_value_t = 0.01)]
-    eps: f64,
-    /// SPEC §3b rho.
-    #[arg(long, default_value_t = 0.05)]
-    rho: f64,
+    #[command(flatten)]
+    criterion: super::common::CriterionChoice,
     /// Exit when the first planner session ends (goodbye or death) instead of waiting for
     /// the next planner.
     #[arg(long)]
@@ -209,7 +202,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let mut config = SidecarConfig::new(&args.service, scene.clone());
     config.usable_fraction = args.usable_fraction;
     config.usable_basis = basis;
-    config.criterion = Criterion::spec(args.window, args.eps, args.rho);
+    config.criterion = args.criterion.resolve(Criterion::default())?;
     config.once = args.once;
     config.idle_spin = std::time::Duration::from_micros(args.idle_spin_us);
     if let Some(path) = &args.witnesses {

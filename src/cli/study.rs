@@ -69,15 +69,8 @@ pub struct Args {
     /// Usable basis: largest or total.
     #[arg(long, default_value = "largest")]
     pub usable_basis: String,
-    /// Convergence window k (SPEC §3b).
-    #[arg(long, default_value_t = 3)]
-    pub window: usize,
-    /// Largest change eps of coverage and connectivity.
-    #[arg(long, default_value_t = 0.01)]
-    pub eps: f64,
-    /// Largest revealing rate rho.
-    #[arg(long, default_value_t = 0.05)]
-    pub rho: f64,
+    #[command(flatten)]
+    pub criterion: super::common::CriterionChoice,
     /// Attempts per node before a sampler gives up.
     #[arg(long, default_value_t = 100_000)]
     pub max_attempts: u64,
@@ -194,7 +187,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         },
         args.usable_fraction,
         &args.usable_basis,
-        (args.window, args.eps, args.rho),
+        &args.criterion,
         args.max_attempts,
     )?;
     if args.connect == "auto" && setup.scene.boxes.is_none() {
@@ -369,7 +362,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let mix_pairs = (mix.len() * mix.len().saturating_sub(1) / 2) as f64;
 
     let header = format!(
-        "Scene: {} ({}-D). Runs: {} per method (seeds {}..={}). Connection: {}. Usable: at least {} of the {} component. Witnesses: {} per method ({} in all) for Tables 2 and 3; {} uniform for Section 4. Convergence: SPEC 3b, k = {}, eps = {}, rho = {}. Step sizes: {}. Figures are means over the runs (sd in the CSV/JSON). {:.1} s.",
+        "Scene: {} ({}-D). Runs: {} per method (seeds {}..={}). Connection: {}. Usable: at least {} of the {} component. Witnesses: {} per method ({} in all) for Tables 2 and 3; {} uniform for Section 4. Convergence: {}. Step sizes: {}. Figures are means over the runs (sd in the CSV/JSON). {:.1} s.",
         setup.scene.name,
         space.state_dimension(),
         args.runs,
@@ -384,9 +377,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         args.witnesses_per_method,
         mix.len(),
         uniform.len(),
-        args.window,
-        args.eps,
-        args.rho,
+        criterion_description(&setup.criterion),
         Method::ALL
             .iter()
             .map(|m| format!("{}={}", m.name(), sizes[m]))
@@ -918,4 +909,9 @@ fn section4_csv(jobs: &[(Method, u64)], evolution: &[Vec<StepPoint>]) -> String 
         }
     }
     s
+}
+
+/// The criterion in force, as the study's text names it.
+fn criterion_description(rule: &Criterion) -> String {
+    serde_json::to_string(rule).map_or_else(|_| rule.name(), |json| format!("{} ({json})", rule.name()))
 }

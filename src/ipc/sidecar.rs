@@ -73,7 +73,7 @@ impl SidecarConfig {
             witnesses: Vec::new(),
             usable_fraction: 0.01,
             usable_basis: UsableBasis::Largest,
-            criterion: Criterion::spec_default(),
+            criterion: Criterion::default(),
             once: false,
             liveness_interval: Duration::from_millis(100),
             idle_spin: IDLE_SPIN,

@@ -9,7 +9,7 @@ use std::path::Path;
 pub const SNAPSHOT_MAGIC: [u8; 8] = *b"\x89RMSNAP\n";
 
 /// The snapshot format version this crate writes and reads.
-pub const SNAPSHOT_VERSION: u16 = 1;
+pub const SNAPSHOT_VERSION: u16 = 2;
 
 /// Bytes before the payload: magic, version, flags, length (u64), CRC32.
 const SNAPSHOT_PREAMBLE: usize = 8 + 2 + 2 + 8 + 4;

@@ -1019,6 +1019,11 @@ impl<V: Visibility> Monitor<V> {
             revealing: revealing.len() as u64,
             new_nodes,
             nodes: self.nodes(),
+            witnesses: figures.witnesses,
+            witness_connectable: figures.witness_connectable,
+            witness_queries: figures.witness_queries,
+            usable_components: figures.usable_components,
+            trapped: trapped.len() as u64,
         });
         let verdict = self.config.criterion().evaluate(&self.history);
         let report = CheckpointReport {

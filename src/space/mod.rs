@@ -4,8 +4,10 @@
 //! checked by brute force. Robots among real obstacles live in the `scene` module.
 
 mod boxes;
+mod truth;
 
 pub use boxes::{AlignedBox, BoxesSpace};
+pub use truth::{FreeSpaceComponents, MAX_CELLS, TooManyCells};
 
 use crate::visibility::Visibility;
 
