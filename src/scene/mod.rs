@@ -30,7 +30,7 @@
 //! cuboid-cuboid distance, which overestimated (see `LocalPlanner::Safe`). parry's
 //! nonlinear shape casts are not used: they are not conservative.
 //!
-//! `examples/bench_scene.rs` measures the speed on `hook`, `examples/prm_probe.rs` how far
+//! `benches/bench_scene.rs` measures the speed on `hook`, `examples/prm_probe.rs` how far
 //! a basic PRM gets in each built-in scene.
 //!
 //! ```

@@ -1,6 +1,6 @@
 //! The monitor's benchmark: incremental against recomputation, and raw event throughput.
 //!
-//! `cargo run --release --example bench_monitor -- --json` prints one JSON object, every
+//! `cargo bench --bench bench_monitor -- --json` prints one JSON object, every
 //! figure measured in this one run:
 //!
 //! - `events_per_s`, `bytes_per_node`: node and edge insertions alone (no witnesses, no
@@ -16,20 +16,18 @@
 //!   against usable components only).
 //!
 //! - `record_overhead`: that bookkeeping run with a binary event log synced at every
-//!   checkpoint (one every 100,000 nodes) over the run without (`examples/bench_record.rs`,
-//!   fastest of three each);
+//!   checkpoint (one every 100,000 nodes) over the run without (`benches/bench_record.rs`,
+//!   fastest of three each).
 //!
-//! Options: `--json`, `--nodes N` (default 20000), `--events-nodes N` (default 1000000).
+//! Options: `--json`, `--nodes N` (default 20000), `--events-nodes N` (default 1000000),
+//! `--quick` (4000 nodes, 100000 events nodes, recording once), `--verbose` (each
+//! checkpoint's report on standard error).
 
-#[path = "bench_record.rs"]
-#[allow(dead_code)]
-mod bench_record;
+mod common;
 
+use common::{Compared, node_id};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-#[path = "shared/compared.rs"]
-mod compared;
-use compared::{Compared, compared};
 use roadmap_monitor::space::{BoxesSpace, load_scene};
 use roadmap_monitor::{Monitor, MonitorConfig, UsableBasis, Visibility};
 use std::collections::HashMap;
@@ -65,14 +63,6 @@ fn resident_kib(field: &str) -> u64 {
                 .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
         })
         .unwrap_or(0)
-}
-
-/// A bijection on u64 (splitmix64's finalizer): random-looking ids without storing them.
-fn node_id(index: u64) -> u64 {
-    let mut z = index.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
 }
 
 fn events_throughput(nodes: u64) -> (f64, f64) {
@@ -269,38 +259,34 @@ impl Recompute<'_> {
             }
         }
         self.previous_usable = usable.clone();
-        (
-            n as u64,
-            self.edges.len() as u64,
-            root.iter().enumerate().filter(|(i, r)| *i == **r).count() as u64,
-            usable_roots.len() as u64,
-            largest as u64,
-            connectable,
-            queries,
+        Compared {
+            nodes: n as u64,
+            edges: self.edges.len() as u64,
+            components: root.iter().enumerate().filter(|(i, r)| *i == **r).count() as u64,
+            usable_components: usable_roots.len() as u64,
+            largest_component: largest as u64,
+            witness_connectable: connectable,
+            witness_queries: queries,
             revealing,
             trapped,
-        )
+        }
     }
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let json = args.iter().any(|a| a == "--json");
-    let verbose = args.iter().any(|a| a == "--verbose");
-    let value = |name: &str, default: usize| {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(default)
-    };
-    let nodes = value("--nodes", 20_000);
-    let event_nodes = value("--events-nodes", 1_000_000) as u64;
+    let args = common::Args::from_env(
+        "bench_monitor",
+        &["--verbose"],
+        &["--nodes", "--events-nodes"],
+    );
+    let verbose = args.has("--verbose");
+    let nodes: usize = args.value("--nodes", args.size(20_000, 4_000));
+    let event_nodes: u64 = args.value("--events-nodes", args.size(1_000_000, 100_000));
 
     // First, while the process is small, so that the peak is the monitor's own.
     let (events_per_s, bytes_per_node) = events_throughput(event_nodes);
-    // Recording's cost on the same kind of stream (examples/bench_record.rs).
-    let record = bench_record::measure(event_nodes, 3);
+    // Recording's cost on the same kind of stream (benches/bench_record.rs).
+    let record = common::record::measure(event_nodes, args.size(3, 1));
 
     let scene = load_scene("boxes-4d").expect("built-in scene");
     let space: &BoxesSpace = scene.boxes.as_deref().expect("a boxes scene");
@@ -326,7 +312,7 @@ fn main() {
                 if verbose {
                     eprintln!("{}", report.to_json());
                 }
-                incremental.push(compared(&report));
+                incremental.push(Compared::of(&report));
             }
         }
     }
@@ -375,9 +361,5 @@ fn main() {
         "record_overhead": record["record_overhead"],
         "record": record,
     });
-    if json {
-        println!("{out}");
-    } else {
-        println!("{}", serde_json::to_string_pretty(&out).unwrap());
-    }
+    args.print(&out);
 }

@@ -1,14 +1,20 @@
 //! One stream of 1,000,000 events (7-D nodes, each followed by 4 edges to random earlier
 //! nodes) sent three ways with the same batching: over iceoryx2 to a sidecar in a second
 //! process, over a Unix domain socket with bincode frames to an equivalent receiver in a
-//! second process, and in process to a monitor thread. Each path runs
-//! `THROUGHPUT_REPEATS` (5) times in rotating order, each time to a fresh receiver. The
-//! machine's speed drifts, so iceoryx2 / in-process is taken within each repetition and
-//! the three events/s figures reported are those of the repetition with the median ratio;
-//! `planner_ns_per_event` is the median; the `_runs` arrays hold every repetition. Then checkpoint
-//! round trips for the verdict latency. Prints one JSON object with `--json`.
+//! second process, and in process to a monitor thread. Each path runs 5 times in rotating
+//! order, each time to a fresh receiver. The machine's speed drifts, so iceoryx2 /
+//! in-process is taken within each repetition and the three events/s figures reported are
+//! those of the repetition with the median ratio; `planner_ns_per_event` is the median;
+//! the `_runs` arrays hold every repetition. Then 400 checkpoint round trips for the
+//! verdict latency. Prints one JSON object:
 //!
-//!     cargo run --release --example bench_ipc -- --json
+//!     cargo bench --bench bench_ipc -- --json
+//!
+//! Options: `--json`, `--events N` (default 1000000), `--repeats R` (default 5),
+//! `--latency-rounds N` (default 400), `--quick` (100000 events, 1 repeat, 100 rounds).
+//! The receivers are this same program started again with `BENCH_IPC_ROLE` set.
+
+mod common;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -25,11 +31,7 @@ use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 const DIMENSION: usize = 7;
-const EVENTS: usize = 1_000_000;
 const EDGES_PER_NODE: usize = 4;
-const LATENCY_ROUNDS: usize = 400;
-/// How many times each throughput path runs (rotating order).
-const THROUGHPUT_REPEATS: usize = 5;
 const ROLE: &str = "BENCH_IPC_ROLE";
 
 /// How long each side polls before blocking (`BENCH_IPC_SPIN_US`: both; unset: the
@@ -53,17 +55,18 @@ enum Ev {
     Edge(u64, u64),
 }
 
-fn stream() -> Vec<Ev> {
+/// `count` events: each node followed by its edges to random earlier nodes.
+fn stream(count: usize) -> Vec<Ev> {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let mut events = Vec::with_capacity(EVENTS);
+    let mut events = Vec::with_capacity(count);
     let mut nodes = 0u64;
-    while events.len() < EVENTS {
+    while events.len() < count {
         let mut q = [0.0; DIMENSION];
         q.iter_mut().for_each(|v| *v = rng.random_range(0.0..1.0));
         events.push(Ev::Node(nodes, q));
         if nodes > 0 {
             for _ in 0..EDGES_PER_NODE {
-                if events.len() < EVENTS {
+                if events.len() < count {
                     events.push(Ev::Edge(rng.random_range(0..nodes), nodes));
                 }
             }
@@ -94,13 +97,13 @@ fn send_all<C: MonitorClient>(client: &mut C, events: &[Ev]) -> (f64, f64, Strea
     )
 }
 
-/// Checkpoint round trips on a small growing roadmap: microseconds from the checkpoint
-/// call (nodes already flushed) to its report.
-fn latencies<C: MonitorClient>(client: &mut C) -> Vec<f64> {
-    let mut out = Vec::with_capacity(LATENCY_ROUNDS);
+/// `rounds` checkpoint round trips on a small growing roadmap: microseconds from the
+/// checkpoint call (nodes already flushed) to its report.
+fn latencies<C: MonitorClient>(client: &mut C, rounds: usize) -> Vec<f64> {
+    let mut out = Vec::with_capacity(rounds);
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let base = 10_000_000u64;
-    for round in 0..LATENCY_ROUNDS as u64 {
+    for round in 0..rounds as u64 {
         for k in 0..4u64 {
             let id = base + round * 4 + k;
             let mut q = [0.0; DIMENSION];
@@ -141,34 +144,18 @@ fn percentile(values: &mut [f64], p: f64) -> f64 {
     values[index]
 }
 
-#[repr(C)]
-struct Timeval {
-    sec: i64,
-    usec: i64,
-}
-
-#[repr(C)]
-struct Rusage {
-    utime: Timeval,
-    stime: Timeval,
-    rest: [i64; 14],
-}
-
-unsafe extern "C" {
-    fn getrusage(who: i32, usage: *mut Rusage) -> i32;
-}
-
 /// User + system CPU time of this process, in ns.
+///
+/// Panics if `getrusage` fails, which it does only for a bad `who`.
 fn cpu_ns() -> u64 {
-    let mut usage = Rusage {
-        utime: Timeval { sec: 0, usec: 0 },
-        stime: Timeval { sec: 0, usec: 0 },
-        rest: [0; 14],
-    };
-    // SAFETY: getrusage writes one `struct rusage` (this layout on 64-bit Linux).
-    unsafe { getrusage(0, &mut usage) };
-    let us = |t: &Timeval| t.sec as u64 * 1_000_000 + t.usec as u64;
-    (us(&usage.utime) + us(&usage.stime)) * 1000
+    // SAFETY: `rusage` is plain integers, for which all zero bits are a valid value.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    // SAFETY: getrusage writes one `struct rusage` into the pointed-to value, which lives
+    // for the call.
+    let status = unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut usage) };
+    assert_eq!(status, 0, "getrusage(RUSAGE_SELF) fails");
+    let us = |t: &libc::timeval| t.tv_sec as u64 * 1_000_000 + t.tv_usec as u64;
+    (us(&usage.ru_utime) + us(&usage.ru_stime)) * 1000
 }
 
 struct KillOnDrop(Child);
@@ -490,15 +477,21 @@ fn main() {
         }
         return;
     }
-    let json = std::env::args().any(|a| a == "--json");
-    let events = stream();
+    let args = common::Args::from_env(
+        "bench_ipc",
+        &[],
+        &["--events", "--repeats", "--latency-rounds"],
+    );
+    let events = stream(args.value("--events", args.size(1_000_000, 100_000)).max(1));
+    let throughput_repeats: usize = args.value("--repeats", args.size(5, 1)).max(1);
+    let latency_rounds: usize = args.value("--latency-rounds", args.size(400, 100)).max(1);
     let tag = std::process::id();
 
     // Throughput: each path several times, in rotating order, so that a slow moment of
     // the machine does not decide a ratio.
     let (mut iceoryx2_runs, mut planner_runs, mut socket_runs, mut inprocess_runs) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    for repeat in 0..THROUGHPUT_REPEATS {
+    for repeat in 0..throughput_repeats {
         for path in 0..3 {
             match (path + repeat) % 3 {
                 0 => {
@@ -554,7 +547,7 @@ fn main() {
         options.liveness_interval = Duration::from_millis(ms.parse().unwrap());
     }
     let mut client = SidecarClient::connect(&latency_service, options).unwrap();
-    let mut iceoryx2_latency = latencies(&mut client);
+    let mut iceoryx2_latency = latencies(&mut client, latency_rounds);
     print_slow_rounds("iceoryx2", &iceoryx2_latency);
     drop(client);
 
@@ -564,10 +557,10 @@ fn main() {
     let path_text = path.to_string_lossy().to_string();
     let receiver = spawn_role("socket", &path_text);
     let mut socket = SocketClient::connect(&path_text);
-    let mut socket_latency = Vec::with_capacity(LATENCY_ROUNDS);
+    let mut socket_latency = Vec::with_capacity(latency_rounds);
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let base = 10_000_000u64;
-    for round in 0..LATENCY_ROUNDS as u64 {
+    for round in 0..latency_rounds as u64 {
         for k in 0..4u64 {
             let id = base + round * 4 + k;
             let mut q = [0.0; DIMENSION];
@@ -603,16 +596,12 @@ fn main() {
         "verdict_latency_us_p99": (percentile(&mut iceoryx2_latency, 0.99) * 10.0).round() / 10.0,
         "socket_verdict_latency_us_p50": (percentile(&mut socket_latency, 0.5) * 10.0).round() / 10.0,
         "socket_verdict_latency_us_p99": (percentile(&mut socket_latency, 0.99) * 10.0).round() / 10.0,
-        "latency_rounds": LATENCY_ROUNDS,
-        "throughput_repeats": THROUGHPUT_REPEATS,
+        "latency_rounds": latency_rounds,
+        "throughput_repeats": throughput_repeats,
         "iceoryx2_events_per_s_runs": iceoryx2_rates,
         "socket_events_per_s_runs": socket_rates,
         "inprocess_events_per_s_runs": inprocess_rates,
         "planner_ns_per_event_runs": planner_runs.iter().map(|v| (v * 10.0).round() / 10.0).collect::<Vec<f64>>(),
     });
-    if json {
-        println!("{result}");
-    } else {
-        println!("{}", serde_json::to_string_pretty(&result).unwrap());
-    }
+    args.print(&result);
 }

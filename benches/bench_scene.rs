@@ -1,10 +1,10 @@
 //! Collision-checking speed on the `hook` scene (6-DOF rigid body).
 //!
-//! `cargo run --release --example bench_scene -- --json` prints one JSON object (times
+//! `cargo bench --bench bench_scene -- --json` prints one JSON object (times
 //! are CPU time of the benchmark thread, per operation):
-//! `validity_ns` (mean per validity check of a uniform random configuration),
-//! `edge_ns_discrete` and `edge_ns_safe` (mean per straight-line check over the same
-//! 10,000 random edges, each planner at the scene's default resolution / tolerance),
+//! `validity_ns` (mean per validity check of a uniform random configuration, over
+//! 1,000,000), `edge_ns_discrete` and `edge_ns_safe` (mean per straight-line check over the
+//! same 10,000 random edges, each planner at the scene's default resolution / tolerance),
 //! `missed_discrete` and `missed_safe` (edges a dense discrete reference at 1/100 of the
 //! default resolution finds colliding but the planner accepts).
 //!
@@ -13,6 +13,11 @@
 //! weighted rotation vector together: `q = (p_t + v_t, R_p * exp(v_r / w))` with `(v_t,
 //! v_r)` uniform in the 6-ball and `w` the robot's rotation weight, so that
 //! `distance(p, q) = |v| <= RADIUS`).
+//!
+//! Options: `--json`, `--validity-checks N` (default 1000000), `--edges N` (default
+//! 10000), `--quick` (100000 and 1000), `--validity-only` (only `validity_ns`).
+
+mod common;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -21,8 +26,6 @@ use roadmap_monitor::scene::{self, LocalPlanner};
 use roadmap_monitor::space::StateSpace;
 use std::time::Instant;
 
-const EDGES: usize = 10_000;
-const VALIDITY: usize = 1_000_000;
 /// Neighbourhood radius, in the scene's C-space distance (the hook is 9 x 4 x 4 and the
 /// robot reaches 0.94 from its origin).
 const RADIUS: f64 = 1.0;
@@ -46,17 +49,25 @@ fn cpu_ns(wall: Instant) -> f64 {
 }
 
 fn main() {
-    let json = std::env::args().any(|a| a == "--json");
+    let args = common::Args::from_env(
+        "bench_scene",
+        &["--validity-only"],
+        &["--validity-checks", "--edges"],
+    );
+    let validity_checks: usize = args
+        .value("--validity-checks", args.size(1_000_000, 100_000))
+        .max(1);
+    let edge_count: usize = args.value("--edges", args.size(10_000, 1_000)).max(1);
     let hook = scene::builtin("hook").expect("built-in");
     let space = hook.space();
     let mut rng = ChaCha8Rng::seed_from_u64(2026);
     let dim = space.state_dimension();
 
     // Validity checks on uniform samples (valid or not).
-    let mut configs = Vec::with_capacity(VALIDITY);
+    let mut configs = Vec::with_capacity(validity_checks);
     let mut q = vec![0.0; dim];
     let (lo, hi) = (space.lower().to_vec(), space.upper().to_vec());
-    for _ in 0..VALIDITY {
+    for _ in 0..validity_checks {
         space.sample(&mut rng, &mut q);
         configs.push(q.clone());
     }
@@ -66,17 +77,23 @@ fn main() {
     for c in &configs {
         valid += space.is_valid(c) as usize;
     }
-    let validity_ns = (cpu_ns(epoch) - started) / VALIDITY as f64;
-    if std::env::args().any(|a| a == "--validity-only") {
-        println!("validity check: {validity_ns:.0} ns");
+    let validity_ns = (cpu_ns(epoch) - started) / validity_checks as f64;
+    let valid_fraction = valid as f64 / validity_checks as f64;
+    if args.has("--validity-only") {
+        args.print(&serde_json::json!({
+            "scene": "hook",
+            "validity_ns": validity_ns,
+            "validity_checks": validity_checks,
+            "valid_fraction": valid_fraction,
+        }));
         return;
     }
 
     // Edges between valid samples within RADIUS.
     let w = space.robot().rotation_weight();
-    let mut edges = Vec::with_capacity(EDGES);
+    let mut edges = Vec::with_capacity(edge_count);
     let mut p = vec![0.0; dim];
-    while edges.len() < EDGES {
+    while edges.len() < edge_count {
         if !space.sample(&mut rng, &mut p) {
             continue;
         }
@@ -117,12 +134,12 @@ fn main() {
             .iter()
             .map(|(a, b)| space.edge(a, b, planner))
             .collect();
-        ((cpu_ns(epoch) - started) / EDGES as f64, answers)
+        ((cpu_ns(epoch) - started) / edge_count as f64, answers)
     };
     let (edge_ns_discrete, discrete) = time(hook.discrete());
-    let per_edge_discrete = space.counts().validity_checks as f64 / EDGES as f64;
+    let per_edge_discrete = space.counts().validity_checks as f64 / edge_count as f64;
     let (edge_ns_safe, safe) = time(hook.safe());
-    let per_edge_safe = space.counts().distance_checks as f64 / EDGES as f64;
+    let per_edge_safe = space.counts().distance_checks as f64 / edge_count as f64;
     let dense_resolution = hook.resolution() / 100.0;
     let (reference_ns, reference) = time(LocalPlanner::Discrete {
         resolution: dense_resolution,
@@ -142,46 +159,24 @@ fn main() {
         .zip(&reference)
         .filter(|(a, r)| !**a && **r)
         .count();
-    if json {
-        println!(
-            "{}",
-            serde_json::json!({
-                "scene": "hook",
-                "validity_ns": validity_ns,
-                "validity_checks": VALIDITY,
-                "valid_fraction": valid as f64 / VALIDITY as f64,
-                "edges": EDGES,
-                "edge_radius": RADIUS,
-                "colliding_edges": colliding,
-                "edge_ns_discrete": edge_ns_discrete,
-                "edge_ns_safe": edge_ns_safe,
-                "edge_ns_reference": reference_ns,
-                "validity_checks_per_edge_discrete": per_edge_discrete,
-                "distance_checks_per_edge_safe": per_edge_safe,
-                "resolution": hook.resolution(),
-                "tolerance": hook.tolerance(),
-                "reference_resolution": dense_resolution,
-                "missed_discrete": missed_discrete,
-                "missed_safe": missed_safe,
-                "safe_rejects_reference_free": safe_rejects_free,
-            })
-        );
-    } else {
-        println!(
-            "validity check: {validity_ns:.0} ns ({:.1}% valid)",
-            100.0 * valid as f64 / VALIDITY as f64
-        );
-        println!(
-            "{EDGES} edges of radius {RADIUS}, {colliding} colliding (reference at {dense_resolution})"
-        );
-        println!(
-            "discrete ({}): {edge_ns_discrete:.0} ns/edge, missed {missed_discrete}",
-            hook.resolution()
-        );
-        println!(
-            "safe ({}): {edge_ns_safe:.0} ns/edge, missed {missed_safe}, rejected {safe_rejects_free} reference-free edges",
-            hook.tolerance()
-        );
-        println!("reference: {reference_ns:.0} ns/edge");
-    }
+    args.print(&serde_json::json!({
+        "scene": "hook",
+        "validity_ns": validity_ns,
+        "validity_checks": validity_checks,
+        "valid_fraction": valid_fraction,
+        "edges": edge_count,
+        "edge_radius": RADIUS,
+        "colliding_edges": colliding,
+        "edge_ns_discrete": edge_ns_discrete,
+        "edge_ns_safe": edge_ns_safe,
+        "edge_ns_reference": reference_ns,
+        "validity_checks_per_edge_discrete": per_edge_discrete,
+        "distance_checks_per_edge_safe": per_edge_safe,
+        "resolution": hook.resolution(),
+        "tolerance": hook.tolerance(),
+        "reference_resolution": dense_resolution,
+        "missed_discrete": missed_discrete,
+        "missed_safe": missed_safe,
+        "safe_rejects_reference_free": safe_rejects_free,
+    }));
 }

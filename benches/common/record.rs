@@ -1,16 +1,14 @@
-//! What recording costs: the monitor's bookkeeping run with and without a binary event log.
+//! What recording costs: the monitor's bookkeeping run with and without a binary event
+//! log (`bench_record` prints this measurement, `bench_monitor` includes it).
 //!
-//! `cargo run --release --example bench_record -- --json` prints one JSON object.
-//!
-//! The run: 1,000,000 7-D nodes with random u64 ids, each with 10 edges to random earlier
+//! The run: `nodes` 7-D nodes with random u64 ids, each with 10 edges to random earlier
 //! nodes, no witnesses, a checkpoint every 100,000 nodes. It is timed three ways, side by
 //! side, each repeated and the fastest kept: without recording; recording to a file that
 //! is synced to disk at every checkpoint (`Recorder::create`, the default); recording to
 //! a file that is only written to the OS (no sync). `record_overhead` is the synced time
 //! over the time without (the target is <= 1.3).
-//!
-//! Options: `--json`, `--nodes N` (default 1000000), `--repeat R` (default 3).
 
+use super::node_id;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use roadmap_monitor::log::{LogHeader, Recorder, RecordingMonitor};
@@ -21,14 +19,6 @@ use std::time::Instant;
 
 const EDGES: usize = 10;
 const CHECKPOINT_EVERY: u64 = 100_000;
-
-/// A bijection on u64 (splitmix64's finalizer): random-looking ids without storing them.
-fn node_id(index: u64) -> u64 {
-    let mut z = index.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
 
 /// The planner's side of the run: what to add next, identical for every variant.
 fn drive(nodes: u64, mut add: impl FnMut(u64, &[f64], &[u64]), mut checkpoint: impl FnMut()) {
@@ -151,23 +141,4 @@ pub fn measure(nodes: u64, repeat: u64) -> serde_json::Value {
         "bytes_per_event": log_bytes as f64 / events as f64,
         "target_record_overhead": 1.3,
     })
-}
-
-#[allow(dead_code)] // bench_monitor includes this file for `measure`
-fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let json = args.iter().any(|a| a == "--json");
-    let option = |name: &str, default: u64| -> u64 {
-        args.iter()
-            .position(|a| a == name)
-            .and_then(|i| args.get(i + 1))
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(default)
-    };
-    let out = measure(option("--nodes", 1_000_000), option("--repeat", 3).max(1));
-    if json {
-        println!("{out}");
-    } else {
-        println!("{}", serde_json::to_string_pretty(&out).unwrap());
-    }
 }

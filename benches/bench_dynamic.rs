@@ -1,7 +1,7 @@
 //! Removal's benchmark: the monitor's split search against recomputation and against the
 //! anchors' one-sided search, on one stream.
 //!
-//! `cargo run --release --example bench_dynamic -- --json` prints one JSON object, every
+//! `cargo bench --bench bench_dynamic -- --json` prints one JSON object, every
 //! figure measured in this one run:
 //!
 //! - the stream: 200,000 nodes in the `boxes-4d` scene, each connected to its 10 nearest
@@ -33,15 +33,17 @@
 //! the medians (the machine's speed drifts, and the work all three share is most of each
 //! run), the `_s_runs` arrays every run; `agree` covers every run.
 //!
-//! The stream is generated before any timing. Options: `--json`, `--nodes N`, and
-//! `--profile dynamic|bfs|rebuild` (one run alone, for a profiler).
+//! The stream is generated before any timing. Options: `--json`, `--nodes N` (default
+//! 200000), `--repeats R` (default 3), `--quick` (40000 nodes, 1 repeat), and
+//! `--profile dynamic|bfs|rebuild` (one run alone, for a profiler). With fewer than
+//! 20,000 nodes no "new obstacle" comes.
 
 use kiddo::SquaredEuclidean;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-#[path = "shared/compared.rs"]
-mod compared;
-use compared::{Compared, compared};
+mod common;
+
+use common::Compared;
 use roadmap_monitor::space::{BoxesSpace, load_scene};
 use roadmap_monitor::{Monitor, MonitorConfig, SplitSearch, Visibility};
 use std::collections::HashMap;
@@ -243,7 +245,7 @@ fn run(space: &BoxesSpace, config: MonitorConfig, stream: &Stream) -> Run {
                 largest_split_off = largest_split_off.max(split_off(&before, &after));
                 untimed += aside.elapsed();
             }
-            Step::Checkpoint => keys.push(compared(&monitor.checkpoint())),
+            Step::Checkpoint => keys.push(Compared::of(&monitor.checkpoint())),
         }
     }
     let seconds = (start.elapsed() - untimed).as_secs_f64();
@@ -258,14 +260,21 @@ fn run(space: &BoxesSpace, config: MonitorConfig, stream: &Stream) -> Run {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    let json = args.iter().any(|a| a == "--json");
-    let nodes = args
-        .iter()
-        .position(|a| a == "--nodes")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(200_000usize);
+    let args = common::Args::from_env("bench_dynamic", &[], &["--nodes", "--repeats", "--profile"]);
+    let nodes: usize = args.value("--nodes", args.size(200_000, 40_000));
+    let repeats: usize = args.value("--repeats", args.size(3, 1)).max(1);
+    let profile = args.text("--profile").map(|only| {
+        let search = match only {
+            "dynamic" => SplitSearch::Lockstep,
+            "bfs" => SplitSearch::OneSided,
+            "rebuild" => SplitSearch::Rebuild,
+            _ => common::args::refuse(
+                "bench_dynamic",
+                &format!("--profile: `{only}` is not dynamic, bfs or rebuild"),
+            ),
+        };
+        (only, search)
+    });
     let scene = load_scene("boxes-4d").expect("the built-in scene");
     let space = scene.boxes.expect("a boxes scene");
     let generated = Instant::now();
@@ -278,25 +287,8 @@ fn main() {
             .build()
             .expect("witnesses")
     };
-    let repeats = args
-        .iter()
-        .position(|a| a == "--repeats")
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(3usize)
-        .max(1);
-    if let Some(at) = args.iter().position(|a| a == "--profile") {
+    if let Some((only, search)) = profile {
         // One run alone, for a profiler: no comparison, no JSON.
-        let only = args.get(at + 1).map_or("", String::as_str);
-        let search = match only {
-            "dynamic" => SplitSearch::Lockstep,
-            "bfs" => SplitSearch::OneSided,
-            "rebuild" => SplitSearch::Rebuild,
-            _ => {
-                eprintln!("bench_dynamic: --profile takes dynamic, bfs or rebuild");
-                std::process::exit(2);
-            }
-        };
         let alone = run(&space, config(search), &stream);
         println!(
             "{only}: {} s, {} s removing",
@@ -371,11 +363,7 @@ fn main() {
         "rebuild_oracle_calls": rebuild.oracle_calls,
         "generate_s": generate_s,
     });
-    if json {
-        println!("{out}");
-    } else {
-        println!("{}", serde_json::to_string_pretty(&out).expect("json"));
-    }
+    args.print(&out);
     if !agree {
         eprintln!("bench_dynamic: the three runs disagree");
         std::process::exit(1);
