@@ -399,20 +399,6 @@ impl<V: Visibility> StreamMonitor<V> {
         }
     }
 
-    /// Counts a node refused before it reached the monitor.
-    ///
-    /// ```
-    /// # use roadmap_monitor::{client::StreamMonitor, Monitor, MonitorConfig, space::BoxesSpace};
-    /// # let mut s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?);
-    /// s.reject_node("node 3: bad".into());
-    /// assert_eq!(s.rejected().nodes, 1);
-    /// # Ok::<(), roadmap_monitor::BuildError>(())
-    /// ```
-    pub fn reject_node(&mut self, reason: String) {
-        self.rejected.nodes += 1;
-        self.last_rejection = Some(reason);
-    }
-
     /// Counts a whole message refused (wrong session, sequence, kind, record count).
     ///
     /// ```

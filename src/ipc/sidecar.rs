@@ -239,8 +239,9 @@ impl Sidecar {
     ///
     /// # Errors
     ///
-    /// [`SidecarError::Config`] for an unusable witness or option; [`SidecarError::Service`]
-    /// when iceoryx2 fails (another sidecar already serves the name, for one).
+    /// [`SidecarError::Config`] for an unusable witness or option; [`SidecarError::Busy`]
+    /// when another live sidecar already serves the name; [`SidecarError::Service`] when
+    /// iceoryx2 fails to create the node, the services or the ports.
     ///
     /// ```no_run
     /// # let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
@@ -346,7 +347,7 @@ impl Sidecar {
         if session.planner.check(&config) == Liveness::Gone {
             // What it sent before dying is still in shared memory: apply it.
             while self.drain(observer) {}
-            self.flush_stalled(observer);
+            self.flush_stalled();
             while self.drain(observer) {}
             self.end_session(observer, SessionEnd::PlannerDied);
         }
@@ -447,7 +448,7 @@ impl Sidecar {
                 // Wait for the other streams, but not forever.
                 let since = *session.stalled_since.get_or_insert_with(Instant::now);
                 if since.elapsed() > Duration::from_millis(500) {
-                    self.flush_stalled(observer);
+                    self.flush_stalled();
                     continue;
                 }
                 return progressed;
@@ -492,7 +493,7 @@ impl Sidecar {
     }
 
     /// Skips to the earliest message present after waiting too long for a missing one.
-    fn flush_stalled(&mut self, _observer: &mut dyn SidecarObserver) {
+    fn flush_stalled(&mut self) {
         let Some(session) = self.session.as_mut() else {
             return;
         };
@@ -590,8 +591,10 @@ impl Sidecar {
     }
 
     /// Takes a waiting hello, if any.
-    fn poll_hello(&mut self, observer: &mut dyn SidecarObserver) -> Option<()> {
-        let sample = self.ports.hello.receive().ok().flatten()?;
+    fn poll_hello(&mut self, observer: &mut dyn SidecarObserver) {
+        let Some(sample) = self.ports.hello.receive().ok().flatten() else {
+            return;
+        };
         let hello = *sample.user_header();
         let witnesses: Vec<Vec<f64>> = sample
             .payload()
@@ -606,7 +609,7 @@ impl Sidecar {
         let payload_len = sample.payload().len();
         drop(sample);
         if self.session.as_ref().is_some_and(|s| s.id == hello.session) {
-            return None;
+            return;
         }
         let config = self.node.config().clone();
         if let Some(session) = self.session.as_mut() {
@@ -616,7 +619,7 @@ impl Sidecar {
                     session.id
                 );
                 self.refuse(observer, &hello, STATUS_BUSY, &why);
-                return None;
+                return;
             }
             self.end_session(observer, SessionEnd::PlannerDied);
         }
@@ -665,7 +668,7 @@ impl Sidecar {
         };
         if let Some((status, why)) = refusal {
             self.refuse(observer, &hello, status, &why);
-            return None;
+            return;
         }
         let witnesses = if hello.witness_count > 0 {
             witnesses
@@ -676,7 +679,7 @@ impl Sidecar {
             Ok(m) => m,
             Err(why) => {
                 self.refuse(observer, &hello, STATUS_BAD_WITNESSES, &why);
-                return None;
+                return;
             }
         };
         let sink = observer.session_started(&hello, monitor.config());
@@ -705,7 +708,6 @@ impl Sidecar {
             .ports
             .verdict
             .notify_with_custom_event_id(EventId::new(VERDICT_REPORT));
-        None
     }
 }
 
