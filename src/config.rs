@@ -123,11 +123,20 @@ pub struct MonitorConfig {
     criterion: Criterion,
     #[serde(default)]
     split_search: SplitSearch,
+    #[serde(default = "default_confidence")]
+    confidence: f64,
+}
+
+/// The default confidence level of the intervals.
+pub const DEFAULT_CONFIDENCE: f64 = 0.95;
+
+fn default_confidence() -> f64 {
+    DEFAULT_CONFIDENCE
 }
 
 impl MonitorConfig {
     /// A builder for a `dimension`-D monitor with the defaults: `x = 0.01`, basis
-    /// largest, no witnesses, [`Criterion::spec_default`].
+    /// largest, no witnesses, [`Criterion::default`], intervals at 95% confidence.
     ///
     /// ```
     /// let c = roadmap_monitor::MonitorConfig::builder(3).build()?;
@@ -142,7 +151,18 @@ impl MonitorConfig {
             witnesses: Ok(Vec::new()),
             criterion: Criterion::default(),
             split_search: SplitSearch::default(),
+            confidence: DEFAULT_CONFIDENCE,
         }
+    }
+
+    /// The confidence level of the coverage and connectivity intervals.
+    ///
+    /// ```
+    /// assert_eq!(roadmap_monitor::MonitorConfig::builder(1).build()?.confidence(), 0.95);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn confidence(&self) -> f64 {
+        self.confidence
     }
 
     /// How removed edges are searched for splits.
@@ -247,6 +267,7 @@ impl MonitorConfig {
             witnesses: Ok(self.witnesses().map(<[f64]>::to_vec).collect()),
             criterion: self.criterion.clone(),
             split_search: self.split_search,
+            confidence: self.confidence,
         }
     }
 }
@@ -260,9 +281,24 @@ pub struct MonitorConfigBuilder {
     witnesses: Result<Vec<Vec<f64>>, BuildError>,
     criterion: Criterion,
     split_search: SplitSearch,
+    confidence: f64,
 }
 
 impl MonitorConfigBuilder {
+    /// The confidence level of the coverage and connectivity intervals, in (0, 1)
+    /// (default 0.95; docs/convergence.md).
+    ///
+    /// ```
+    /// use roadmap_monitor::MonitorConfig;
+    /// assert_eq!(MonitorConfig::builder(1).confidence(0.9).build()?.confidence(), 0.9);
+    /// assert!(MonitorConfig::builder(1).confidence(1.0).build().is_err());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn confidence(mut self, level: f64) -> Self {
+        self.confidence = level;
+        self
+    }
+
     /// The usable fraction `x` in [0, 1] (default 0.01).
     ///
     /// ```
@@ -372,6 +408,9 @@ impl MonitorConfigBuilder {
         if !(0.0..=1.0).contains(&self.usable_fraction) {
             return Err(BuildError::UsableFraction(self.usable_fraction));
         }
+        if !(self.confidence > 0.0 && self.confidence < 1.0) {
+            return Err(BuildError::Confidence(self.confidence));
+        }
         self.criterion.validate()?;
         let witnesses = self.witnesses?;
         let mut flat = Vec::with_capacity(witnesses.len() * self.dimension);
@@ -387,6 +426,7 @@ impl MonitorConfigBuilder {
             witnesses: flat,
             criterion: self.criterion,
             split_search: self.split_search,
+            confidence: self.confidence,
         })
     }
 }

@@ -139,12 +139,15 @@ pub enum BuildError {
     },
     /// A convergence criterion has a parameter out of range.
     Criterion(String),
+    /// The confidence level of the intervals is not in (0, 1).
+    Confidence(f64),
 }
 
 impl fmt::Display for BuildError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::ZeroDimension => write!(f, "the dimension must be at least 1"),
+            Self::Confidence(c) => write!(f, "the confidence {c} is not in (0, 1)"),
             Self::UsableFraction(x) => {
                 write!(f, "the usable fraction must be a number in [0, 1], got {x}")
             }

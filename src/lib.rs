@@ -72,6 +72,7 @@
 
 pub mod client;
 pub mod compare;
+mod confidence;
 mod config;
 mod criteria;
 pub mod error;
@@ -89,7 +90,8 @@ pub mod scene;
 pub mod space;
 mod visibility;
 
-pub use config::{MonitorConfig, MonitorConfigBuilder, SplitSearch, UsableBasis};
+pub use confidence::{connectivity_interval, normal_quantile, wilson_interval};
+pub use config::{DEFAULT_CONFIDENCE, MonitorConfig, MonitorConfigBuilder, SplitSearch, UsableBasis};
 pub use criteria::{CONFIDENT_BOUND, CheckpointStats, Criterion, Verdict, confident_quiet_nodes};
 pub use error::*;
 pub use event::Event;

@@ -36,6 +36,26 @@ pub struct Figures {
     pub connectivity: f64,
     /// Nodes in usable components over nodes (0 when empty).
     pub efficiency: f64,
+    /// Lower end of the Wilson interval of coverage at the config's confidence
+    /// ([`MonitorConfig::confidence`](crate::MonitorConfig::confidence)): the roadmap's
+    /// coverage of the whole free space, of which `coverage` is the witnesses' estimate.
+    /// `[0, 1]` when `W = 0`.
+    #[serde(default)]
+    pub coverage_low: f64,
+    /// Upper end of the coverage interval.
+    #[serde(default = "one")]
+    pub coverage_high: f64,
+    /// Lower end of the interval of connectivity (a U-statistic over witness pairs;
+    /// [`connectivity_interval`](crate::connectivity_interval)). `[0, 1]` when `W < 2`.
+    #[serde(default)]
+    pub connectivity_low: f64,
+    /// Upper end of the connectivity interval.
+    #[serde(default = "one")]
+    pub connectivity_high: f64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 impl Figures {

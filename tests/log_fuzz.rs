@@ -176,8 +176,8 @@ fn corpus_reads_as_expected() {
         huge[12..16].copy_from_slice(&u32::MAX.to_le_bytes());
         std::fs::write(corpus("huge-header-length.rmlog"), &huge).unwrap();
         let mut version = log.clone();
-        version[8] = 2;
-        std::fs::write(corpus("version-2.rmlog"), &version).unwrap();
+        version[8] = 99;
+        std::fs::write(corpus("version-99.rmlog"), &version).unwrap();
     }
     let read = |name: &str| std::fs::read(corpus(name)).unwrap();
     assert_eq!(
@@ -195,7 +195,7 @@ fn corpus_reads_as_expected() {
         .read_all();
     assert!(flipped.stop.is_some_and(|e| !e.is_truncation()));
     assert!(LogReader::new(&read("huge-header-length.rmlog")[..]).is_err());
-    assert!(LogReader::new(&read("version-2.rmlog")[..]).is_err());
+    assert!(LogReader::new(&read("version-99.rmlog")[..]).is_err());
 
     for entry in
         std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/corpus")).unwrap()

@@ -24,7 +24,7 @@ extern "C" {
 #endif
 
 #define RM_MAX_DIMENSION 32
-#define RM_PROTOCOL_VERSION 2u
+#define RM_PROTOCOL_VERSION 3u
 
 #define RM_BATCH_ADD 1u
 #define RM_BATCH_REMOVE 2u
@@ -140,7 +140,7 @@ typedef struct rm_hello {
 } rm_hello;
 
 /* The sidecar's answer: SPEC section 6 replay figures, converged, rejected counts.
- * Text fields are UTF-8, NUL-padded. 528 bytes. */
+ * Text fields are UTF-8, NUL-padded. 560 bytes. */
 typedef struct rm_report_record {
     RM_TYPE_NAME(RM_REPORT_RECORD_TYPE_NAME)
     uint64_t session;
@@ -156,6 +156,10 @@ typedef struct rm_report_record {
     uint64_t witness_queries;
     double connectivity;
     double efficiency;
+    double coverage_low;
+    double coverage_high;
+    double connectivity_low;
+    double connectivity_high;
     uint64_t revealing;
     uint64_t trapped;
     uint64_t new_nodes;

@@ -28,7 +28,7 @@ import time
 import iceoryx2 as iox2
 
 MAX_DIMENSION = 32
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 BATCH_ADD = 1
 BATCH_REMOVE = 2
 CONTROL_CHECKPOINT = 1
@@ -136,6 +136,10 @@ class ReportRecord(ctypes.Structure):
             ("witness_queries", ctypes.c_uint64),
             ("connectivity", ctypes.c_double),
             ("efficiency", ctypes.c_double),
+            ("coverage_low", ctypes.c_double),
+            ("coverage_high", ctypes.c_double),
+            ("connectivity_low", ctypes.c_double),
+            ("connectivity_high", ctypes.c_double),
         ]
         + [
             (n, ctypes.c_uint64)

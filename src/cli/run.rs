@@ -325,7 +325,7 @@ fn print_summary(s: &serde_json::Value) {
     );
 }
 
-const CSV_COLUMNS: [&str; 21] = [
+const CSV_COLUMNS: [&str; 25] = [
     "checkpoint",
     "nodes",
     "edges",
@@ -335,8 +335,12 @@ const CSV_COLUMNS: [&str; 21] = [
     "witnesses",
     "witness_connectable",
     "coverage",
+    "coverage_low",
+    "coverage_high",
     "witness_queries",
     "connectivity",
+    "connectivity_low",
+    "connectivity_high",
     "efficiency",
     "revealing",
     "trapped",
@@ -421,8 +425,22 @@ fn write_outputs(
             y_label: "fraction of witnesses / queries".into(),
             fixed_unit: true,
             series: vec![
-                Series::line("coverage", series(&|r| r.report.figures.coverage)),
-                Series::line("connectivity", series(&|r| r.report.figures.connectivity)),
+                Series::line("coverage", series(&|r| r.report.figures.coverage)).with_band(
+                    steps
+                        .iter()
+                        .map(|r| (r.report.figures.coverage_low, r.report.figures.coverage_high))
+                        .collect(),
+                ),
+                Series::line("connectivity", series(&|r| r.report.figures.connectivity))
+                    .with_band(
+                        steps
+                            .iter()
+                            .map(|r| {
+                                let f = &r.report.figures;
+                                (f.connectivity_low, f.connectivity_high)
+                            })
+                            .collect(),
+                    ),
             ],
         },
         Panel {
@@ -449,11 +467,12 @@ fn write_outputs(
     write_file(&dir.join("evolution.svg"), &svg)
 }
 
-/// One curve, optionally with a band (mean +- spread) drawn as two thin lines.
+/// One curve, optionally with a band (low, high) per point: an interval, or mean +- sd,
+/// drawn as a shaded area.
 pub(super) struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
-    pub spread: Option<Vec<f64>>,
+    pub band: Option<Vec<(f64, f64)>>,
 }
 
 impl Series {
@@ -461,8 +480,13 @@ impl Series {
         Self {
             name: name.to_string(),
             points,
-            spread: None,
+            band: None,
         }
+    }
+
+    pub(super) fn with_band(mut self, band: Vec<(f64, f64)>) -> Self {
+        self.band = Some(band);
+        self
     }
 }
 
@@ -517,7 +541,7 @@ pub(super) fn plot_panels(
                         s.points
                             .iter()
                             .enumerate()
-                            .map(move |(i, p)| p.1 + s.spread.as_ref().map_or(0.0, |sp| sp[i]))
+                            .map(move |(i, p)| s.band.as_ref().map_or(p.1, |b| b[i].1.max(p.1)))
                     })
                     .fold(1.0f64, f64::max)
                     * 1.05
@@ -548,17 +572,14 @@ pub(super) fn plot_panels(
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
                     });
-                if let Some(spread) = &series.spread {
-                    for sign in [-1.0, 1.0] {
-                        let band = series
-                            .points
-                            .iter()
-                            .zip(spread)
-                            .map(|(&(x, y), s)| (x, (y + sign * s).max(0.0)));
-                        chart
-                            .draw_series(LineSeries::new(band, color.mix(0.35)))
-                            .map_err(|e| fail(&e))?;
-                    }
+                if let Some(band) = &series.band {
+                    let xs = series.points.iter().map(|p| p.0);
+                    let upper = xs.clone().zip(band.iter().map(|b| b.1));
+                    let lower = xs.zip(band.iter().map(|b| b.0.max(0.0))).rev();
+                    let outline: Vec<(f64, f64)> = upper.chain(lower).collect();
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(outline, color.mix(0.2).filled())))
+                        .map_err(|e| fail(&e))?;
                 }
             }
             chart

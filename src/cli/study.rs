@@ -501,7 +501,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
                                 .enumerate()
                                 .map(|(i, &y)| ((i + 1) as f64, y))
                                 .collect(),
-                            spread: Some(sds),
+                            band: Some(
+                                means.iter().zip(&sds).map(|(m, s)| (m - s, m + s)).collect(),
+                            ),
                         }],
                     }
                 }))

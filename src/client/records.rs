@@ -17,9 +17,9 @@ pub const MAX_DIMENSION: usize = 32;
 /// 272-byte node records).
 ///
 /// ```
-/// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 2);
+/// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 3);
 /// ```
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// One 8-byte word of a node batch: a node id, or the bits of one configuration value
 /// (`f64::to_bits`). The `nodes` stream's payload is a slice of these.
@@ -381,7 +381,7 @@ pub const STOPPED_BY_LEN: usize = 64;
 pub const MESSAGE_LEN: usize = 256;
 
 /// What the monitor says back: the SPEC §6 `replay` figures, `converged`, the criterion
-/// that stopped it, and counts of rejected input. 528 bytes.
+/// that stopped it, and counts of rejected input. 560 bytes.
 ///
 /// Text fields are UTF-8, padded with NUL bytes (a full field has no NUL).
 ///
@@ -423,6 +423,14 @@ pub struct ReportRecord {
     pub connectivity: f64,
     /// Nodes in usable components over nodes.
     pub efficiency: f64,
+    /// Lower end of the coverage interval.
+    pub coverage_low: f64,
+    /// Upper end of the coverage interval.
+    pub coverage_high: f64,
+    /// Lower end of the connectivity interval.
+    pub connectivity_low: f64,
+    /// Upper end of the connectivity interval.
+    pub connectivity_high: f64,
     /// Revealing nodes against the previous checkpoint.
     pub revealing: u64,
     /// Trapped nodes against the previous checkpoint.
@@ -475,6 +483,10 @@ impl Default for ReportRecord {
             witness_queries: 0,
             connectivity: 0.0,
             efficiency: 0.0,
+            coverage_low: 0.0,
+            coverage_high: 1.0,
+            connectivity_low: 0.0,
+            connectivity_high: 1.0,
             revealing: 0,
             trapped: 0,
             new_nodes: 0,

@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 pub const LOG_MAGIC: [u8; 8] = *b"\x89RMLOG\r\n";
 
 /// The format version this crate writes and reads.
-pub const LOG_VERSION: u16 = 1;
+pub const LOG_VERSION: u16 = 2;
 
 /// The largest record payload a reader accepts (and the writer ever makes): 16 MiB.
 pub const MAX_RECORD_BYTES: u32 = 16 << 20;
@@ -98,6 +98,7 @@ pub(crate) struct PortableConfig {
     usable_basis_total: bool,
     witnesses: Vec<f64>,
     criterion_json: String,
+    confidence: f64,
 }
 
 impl PortableConfig {
@@ -109,6 +110,7 @@ impl PortableConfig {
             witnesses: config.witnesses().flatten().copied().collect(),
             criterion_json: serde_json::to_string(config.criterion())
                 .unwrap_or_else(|_| String::from("null")),
+            confidence: config.confidence(),
         }
     }
 
@@ -140,6 +142,7 @@ impl PortableConfig {
             })
             .witnesses(witnesses)
             .criterion(criterion)
+            .confidence(self.confidence)
             .build()
             .map_err(|e| e.to_string())
     }

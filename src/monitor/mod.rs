@@ -881,10 +881,17 @@ impl<V: Visibility> Monitor<V> {
             None
         };
         let nodes = self.nodes();
-        let (connectable, queries, covered) = match witness {
-            Some(f) => (f.connectable, f.queries, f.covered),
-            None => (0, 0, Vec::new()),
+        let (connectable, queries, partner_pairs, covered) = match witness {
+            Some(f) => (f.connectable, f.queries, f.partner_pairs, f.covered),
+            None => (0, 0, 0, Vec::new()),
         };
+        let z = crate::normal_quantile(self.config.confidence());
+        let coverage_interval = if w == 0 {
+            (0.0, 1.0)
+        } else {
+            crate::wilson_interval(connectable as f64 / w as f64, w as f64, z)
+        };
+        let connectivity_interval = crate::connectivity_interval(queries, w, partner_pairs, z);
         let figures = Figures {
             nodes,
             edges: self.edges(),
@@ -909,6 +916,10 @@ impl<V: Visibility> Monitor<V> {
             } else {
                 usable_nodes as f64 / nodes as f64
             },
+            coverage_low: coverage_interval.0,
+            coverage_high: coverage_interval.1,
+            connectivity_low: connectivity_interval.0,
+            connectivity_high: connectivity_interval.1,
         };
         (figures, covered)
     }

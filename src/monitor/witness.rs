@@ -56,6 +56,9 @@ pub(crate) struct WitnessState {
 pub(crate) struct WitnessFigures {
     pub connectable: u64,
     pub queries: u64,
+    /// The sum over witnesses of `d (d - 1)`, `d` the witnesses sharing a usable
+    /// component with it (for the connectivity interval).
+    pub partner_pairs: u64,
     /// Bit `w` set iff witness `w` sees a usable component.
     pub covered: Vec<u64>,
 }
@@ -481,10 +484,17 @@ impl WitnessState {
                 }
             }
         }
-        let ordered: u64 = reach.iter().map(|w| w.count_ones() as u64).sum();
+        let (mut ordered, mut partner_pairs) = (0u64, 0u64);
+        for row in reach.chunks_exact(words.max(1)) {
+            // `row` holds the witness itself and its `reach - 1` partners.
+            let reach: u64 = row.iter().map(|w| w.count_ones() as u64).sum();
+            ordered += reach;
+            partner_pairs += reach.saturating_sub(1) * reach.saturating_sub(2);
+        }
         WitnessFigures {
             connectable,
             queries: (ordered - connectable) / 2,
+            partner_pairs,
             covered,
         }
     }
