@@ -426,13 +426,47 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
             monitor
                 .add_edges(id, &neighbours)
                 .map_err(PrmError::AddEdge)?;
-            self.configurations.extend_from_slice(&q);
-            self.edges.extend(neighbours.iter().map(|&n| (n, id)));
-            if let Some(index) = &mut self.index {
-                index.add(&q, id);
-            }
+            self.keep_node(id, &q, &neighbours);
         }
         Ok(())
+    }
+
+    /// Samples and connects `count` nodes as [`add_nodes`](Self::add_nodes) does, with no
+    /// monitor watching: the planner's own cost, for measuring what a monitor adds. The
+    /// roadmap grown is the one `add_nodes` grows from the same state.
+    ///
+    /// # Errors
+    ///
+    /// [`PrmError::Sample`] when the sampler gives up (the nodes before stay).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{sampling::*, space::BoxesSpace};
+    /// let space = BoxesSpace::unit(2);
+    /// let mut prm = Prm::new(&space, Method::Basic, &SamplerSettings::default(), 0, Connect::Nearest(2))?;
+    /// prm.add_nodes_unwatched(4)?;
+    /// assert_eq!((prm.nodes(), prm.edges().len()), (4, 5));
+    /// # Ok::<(), PrmError>(())
+    /// ```
+    pub fn add_nodes_unwatched(&mut self, count: u64) -> Result<(), PrmError> {
+        let mut q = vec![0.0; self.dimension];
+        let mut neighbours = Vec::new();
+        for _ in 0..count {
+            self.sampler.generate(&mut self.rng, &mut q)?;
+            let id = self.nodes();
+            neighbours.clear();
+            self.connect_node(id, &q, &mut neighbours);
+            self.keep_node(id, &q, &neighbours);
+        }
+        Ok(())
+    }
+
+    /// Records node `id` at `q` with edges to `neighbours` in the driver's own roadmap.
+    fn keep_node(&mut self, id: u64, q: &[f64], neighbours: &[u64]) {
+        self.configurations.extend_from_slice(q);
+        self.edges.extend(neighbours.iter().map(|&n| (n, id)));
+        if let Some(index) = &mut self.index {
+            index.add(q, id);
+        }
     }
 
     /// Tries the strategy's candidates for the new node `id` at `q`; pushes the visible ones.

@@ -1,0 +1,281 @@
+//! What the monitor adds to the planner it watches (issue 13).
+//!
+//! Per scene, the PRM alone (no monitor at all) and the PRM with the monitor at its
+//! defaults, in one process: basic sampling, `knn:10`, a checkpoint every 50 nodes,
+//! 2,000 nodes, 100 uniform witnesses, the same seed. The two roadmaps are asserted
+//! equal. Each pair runs several times, alternating which goes first (the machine's speed
+//! drifts), and the medians are reported with every run in the `_runs` arrays.
+//!
+//! `cargo bench --bench overhead -- --json` prints one JSON object; `--quick` runs 500
+//! nodes once (for CI); `--scenes a,b` picks scenes. `cargo bench` passes `--bench`,
+//! which is ignored.
+
+use roadmap_monitor::sampling::{Connect, Method, Prm, SamplerSettings, sample_nodes};
+use roadmap_monitor::space::{LoadedScene, StateSpace, load_scene};
+use roadmap_monitor::{Monitor, MonitorConfig, Visibility};
+use serde_json::{Value, json};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+const SCENES: [&str; 4] = ["hook", "maze", "serial-walls", "hook-2d"];
+const SEED: u64 = 1;
+/// The `run` command's default witness seed.
+const WITNESS_SEED: u64 = 20_050_012;
+const WITNESSES: usize = 100;
+const STEP: u64 = 50;
+const NEIGHBOURS: usize = 10;
+const TARGET_OVERHEAD_MAX: f64 = 1.5;
+
+/// The monitor's local planner with a stopwatch: counts the questions and the time spent
+/// answering them.
+struct Timed<V> {
+    inner: V,
+    calls: AtomicU64,
+    nanos: AtomicU64,
+}
+
+impl<V: Visibility> Timed<V> {
+    fn new(inner: V) -> Self {
+        Self {
+            inner,
+            calls: AtomicU64::new(0),
+            nanos: AtomicU64::new(0),
+        }
+    }
+
+    fn time(&self, answer: impl FnOnce() -> bool) -> bool {
+        let started = Instant::now();
+        let visible = answer();
+        self.nanos
+            .fetch_add(started.elapsed().as_nanos() as u64, Ordering::Relaxed);
+        self.calls.fetch_add(1, Ordering::Relaxed);
+        visible
+    }
+}
+
+impl<V: Visibility> Visibility for Timed<V> {
+    fn visible(&self, p: &[f64], q: &[f64]) -> bool {
+        self.time(|| self.inner.visible(p, q))
+    }
+    fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
+        self.time(|| self.inner.visible_inside(p, q))
+    }
+    fn contains(&self, q: &[f64]) -> bool {
+        self.inner.contains(q)
+    }
+    fn dimension(&self) -> Option<usize> {
+        self.inner.dimension()
+    }
+}
+
+/// What one run left behind.
+struct Run {
+    seconds: f64,
+    local_planner_calls: u64,
+    /// The roadmap, to check that both runs grew the same one.
+    roadmap: Value,
+    /// Monitored runs only: questions, the time inside them, and the last report.
+    queries: u64,
+    query_seconds: f64,
+    oracle_calls: u64,
+    last: Option<Value>,
+}
+
+fn settings(scene: &LoadedScene) -> SamplerSettings {
+    SamplerSettings {
+        max_attempts: 100_000,
+        bounds_as_walls: scene.boxes.is_some(),
+        local_planner_check: scene.boxes.is_none(),
+        ..SamplerSettings::default()
+    }
+}
+
+fn prm<'a>(scene: &'a LoadedScene) -> Prm<'a, dyn StateSpace + Send + Sync> {
+    let space: &(dyn StateSpace + Send + Sync) = &*scene.space;
+    Prm::new(
+        space,
+        Method::Basic,
+        &settings(scene),
+        SEED,
+        Connect::Nearest(NEIGHBOURS),
+    )
+    .expect("basic sampling builds on every built-in scene")
+}
+
+fn alone(scene: &LoadedScene, nodes: u64) -> Run {
+    let started = Instant::now();
+    let mut prm = prm(scene);
+    while prm.nodes() < nodes {
+        prm.add_nodes_unwatched(STEP.min(nodes - prm.nodes()))
+            .expect("the sampler finds free configurations");
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    Run {
+        seconds,
+        local_planner_calls: prm.local_planner_calls(),
+        roadmap: prm.roadmap_json(),
+        queries: 0,
+        query_seconds: 0.0,
+        oracle_calls: 0,
+        last: None,
+    }
+}
+
+fn monitored(scene: &LoadedScene, witnesses: &[Vec<f64>], nodes: u64) -> Run {
+    let space: &(dyn StateSpace + Send + Sync) = &*scene.space;
+    let timed = Timed::new(space);
+    let started = Instant::now();
+    let config = MonitorConfig::builder(space.state_dimension())
+        .witnesses(witnesses.to_vec())
+        .build()
+        .expect("the default config with sampled witnesses is valid");
+    let mut monitor = Monitor::new(config, &timed).expect("the witnesses lie in the scene");
+    let mut prm = prm(scene);
+    let mut last = None;
+    // Every checkpoint is taken, but a stop is not obeyed: both runs grow `nodes` nodes.
+    while prm.nodes() < nodes {
+        let record = prm
+            .step(STEP.min(nodes - prm.nodes()), &mut monitor)
+            .expect("the sampler finds free configurations");
+        last = Some(record.report);
+    }
+    let seconds = started.elapsed().as_secs_f64();
+    let last = last.expect("at least one step");
+    Run {
+        seconds,
+        local_planner_calls: prm.local_planner_calls(),
+        roadmap: prm.roadmap_json(),
+        queries: timed.calls.load(Ordering::Relaxed),
+        query_seconds: timed.nanos.load(Ordering::Relaxed) as f64 * 1e-9,
+        oracle_calls: last.oracle_calls,
+        last: Some(last.to_json()),
+    }
+}
+
+fn median(values: &[f64]) -> f64 {
+    let mut sorted = values.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let n = sorted.len();
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        (sorted[n / 2 - 1] + sorted[n / 2]) / 2.0
+    }
+}
+
+fn round(x: f64, digits: i32) -> f64 {
+    let scale = 10f64.powi(digits);
+    (x * scale).round() / scale
+}
+
+fn scene_figures(name: &str, nodes: u64, repeats: usize) -> Value {
+    let scene = load_scene(name).unwrap_or_else(|e| panic!("built-in scene {name}: {e}"));
+    let space: &(dyn StateSpace + Send + Sync) = &*scene.space;
+    let witnesses = sample_nodes(
+        space,
+        Method::Basic,
+        &settings(&scene),
+        WITNESSES,
+        WITNESS_SEED,
+    )
+    .expect("the witnesses can be sampled");
+    let (mut alone_s, mut monitored_s, mut overhead, mut query_s) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut reference: Option<(Run, Run)> = None;
+    for repeat in 0..repeats {
+        let (a, m) = if repeat % 2 == 0 {
+            let a = alone(&scene, nodes);
+            (a, monitored(&scene, &witnesses, nodes))
+        } else {
+            let m = monitored(&scene, &witnesses, nodes);
+            (alone(&scene, nodes), m)
+        };
+        assert_eq!(
+            a.roadmap, m.roadmap,
+            "{name}: the monitor changed the roadmap"
+        );
+        assert_eq!(a.local_planner_calls, m.local_planner_calls);
+        if let Some((a0, m0)) = &reference {
+            assert_eq!(
+                a0.roadmap, a.roadmap,
+                "{name}: the roadmap is not deterministic"
+            );
+            assert_eq!(m0.last, m.last, "{name}: the figures are not deterministic");
+        }
+        alone_s.push(a.seconds);
+        monitored_s.push(m.seconds);
+        overhead.push(m.seconds / a.seconds);
+        query_s.push(m.query_seconds);
+        if reference.is_none() {
+            reference = Some((a, m));
+        }
+    }
+    let (a, m) = reference.expect("at least one repeat");
+    let last = m.last.clone().expect("a monitored run has a report");
+    let r = |v: &[f64]| v.iter().map(|&x| round(x, 4)).collect::<Vec<_>>();
+    json!({
+        "alone_s": round(median(&alone_s), 4),
+        "monitored_s": round(median(&monitored_s), 4),
+        "overhead": round(median(&overhead), 3),
+        "planner_local_planner_calls": a.local_planner_calls,
+        "monitor_queries": m.queries,
+        "monitor_query_s": round(median(&query_s), 4),
+        "oracle_calls": m.oracle_calls,
+        "alone_s_runs": r(&alone_s),
+        "monitored_s_runs": r(&monitored_s),
+        "overhead_runs": overhead.iter().map(|&x| round(x, 3)).collect::<Vec<_>>(),
+        "monitor_query_s_runs": r(&query_s),
+        "figures": {
+            "nodes": last["nodes"], "edges": last["edges"], "components": last["components"],
+            "coverage": last["coverage"], "connectivity": last["connectivity"],
+            "revealing": last["revealing"], "trapped": last["trapped"],
+        },
+    })
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (mut json_out, mut quick, mut scenes) = (false, false, SCENES.map(String::from).to_vec());
+    let mut i = 0;
+    while i < args.len() {
+        match args[i].as_str() {
+            "--json" => json_out = true,
+            "--quick" => quick = true,
+            "--bench" => {}
+            "--scenes" if i + 1 < args.len() => {
+                i += 1;
+                scenes = args[i].split(',').map(String::from).collect();
+            }
+            other => {
+                eprintln!(
+                    "overhead: unknown argument {other:?} (known: --json, --quick, --scenes a,b)"
+                );
+                std::process::exit(2);
+            }
+        }
+        i += 1;
+    }
+    let (nodes, repeats) = if quick { (500, 1) } else { (2000, 3) };
+    let mut per_scene = serde_json::Map::new();
+    let mut overhead_max = 0.0f64;
+    for name in &scenes {
+        let figures = scene_figures(name, nodes, repeats);
+        overhead_max = overhead_max.max(figures["overhead"].as_f64().unwrap_or(0.0));
+        if !json_out {
+            eprintln!("{name}: {figures}");
+        }
+        per_scene.insert(name.clone(), figures);
+    }
+    let out = json!({
+        "bench": "overhead",
+        "nodes": nodes,
+        "step": STEP,
+        "connect": format!("knn:{NEIGHBOURS}"),
+        "witnesses": WITNESSES,
+        "repeats": repeats,
+        "scenes": per_scene,
+        "overhead_max": round(overhead_max, 3),
+        "target_overhead_max": TARGET_OVERHEAD_MAX,
+    });
+    println!("{out}");
+}
