@@ -6,7 +6,7 @@ use parry3d::bounding_volume::{Aabb, BoundingVolume};
 use parry3d::math::Rot3;
 use parry3d::math::{Mat3, Pose, Vector};
 use parry3d::partitioning::{Bvh, BvhNode};
-use parry3d::query::{self, PointQuery};
+use parry3d::query::{self, PointQuery, Ray, RayCast};
 use parry3d::shape::{Compound, Cuboid, Shape, SharedShape, TriMesh, TriMeshFlags};
 use std::collections::HashMap;
 
@@ -290,6 +290,24 @@ impl World {
             }
         }
         false
+    }
+
+    /// Whether the closed segment from `a` to `b` meets an obstacle (a ray cast against
+    /// the obstacles' bounding-volume trees, in f32). `false` for a segment of length 0,
+    /// whose ray would have no direction. O(log obstacles) for well-spread obstacles.
+    pub(crate) fn segment_meets(&self, a: Vector, b: Vector) -> bool {
+        let direction = b - a;
+        if !(direction.length_squared() > 0.0) {
+            return false;
+        }
+        let ray = Ray::new(a, direction);
+        self.solids
+            .as_ref()
+            .is_some_and(|c| c.intersects_ray(&Pose::IDENTITY, &ray, 1.0))
+            || self
+                .meshes
+                .iter()
+                .any(|m| m.intersects_ray(&Pose::IDENTITY, &ray, 1.0))
     }
 
     /// Distance from a shape at `pose` to the nearest obstacle: 0 when touching or

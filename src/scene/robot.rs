@@ -774,6 +774,27 @@ impl Robot {
         }
     }
 
+    /// Whether the origin of the base link lies in (or on) a part fixed to the base. Along
+    /// the local planner's path ([`interpolate`](Robot::interpolate)) that point moves on
+    /// the straight segment between the two translations, whatever the rotations and
+    /// joints do, so a segment that meets an obstacle proves that the motion collides.
+    /// O(parts).
+    pub(crate) fn base_origin_in_body(&self) -> bool {
+        self.compiled.iter().any(|c| {
+            c.link == 0
+                && c.shape
+                    .contains_local_point(c.local_f32.inverse_transform_point(Vector::ZERO))
+        })
+    }
+
+    /// The base origin at `q` (z = 0 for a planar robot), in parry's types.
+    pub(crate) fn base_origin(&self, q: &[f64]) -> Vector {
+        match self.kind {
+            RobotKind::Planar => Vector::new(q[0] as f32, q[1] as f32, 0.0),
+            _ => Vector::new(q[0] as f32, q[1] as f32, q[2] as f32),
+        }
+    }
+
     /// The half extents of a part when it is a box.
     #[inline]
     pub(crate) fn half_extents(&self, i: usize) -> Option<Vector> {

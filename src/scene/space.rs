@@ -132,6 +132,9 @@ pub struct SceneSpace {
     lower: Vec<f64>,
     upper: Vec<f64>,
     planner: LocalPlanner,
+    /// The base origin lies in the robot's body, so its straight path can prove a
+    /// collision ([`reference_path_blocked`](SceneSpace::reference_path_blocked)).
+    reference_in_body: bool,
     validity: AtomicU64,
     distance: AtomicU64,
     edges: AtomicU64,
@@ -214,6 +217,7 @@ impl SceneSpace {
             .map_err(|(i, m)| SceneError::new(format!("obstacles[{i}]"), m))?;
         let (lo, hi) = robot.bounds(&lower, &upper);
         Ok(SceneSpace {
+            reference_in_body: robot.base_origin_in_body(),
             robot,
             world,
             translation_lower: lower,
@@ -483,6 +487,33 @@ impl SceneSpace {
         })
     }
 
+    /// A cheap proof that the safe local planner refuses the motion from `p` to `q`: the
+    /// origin of the robot's base lies in its body and moves on a straight segment along
+    /// the motion ([`Robot::interpolate`] interpolates the translation linearly), so a
+    /// segment that meets an obstacle (one ray cast against the obstacles' trees) puts
+    /// a part of the robot on an obstacle at some point of the motion, which
+    /// [`edge_safe`](Self::edge_safe) never passes (it refuses any part closer than its
+    /// tolerance, and between its steps no part comes closer than half of it).
+    ///
+    /// `true` only where [`edge_safe`](Self::edge_safe) answers `false`; `false` means
+    /// "no proof" (also for a robot whose base origin is outside its body, and for a
+    /// motion that does not translate). Not counted. Cost: one ray cast, O(log
+    /// obstacles), against the tens to thousands of distance queries of a swept check.
+    ///
+    /// ```
+    /// use roadmap_monitor::scene::builtin;
+    /// let s = builtin("hook-2d").unwrap();
+    /// let (left, right) = ([1.2, 2.0, 0.0], [7.8, 2.0, 0.0]); // two rooms apart
+    /// assert!(s.space().reference_path_blocked(&left, &right));
+    /// assert!(!s.space().edge_safe(&left, &right, 1e-3));
+    /// ```
+    pub fn reference_path_blocked(&self, p: &[f64], q: &[f64]) -> bool {
+        self.reference_in_body
+            && self
+                .world
+                .segment_meets(self.robot.base_origin(p), self.robot.base_origin(q))
+    }
+
     /// Checks the straight motion from `p` to `q` with `planner`.
     ///
     /// ```
@@ -522,6 +553,17 @@ fn canonical<'a>(p: &'a [f64], q: &'a [f64]) -> (&'a [f64], &'a [f64]) {
 impl Visibility for SceneSpace {
     fn visible(&self, p: &[f64], q: &[f64]) -> bool {
         self.edge(p, q, self.planner)
+    }
+    /// The monitor's questions: for the safe planner, a motion whose
+    /// [`reference_path_blocked`](SceneSpace::reference_path_blocked) is answered `false`
+    /// at the cost of a ray cast (counted as an edge check, without the validity and
+    /// distance checks it spares); everything else as [`visible`](Visibility::visible).
+    fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
+        if matches!(self.planner, LocalPlanner::Safe { .. }) && self.reference_path_blocked(p, q) {
+            self.edges.fetch_add(1, Ordering::Relaxed);
+            return false;
+        }
+        self.visible(p, q)
     }
     fn contains(&self, q: &[f64]) -> bool {
         self.in_bounds(q)
