@@ -37,7 +37,7 @@ fn the_shortcut_never_disagrees_with_the_full_check_on_any_builtin_scene() {
             "{name}"
         );
         let mut rng = ChaCha8Rng::seed_from_u64(13);
-        let (mut blocked, mut pairs) = (0, 0);
+        let (mut blocked, mut refused, mut pairs) = (0, 0, 0);
         for i in 0..1500 {
             let p = valid(space, &mut rng);
             // Far pairs (witness against node), pairs a knn planner would try, and
@@ -56,9 +56,10 @@ fn the_shortcut_never_disagrees_with_the_full_check_on_any_builtin_scene() {
             assert_eq!(space.visible_inside(&p, &q), full, "{name}: {p:?} -> {q:?}");
             assert_eq!(space.visible_inside(&q, &p), full, "{name}: {q:?} -> {p:?}");
             blocked += proof as u32;
+            refused += !full as u32;
             pairs += 1;
         }
-        eprintln!("{name}: {blocked} of {pairs} pairs proved blocked");
+        eprintln!("{name}: {blocked} of {pairs} pairs proved blocked, {refused} refused");
         // Not vacuous: in every scene the walls stop many straight paths.
         assert!(
             blocked >= pairs / 20,

@@ -7,7 +7,7 @@ use parry3d::math::Rot3;
 use parry3d::math::{Mat3, Pose, Vector};
 use parry3d::partitioning::{Bvh, BvhNode};
 use parry3d::query::{self, PointQuery, Ray, RayCast};
-use parry3d::shape::{Compound, Cuboid, Shape, SharedShape, TriMesh, TriMeshFlags};
+use parry3d::shape::{Capsule, Compound, Cuboid, Shape, SharedShape, TriMesh, TriMeshFlags};
 use std::collections::HashMap;
 
 /// One obstacle of a scene, in world coordinates (3-D; the planar robots see obstacles
@@ -308,6 +308,18 @@ impl World {
                 .meshes
                 .iter()
                 .any(|m| m.intersects_ray(&Pose::IDENTITY, &ray, 1.0))
+    }
+
+    /// Whether the capsule of `radius` around the segment from `a` to `b` meets an
+    /// obstacle (GJK against the leaves near it, in f32). A pair parry cannot test counts
+    /// as not meeting. O(leaves whose boxes meet the capsule's box).
+    pub(crate) fn capsule_meets(&self, a: Vector, b: Vector, radius: f32) -> bool {
+        let capsule = Capsule::new(a, b, radius);
+        let meets = |shape: &dyn Shape| {
+            query::intersection_test(&Pose::IDENTITY, &capsule, &Pose::IDENTITY, shape)
+                .is_ok_and(|r| r.intersecting)
+        };
+        self.solids.as_ref().is_some_and(|c| meets(c)) || self.meshes.iter().any(|m| meets(m))
     }
 
     /// Distance from a shape at `pose` to the nearest obstacle: 0 when touching or

@@ -774,17 +774,24 @@ impl Robot {
         }
     }
 
-    /// Whether the origin of the base link lies in (or on) a part fixed to the base. Along
-    /// the local planner's path ([`interpolate`](Robot::interpolate)) that point moves on
-    /// the straight segment between the two translations, whatever the rotations and
-    /// joints do, so a segment that meets an obstacle proves that the motion collides.
-    /// O(parts).
-    pub(crate) fn base_origin_in_body(&self) -> bool {
-        self.compiled.iter().any(|c| {
-            c.link == 0
-                && c.shape
-                    .contains_local_point(c.local_f32.inverse_transform_point(Vector::ZERO))
-        })
+    /// The radius of the largest ball around the origin of the base link that lies in one
+    /// part fixed to the base (0 for an origin on a part's surface), or `None` when the
+    /// origin lies in no such part. Along the local planner's path
+    /// ([`interpolate`](Robot::interpolate)) that origin moves on the straight segment
+    /// between the two translations, and the ball, whatever the rotations and joints do,
+    /// stays in the body: a capsule of this radius around the segment that meets an
+    /// obstacle proves that the motion collides. O(parts).
+    pub(crate) fn base_origin_clearance(&self) -> Option<f32> {
+        self.compiled
+            .iter()
+            .filter(|c| c.link == 0)
+            .filter_map(|c| {
+                let origin = c.local_f32.inverse_transform_point(Vector::ZERO);
+                let boundary = c.shape.project_local_point(origin, false);
+                (boundary.is_inside || boundary.point == origin)
+                    .then(|| (boundary.point - origin).length())
+            })
+            .reduce(f32::max)
     }
 
     /// The base origin at `q` (z = 0 for a planar robot), in parry's types.

@@ -132,9 +132,10 @@ pub struct SceneSpace {
     lower: Vec<f64>,
     upper: Vec<f64>,
     planner: LocalPlanner,
-    /// The base origin lies in the robot's body, so its straight path can prove a
-    /// collision ([`reference_path_blocked`](SceneSpace::reference_path_blocked)).
-    reference_in_body: bool,
+    /// The radius of a ball around the base origin inside the robot's body, when the
+    /// origin lies in it: its straight path can prove a collision
+    /// ([`reference_path_blocked`](SceneSpace::reference_path_blocked)).
+    reference_radius: Option<f32>,
     validity: AtomicU64,
     distance: AtomicU64,
     edges: AtomicU64,
@@ -217,7 +218,7 @@ impl SceneSpace {
             .map_err(|(i, m)| SceneError::new(format!("obstacles[{i}]"), m))?;
         let (lo, hi) = robot.bounds(&lower, &upper);
         Ok(SceneSpace {
-            reference_in_body: robot.base_origin_in_body(),
+            reference_radius: robot.base_origin_clearance(),
             robot,
             world,
             translation_lower: lower,
@@ -487,18 +488,21 @@ impl SceneSpace {
         })
     }
 
-    /// A cheap proof that the safe local planner refuses the motion from `p` to `q`: the
-    /// origin of the robot's base lies in its body and moves on a straight segment along
-    /// the motion ([`Robot::interpolate`] interpolates the translation linearly), so a
-    /// segment that meets an obstacle (one ray cast against the obstacles' trees) puts
-    /// a part of the robot on an obstacle at some point of the motion, which
-    /// [`edge_safe`](Self::edge_safe) never passes (it refuses any part closer than its
-    /// tolerance, and between its steps no part comes closer than half of it).
+    /// A cheap proof that the safe local planner refuses the motion from `p` to `q`. The
+    /// origin of the robot's base, when it lies in a part fixed to the base, moves on a
+    /// straight segment along the motion ([`Robot::interpolate`] interpolates the
+    /// translation linearly), carrying with it the largest ball around it that fits in
+    /// that part, whatever the rotation does. So if the segment meets an obstacle (a ray
+    /// cast against the obstacles' trees), or the capsule that ball sweeps does (GJK
+    /// against the obstacles near it), a part of the robot touches an obstacle at some
+    /// point of the motion, which [`edge_safe`](Self::edge_safe) never passes: it refuses
+    /// any part closer than its tolerance, and between its steps no part comes closer
+    /// than half of it.
     ///
     /// `true` only where [`edge_safe`](Self::edge_safe) answers `false`; `false` means
-    /// "no proof" (also for a robot whose base origin is outside its body, and for a
-    /// motion that does not translate). Not counted. Cost: one ray cast, O(log
-    /// obstacles), against the tens to thousands of distance queries of a swept check.
+    /// "no proof" (always for a robot whose base origin is outside its body). Not
+    /// counted. Cost: one ray cast, O(log obstacles), and one capsule test, against the
+    /// tens to thousands of distance queries of a swept check.
     ///
     /// ```
     /// use roadmap_monitor::scene::builtin;
@@ -508,10 +512,11 @@ impl SceneSpace {
     /// assert!(!s.space().edge_safe(&left, &right, 1e-3));
     /// ```
     pub fn reference_path_blocked(&self, p: &[f64], q: &[f64]) -> bool {
-        self.reference_in_body
-            && self
-                .world
-                .segment_meets(self.robot.base_origin(p), self.robot.base_origin(q))
+        let Some(radius) = self.reference_radius else {
+            return false;
+        };
+        let (a, b) = (self.robot.base_origin(p), self.robot.base_origin(q));
+        self.world.segment_meets(a, b) || (radius > 0.0 && self.world.capsule_meets(a, b, radius))
     }
 
     /// Checks the straight motion from `p` to `q` with `planner`.
