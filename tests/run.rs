@@ -191,3 +191,36 @@ fn bad_input_exits_2_with_one_clear_line() {
         &["--witness-count", "50 witnesses"],
     );
 }
+
+#[test]
+fn run_summary_shows_the_monitors_share_of_the_time() {
+    let output = run(&[
+        "--scene",
+        "hook-2d",
+        "--max-nodes",
+        "300",
+        "--window",
+        "100000",
+        "--json",
+    ]);
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let summary: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    let (seconds, monitor) = (
+        summary["seconds"].as_f64().unwrap(),
+        summary["monitor_s"].as_f64().unwrap(),
+    );
+    let share = summary["monitor_share"].as_f64().unwrap();
+    assert!(monitor > 0.0 && monitor <= seconds, "{summary}");
+    assert!((share - monitor / seconds).abs() < 1e-9, "{summary}");
+    let text = run(&["--scene", "hook-2d", "--max-nodes", "100"]);
+    let text = String::from_utf8(text.stdout).unwrap();
+    assert!(
+        text.lines()
+            .any(|l| l.trim_start().starts_with("monitor ") && l.ends_with("%)")),
+        "{text}"
+    );
+}

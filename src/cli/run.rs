@@ -234,7 +234,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         last,
         &stop,
         steps.len(),
-        seconds,
+        (seconds, prm.monitor_seconds()),
         &monitor,
     );
     if args.json {
@@ -266,7 +266,7 @@ fn summary_json<V: crate::Visibility>(
     last: &StepRecord,
     stop: &Stop,
     steps: usize,
-    seconds: f64,
+    (seconds, monitor_seconds): (f64, f64),
     monitor: &Monitor<V>,
 ) -> serde_json::Value {
     let mut map = serde_json::Map::new();
@@ -294,6 +294,14 @@ fn summary_json<V: crate::Visibility>(
         last.local_planner_calls.into(),
     );
     map.insert("seconds".into(), seconds.into());
+    // The monitor's share of the run: time inside its calls, over the whole run.
+    map.insert("monitor_s".into(), monitor_seconds.into());
+    let share = if seconds > 0.0 {
+        (monitor_seconds / seconds).min(1.0)
+    } else {
+        0.0
+    };
+    map.insert("monitor_share".into(), share.into());
     serde_json::Value::Object(map)
 }
 
@@ -332,6 +340,12 @@ fn print_summary(s: &serde_json::Value) {
         s["local_planner_calls"],
         s["oracle_calls"],
         s["seconds"].as_f64().unwrap_or(0.0)
+    );
+    println!(
+        "  monitor {:.2} s of the run's {:.2} s ({:.0}%)",
+        s["monitor_s"].as_f64().unwrap_or(0.0),
+        s["seconds"].as_f64().unwrap_or(0.0),
+        100.0 * s["monitor_share"].as_f64().unwrap_or(0.0)
     );
 }
 

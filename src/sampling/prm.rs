@@ -12,6 +12,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::fmt;
 use std::str::FromStr;
+use std::time::{Duration, Instant};
 
 /// Which earlier nodes a new node tries to connect to.
 ///
@@ -223,6 +224,8 @@ pub struct Prm<'a, S: ?Sized> {
     /// Union-find over the driver's nodes, for skipping connected pairs with `All`.
     parent: Vec<u32>,
     local_planner_calls: u64,
+    /// Time spent inside the monitor's calls (add_node, add_edges, checkpoint).
+    monitor_time: Duration,
 }
 
 impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
@@ -282,6 +285,7 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
             index,
             parent: Vec::new(),
             local_planner_calls: 0,
+            monitor_time: Duration::ZERO,
         }
     }
 
@@ -380,6 +384,24 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
         self.local_planner_calls
     }
 
+    /// Seconds spent inside the monitor's calls so far ([`Monitor::add_node`],
+    /// [`Monitor::add_edges`] and [`Monitor::checkpoint`], timed around each call): what
+    /// watching cost this run. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{sampling::*, space::BoxesSpace, Monitor, MonitorConfig};
+    /// let space = BoxesSpace::unit(2);
+    /// let mut prm = Prm::new(&space, Method::Basic, &SamplerSettings::default(), 0, Connect::All)?;
+    /// assert_eq!(prm.monitor_seconds(), 0.0);
+    /// let mut m = Monitor::new(MonitorConfig::builder(2).build().unwrap(), &space).unwrap();
+    /// prm.step(10, &mut m)?;
+    /// assert!(prm.monitor_seconds() > 0.0);
+    /// # Ok::<(), PrmError>(())
+    /// ```
+    pub fn monitor_seconds(&self) -> f64 {
+        self.monitor_time.as_secs_f64()
+    }
+
     fn find(&mut self, mut i: u32) -> u32 {
         while self.parent[i as usize] != i {
             let grand = self.parent[self.parent[i as usize] as usize];
@@ -422,10 +444,17 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
             let id = self.nodes();
             neighbours.clear();
             self.connect_node(id, &q, &mut neighbours);
-            monitor.add_node(id, &q).map_err(PrmError::AddNode)?;
-            monitor
-                .add_edges(id, &neighbours)
-                .map_err(PrmError::AddEdge)?;
+            let started = Instant::now();
+            let added = monitor
+                .add_node(id, &q)
+                .map_err(PrmError::AddNode)
+                .and_then(|()| {
+                    monitor
+                        .add_edges(id, &neighbours)
+                        .map_err(PrmError::AddEdge)
+                });
+            self.monitor_time += started.elapsed();
+            added?;
             self.keep_node(id, &q, &neighbours);
         }
         Ok(())
@@ -524,8 +553,11 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
             return Err(PrmError::ZeroStep);
         }
         self.add_nodes(count, monitor)?;
+        let started = Instant::now();
+        let report = monitor.checkpoint();
+        self.monitor_time += started.elapsed();
         Ok(StepRecord {
-            report: monitor.checkpoint(),
+            report,
             sampler: self.sampler.counts(),
             local_planner_calls: self.local_planner_calls,
         })
