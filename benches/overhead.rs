@@ -7,8 +7,11 @@
 //! drifts), and the medians are reported with every run in the `_runs` arrays.
 //!
 //! `cargo bench --bench overhead -- --json` prints one JSON object; `--quick` runs 500
-//! nodes once (for CI); `--scenes a,b` picks scenes. `cargo bench` passes `--bench`,
-//! which is ignored.
+//! nodes once (for CI); `--scenes a,b` picks scenes; `--with-full-checks` adds a third
+//! run per repeat, interleaved with the others, in which every question of the monitor
+//! takes the full swept check (`visible`, no shortcut: the monitor as it was before the
+//! shortcut), reported as `monitored_full_s` and `overhead_full`. `cargo bench` passes
+//! `--bench`, which is ignored.
 
 use roadmap_monitor::sampling::{Connect, Method, Prm, SamplerSettings, sample_nodes};
 use roadmap_monitor::space::{LoadedScene, StateSpace, load_scene};
@@ -30,14 +33,17 @@ const TARGET_OVERHEAD_MAX: f64 = 1.5;
 /// answering them.
 struct Timed<V> {
     inner: V,
+    /// Answer `visible_inside` by the full check `visible` (no shortcut).
+    full: bool,
     calls: AtomicU64,
     nanos: AtomicU64,
 }
 
 impl<V: Visibility> Timed<V> {
-    fn new(inner: V) -> Self {
+    fn new(inner: V, full: bool) -> Self {
         Self {
             inner,
+            full,
             calls: AtomicU64::new(0),
             nanos: AtomicU64::new(0),
         }
@@ -58,7 +64,11 @@ impl<V: Visibility> Visibility for Timed<V> {
         self.time(|| self.inner.visible(p, q))
     }
     fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
-        self.time(|| self.inner.visible_inside(p, q))
+        if self.full {
+            self.time(|| self.inner.visible(p, q))
+        } else {
+            self.time(|| self.inner.visible_inside(p, q))
+        }
     }
     fn contains(&self, q: &[f64]) -> bool {
         self.inner.contains(q)
@@ -121,9 +131,9 @@ fn alone(scene: &LoadedScene, nodes: u64) -> Run {
     }
 }
 
-fn monitored(scene: &LoadedScene, witnesses: &[Vec<f64>], nodes: u64) -> Run {
+fn monitored(scene: &LoadedScene, witnesses: &[Vec<f64>], nodes: u64, full: bool) -> Run {
     let space: &(dyn StateSpace + Send + Sync) = &*scene.space;
-    let timed = Timed::new(space);
+    let timed = Timed::new(space, full);
     let started = Instant::now();
     let config = MonitorConfig::builder(space.state_dimension())
         .witnesses(witnesses.to_vec())
@@ -168,7 +178,7 @@ fn round(x: f64, digits: i32) -> f64 {
     (x * scale).round() / scale
 }
 
-fn scene_figures(name: &str, nodes: u64, repeats: usize) -> Value {
+fn scene_figures(name: &str, nodes: u64, repeats: usize, with_full: bool) -> Value {
     let scene = load_scene(name).unwrap_or_else(|e| panic!("built-in scene {name}: {e}"));
     let space: &(dyn StateSpace + Send + Sync) = &*scene.space;
     let witnesses = sample_nodes(
@@ -181,15 +191,27 @@ fn scene_figures(name: &str, nodes: u64, repeats: usize) -> Value {
     .expect("the witnesses can be sampled");
     let (mut alone_s, mut monitored_s, mut overhead, mut query_s) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut full_s, mut overhead_full) = (Vec::new(), Vec::new());
     let mut reference: Option<(Run, Run)> = None;
     for repeat in 0..repeats {
-        let (a, m) = if repeat % 2 == 0 {
-            let a = alone(&scene, nodes);
-            (a, monitored(&scene, &witnesses, nodes))
-        } else {
-            let m = monitored(&scene, &witnesses, nodes);
-            (alone(&scene, nodes), m)
-        };
+        // Alone, monitored and (optionally) monitored with full checks, in an order that
+        // rotates from one repeat to the next.
+        let variants = if with_full { 3 } else { 2 };
+        let (mut a, mut m, mut full) = (None, None, None);
+        for k in 0..variants {
+            match (repeat + k) % variants {
+                0 => a = Some(alone(&scene, nodes)),
+                1 => m = Some(monitored(&scene, &witnesses, nodes, false)),
+                _ => full = Some(monitored(&scene, &witnesses, nodes, true)),
+            }
+        }
+        let (a, m) = (a.expect("ran alone"), m.expect("ran monitored"));
+        if let Some(f) = full {
+            assert_eq!(f.roadmap, m.roadmap, "{name}: the roadmaps differ");
+            assert_eq!(f.last, m.last, "{name}: the shortcut changed a figure");
+            full_s.push(f.seconds);
+            overhead_full.push(f.seconds / a.seconds);
+        }
         assert_eq!(
             a.roadmap, m.roadmap,
             "{name}: the monitor changed the roadmap"
@@ -213,7 +235,7 @@ fn scene_figures(name: &str, nodes: u64, repeats: usize) -> Value {
     let (a, m) = reference.expect("at least one repeat");
     let last = m.last.clone().expect("a monitored run has a report");
     let r = |v: &[f64]| v.iter().map(|&x| round(x, 4)).collect::<Vec<_>>();
-    json!({
+    let mut out = json!({
         "alone_s": round(median(&alone_s), 4),
         "monitored_s": round(median(&monitored_s), 4),
         "overhead": round(median(&overhead), 3),
@@ -230,17 +252,30 @@ fn scene_figures(name: &str, nodes: u64, repeats: usize) -> Value {
             "coverage": last["coverage"], "connectivity": last["connectivity"],
             "revealing": last["revealing"], "trapped": last["trapped"],
         },
-    })
+    });
+    if with_full {
+        out["monitored_full_s"] = round(median(&full_s), 4).into();
+        out["overhead_full"] = round(median(&overhead_full), 3).into();
+        out["monitored_full_s_runs"] = r(&full_s).into();
+        out["overhead_full_runs"] = overhead_full
+            .iter()
+            .map(|&x| round(x, 3))
+            .collect::<Vec<_>>()
+            .into();
+    }
+    out
 }
 
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let (mut json_out, mut quick, mut scenes) = (false, false, SCENES.map(String::from).to_vec());
+    let (mut json_out, mut quick, mut with_full) = (false, false, false);
+    let mut scenes = SCENES.map(String::from).to_vec();
     let mut i = 0;
     while i < args.len() {
         match args[i].as_str() {
             "--json" => json_out = true,
             "--quick" => quick = true,
+            "--with-full-checks" => with_full = true,
             "--bench" => {}
             "--scenes" if i + 1 < args.len() => {
                 i += 1;
@@ -248,7 +283,7 @@ fn main() {
             }
             other => {
                 eprintln!(
-                    "overhead: unknown argument {other:?} (known: --json, --quick, --scenes a,b)"
+                    "overhead: unknown argument {other:?} (known: --json, --quick, --with-full-checks, --scenes a,b)"
                 );
                 std::process::exit(2);
             }
@@ -259,7 +294,7 @@ fn main() {
     let mut per_scene = serde_json::Map::new();
     let mut overhead_max = 0.0f64;
     for name in &scenes {
-        let figures = scene_figures(name, nodes, repeats);
+        let figures = scene_figures(name, nodes, repeats, with_full);
         overhead_max = overhead_max.max(figures["overhead"].as_f64().unwrap_or(0.0));
         if !json_out {
             eprintln!("{name}: {figures}");
