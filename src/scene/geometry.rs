@@ -297,7 +297,7 @@ impl World {
     /// whose ray would have no direction. O(log obstacles) for well-spread obstacles.
     pub(crate) fn segment_meets(&self, a: Vector, b: Vector) -> bool {
         let direction = b - a;
-        if !(direction.length_squared() > 0.0) {
+        if direction == Vector::ZERO {
             return false;
         }
         let ray = Ray::new(a, direction);
