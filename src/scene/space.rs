@@ -132,6 +132,10 @@ pub struct SceneSpace {
     lower: Vec<f64>,
     upper: Vec<f64>,
     planner: LocalPlanner,
+    /// The radius of a ball around the base origin inside the robot's body, when the
+    /// origin lies in it: its straight path can prove a collision
+    /// ([`reference_path_blocked`](SceneSpace::reference_path_blocked)).
+    reference_radius: Option<f32>,
     validity: AtomicU64,
     distance: AtomicU64,
     edges: AtomicU64,
@@ -214,6 +218,7 @@ impl SceneSpace {
             .map_err(|(i, m)| SceneError::new(format!("obstacles[{i}]"), m))?;
         let (lo, hi) = robot.bounds(&lower, &upper);
         Ok(SceneSpace {
+            reference_radius: robot.base_origin_clearance(),
             robot,
             world,
             translation_lower: lower,
@@ -483,6 +488,37 @@ impl SceneSpace {
         })
     }
 
+    /// A cheap proof that the safe local planner refuses the motion from `p` to `q`. The
+    /// origin of the robot's base, when it lies in a part fixed to the base, moves on a
+    /// straight segment along the motion ([`Robot::interpolate`] interpolates the
+    /// translation linearly), carrying with it the largest ball around it that fits in
+    /// that part, whatever the rotation does. So if the segment meets an obstacle (a ray
+    /// cast against the obstacles' trees), or the capsule that ball sweeps does (GJK
+    /// against the obstacles near it), a part of the robot touches an obstacle at some
+    /// point of the motion, which [`edge_safe`](Self::edge_safe) never passes: it refuses
+    /// any part closer than its tolerance, and between its steps no part comes closer
+    /// than half of it.
+    ///
+    /// `true` only where [`edge_safe`](Self::edge_safe) answers `false`; `false` means
+    /// "no proof" (always for a robot whose base origin is outside its body). Not
+    /// counted. Cost: one ray cast, O(log obstacles), and one capsule test, against the
+    /// tens to thousands of distance queries of a swept check.
+    ///
+    /// ```
+    /// use roadmap_monitor::scene::builtin;
+    /// let s = builtin("hook-2d").unwrap();
+    /// let (left, right) = ([1.2, 2.0, 0.0], [7.8, 2.0, 0.0]); // two rooms apart
+    /// assert!(s.space().reference_path_blocked(&left, &right));
+    /// assert!(!s.space().edge_safe(&left, &right, 1e-3));
+    /// ```
+    pub fn reference_path_blocked(&self, p: &[f64], q: &[f64]) -> bool {
+        let Some(radius) = self.reference_radius else {
+            return false;
+        };
+        let (a, b) = (self.robot.base_origin(p), self.robot.base_origin(q));
+        self.world.segment_meets(a, b) || (radius > 0.0 && self.world.capsule_meets(a, b, radius))
+    }
+
     /// Checks the straight motion from `p` to `q` with `planner`.
     ///
     /// ```
@@ -522,6 +558,17 @@ fn canonical<'a>(p: &'a [f64], q: &'a [f64]) -> (&'a [f64], &'a [f64]) {
 impl Visibility for SceneSpace {
     fn visible(&self, p: &[f64], q: &[f64]) -> bool {
         self.edge(p, q, self.planner)
+    }
+    /// The monitor's questions: for the safe planner, a motion whose
+    /// [`reference_path_blocked`](SceneSpace::reference_path_blocked) is answered `false`
+    /// at the cost of a ray cast (counted as an edge check, without the validity and
+    /// distance checks it spares); everything else as [`visible`](Visibility::visible).
+    fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
+        if matches!(self.planner, LocalPlanner::Safe { .. }) && self.reference_path_blocked(p, q) {
+            self.edges.fetch_add(1, Ordering::Relaxed);
+            return false;
+        }
+        self.visible(p, q)
     }
     fn contains(&self, q: &[f64]) -> bool {
         self.in_bounds(q)
