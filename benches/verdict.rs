@@ -56,7 +56,10 @@ fn options() -> Options {
             if quick {
                 vec!["boxes-2d".into(), "hook-2d".into(), "maze-2d".into()]
             } else {
-                builtin_scene_names().into_iter().map(String::from).collect()
+                builtin_scene_names()
+                    .into_iter()
+                    .map(String::from)
+                    .collect()
             }
         },
         |s| s.split(',').map(String::from).collect(),
@@ -173,11 +176,7 @@ fn median(values: &mut [f64]) -> f64 {
 /// The rules compared: the default first, then the new rule at other settings, then the
 /// baselines.
 fn rules() -> Vec<(String, Criterion, bool)> {
-    let mut rules = vec![(
-        "default".to_string(),
-        Criterion::default(),
-        false,
-    )];
+    let mut rules = vec![("default".to_string(), Criterion::default(), false)];
     for bound in [0.001, 0.002, 0.005, 0.01] {
         rules.push((
             format!("confident:bound={bound}"),
@@ -261,7 +260,14 @@ fn main() {
             "median_stop_nodes": median(&mut stops),
             "median_nodes_over_oracle": median(&mut ratios),
         });
-        summary.insert(label.clone(), (false_stop_rate, row["median_nodes_over_oracle"].as_f64().unwrap_or(f64::NAN), baseline));
+        summary.insert(
+            label.clone(),
+            (
+                false_stop_rate,
+                row["median_nodes_over_oracle"].as_f64().unwrap_or(f64::NAN),
+                baseline,
+            ),
+        );
         table.push(row);
     }
     let (default_false, default_ratio, _) = summary["default"];
@@ -275,8 +281,14 @@ fn main() {
         .iter()
         .map(|scene| {
             let mine: Vec<&Run> = runs.iter().filter(|r| &r.scene == scene).collect();
-            let judged: Vec<Judged> = mine.iter().map(|r| judge(&Criterion::default(), r)).collect();
-            let spec: Vec<Judged> = mine.iter().map(|r| judge(&Criterion::spec_default(), r)).collect();
+            let judged: Vec<Judged> = mine
+                .iter()
+                .map(|r| judge(&Criterion::default(), r))
+                .collect();
+            let spec: Vec<Judged> = mine
+                .iter()
+                .map(|r| judge(&Criterion::spec_default(), r))
+                .collect();
             let mut ratios: Vec<f64> = judged.iter().map(|j| j.over_oracle).collect();
             json!({
                 "scene": scene,
@@ -378,7 +390,9 @@ fn plot(path: &str, runs: &[Run]) -> Result<(), Box<dyn std::error::Error>> {
             .label("connectivity")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK));
         for (label, rule, colour) in &marks {
-            if let Some(i) = (1..=run.history.len()).find(|&i| rule.evaluate(&run.history[..i]).holds) {
+            if let Some(i) =
+                (1..=run.history.len()).find(|&i| rule.evaluate(&run.history[..i]).holds)
+            {
                 let x = run.reports[i - 1].figures.nodes as f64;
                 chart
                     .draw_series(std::iter::once(PathElement::new(

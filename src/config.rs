@@ -244,7 +244,7 @@ impl MonitorConfig {
     ///
     /// ```
     /// use roadmap_monitor::Criterion;
-    /// assert_eq!(roadmap_monitor::MonitorConfig::builder(1).build()?.criterion(), &Criterion::spec_default());
+    /// assert_eq!(roadmap_monitor::MonitorConfig::builder(1).build()?.criterion(), &Criterion::default());
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
     pub fn criterion(&self) -> &Criterion {

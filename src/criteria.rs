@@ -60,7 +60,7 @@ impl CheckpointStats {
 ///
 /// ```
 /// use roadmap_monitor::{CheckpointStats, Criterion};
-/// let v = Criterion::node_cap(10).evaluate(&[CheckpointStats { coverage: 0.0, connectivity: 0.0, revealing: 0, new_nodes: 12, nodes: 12 }]);
+/// let v = Criterion::node_cap(10).evaluate(&[CheckpointStats { new_nodes: 12, nodes: 12, ..Default::default() }]);
 /// assert!(v.holds && !v.converged);
 /// assert_eq!(v.stopped_by.as_deref(), Some("node_cap"));
 /// ```
@@ -460,7 +460,7 @@ impl Criterion {
     ///
     /// ```
     /// use roadmap_monitor::{CheckpointStats, Criterion};
-    /// let quiet = CheckpointStats { coverage: 0.9, connectivity: 0.8, revealing: 0, new_nodes: 100, nodes: 0 };
+    /// let quiet = CheckpointStats { coverage: 0.9, connectivity: 0.8, new_nodes: 100, ..Default::default() };
     /// let history = vec![quiet; 4];
     /// assert!(Criterion::spec_default().evaluate(&history).converged);
     /// assert!(!Criterion::spec_default().evaluate(&history[..3]).converged); // needs k + 1 checkpoints
@@ -677,7 +677,11 @@ impl std::str::FromStr for Criterion {
                 let window = match got[0] {
                     None => 3,
                     Some(w) if w >= 1.0 && w.fract() == 0.0 && w <= 1e9 => w as usize,
-                    Some(w) => return Err(bad(format!("spec3b: window {w} is not a whole number >= 1"))),
+                    Some(w) => {
+                        return Err(bad(format!(
+                            "spec3b: window {w} is not a whole number >= 1"
+                        )));
+                    }
                 };
                 Self::spec(window, got[1].unwrap_or(0.01), got[2].unwrap_or(0.05))
             }

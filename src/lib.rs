@@ -37,7 +37,7 @@
 //! )?;
 //! let config = MonitorConfig::builder(2)
 //!     .sample_witnesses(&space, 50, 7)
-//!     .criterion(Criterion::spec_default() | Criterion::node_cap(10_000))
+//!     .criterion(Criterion::default() | Criterion::node_cap(10_000))
 //!     .build()?;
 //! let mut monitor = Monitor::new(config, &space)?;
 //!
@@ -51,7 +51,7 @@
 //! let report = monitor.checkpoint();
 //! assert_eq!(report.figures.components, 1);
 //! assert_eq!(report.revealing, 3); // against the empty roadmap before it
-//! assert!(!monitor.converged()); // SPEC §3b needs k + 1 = 4 checkpoints at least
+//! assert!(!monitor.converged()); // the default criterion needs two checkpoints at least
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
@@ -91,7 +91,9 @@ pub mod space;
 mod visibility;
 
 pub use confidence::{connectivity_interval, normal_quantile, wilson_interval};
-pub use config::{DEFAULT_CONFIDENCE, MonitorConfig, MonitorConfigBuilder, SplitSearch, UsableBasis};
+pub use config::{
+    DEFAULT_CONFIDENCE, MonitorConfig, MonitorConfigBuilder, SplitSearch, UsableBasis,
+};
 pub use criteria::{CONFIDENT_BOUND, CheckpointStats, Criterion, Verdict, confident_quiet_nodes};
 pub use error::*;
 pub use event::Event;

@@ -165,10 +165,13 @@ fn wrong_magic_version_and_huge_lengths_are_errors() {
         LogReader::new(&b""[..]),
         Err(LogError::NotALog { .. })
     ));
-    let mut v2 = bytes.clone();
-    v2[8] = 2;
-    let e = LogReader::new(&v2[..]).unwrap_err();
-    assert!(matches!(e, LogError::Unsupported { version: 2, .. }), "{e}");
+    let mut v99 = bytes.clone();
+    v99[8] = 99;
+    let e = LogReader::new(&v99[..]).unwrap_err();
+    assert!(
+        matches!(e, LogError::Unsupported { version: 99, .. }),
+        "{e}"
+    );
     assert_eq!(e.offset(), 8);
     let mut huge_header = bytes.clone();
     huge_header[12..16].copy_from_slice(&u32::MAX.to_le_bytes());

@@ -354,10 +354,7 @@ fn check_case(seed: u64) {
             "seed {seed}: converged at {}",
             report.checkpoint
         );
-        assert_eq!(
-            report.stopped_by.as_deref(),
-            converged.then_some("spec3b")
-        );
+        assert_eq!(report.stopped_by.as_deref(), converged.then_some("spec3b"));
         assert_eq!(report.checkpoint as usize, history.len());
         previous = model.clone();
     }

@@ -50,7 +50,10 @@ pub struct CriterionChoice {
 impl CriterionChoice {
     /// Whether any criterion option was given.
     pub fn given(&self) -> bool {
-        self.criterion.is_some() || self.window.is_some() || self.eps.is_some() || self.rho.is_some()
+        self.criterion.is_some()
+            || self.window.is_some()
+            || self.eps.is_some()
+            || self.rho.is_some()
     }
 
     /// The criterion these options describe, or `default` when none is given.

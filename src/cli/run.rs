@@ -442,19 +442,23 @@ fn write_outputs(
                 Series::line("coverage", series(&|r| r.report.figures.coverage)).with_band(
                     steps
                         .iter()
-                        .map(|r| (r.report.figures.coverage_low, r.report.figures.coverage_high))
+                        .map(|r| {
+                            (
+                                r.report.figures.coverage_low,
+                                r.report.figures.coverage_high,
+                            )
+                        })
                         .collect(),
                 ),
-                Series::line("connectivity", series(&|r| r.report.figures.connectivity))
-                    .with_band(
-                        steps
-                            .iter()
-                            .map(|r| {
-                                let f = &r.report.figures;
-                                (f.connectivity_low, f.connectivity_high)
-                            })
-                            .collect(),
-                    ),
+                Series::line("connectivity", series(&|r| r.report.figures.connectivity)).with_band(
+                    steps
+                        .iter()
+                        .map(|r| {
+                            let f = &r.report.figures;
+                            (f.connectivity_low, f.connectivity_high)
+                        })
+                        .collect(),
+                ),
             ],
         },
         Panel {
@@ -592,7 +596,10 @@ pub(super) fn plot_panels(
                     let lower = xs.zip(band.iter().map(|b| b.0.max(0.0))).rev();
                     let outline: Vec<(f64, f64)> = upper.chain(lower).collect();
                     chart
-                        .draw_series(std::iter::once(Polygon::new(outline, color.mix(0.2).filled())))
+                        .draw_series(std::iter::once(Polygon::new(
+                            outline,
+                            color.mix(0.2).filled(),
+                        )))
                         .map_err(|e| fail(&e))?;
                 }
             }

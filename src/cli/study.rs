@@ -502,7 +502,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
                                 .map(|(i, &y)| ((i + 1) as f64, y))
                                 .collect(),
                             band: Some(
-                                means.iter().zip(&sds).map(|(m, s)| (m - s, m + s)).collect(),
+                                means
+                                    .iter()
+                                    .zip(&sds)
+                                    .map(|(m, s)| (m - s, m + s))
+                                    .collect(),
                             ),
                         }],
                     }
@@ -915,5 +919,6 @@ fn section4_csv(jobs: &[(Method, u64)], evolution: &[Vec<StepPoint>]) -> String 
 
 /// The criterion in force, as the study's text names it.
 fn criterion_description(rule: &Criterion) -> String {
-    serde_json::to_string(rule).map_or_else(|_| rule.name(), |json| format!("{} ({json})", rule.name()))
+    serde_json::to_string(rule)
+        .map_or_else(|_| rule.name(), |json| format!("{} ({json})", rule.name()))
 }

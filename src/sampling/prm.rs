@@ -578,8 +578,9 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
     /// let config = MonitorConfig::builder(2).sample_witnesses(&space, 20, 1).build().unwrap();
     /// let mut m = Monitor::new(config, &space).unwrap();
     /// let (steps, stop) = prm.run(&mut m, 10, 1000, |_| {})?;
-    /// // The empty square is covered at once: converged after k + 1 = 4 checkpoints.
-    /// assert_eq!((steps.len(), stop), (4, Stop::Converged));
+    /// // The empty square is covered and connected at once: nothing is left to gain,
+    /// // which the default criterion sees at its second checkpoint.
+    /// assert_eq!((steps.len(), stop), (2, Stop::Converged));
     /// # Ok::<(), PrmError>(())
     /// ```
     pub fn run<V: Visibility>(

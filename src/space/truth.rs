@@ -89,7 +89,10 @@ impl BoxesSpace {
                 c
             })
             .collect();
-        let sizes: Vec<usize> = cuts.iter().map(|c| c.len().saturating_sub(1).max(1)).collect();
+        let sizes: Vec<usize> = cuts
+            .iter()
+            .map(|c| c.len().saturating_sub(1).max(1))
+            .collect();
         let cells = sizes.iter().try_fold(1usize, |acc, &s| acc.checked_mul(s));
         let cells = match cells {
             Some(n) if n <= MAX_CELLS => n,
@@ -150,7 +153,10 @@ impl BoxesSpace {
                 let open = !blocked(&point);
                 point[k] = centre;
                 if open {
-                    let (a, b) = (find(&mut parent, cell as u32), find(&mut parent, next as u32));
+                    let (a, b) = (
+                        find(&mut parent, cell as u32),
+                        find(&mut parent, next as u32),
+                    );
                     if a != b {
                         parent[a.max(b) as usize] = a.min(b);
                     }
@@ -195,7 +201,10 @@ impl FreeSpaceComponents {
                 return None;
             }
             let cells = c.len().saturating_sub(1).max(1);
-            let j = c.partition_point(|&v| v <= x).saturating_sub(1).min(cells - 1);
+            let j = c
+                .partition_point(|&v| v <= x)
+                .saturating_sub(1)
+                .min(cells - 1);
             // On a cut plane the point touches the cells on both sides.
             let other = if x == c[j] && j > 0 { j - 1 } else { j };
             choices.push([j, other]);

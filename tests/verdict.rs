@@ -1,0 +1,311 @@
+//! The statistical claims of the verdict, tested for what they claim by simulation
+//! against a known truth: the coverage and connectivity intervals hold their confidence,
+//! the confident rule stops wrongly at most `delta` of the time, and the free-space
+//! components of a boxes scene are sound.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use roadmap_monitor::space::{AlignedBox, BoxesSpace, load_scene};
+use roadmap_monitor::{CheckpointStats, Criterion, Monitor, MonitorConfig, Visibility};
+
+/// A square with a wall across it that has a gap near the top.
+fn walled_square() -> BoxesSpace {
+    BoxesSpace::new(
+        vec![0.0, 0.0],
+        vec![1.0, 1.0],
+        vec![
+            AlignedBox::new(vec![0.45, 0.0], vec![0.55, 0.8]),
+            AlignedBox::new(vec![0.2, 0.3], vec![0.3, 0.4]),
+        ],
+    )
+    .unwrap()
+}
+
+fn uniform_free(space: &BoxesSpace, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    loop {
+        let q = vec![rng.random::<f64>(), rng.random::<f64>()];
+        if space.is_free(&q) {
+            return q;
+        }
+    }
+}
+
+/// A roadmap of two components, each a chain of nodes: its nodes and edges.
+struct Roadmap {
+    groups: Vec<Vec<Vec<f64>>>,
+}
+
+impl Roadmap {
+    fn feed<V: Visibility>(&self, monitor: &mut Monitor<V>) {
+        let mut id = 0u64;
+        for group in &self.groups {
+            let first = id;
+            for q in group {
+                monitor.add_node(id, q).unwrap();
+                if id > first {
+                    monitor.add_edge(id - 1, id).unwrap();
+                }
+                id += 1;
+            }
+        }
+    }
+
+    /// Which groups a witness sees, by the definition (some node visible).
+    fn seen(&self, space: &BoxesSpace, w: &[f64]) -> Vec<bool> {
+        self.groups
+            .iter()
+            .map(|g| g.iter().any(|n| space.visible(w, n)))
+            .collect()
+    }
+
+    /// True coverage and connectivity from a very large witness set (both groups are
+    /// usable: of equal size).
+    fn truth(&self, space: &BoxesSpace, samples: usize) -> (f64, f64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(999);
+        let (mut a, mut b, mut ab, mut any) = (0f64, 0f64, 0f64, 0f64);
+        for _ in 0..samples {
+            let w = uniform_free(space, &mut rng);
+            let s = self.seen(space, &w);
+            a += s[0] as u8 as f64;
+            b += s[1] as u8 as f64;
+            ab += (s[0] && s[1]) as u8 as f64;
+            any += (s[0] || s[1]) as u8 as f64;
+        }
+        let n = samples as f64;
+        let pairs = |k: f64| k * (k - 1.0) / 2.0;
+        let all = pairs(n);
+        (any / n, (pairs(a) + pairs(b) - pairs(ab)) / all)
+    }
+}
+
+fn roadmaps() -> Vec<(&'static str, Roadmap)> {
+    vec![
+        (
+            "two rooms, partly seen",
+            Roadmap {
+                groups: vec![
+                    vec![vec![0.1, 0.1], vec![0.1, 0.2], vec![0.15, 0.25]],
+                    vec![vec![0.9, 0.1], vec![0.8, 0.15], vec![0.9, 0.2]],
+                ],
+            },
+        ),
+        (
+            "nearly everything seen",
+            Roadmap {
+                groups: vec![
+                    vec![
+                        vec![0.1, 0.9],
+                        vec![0.35, 0.9],
+                        vec![0.5, 0.9],
+                        vec![0.1, 0.1],
+                        vec![0.4, 0.1],
+                        vec![0.1, 0.5],
+                    ],
+                    vec![
+                        vec![0.7, 0.1],
+                        vec![0.9, 0.1],
+                        vec![0.9, 0.5],
+                        vec![0.7, 0.5],
+                        vec![0.9, 0.9],
+                        vec![0.6, 0.85],
+                    ],
+                ],
+            },
+        ),
+    ]
+}
+
+/// Over 1,000 independent witness sets, the intervals hold the truth at least as often
+/// as their confidence says, less 2 points.
+#[test]
+fn intervals_hold_their_confidence() {
+    let space = walled_square();
+    for (name, roadmap) in roadmaps() {
+        let (true_coverage, true_connectivity) = roadmap.truth(&space, 40_000);
+        assert!(
+            true_coverage > 0.2 && true_connectivity > 0.05,
+            "{name}: a degenerate truth {true_coverage} {true_connectivity}"
+        );
+        for confidence in [0.9, 0.95] {
+            let trials = 1000;
+            let (mut coverage_hits, mut connectivity_hits) = (0, 0);
+            let mut rng = ChaCha8Rng::seed_from_u64(1);
+            for _ in 0..trials {
+                let witnesses: Vec<Vec<f64>> =
+                    (0..100).map(|_| uniform_free(&space, &mut rng)).collect();
+                let config = MonitorConfig::builder(2)
+                    .witnesses(witnesses)
+                    .confidence(confidence)
+                    .build()
+                    .unwrap();
+                let mut monitor = Monitor::new(config, &space).unwrap();
+                roadmap.feed(&mut monitor);
+                let f = monitor.figures();
+                assert_eq!(f.usable_components, 2);
+                assert!(f.coverage_low <= f.coverage && f.coverage <= f.coverage_high);
+                assert!(
+                    f.connectivity_low <= f.connectivity && f.connectivity <= f.connectivity_high
+                );
+                coverage_hits +=
+                    (f.coverage_low <= true_coverage && true_coverage <= f.coverage_high) as u32;
+                connectivity_hits += (f.connectivity_low <= true_connectivity
+                    && true_connectivity <= f.connectivity_high)
+                    as u32;
+            }
+            let floor = confidence - 0.02;
+            let coverage_rate = coverage_hits as f64 / trials as f64;
+            let connectivity_rate = connectivity_hits as f64 / trials as f64;
+            assert!(
+                coverage_rate >= floor,
+                "{name} at {confidence}: coverage interval held {coverage_rate} (truth {true_coverage})"
+            );
+            assert!(
+                connectivity_rate >= floor,
+                "{name} at {confidence}: connectivity interval held {connectivity_rate} (truth {true_connectivity})"
+            );
+        }
+    }
+}
+
+/// Checkpoints of 50 nodes where each node makes progress with chance `p`.
+fn simulated_history(p: f64, checkpoints: usize, rng: &mut ChaCha8Rng) -> Vec<CheckpointStats> {
+    let quiet = CheckpointStats {
+        witnesses: 100,
+        witness_connectable: 80,
+        coverage: 0.8,
+        witness_queries: 1500,
+        connectivity: 1500.0 / 4950.0,
+        usable_components: 2,
+        new_nodes: 50,
+        ..Default::default()
+    };
+    (0..checkpoints)
+        .map(|i| {
+            let events = (0..50).filter(|_| rng.random::<f64>() < p).count() as u64;
+            CheckpointStats {
+                revealing: if i == 0 { 50 } else { events },
+                nodes: 50 * (i as u64 + 1),
+                ..quiet
+            }
+        })
+        .collect()
+}
+
+/// The confident rule's claim: if every node still had a chance of at least `bound` to
+/// make progress, it stops (anywhere in the run, checked at every checkpoint) at most
+/// `delta` of the time.
+#[test]
+fn confident_rule_stops_wrongly_at_most_delta_of_the_time() {
+    let (delta, bound) = (0.05, 0.01);
+    let rule = Criterion::confident(delta, bound, 0.05).unwrap();
+    let trials = 2000;
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut wrong = 0;
+    for _ in 0..trials {
+        let history = simulated_history(bound, 200, &mut rng);
+        if (1..=history.len()).any(|i| rule.evaluate(&history[..i]).holds) {
+            wrong += 1;
+        }
+    }
+    let rate = wrong as f64 / trials as f64;
+    // delta plus three standard errors of the simulation.
+    let slack = 3.0 * (delta * (1.0 - delta) / trials as f64).sqrt();
+    assert!(
+        rate <= delta + slack,
+        "stopped wrongly in {rate} of the runs"
+    );
+
+    // And it does stop once progress has ended: within the quiet run the bound needs.
+    let mut history = simulated_history(0.2, 10, &mut rng);
+    history.extend(simulated_history(0.0, 60, &mut rng).into_iter().skip(1));
+    let stop = (1..=history.len())
+        .find(|&i| rule.evaluate(&history[..i]).converged)
+        .expect("the rule stops after a long quiet run");
+    let quiet = 50 * (stop as u64 - 10);
+    assert!(quiet >= roadmap_monitor::confident_quiet_nodes(stop, delta, bound));
+    assert!(quiet < roadmap_monitor::confident_quiet_nodes(stop, delta, bound) + 50);
+}
+
+/// Nothing is left to gain: coverage and connectivity within the tolerance of 1.
+#[test]
+fn confident_rule_stops_when_no_material_gain_is_left() {
+    let rule = Criterion::confident_default();
+    let full = CheckpointStats {
+        witnesses: 100,
+        witness_connectable: 100,
+        coverage: 1.0,
+        witness_queries: 4800,
+        connectivity: 4800.0 / 4950.0,
+        usable_components: 1,
+        revealing: 3,
+        new_nodes: 50,
+        nodes: 50,
+        ..Default::default()
+    };
+    assert!(
+        !rule.evaluate(&[full]).holds,
+        "one checkpoint is not enough"
+    );
+    assert!(rule.evaluate(&[full, full]).converged);
+    let short = CheckpointStats {
+        witness_queries: 4000,
+        connectivity: 4000.0 / 4950.0,
+        ..full
+    };
+    assert!(!rule.evaluate(&[short, short]).holds);
+}
+
+/// Two free points that see each other are in one free-space component; the built-in
+/// boxes scenes are connected; a wall of zero thickness splits a square.
+#[test]
+fn free_space_components_are_sound() {
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for scene in 0..40 {
+        let d = 2 + scene % 2;
+        let obstacles: Vec<AlignedBox> = (0..6)
+            .map(|_| {
+                let lo: Vec<f64> = (0..d).map(|_| rng.random::<f64>() * 0.8).collect();
+                let hi: Vec<f64> = lo
+                    .iter()
+                    .map(|l| l + 0.05 + rng.random::<f64>() * 0.3)
+                    .collect();
+                AlignedBox::new(lo, hi)
+            })
+            .collect();
+        let space = BoxesSpace::new(vec![0.0; d], vec![1.0; d], obstacles).unwrap();
+        let free = space.free_space_components().unwrap();
+        for _ in 0..300 {
+            let p: Vec<f64> = (0..d).map(|_| rng.random()).collect();
+            let q: Vec<f64> = (0..d).map(|_| rng.random()).collect();
+            if !space.is_free(&p) || !space.is_free(&q) {
+                assert!(!space.is_free(&p) == free.component_of(&p).is_none());
+                continue;
+            }
+            let (a, b) = (free.component_of(&p), free.component_of(&q));
+            assert!(a.is_some() && b.is_some());
+            if space.visible(&p, &q) {
+                assert_eq!(a, b, "scene {scene}: visible points in two components");
+            }
+        }
+    }
+    for name in ["boxes-2d", "boxes-4d"] {
+        let scene = load_scene(name).unwrap();
+        let boxes = scene.boxes.expect("a boxes scene");
+        assert_eq!(boxes.free_space_components().unwrap().count(), 1, "{name}");
+    }
+    let split = BoxesSpace::new(
+        vec![0.0, 0.0],
+        vec![1.0, 1.0],
+        vec![AlignedBox::new(vec![0.5, 0.0], vec![0.5, 1.0])],
+    )
+    .unwrap();
+    let free = split.free_space_components().unwrap();
+    assert_eq!(free.count(), 2);
+    let with_gap = BoxesSpace::new(
+        vec![0.0, 0.0],
+        vec![1.0, 1.0],
+        vec![AlignedBox::new(vec![0.5, 0.0], vec![0.5, 0.9])],
+    )
+    .unwrap();
+    assert_eq!(with_gap.free_space_components().unwrap().count(), 1);
+}
