@@ -6,7 +6,7 @@
 mod run;
 mod study;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 pub mod common;
 mod compare;
@@ -86,15 +86,63 @@ enum Command {
     Render(render::Args),
 }
 
+/// Every option that takes a value accepts one starting with `-` when it is a number
+/// (`--eps -1` is the value -1, not an unknown flag), in every command at any depth.
+fn accept_negative_numbers(command: clap::Command) -> clap::Command {
+    command
+        .mut_args(|arg| {
+            if arg.get_action().takes_values() {
+                arg.allow_negative_numbers(true)
+            } else {
+                arg
+            }
+        })
+        .mut_subcommands(accept_negative_numbers)
+}
+
+/// A parse error as one line naming the flag and what is wrong: clap's own message without
+/// its usage, tips and line breaks.
+fn one_line(error: &clap::Error) -> String {
+    let rendered = error.render().to_string();
+    let mut parts = Vec::new();
+    for line in rendered.lines() {
+        let line = line.trim();
+        if line.starts_with("Usage:") || line.starts_with("For more information") {
+            break;
+        }
+        if line.is_empty() || line.starts_with("tip:") {
+            continue;
+        }
+        parts.push(line.strip_prefix("error: ").unwrap_or(line));
+    }
+    parts.join(" ")
+}
+
+/// The parsed command line, or the exit status after printing help, the version, or the one
+/// line for a bad flag or value (exit status 2).
+fn parse(args: impl IntoIterator<Item = std::ffi::OsString>) -> Result<Cli, i32> {
+    let parsed = accept_negative_numbers(Cli::command())
+        .try_get_matches_from(args)
+        .and_then(|mut matches| Cli::from_arg_matches_mut(&mut matches));
+    parsed.map_err(|e| match e.kind() {
+        clap::error::ErrorKind::DisplayHelp
+        | clap::error::ErrorKind::DisplayVersion
+        | clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            if e.use_stderr() { 2 } else { 0 }
+        }
+        _ => {
+            eprintln!("roadmap-monitor: {}", one_line(&e));
+            2
+        }
+    })
+}
+
 /// Runs the command line and returns the process exit status.
 pub fn main() -> i32 {
-    let cli = match Cli::try_parse() {
+    let cli = match parse(std::env::args_os()) {
         Ok(cli) => cli,
-        Err(e) => {
-            let status = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
-            return status;
-        }
+        Err(status) => return status,
     };
     let result: Result<(), CliError> = match cli.command {
         #[cfg(feature = "ipc")]

@@ -115,9 +115,14 @@ struct WitnessFile {
     witnesses: Vec<Vec<f64>>,
 }
 
+/// A `serde_json` error at the end of a value: text follows it.
+fn trailing_text(error: &serde_json::Error) -> String {
+    format!("text after the JSON value at column {}", error.column())
+}
+
 fn parse_json<T: for<'de> Deserialize<'de>>(path: &Path, text: &str) -> Result<T, ReadError> {
     let de = &mut serde_json::Deserializer::from_str(text);
-    serde_path_to_error::deserialize(de).map_err(|e| {
+    let value = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
         let field = e.path().to_string();
         let inner = e.into_inner();
         let error = ReadError::new(path, inner.to_string());
@@ -126,7 +131,11 @@ fn parse_json<T: for<'de> Deserialize<'de>>(path: &Path, text: &str) -> Result<T
         } else {
             error.at_field(field)
         }
-    })
+    })?;
+    // A second value after the first would otherwise be dropped without a word.
+    de.end()
+        .map_err(|e| ReadError::new(path, trailing_text(&e)).at_line(e.line()))?;
+    Ok(value)
 }
 
 fn read_text(path: &Path) -> Result<String, ReadError> {
@@ -215,7 +224,7 @@ struct RawEvent {
 /// ```
 pub fn parse_event_line(line: &str) -> Result<Event, (Option<String>, String)> {
     let de = &mut serde_json::Deserializer::from_str(line);
-    let raw: RawEvent = serde_path_to_error::deserialize(de).map_err(|e| {
+    let raw: RawEvent = serde_path_to_error::deserialize(&mut *de).map_err(|e| {
         let field = e.path().to_string();
         let message = e.into_inner().to_string();
         (
@@ -223,6 +232,8 @@ pub fn parse_event_line(line: &str) -> Result<Event, (Option<String>, String)> {
             message,
         )
     })?;
+    // One event a line: a second object on the line would be lost.
+    de.end().map_err(|e| (None, trailing_text(&e)))?;
     let need = |value: Option<u64>, name: &str| {
         value.ok_or((Some(name.to_string()), "missing".to_string()))
     };

@@ -38,13 +38,22 @@ fn attribute(element: &BytesStart, name: &[u8]) -> Option<String> {
 /// ```
 pub fn parse_graphml(path: impl AsRef<Path>, text: &str) -> Result<RoadmapFile, ReadError> {
     let path = path.as_ref();
-    let line_at = |offset: u64| {
-        text[..(offset as usize).min(text.len())]
-            .matches('\n')
-            .count()
-            + 1
+    // Lines counted forward from the last event's offset: each byte is scanned once.
+    let mut counted_to = 0usize;
+    let mut lines_before = 0usize;
+    let mut line_at = |offset: u64| {
+        let offset = (offset as usize).min(text.len()).max(counted_to);
+        lines_before += text.as_bytes()[counted_to..offset]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
+        counted_to = offset;
+        lines_before + 1
     };
     let mut reader = Reader::from_str(text);
+    // Open elements, to refuse a file cut short; the root must be <graphml>.
+    let mut depth = 0usize;
+    let mut seen_root = false;
     let mut coords_key: Option<String> = None;
     let mut ids: HashMap<String, u64> = HashMap::new();
     let mut map = RoadmapFile::default();
@@ -58,6 +67,55 @@ pub fn parse_graphml(path: impl AsRef<Path>, text: &str) -> Result<RoadmapFile, 
             ReadError::new(path, format!("malformed XML: {e}")).at_line(line_at(at))
         })?;
         let line = line_at(at);
+        match &event {
+            Event::Start(e) | Event::Empty(e) => {
+                if depth == 0 {
+                    if seen_root {
+                        return Err(ReadError::new(path, "a second root element").at_line(line));
+                    }
+                    if e.local_name().as_ref() != b"graphml" {
+                        return Err(ReadError::new(
+                            path,
+                            format!(
+                                "not GraphML: the root element is <{}>, not <graphml>",
+                                String::from_utf8_lossy(e.name().as_ref())
+                            ),
+                        )
+                        .at_line(line));
+                    }
+                    seen_root = true;
+                }
+                if matches!(event, Event::Start(_)) {
+                    depth += 1;
+                }
+            }
+            Event::End(_) => depth = depth.saturating_sub(1),
+            Event::Text(t) if depth == 0 && !t.iter().all(|b| b.is_ascii_whitespace()) => {
+                return Err(ReadError::new(
+                    path,
+                    "not GraphML: text outside the <graphml> element",
+                )
+                .at_line(line));
+            }
+            Event::CData(_) if depth == 0 => {
+                return Err(ReadError::new(
+                    path,
+                    "not GraphML: CDATA outside the <graphml> element",
+                )
+                .at_line(line));
+            }
+            Event::Eof if !seen_root => {
+                return Err(ReadError::new(path, "not GraphML: no <graphml> element").at_line(line));
+            }
+            Event::Eof if depth > 0 => {
+                return Err(ReadError::new(
+                    path,
+                    format!("the file ends inside an element ({depth} not closed)"),
+                )
+                .at_line(line));
+            }
+            _ => {}
+        }
         match event {
             Event::Eof => break,
             Event::Start(e) | Event::Empty(e) if e.name().as_ref() == b"key" => {
