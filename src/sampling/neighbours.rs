@@ -36,6 +36,9 @@ impl<const K: usize> NeighbourIndex for Tree<K> {
         if k == 0 || self.tree.size() == 0 {
             return Vec::new();
         }
+        // kiddo allocates k results up front: a K far beyond the points held must not
+        // become an absurd allocation.
+        let k = k.min(self.tree.size() as usize);
         self.tree
             .nearest_n::<SquaredEuclidean>(&point, k)
             .into_iter()

@@ -132,6 +132,108 @@ fn fixed<const N: usize>(v: &[f64], path: &str, fail: &Fail) -> Result<[f64; N],
     Ok(out)
 }
 
+/// Refuses a convex hull of fewer than 4 points or of points in one plane (relative to the
+/// points' spread, so that rounding does not decide). O(n).
+fn check_solid(points: &[[f64; 3]], path: &str, fail: &Fail) -> Result<(), LoadSceneError> {
+    if points.len() < 4 {
+        return Err(fail(format!(
+            "{path}: a convex shape needs at least 4 points not in one plane, got {}",
+            points.len()
+        )));
+    }
+    let sub = |a: [f64; 3], b: [f64; 3]| [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    let cross = |a: [f64; 3], b: [f64; 3]| {
+        [
+            a[1] * b[2] - a[2] * b[1],
+            a[2] * b[0] - a[0] * b[2],
+            a[0] * b[1] - a[1] * b[0],
+        ]
+    };
+    let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+    let p0 = points[0];
+    let spread = points
+        .iter()
+        .map(|&p| dot(sub(p, p0), sub(p, p0)).sqrt())
+        .fold(0.0, f64::max);
+    let eps = 1e-9 * spread;
+    // The farthest point from p0, then the farthest from that line, then from that plane.
+    let p1 = points
+        .iter()
+        .copied()
+        .max_by(|a, b| dot(sub(*a, p0), sub(*a, p0)).total_cmp(&dot(sub(*b, p0), sub(*b, p0))))
+        .unwrap_or(p0);
+    let axis = sub(p1, p0);
+    let off_line = |p: [f64; 3]| dot(cross(axis, sub(p, p0)), cross(axis, sub(p, p0))).sqrt();
+    let p2 = points
+        .iter()
+        .copied()
+        .max_by(|a, b| off_line(*a).total_cmp(&off_line(*b)))
+        .unwrap_or(p0);
+    let normal = cross(axis, sub(p2, p0));
+    let normal_length = dot(normal, normal).sqrt();
+    let off_plane = |p: [f64; 3]| dot(normal, sub(p, p0)).abs() / normal_length;
+    if spread == 0.0 || off_line(p2) <= eps * spread || points.iter().all(|&p| off_plane(p) <= eps)
+    {
+        return Err(fail(format!(
+            "{path}: the points lie in one plane (a convex shape needs volume)"
+        )));
+    }
+    Ok(())
+}
+
+/// Refuses a polygon that is not convex in the order given: fewer than 3 points, no area
+/// (collinear), a reflex corner, or a boundary that winds round more than once. O(n).
+fn check_polygon(points: &[[f64; 2]], path: &str, fail: &Fail) -> Result<(), LoadSceneError> {
+    if points.len() < 3 {
+        return Err(fail(format!("{path}: a polygon needs at least 3 points")));
+    }
+    let n = points.len();
+    let edge = |i: usize| {
+        let (a, b) = (points[i], points[(i + 1) % n]);
+        [b[0] - a[0], b[1] - a[1]]
+    };
+    let spread = points
+        .iter()
+        .map(|p| (p[0] - points[0][0]).hypot(p[1] - points[0][1]))
+        .fold(0.0, f64::max);
+    let area2: f64 = (0..n)
+        .map(|i| {
+            let (a, b) = (points[i], points[(i + 1) % n]);
+            a[0] * b[1] - a[1] * b[0]
+        })
+        .sum();
+    if !(area2.abs() > 1e-12 * spread * spread) {
+        return Err(fail(format!(
+            "{path}: the points are collinear (a polygon needs area)"
+        )));
+    }
+    let mut turning = 0.0;
+    for i in 0..n {
+        let (u, v) = (edge(i), edge((i + 1) % n));
+        let turn = u[0] * v[1] - u[1] * v[0];
+        let size = u[0].hypot(u[1]) * v[0].hypot(v[1]);
+        if size == 0.0 {
+            return Err(fail(format!(
+                "{path}[{}]: repeats the point before it",
+                (i + 1) % n
+            )));
+        }
+        if turn * area2.signum() < -1e-12 * size {
+            return Err(fail(format!(
+                "{path}[{}]: a reflex corner (the polygon must be convex, its points in order)",
+                (i + 1) % n
+            )));
+        }
+        turning += turn.atan2(u[0] * v[0] + u[1] * v[1]);
+    }
+    if turning.abs() > 3.0 * std::f64::consts::PI {
+        return Err(fail(format!(
+            "{path}: the boundary crosses itself (the polygon must be convex, its points in order)"
+        )));
+    }
+    Ok(())
+}
+
 fn lift(p: [f64; 2]) -> [f64; 3] {
     [p[0], p[1], 0.0]
 }
@@ -176,12 +278,17 @@ fn part(value: Value, path: &str, planar: bool, fail: &Fail) -> Result<Part, Loa
             half_length: need(f.half_length, &format!("{path}.half_length"), fail)?,
             radius: need(f.radius, &format!("{path}.radius"), fail)?,
         },
-        "convex" if !planar => PartShape::Convex {
-            points: pts("points")?,
-        },
+        "convex" if !planar => {
+            let points = pts("points")?;
+            check_solid(&points, &format!("{path}.points"), fail)?;
+            PartShape::Convex { points }
+        }
         "polygon" if planar => {
+            let polygon = pts("points")?;
+            let flat: Vec<[f64; 2]> = polygon.iter().map(|p| [p[0], p[1]]).collect();
+            check_polygon(&flat, &format!("{path}.points"), fail)?;
             let mut points = Vec::new();
-            for p in pts("points")? {
+            for p in polygon {
                 points.push([p[0], p[1], -PLANAR_HALF_THICKNESS]);
                 points.push([p[0], p[1], PLANAR_HALF_THICKNESS]);
             }
@@ -264,11 +371,12 @@ fn obstacle(
         }
         ("convex", false) => {
             let pts = need(f.points.as_ref(), &format!("{path}.points"), fail)?;
-            let points = pts
+            let points: Vec<[f64; 3]> = pts
                 .iter()
                 .enumerate()
                 .map(|(i, p)| fixed::<3>(p, &format!("{path}.points[{i}]"), fail))
                 .collect::<Result<_, _>>()?;
+            check_solid(&points, &format!("{path}.points"), fail)?;
             Ok(Obstacle::Convex { points })
         }
         ("polygon", true) => {
@@ -278,11 +386,7 @@ fn obstacle(
                 .enumerate()
                 .map(|(i, p)| fixed::<2>(p, &format!("{path}.points[{i}]"), fail))
                 .collect::<Result<_, _>>()?;
-            if polygon.len() < 3 {
-                return Err(fail(format!(
-                    "{path}.points: a polygon needs at least 3 points"
-                )));
-            }
+            check_polygon(&polygon, &format!("{path}.points"), fail)?;
             Ok(Obstacle::extruded(&polygon, -PLANAR_SLAB, PLANAR_SLAB))
         }
         ("mesh", false) => {
@@ -383,12 +487,9 @@ pub(crate) fn parse_value(source: &str, value: Value) -> Result<Scene, LoadScene
         }
     };
     // Check both parameters even when only one is used.
-    if !(resolution > 0.0 && resolution.is_finite()) {
-        return Err(fail("resolution: must be positive and finite".into()));
-    }
-    if !(tolerance > 0.0 && tolerance.is_finite()) {
-        return Err(fail("tolerance: must be positive and finite".into()));
-    }
+    let scale = super::space::scene_scale(&robot, &file.lower, &file.upper);
+    super::space::check_step("resolution", resolution, scale).map_err(|e| fail(e.to_string()))?;
+    super::space::check_step("tolerance", tolerance, scale).map_err(|e| fail(e.to_string()))?;
     let space = SceneSpace::new(robot, obstacles, file.lower, file.upper, planner)
         .map_err(|e| fail(e.to_string()))?;
     let dim = space.state_dimension();

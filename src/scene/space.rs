@@ -46,6 +46,41 @@ pub enum LocalPlanner {
     },
 }
 
+/// The smallest `resolution` or `tolerance` accepted, as a fraction of the scene's scale
+/// (the largest extent of the translation bounds or the robot's reach): finer settings are
+/// lost to f32 rounding in parry (a tolerance of 1e-50 is 0) or make each motion take
+/// millions of steps.
+pub const MIN_STEP_FRACTION: f64 = 1e-5;
+
+/// The scene's scale for [`MIN_STEP_FRACTION`]: the largest extent of the translation bounds
+/// or the robot's largest reach from its base.
+pub(crate) fn scene_scale(robot: &Robot, lower: &[f64], upper: &[f64]) -> f64 {
+    lower
+        .iter()
+        .zip(upper)
+        .map(|(lo, hi)| hi - lo)
+        .fold(robot.rotation_weight(), f64::max)
+}
+
+/// Checks a planner parameter (`resolution` or `tolerance`, named `name`) against the
+/// scene's scale.
+pub(crate) fn check_step(name: &str, value: f64, scale: f64) -> Result<(), SceneError> {
+    if !(value > 0.0 && value.is_finite()) {
+        return Err(SceneError::new(name, "must be positive and finite"));
+    }
+    let least = (scale * MIN_STEP_FRACTION).max(f32::MIN_POSITIVE as f64);
+    if value < least {
+        return Err(SceneError::new(
+            name,
+            format!(
+                "{value:e} is too fine for a scene of scale {scale}: at least {least:e} \
+                 ({MIN_STEP_FRACTION:e} of the largest extent or reach)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 impl LocalPlanner {
     /// `"discrete"` or `"safe"`, as in scene files.
     ///
@@ -199,20 +234,26 @@ impl SceneSpace {
                 "exceeds the upper bound",
             ));
         }
+        let scale = scene_scale(&robot, &lower, &upper);
         match planner {
-            LocalPlanner::Discrete { resolution }
-                if !(resolution > 0.0 && resolution.is_finite()) =>
-            {
-                return Err(SceneError::new("resolution", "must be positive and finite"));
-            }
-            LocalPlanner::Safe { tolerance } if !(tolerance > 0.0 && tolerance.is_finite()) => {
-                return Err(SceneError::new("tolerance", "must be positive and finite"));
-            }
-            _ => {}
+            LocalPlanner::Discrete { resolution } => check_step("resolution", resolution, scale)?,
+            LocalPlanner::Safe { tolerance } => check_step("tolerance", tolerance, scale)?,
         }
         let world = World::new(obstacles)
             .map_err(|(i, m)| SceneError::new(format!("obstacles[{i}]"), m))?;
         let (lo, hi) = robot.bounds(&lower, &upper);
+        // Sampling draws in upper - lower on every axis (joints too): it must not overflow.
+        let angles = lo.len() - n - robot.joints().len();
+        if let Some(i) = (0..lo.len()).find(|&i| !(hi[i] - lo[i]).is_finite()) {
+            let field = match i.checked_sub(n + angles) {
+                Some(j) => format!("robot.joints[{j}].upper"),
+                None => format!("upper[{i}]"),
+            };
+            return Err(SceneError::new(
+                field,
+                "upper - lower overflows (the extent must be a finite number)",
+            ));
+        }
         Ok(SceneSpace {
             robot,
             world,
@@ -441,13 +482,29 @@ impl SceneSpace {
             let mut qt = std::mem::take(&mut s.q);
             qt.resize(p.len(), 0.0);
             let tol = tolerance as f32;
+            // Each evaluation of part i moves its next evaluation on by at least
+            // tol / (2 m_i), and each step evaluates a part: so a motion needs at most
+            // sum_i (2 m_i / tol + 1) steps. Twice that guards against rounding; the hard cap
+            // stops a tolerance below f32 precision (never one a scene accepts).
+            let bound: f64 = s
+                .bounds
+                .iter()
+                .map(|&m| {
+                    if m > 0.0 {
+                        2.0 * m / tol as f64 + 1.0
+                    } else {
+                        1.0
+                    }
+                })
+                .sum();
+            let limit = (2.0 * bound + 16.0).min(1e9);
             let mut t = 0.0f64;
             let mut steps = 0u64;
             let ok = loop {
                 if t >= 1.0 {
                     break true;
                 }
-                if steps > 1_000_000 {
+                if steps as f64 > limit {
                     break false;
                 }
                 steps += 1;

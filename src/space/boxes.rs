@@ -17,6 +17,7 @@ use serde::{Deserialize, Serialize};
 /// assert!(!b.contains(&[1.5, 0.0]));
 /// ```
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct AlignedBox {
     /// The lower corner.
     pub lower: Vec<f64>,
@@ -249,6 +250,13 @@ fn check_box(lower: &[f64], upper: &[f64], dimension: usize, at: &str) -> Result
             return Err(SceneError::new(
                 format!("{at}lower[{i}]"),
                 "exceeds the upper corner",
+            ));
+        }
+        // Sampling draws in upper - lower: it must be a finite number too.
+        if !(upper[i] - lower[i]).is_finite() {
+            return Err(SceneError::new(
+                format!("{at}upper[{i}]"),
+                "upper - lower overflows (the extent must be a finite number)",
             ));
         }
     }
