@@ -24,7 +24,7 @@ extern "C" {
 #endif
 
 #define RM_MAX_DIMENSION 32
-#define RM_PROTOCOL_VERSION 2u
+#define RM_PROTOCOL_VERSION 3u
 
 #define RM_BATCH_ADD 1u
 #define RM_BATCH_REMOVE 2u

@@ -21,6 +21,7 @@ Nothing is dropped. If the sidecar dies, calls raise ``Disconnected``.
 
 import ctypes
 import json
+import math
 import os
 import struct
 import time
@@ -28,7 +29,7 @@ import time
 import iceoryx2 as iox2
 
 MAX_DIMENSION = 32
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 BATCH_ADD = 1
 BATCH_REMOVE = 2
 CONTROL_CHECKPOINT = 1
@@ -42,6 +43,7 @@ NODE_BUFFER = 16
 EDGE_BUFFER = 32
 CONTROL_BUFFER = 64
 REPORT_BUFFER = 16
+ANSWER_BUFFER = 16
 MAX_PORTS = 4
 MAX_REPORT_SUBSCRIBERS = 16
 
@@ -195,6 +197,21 @@ def _service(name, part):
     return iox2.ServiceName.new("roadmap-monitor/%s/%s" % (name, part))
 
 
+def _check_values(what, values, dimension):
+    """Raises ValueError unless `values` are `dimension` finite numbers."""
+    if len(values) > MAX_DIMENSION:
+        raise ValueError("%s: %d values, at most %d can be sent" % (what, len(values), MAX_DIMENSION))
+    if len(values) != dimension:
+        raise ValueError("%s: %d values, the session is %d-D" % (what, len(values), dimension))
+    for i, v in enumerate(values):
+        try:
+            finite = math.isfinite(float(v))
+        except (TypeError, ValueError):
+            finite = False
+        if not finite:
+            raise ValueError("%s: value %d is %r, not a finite number" % (what, i, v))
+
+
 class SidecarClient:
     """A planner's session with a ``roadmap-monitor sidecar --service NAME``."""
 
@@ -216,6 +233,10 @@ class SidecarClient:
         self._node_count = 0
         self._edges = []
         self._latest = None
+        self._final = None
+        # Events since the last checkpoint: the sidecar answers the goodbye with a final
+        # report only then.
+        self._unreported = False
         self._closed = False
         self._disconnected = False
         self._last_check = time.monotonic()
@@ -227,6 +248,9 @@ class SidecarClient:
             .create(iox2.ServiceType.Ipc)
         )
         self._ports = []
+        witnesses = [list(w) for w in witnesses]
+        for i, w in enumerate(witnesses):
+            _check_values("witness %d" % i, w, dimension)
         try:
             self._open(service, len(witnesses))
             self._hello(service, dimension, scene_fingerprint, witnesses, connect_timeout)
@@ -258,6 +282,7 @@ class SidecarClient:
         edges = pubsub("edges", iox2.Slice[EdgeRecord], BatchHeader, EDGE_BUFFER)
         control = pubsub("control", ControlRecord, None, CONTROL_BUFFER)
         report = pubsub("report", ReportRecord, None, REPORT_BUFFER, True, 1, MAX_REPORT_SUBSCRIBERS)
+        answer = pubsub("answer", ReportRecord, None, ANSWER_BUFFER, True, 0, MAX_REPORT_SUBSCRIBERS)
         wake = self.node.service_builder(_service(service, "wake")).event().open_or_create()
         verdict = self.node.service_builder(_service(service, "verdict")).event().open_or_create()
         self.hello_pub = self._port(
@@ -273,9 +298,12 @@ class SidecarClient:
         self.control_pub = self._port(
             control.publisher_builder().backpressure_strategy(discard).create())
         self.report_sub = self._port(report.subscriber_builder().buffer_size(REPORT_BUFFER).create())
+        # Held only until the hello is answered: other planners' answers must not take
+        # this session's slots.
+        self.answer_sub = self._port(answer.subscriber_builder().buffer_size(ANSWER_BUFFER).create())
         self.wake = self._port(wake.notifier_builder().create())
         self.verdict = self._port(verdict.listener_builder().create())
-        self._services = [hello, nodes, edges, control, report, wake, verdict]
+        self._services = [hello, nodes, edges, control, report, answer, wake, verdict]
 
     def _hello(self, service, dimension, fingerprint, witnesses, timeout):
         self.session = (time.time_ns() ^ (os.getpid() << 40)) & 0xFFFFFFFFFFFFFFFF or 1
@@ -297,10 +325,13 @@ class SidecarClient:
                 raise TimeoutError("no sidecar on roadmap-monitor/%s/ took the hello" % service)
             time.sleep(0.005)
         while True:
-            for r in self._receive_reports():
+            for r in self._receive(self.answer_sub):
                 if r.kind == REPORT_ACCEPTED:
                     self.sidecar_node = (r.sidecar_node_high << 64) | r.sidecar_node_low
                     self.accepted = r.to_dict()
+                    self._ports.remove(self.answer_sub)
+                    self.answer_sub.delete()
+                    self.answer_sub = None
                     return
                 if r.kind == REPORT_REFUSED:
                     raise Refused(r.to_dict()["message"])
@@ -323,9 +354,12 @@ class SidecarClient:
         return sent
 
     def _receive_reports(self):
+        return self._receive(self.report_sub)
+
+    def _receive(self, subscriber):
         out = []
         while True:
-            sample = self.report_sub.receive()
+            sample = subscriber.receive()
             if sample is None:
                 return out
             record = ReportRecord.from_buffer_copy(sample.payload().contents)
@@ -402,16 +436,14 @@ class SidecarClient:
         """Adds a node (sent when the batch is full)."""
         if self._disconnected:
             raise Disconnected("the sidecar is gone")
-        if len(q) > MAX_DIMENSION:
-            raise ValueError("node %d: %d values, at most 32 can be sent" % (node_id, len(q)))
-        if len(q) != self.dimension:
-            # Node batches are packed by the session's dimension.
-            raise ValueError("node %d: %d values, the session is %d-D"
-                             % (node_id, len(q), self.dimension))
+        # Node batches are packed by the session's dimension; a NaN or an infinity would
+        # only come back later as a rejected node.
+        _check_values("node %d" % node_id, q, self.dimension)
         if self._node_count >= self.node_batch:
             self._send_nodes()
         self._nodes += self._node_format.pack(node_id, *q)
         self._node_count += 1
+        self._unreported = True
 
     def add_edge(self, a, b):
         """Adds an undirected edge (sent when the batch is full, after pending nodes)."""
@@ -420,6 +452,7 @@ class SidecarClient:
         if len(self._edges) >= self.edge_batch:
             self._send_edges()
         self._edges.append(EdgeRecord(a, b))
+        self._unreported = True
 
     def remove_edge(self, a, b):
         """Removes an edge (a lazy PRM dropping an invalid one). Everything pending goes
@@ -428,6 +461,7 @@ class SidecarClient:
             raise Disconnected("the sidecar is gone")
         self.flush()
         self._edges.append(EdgeRecord(a, b))
+        self._unreported = True
         self._send_edges(BATCH_REMOVE)
 
     def remove_node(self, node_id):
@@ -437,6 +471,7 @@ class SidecarClient:
         self.flush()
         self._nodes += struct.pack("=Q", node_id)  # a removal batch carries ids only
         self._node_count = 1
+        self._unreported = True
         self._send_nodes(BATCH_REMOVE)
 
     def flush(self):
@@ -449,6 +484,7 @@ class SidecarClient:
         self.flush()
         self._checkpoints += 1
         self._send_control(CONTROL_CHECKPOINT, self._checkpoints)
+        self._unreported = False
         return self._checkpoints
 
     def _poll(self):
@@ -456,6 +492,8 @@ class SidecarClient:
         for r in self._receive_reports():
             if r.kind in (REPORT_CHECKPOINT, REPORT_FINAL):
                 self._latest = r.to_dict()
+            if r.kind == REPORT_FINAL:
+                self._final = self._latest
 
     def latest_report(self):
         """The newest report (a dict), or None. Never blocks."""
@@ -510,16 +548,35 @@ class SidecarClient:
         self.close()
         return False
 
-    def close(self):
-        """Flushes, ends the session and releases every iceoryx2 port (call it always)."""
+    def finish(self, timeout=5.0):
+        """Flushes, ends the session, releases every iceoryx2 port, and returns the last
+        report (a dict, or None before any): the sidecar's final report when events came
+        after the last checkpoint (waited for at most `timeout` seconds), else the report
+        of the last checkpoint. Calling it again returns the same report."""
         if self._closed:
-            return
+            return self._latest
         self._closed = True
         try:
             if not self._disconnected:
                 self.flush()
                 self._send_control(CONTROL_GOODBYE, self._checkpoints)
+                deadline = time.monotonic() + timeout
+                while self._unreported and self._final is None:
+                    self._poll()
+                    left = deadline - time.monotonic()
+                    if self._final is not None or left <= 0:
+                        break
+                    self._check_alive()
+                    self.verdict.timed_wait(
+                        iox2.Duration.from_millis(int(min(left, 0.1) * 1000) + 1))
+                self._poll()
         except Disconnected:
             pass
         finally:
             self._release()
+        return self._latest
+
+    def close(self):
+        """Ends the session as ``finish()`` does (call one of them always) and returns the
+        same last report."""
+        return self.finish()

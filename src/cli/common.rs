@@ -96,7 +96,7 @@ pub fn config(
 
 /// Prints `value` as one JSON line.
 pub fn print_json(value: &serde_json::Value) {
-    println!(
+    crate::cli::outln!(
         "{}",
         serde_json::to_string(value).expect("JSON values serialize")
     );
@@ -106,7 +106,7 @@ pub fn print_json(value: &serde_json::Value) {
 pub fn print_human(value: &serde_json::Value) {
     if let serde_json::Value::Object(map) = value {
         for (k, v) in map {
-            println!("{k}: {v}");
+            crate::cli::outln!("{k}: {v}");
         }
     }
 }

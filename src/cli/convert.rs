@@ -94,10 +94,11 @@ impl RunSettings {
         Ok(Some(scene))
     }
 
-    /// The config of dimension `dimension`: the options over the header over the
-    /// defaults.
+    /// The config of dimension `dimension`: the options over the header (of the log at
+    /// `events`, named in errors) over the defaults.
     pub fn config(
         &self,
+        events: &std::path::Path,
         header: Option<&LogHeader>,
         dimension: usize,
     ) -> Result<MonitorConfig, CliError> {
@@ -105,7 +106,8 @@ impl RunSettings {
         if let Some(c) = logged {
             if c.dimension() != dimension {
                 return Err(CliError::bad_input(format!(
-                    "the event log is {}-D but the scene is {dimension}-D",
+                    "{}: the event log is {}-D but the scene is {dimension}-D",
+                    events.display(),
                     c.dimension()
                 )));
             }
@@ -134,7 +136,9 @@ impl RunSettings {
                 crate::BuildError::Witness { .. } => self
                     .witnesses
                     .as_ref()
-                    .map_or("the log's witnesses".into(), |p| p.display().to_string()),
+                    .map_or(format!("{}: the log's witnesses", events.display()), |p| {
+                        p.display().to_string()
+                    }),
                 crate::BuildError::UsableFraction(_) => "--usable-fraction".into(),
                 crate::BuildError::Criterion(_) => "--window/--eps/--rho".into(),
                 _ => "config".into(),
@@ -143,13 +147,18 @@ impl RunSettings {
         })
     }
 
-    /// Turns `Monitor::new`'s error into one line naming the witness file (or the log's
-    /// witnesses) or the scene at fault.
-    pub fn monitor_error(&self, error: crate::BuildError, scene: &LoadedScene) -> CliError {
+    /// Turns `Monitor::new`'s error into one line naming the witness file (or the log at
+    /// `events`, for its own witnesses) or the scene at fault.
+    pub fn monitor_error(
+        &self,
+        error: crate::BuildError,
+        events: &std::path::Path,
+        scene: &LoadedScene,
+    ) -> CliError {
         let at = match &error {
             crate::BuildError::Witness { index, .. } => match &self.witnesses {
                 Some(p) => format!("{}: witnesses[{index}]", p.display()),
-                None => format!("the event log's witness {index}"),
+                None => format!("{}: the event log's witness {index}", events.display()),
             },
             _ => scene.name.clone(),
         };
@@ -169,7 +178,7 @@ impl RunSettings {
                 events.display()
             ))
         })?;
-        let config = self.config(source.header(), scene.space.state_dimension())?;
+        let config = self.config(events, source.header(), scene.space.state_dimension())?;
         Ok((source, scene, config))
     }
 }
@@ -235,7 +244,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 }
             },
         };
-        let config = args.settings.config(header.as_ref(), dimension)?;
+        let config = args
+            .settings
+            .config(&args.events, header.as_ref(), dimension)?;
         let mut log_header = LogHeader::new(config);
         if let Some(s) = &scene {
             log_header = log_header.with_scene(s.name.clone(), s.fingerprint);
@@ -268,7 +279,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if args.json {
         common::print_json(&summary);
     } else {
-        println!(
+        crate::cli::outln!(
             "{count} events from {} to {} ({})",
             args.events.display(),
             args.out.display(),

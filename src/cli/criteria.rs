@@ -378,7 +378,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         });
     }
     let mut monitor = Monitor::new(config, scene.space.clone())
-        .map_err(|e| args.settings.monitor_error(e, &scene))?;
+        .map_err(|e| args.settings.monitor_error(e, &args.events, &scene))?;
     let path = args.events.display().to_string();
     let mut reports = Vec::new();
     let mut since_checkpoint = false;
@@ -409,7 +409,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     match &args.out {
         Some(out) => std::fs::write(out, text)
             .map_err(|e| CliError::failure(format!("{}: {e}", out.display())))?,
-        None => print!("{text}"),
+        None => crate::cli::write_stdout(&text),
     }
     Ok(())
 }

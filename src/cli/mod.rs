@@ -19,6 +19,54 @@ mod replay;
 #[cfg(feature = "ipc")]
 mod sidecar;
 use std::fmt;
+use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set by a command that serves (the sidecar): a closed standard output then ends printing,
+/// not the process.
+static KEEPS_SERVING: AtomicBool = AtomicBool::new(false);
+/// Set once a write to standard output has failed while serving.
+static STDOUT_CLOSED: AtomicBool = AtomicBool::new(false);
+
+/// Makes a closed standard output stop the printing instead of the command.
+pub(crate) fn keep_serving_without_stdout() {
+    KEEPS_SERVING.store(true, Ordering::Relaxed);
+}
+
+/// Writes `text` to standard output and flushes it. When the reader has gone (a closed
+/// pipe, as `| head -1` leaves), a batch command ends quietly with status 0; another
+/// failure ends it with one line and status 1. A serving command stops printing instead
+/// and keeps serving.
+pub(crate) fn write_stdout(text: &str) {
+    if STDOUT_CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
+    let mut out = std::io::stdout().lock();
+    let Err(error) = out.write_all(text.as_bytes()).and_then(|()| out.flush()) else {
+        return;
+    };
+    let closed = error.kind() == std::io::ErrorKind::BrokenPipe;
+    if KEEPS_SERVING.load(Ordering::Relaxed) {
+        STDOUT_CLOSED.store(true, Ordering::Relaxed);
+        if !closed {
+            eprintln!("roadmap-monitor: standard output: {error}; printing stopped");
+        }
+        return;
+    }
+    if closed {
+        std::process::exit(0);
+    }
+    eprintln!("roadmap-monitor: standard output: {error}");
+    std::process::exit(1);
+}
+
+/// `println!` through [`write_stdout`]: a closed standard output never panics.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(&format!("{}\n", format_args!($($arg)*)))
+    };
+}
+pub(crate) use outln;
 
 /// A failed command: its exit status and the one line for standard error.
 #[derive(Debug)]

@@ -22,7 +22,7 @@ pub struct Args {
 pub fn run(args: Args) -> Result<(), CliError> {
     let (mut source, scene, config) = args.settings.open(&args.events)?;
     let mut monitor = Monitor::new(config, scene.space.clone())
-        .map_err(|e| args.settings.monitor_error(e, &scene))?;
+        .map_err(|e| args.settings.monitor_error(e, &args.events, &scene))?;
     let path = args.events.display();
     let mut since_checkpoint = false;
     let print = |report: &crate::CheckpointReport| {
@@ -30,7 +30,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             common::print_json(&report.to_json());
         } else {
             let f = &report.figures;
-            println!(
+            crate::cli::outln!(
                 "checkpoint {:>4}  nodes {:>7}  components {:>5} (usable {:>4})  coverage {:.3}  connectivity {:.3}  revealing {:>5}  trapped {:>5}{}",
                 report.checkpoint,
                 f.nodes,

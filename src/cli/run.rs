@@ -238,7 +238,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         &monitor,
     );
     if args.json {
-        println!("{summary}");
+        crate::cli::outln!("{summary}");
     } else {
         print_summary(&summary);
     }
@@ -299,7 +299,7 @@ fn summary_json<V: crate::Visibility>(
 
 fn print_summary(s: &serde_json::Value) {
     let text = |key: &str| s[key].as_str().unwrap_or_default().to_string();
-    println!(
+    crate::cli::outln!(
         "{} on {} (seed {}, connect {}, step {}): {} after {} checkpoints",
         text("sampler"),
         text("scene"),
@@ -309,11 +309,15 @@ fn print_summary(s: &serde_json::Value) {
         text("stop"),
         s["checkpoints"]
     );
-    println!(
+    crate::cli::outln!(
         "  nodes {}  edges {}  components {} (usable {}, largest {})",
-        s["nodes"], s["edges"], s["components"], s["usable_components"], s["largest_component"]
+        s["nodes"],
+        s["edges"],
+        s["components"],
+        s["usable_components"],
+        s["largest_component"]
     );
-    println!(
+    crate::cli::outln!(
         "  coverage {:.3} ({} of {} witnesses)  connectivity {:.3} ({} queries)",
         s["coverage"].as_f64().unwrap_or(0.0),
         s["witness_connectable"],
@@ -321,11 +325,14 @@ fn print_summary(s: &serde_json::Value) {
         s["connectivity"].as_f64().unwrap_or(0.0),
         s["witness_queries"]
     );
-    println!(
+    crate::cli::outln!(
         "  last step: revealing {} trapped {} of {} new; converged {}",
-        s["revealing"], s["trapped"], s["new_nodes"], s["converged"]
+        s["revealing"],
+        s["trapped"],
+        s["new_nodes"],
+        s["converged"]
     );
-    println!(
+    crate::cli::outln!(
         "  #CD NodeGen {}  clearance queries {}  local planner {}  monitor queries {}  {:.2} s",
         s["validity_checks"],
         s["clearance_queries"],

@@ -49,7 +49,9 @@ pub struct Args {
     #[arg(long)]
     json: bool,
     /// Record every accepted event to this binary event log, flushed to disk at every
-    /// checkpoint (session 2 and later get `.2`, `.3`, ... appended).
+    /// checkpoint (session 2 and later get `.2`, `.3`, ... appended; a name already taken
+    /// is skipped for the next number, never overwritten). Refused at start-up when FILE
+    /// exists or cannot be created.
     #[arg(long)]
     record: Option<std::path::PathBuf>,
     /// Microseconds to keep polling for the planner's next message before blocking (a
@@ -105,6 +107,47 @@ impl EventSink for RecordingSink {
     }
 }
 
+/// The recording of session `number` (1-based): FILE, then FILE.2, FILE.3, ...
+fn record_path(base: &std::path::Path, number: u64) -> std::path::PathBuf {
+    if number == 1 {
+        return base.to_path_buf();
+    }
+    let mut name = base.as_os_str().to_owned();
+    name.push(format!(".{number}"));
+    name.into()
+}
+
+/// Creates `path`, failing if it exists.
+fn create_new(path: &std::path::Path) -> std::io::Result<std::fs::File> {
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+}
+
+/// Refuses `--record FILE` at start-up when FILE exists or cannot be created (the test
+/// file is removed again: the recording starts with the first session).
+fn check_record_path(path: &std::path::Path) -> Result<(), CliError> {
+    match create_new(path) {
+        Ok(file) => {
+            drop(file);
+            std::fs::remove_file(path).map_err(|e| {
+                CliError::bad_input(format!("--record {}: cannot remove: {e}", path.display()))
+            })
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+            Err(CliError::bad_input(format!(
+                "--record {}: exists; a recording is never overwritten (move it or pick another path)",
+                path.display()
+            )))
+        }
+        Err(e) => Err(CliError::bad_input(format!(
+            "--record {}: cannot create: {e}",
+            path.display()
+        ))),
+    }
+}
+
 fn read_witness_file(path: &str) -> Result<Vec<Vec<f64>>, CliError> {
     crate::io::read_witnesses(path).map_err(|e| CliError::bad_input(e.to_string()))
 }
@@ -128,22 +171,35 @@ impl SidecarObserver for Printer {
         let Some(base) = &self.record else {
             return Box::new(NoSink);
         };
-        let path = if self.sessions == 1 {
-            base.clone()
-        } else {
-            let mut name = base.clone().into_os_string();
-            name.push(format!(".{}", self.sessions));
-            name.into()
-        };
         let header = LogHeader::new(config.clone())
             .with_scene(self.scene_name.clone(), self.scene_fingerprint);
+        // The session's number, or the next one whose file does not exist yet: an existing
+        // file (a crashed sidecar's log) is never truncated.
+        let opened = loop {
+            let path = record_path(base, self.sessions);
+            match create_new(&path) {
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => self.sessions += 1,
+                result => break (path, result),
+            }
+        };
+        let (path, file) = opened;
         let mut sink = RecordingSink {
             recorder: None,
             path: path.clone(),
         };
-        match Recorder::create(&path, &header) {
-            Ok(recorder) => sink.recorder = Some(recorder),
-            Err(e) => sink.fail(e),
+        match file {
+            Ok(file) => match Recorder::new(SyncFile::new(file), &header) {
+                Ok(recorder) => {
+                    eprintln!(
+                        "roadmap-monitor sidecar: session {} records to {}",
+                        hello.session,
+                        path.display()
+                    );
+                    sink.recorder = Some(recorder);
+                }
+                Err(e) => sink.fail(e),
+            },
+            Err(e) => sink.fail(format!("cannot create: {e}")),
         }
         Box::new(sink)
     }
@@ -175,10 +231,10 @@ impl SidecarObserver for Printer {
                 map.insert("rejected_removals".into(), report.rejected.removals.into());
                 map.insert("rejected_messages".into(), report.rejected.messages.into());
             }
-            println!("{line}");
+            crate::cli::outln!("{line}");
         } else {
             let r = &report.report;
-            println!(
+            crate::cli::outln!(
                 "checkpoint {}: {} nodes, {} edges, coverage {:.4}, connectivity {:.4}, converged {}",
                 r.checkpoint,
                 r.figures.nodes,
@@ -224,6 +280,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .map_err(|e| CliError::bad_input(format!("--witness-count: {e}")))?;
         config.witnesses = sampled.witnesses().map(<[f64]>::to_vec).collect();
     }
+    if let Some(path) = &args.record {
+        check_record_path(path)?;
+    }
     let mut sidecar = Sidecar::new(config).map_err(|e| match e {
         crate::ipc::SidecarError::Config(m) => CliError::bad_input(m),
         other => CliError::failure(other.to_string()),
@@ -234,6 +293,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         scene.name,
         scene.space.state_dimension()
     );
+    super::keep_serving_without_stdout();
     let mut printer = Printer {
         json: args.json,
         record: args.record.clone(),

@@ -521,9 +521,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
 
     if args.json {
-        println!("{json}");
+        crate::cli::outln!("{json}");
     } else {
-        println!("{header}\n\n{section4}\n{table2}\n{table3}");
+        crate::cli::outln!("{header}\n\n{section4}\n{table2}\n{table3}");
     }
     Ok(())
 }

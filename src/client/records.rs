@@ -17,9 +17,9 @@ pub const MAX_DIMENSION: usize = 32;
 /// 272-byte node records).
 ///
 /// ```
-/// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 2);
+/// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 3);
 /// ```
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// One 8-byte word of a node batch: a node id, or the bits of one configuration value
 /// (`f64::to_bits`). The `nodes` stream's payload is a slice of these.

@@ -303,7 +303,7 @@ impl SidecarClient {
         }
         let node = create_node("roadmap-monitor-planner", false)?;
         let services = Services::open(&node, service)?;
-        let ports = PlannerPorts::create(
+        let mut ports = PlannerPorts::create(
             &services,
             witnesses.len(),
             options.batching.node_words(options.dimension),
@@ -345,9 +345,13 @@ impl SidecarClient {
             }
             std::thread::sleep(Duration::from_millis(5));
         }
+        let answers = ports
+            .answer
+            .take()
+            .expect("a fresh planner holds its answer port");
         let answer = loop {
             let mut found = None;
-            while let Ok(Some(sample)) = ports.report.receive() {
+            while let Ok(Some(sample)) = answers.receive() {
                 let r = *sample.payload();
                 if r.session == session && (r.kind == REPORT_ACCEPTED || r.kind == REPORT_REFUSED) {
                     found = Some(r);
@@ -364,6 +368,8 @@ impl SidecarClient {
                 .verdict
                 .timed_wait(|_| {}, left.min(Duration::from_millis(20)));
         };
+        // Answers to other planners' hellos are none of a live session's business.
+        drop(answers);
         if answer.kind == REPORT_REFUSED {
             return Err(ConnectError::Refused {
                 status: answer.status,

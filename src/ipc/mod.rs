@@ -9,8 +9,8 @@ mod sidecar;
 
 pub use client::{ConnectError, ConnectOptions, SidecarClient};
 pub use services::{
-    CONTROL_BUFFER, EDGE_BUFFER, HELLO_BUFFER, MAX_PORTS, MAX_REPORT_SUBSCRIBERS, NODE_BUFFER,
-    REPORT_BUFFER, ServiceError, VERDICT_CONVERGED, VERDICT_REPORT, service_name,
+    ANSWER_BUFFER, CONTROL_BUFFER, EDGE_BUFFER, HELLO_BUFFER, MAX_PORTS, MAX_REPORT_SUBSCRIBERS,
+    NODE_BUFFER, REPORT_BUFFER, ServiceError, VERDICT_CONVERGED, VERDICT_REPORT, service_name,
 };
 pub(crate) use sidecar::IDLE_SPIN;
 pub use sidecar::{

@@ -42,6 +42,14 @@ pub const CONTROL_BUFFER: usize = 64;
 /// assert_eq!(roadmap_monitor::ipc::REPORT_BUFFER, 16);
 /// ```
 pub const REPORT_BUFFER: usize = 16;
+/// Subscriber buffer of `answer` (the sidecar's answers to hellos: accepted or refused;
+/// the oldest is overwritten when full). Only planners still waiting for their answer
+/// subscribe, so a refusal never takes a slot of a live session's reports.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::ipc::ANSWER_BUFFER, 16);
+/// ```
+pub const ANSWER_BUFFER: usize = 16;
 /// Publishers and subscribers a stream service admits (a live planner and stale ones
 /// waiting for dead-node cleanup).
 ///
@@ -110,6 +118,7 @@ pub(crate) struct Services {
     pub edges: PortFactory<Ipc, [EdgeRecord], BatchHeader>,
     pub control: PortFactory<Ipc, ControlRecord, ()>,
     pub report: PortFactory<Ipc, ReportRecord, ()>,
+    pub answer: PortFactory<Ipc, ReportRecord, ()>,
     pub wake: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
     pub verdict: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
 }
@@ -207,6 +216,17 @@ impl Services {
             .max_subscribers(MAX_REPORT_SUBSCRIBERS)
             .open_or_create()
             .map_err(|e| fail(&full, e))?;
+        let (full, s) = service(name, "answer")?;
+        let answer = node
+            .service_builder(&s)
+            .publish_subscribe::<ReportRecord>()
+            .enable_safe_overflow(true)
+            .subscriber_max_buffer_size(ANSWER_BUFFER)
+            .history_size(0)
+            .max_publishers(MAX_PORTS)
+            .max_subscribers(MAX_REPORT_SUBSCRIBERS)
+            .open_or_create()
+            .map_err(|e| fail(&full, e))?;
         let (full, s) = service(name, "wake")?;
         let wake = node
             .service_builder(&s)
@@ -226,6 +246,7 @@ impl Services {
             edges,
             control,
             report,
+            answer,
             wake,
             verdict,
         })
@@ -243,6 +264,8 @@ pub(crate) struct PlannerPorts {
     pub edges: Publisher<Ipc, [EdgeRecord], BatchHeader>,
     pub control: Publisher<Ipc, ControlRecord, ()>,
     pub report: Subscriber<Ipc, ReportRecord, ()>,
+    /// Held only until the hello is answered.
+    pub answer: Option<Subscriber<Ipc, ReportRecord, ()>>,
     pub wake: Notifier<Ipc>,
     pub verdict: Listener<Ipc>,
 }
@@ -288,6 +311,13 @@ impl PlannerPorts {
                 .buffer_size(REPORT_BUFFER)
                 .create()
                 .map_err(|e| s.err("report", e))?,
+            answer: Some(
+                s.answer
+                    .subscriber_builder()
+                    .buffer_size(ANSWER_BUFFER)
+                    .create()
+                    .map_err(|e| s.err("answer", e))?,
+            ),
             wake: s
                 .wake
                 .notifier_builder()
@@ -309,6 +339,7 @@ pub(crate) struct SidecarPorts {
     pub edges: Subscriber<Ipc, [EdgeRecord], BatchHeader>,
     pub control: Subscriber<Ipc, ControlRecord, ()>,
     pub report: Publisher<Ipc, ReportRecord, ()>,
+    pub answer: Publisher<Ipc, ReportRecord, ()>,
     pub wake: Listener<Ipc>,
     pub verdict: Notifier<Ipc>,
 }
@@ -345,6 +376,11 @@ impl SidecarPorts {
                 .publisher_builder()
                 .create()
                 .map_err(|e| s.err("report", e))?,
+            answer: s
+                .answer
+                .publisher_builder()
+                .create()
+                .map_err(|e| s.err("answer", e))?,
             wake: s
                 .wake
                 .listener_builder()

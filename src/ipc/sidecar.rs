@@ -1,8 +1,8 @@
 //! The sidecar's loop: one monitor per planner session, fed from shared memory.
 
 use super::services::{
-    Ipc, Liveness, Peer, ServiceError, Services, SidecarPorts, VERDICT_CONVERGED, VERDICT_REPORT,
-    create_node, join_id, split_id,
+    CONTROL_BUFFER, EDGE_BUFFER, Ipc, Liveness, NODE_BUFFER, Peer, ServiceError, Services,
+    SidecarPorts, VERDICT_CONVERGED, VERDICT_REPORT, create_node, join_id, split_id,
 };
 use crate::client::{
     BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_CHECKPOINT, CONTROL_GOODBYE, ControlRecord,
@@ -85,6 +85,12 @@ impl SidecarConfig {
 /// that a planner's next message or checkpoint almost always comes while the sidecar still
 /// polls (docs/ipc.md, "Measured").
 pub(crate) const IDLE_SPIN: Duration = Duration::from_micros(200);
+
+/// How far past the expected sequence number a planner's message can be: the messages in
+/// between must wait in the streams' buffers (or be the other streams' heads). A message
+/// beyond it cannot come from a planner that follows the protocol: it is counted and
+/// dropped, never skipped to (which would refuse every later message of the session).
+const IN_FLIGHT_LIMIT: u64 = (NODE_BUFFER + EDGE_BUFFER + CONTROL_BUFFER + 3) as u64;
 
 /// The longest the sidecar blocks without looking at signals and housekeeping.
 const MAX_IDLE_WAIT: Duration = Duration::from_millis(50);
@@ -398,8 +404,19 @@ impl Sidecar {
             let expected = session.expected;
             let mut next = None;
             let mut stale = None;
+            let mut goodbye = false;
             for (head, s, seq) in heads.iter().flatten() {
-                if *s != session.id || *seq < expected {
+                let late_goodbye = matches!(head, Head::Control)
+                    && *s == session.id
+                    && *seq < expected
+                    && self
+                        .control_head
+                        .as_ref()
+                        .is_some_and(|c| c.payload().kind == CONTROL_GOODBYE);
+                if late_goodbye {
+                    // A goodbye is honoured even out of order: the session can always end.
+                    goodbye = true;
+                } else if *s != session.id || *seq < expected || *seq > expected + IN_FLIGHT_LIMIT {
                     stale = Some((
                         match head {
                             Head::Nodes => Head::Nodes,
@@ -417,9 +434,16 @@ impl Sidecar {
                     });
                 }
             }
+            if goodbye {
+                self.control_head = None;
+                self.end_session(observer, SessionEnd::Goodbye);
+                return progressed;
+            }
             if let Some((head, s, seq)) = stale {
                 session.stream.reject_message(if s != session.id {
                     format!("message of session {s}, not {}", session.id)
+                } else if seq > expected {
+                    format!("message {seq} is beyond any message in flight (expected {expected})")
                 } else {
                     format!(
                         "message {seq} repeats or comes after a later one (expected {expected})"
@@ -581,7 +605,7 @@ impl Sidecar {
             ..ReportRecord::default()
         };
         write_text(&mut record.message, why);
-        let _ = self.ports.report.send_copy(record);
+        let _ = self.ports.answer.send_copy(record);
         let _ = self
             .ports
             .verdict
@@ -700,7 +724,7 @@ impl Sidecar {
         record.kind = REPORT_ACCEPTED;
         record.sidecar_node_high = self.node_id.0;
         record.sidecar_node_low = self.node_id.1;
-        let _ = self.ports.report.send_copy(record);
+        let _ = self.ports.answer.send_copy(record);
         let _ = self
             .ports
             .verdict

@@ -70,6 +70,27 @@ fn ensure(ok: bool, what: &str) -> Result<(), SnapshotError> {
     if ok { Ok(()) } else { Err(invalid(what)) }
 }
 
+/// Decodes a snapshot's state with a limit on the bytes bincode may claim for what it
+/// reads, as the log reader does: a forged length fails instead of asking for exabytes.
+/// The limit is the first of a few powers of two at least 8 times the payload (a value
+/// takes at most 8 times its varint encoding in memory). O(payload).
+fn decode_state(bytes: &[u8]) -> Result<(State, usize), bincode::error::DecodeError> {
+    let need = (bytes.len() as u64).saturating_mul(8);
+    macro_rules! tiers {
+        ($($shift:literal)*) => {
+            $(
+                if need <= 1u64 << $shift {
+                    let config = bincode::config::standard().with_limit::<{ 1usize << $shift }>();
+                    return bincode::serde::decode_from_slice(bytes, config);
+                }
+            )*
+        };
+    }
+    tiers!(24 28 32 36 40 44);
+    let config = bincode::config::standard().with_limit::<{ 1usize << 48 }>();
+    bincode::serde::decode_from_slice(bytes, config)
+}
+
 impl<V: Visibility> Monitor<V> {
     /// The whole state of the monitor but its local planner, encoded (bincode 2, the
     /// config in a portable form). O(state size): the roadmap, the witness bitsets and the
@@ -149,8 +170,7 @@ impl<V: Visibility> Monitor<V> {
     /// ```
     pub fn restore(snapshot: Snapshot, visibility: V) -> Result<Self, SnapshotError> {
         let (state, used): (State, usize) =
-            bincode::serde::decode_from_slice(snapshot.payload(), bincode::config::standard())
-                .map_err(|e| SnapshotError::Decode(e.to_string()))?;
+            decode_state(snapshot.payload()).map_err(|e| SnapshotError::Decode(e.to_string()))?;
         if used != snapshot.len() {
             return Err(SnapshotError::Decode(format!(
                 "{} trailing bytes",
