@@ -2,7 +2,8 @@
 # End to end: OMPL's PRM (Python, PyPI ompl==2.0.1) streams its roadmap over iceoryx2
 # (PyPI iceoryx2==0.10.0) to a release-built `roadmap-monitor sidecar` and stops on
 # convergence. Fails unless the sidecar's node and edge counts equal OMPL's
-# milestoneCount() and edgeCount() and the run ended on convergence.
+# milestoneCount() and edgeCount() and the run ended on convergence, also in a scene where
+# some milestones stay isolated (OMPL's PlannerData leaves those out).
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 VENV="${IPC_E2E_VENV:-${TMPDIR:-/tmp}/roadmap-monitor-ipc-venv}"
@@ -118,6 +119,58 @@ print("ipc-e2e: OMPL PRM converged after %d checkpoints: %d milestones, %d edges
 print("1 passed, 0 failed")
 PY
 
+# Milestones without edges: a grid of 36 closed rooms, each small enough that the one
+# sample landing in it stays isolated. OMPL's PlannerData leaves such milestones out; the
+# example must send them all (they are the revealing nodes).
+"$VENV/bin/python" - > "$WORK/rooms.json" <<'PY'
+import json
+obstacles, n, h, t = [], 6, 0.01, 0.04
+for i in range(n):
+    for j in range(n):
+        cx, cy = (i + 0.5) / n, (j + 0.5) / n
+        for lo, hi in [((cx - h - t, cy - h - t), (cx + h + t, cy - h)),
+                       ((cx - h - t, cy + h), (cx + h + t, cy + h + t)),
+                       ((cx - h - t, cy - h), (cx - h, cy + h)),
+                       ((cx + h, cy - h), (cx + h + t, cy + h))]:
+            obstacles.append({"lower": [round(v, 4) for v in lo], "upper": [round(v, 4) for v in hi]})
+print(json.dumps({"type": "boxes", "lower": [0, 0], "upper": [1, 1], "obstacles": obstacles}))
+PY
+SERVICE="ci-e2e-rooms-$$"
+"$BIN" sidecar --scene "$WORK/rooms.json" --witness-count 50 --seed 1 --service "$SERVICE" --once --json \
+    > "$WORK/rooms.jsonl" 2> "$WORK/rooms.err" &
+SIDECAR_PID=$!
+set +e
+timeout 60 "$VENV/bin/python" "$ROOT/examples/python/ompl_prm.py" --scene "$WORK/rooms.json" \
+    --service "$SERVICE" --slice 0.05 --max-seconds 5 --seed 3 > "$WORK/rooms-ompl.json" 2> "$WORK/rooms-ompl.err"
+set -e
+for _ in $(seq 1 100); do kill -0 "$SIDECAR_PID" 2>/dev/null || break; sleep 0.1; done
+"$VENV/bin/python" - "$WORK/rooms-ompl.json" "$WORK/rooms.jsonl" <<'PY'
+import json, sys
+try:
+    r = json.load(open(sys.argv[1]))
+except Exception as e:
+    print("ipc-e2e: no result from the OMPL example in the rooms scene (%s)" % e)
+    print("0 passed, 1 failed")
+    sys.exit(1)
+lines = [json.loads(l) for l in open(sys.argv[2]) if l.strip()]
+last = lines[-1] if lines else {}
+failures = []
+if r["left_out_by_planner_data"] <= 0:
+    failures.append("no milestone stayed isolated (PlannerData left none out): the scene tests nothing")
+if not (r["milestones"] == r["sent_nodes"] == r["sidecar_nodes"] == last.get("nodes")):
+    failures.append("milestones %s, sent %s, sidecar %s/%s" % (r["milestones"], r["sent_nodes"],
+                                                            r["sidecar_nodes"], last.get("nodes")))
+if r["sidecar_edges"] != r["ompl_edges"]:
+    failures.append("edges: sidecar %s, OMPL edgeCount %s" % (r["sidecar_edges"], r["ompl_edges"]))
+if failures:
+    print("ipc-e2e: rooms: FAILED: " + "; ".join(failures))
+    print("0 passed, 1 failed")
+    sys.exit(1)
+print("ipc-e2e: rooms: %d milestones sent, %d of them isolated (left out by PlannerData), equal on both sides"
+      % (r["milestones"], r["left_out_by_planner_data"]))
+print("1 passed, 0 failed")
+PY
+
 # Removals from Python: a path cut in two, then a node pruned, over the same wire.
 SERVICE="ci-e2e-remove-$$"
 "$BIN" sidecar --scene "$WORK/scene.json" --witness-count 20 --seed 2 --service "$SERVICE" --once --json \
@@ -144,8 +197,26 @@ try:
         wrong_dimension = "taken"
     except ValueError:
         wrong_dimension = "refused"
+    # Values the client can judge itself are refused at the call.
+    bad_values = []
+    for q in ([float("nan"), 0.5], [float("inf"), 0.5], [0.5, -float("inf")], [0.5, "x"]):
+        try:
+            client.add_node(10, q)
+            bad_values.append("taken")
+        except ValueError:
+            bad_values.append("refused")
+    # Events after the last checkpoint: finish() returns the sidecar's final report.
+    client.add_node(11, [0.9, 0.9])
 finally:
-    client.close()
+    final = client.finish()
+if bad_values != ["refused"] * 4 or final is None or final["nodes"] != 4 or final["rejected_nodes"] != 0:
+    print("ipc-e2e: Python client: non-finite values %s; final report %s" % (bad_values, final))
+    print("0 passed, 1 failed")
+    sys.exit(1)
+if client.close() is not final:
+    print("ipc-e2e: close() after finish() does not return the same final report")
+    print("0 passed, 1 failed")
+    sys.exit(1)
 got = [(r["nodes"], r["edges"], r["components"], r["rejected_removals"]) for r in (first, second, third)]
 want = [(4, 3, 1, 0), (4, 2, 2, 0), (3, 1, 2, 0)]
 if got != want or wrong_dimension != "refused":
