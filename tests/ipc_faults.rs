@@ -218,6 +218,21 @@ fn malformed_messages_are_counted_never_fatal() {
         .max_subscribers(roadmap_monitor::ipc::MAX_REPORT_SUBSCRIBERS)
         .open_or_create()
         .unwrap();
+    let answer = node
+        .service_builder(&name("answer"))
+        .publish_subscribe::<ReportRecord>()
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(roadmap_monitor::ipc::ANSWER_BUFFER)
+        .history_size(0)
+        .max_publishers(roadmap_monitor::ipc::MAX_PORTS)
+        .max_subscribers(roadmap_monitor::ipc::MAX_REPORT_SUBSCRIBERS)
+        .open_or_create()
+        .unwrap();
+    let answers = answer
+        .subscriber_builder()
+        .buffer_size(roadmap_monitor::ipc::ANSWER_BUFFER)
+        .create()
+        .unwrap();
     let hello_pub = hello
         .publisher_builder()
         .initial_max_slice_len(1)
@@ -262,8 +277,13 @@ fn malformed_messages_are_counted_never_fatal() {
     }
     let wait_report = |kind: u32| -> ReportRecord {
         let start = Instant::now();
+        let from = if kind == REPORT_ACCEPTED {
+            &answers
+        } else {
+            &reports
+        };
         loop {
-            while let Some(s) = reports.receive().unwrap() {
+            while let Some(s) = from.receive().unwrap() {
                 if s.payload().session == session && s.payload().kind == kind {
                     return *s.payload();
                 }
