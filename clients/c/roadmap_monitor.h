@@ -8,6 +8,8 @@
  *   edges    publish-subscribe, payload slice of rm_edge_record,    user header rm_batch_header
  *   control  publish-subscribe, payload rm_control_record
  *   report   publish-subscribe, payload rm_report_record (sidecar -> planner, history 1)
+ *   answer   publish-subscribe, payload rm_report_record (sidecar -> planner: the answer to
+ *            a hello, kind accepted or refused; subscribe only until yours has come)
  *   wake     event (planner -> sidecar: notify after every send)
  *   verdict  event (sidecar -> planner: 1 = report published, 2 = converged)
  *
