@@ -202,7 +202,9 @@ fn check_polygon(points: &[[f64; 2]], path: &str, fail: &Fail) -> Result<(), Loa
             a[0] * b[1] - a[1] * b[0]
         })
         .sum();
-    if !(area2.abs() > 1e-12 * spread * spread) {
+    // NaN (from huge coordinates) counts as no area.
+    let has_area = area2.abs() > 1e-12 * spread * spread;
+    if !has_area {
         return Err(fail(format!(
             "{path}: the points are collinear (a polygon needs area)"
         )));
