@@ -11,8 +11,12 @@ Usage::
         n = client.checkpoint()
         report = client.wait_for_report(n, timeout=5.0)
 
-Always close the client (``close()`` or the ``with`` block): ports held at module level
-are not released at interpreter exit.
+Always end the client (``finish()``, ``close()`` or the ``with`` block): ports held at
+module level are not released at interpreter exit. ``finish()`` and ``close()`` return the
+last report, the sidecar's final one when events followed the last checkpoint.
+
+Values the client can judge itself are refused at the call with ``ValueError``: a node or
+witness of another length than the session's dimension, a NaN, an infinity.
 
 Blocking: ``add_node``/``add_edge`` only append to a local batch; a full batch, ``flush``
 and ``checkpoint`` send, retrying (with short sleeps) while the sidecar's buffer is full.
