@@ -6,7 +6,7 @@
 mod run;
 mod study;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 pub mod common;
 mod compare;
@@ -19,6 +19,54 @@ mod replay;
 #[cfg(feature = "ipc")]
 mod sidecar;
 use std::fmt;
+use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set by a command that serves (the sidecar): a closed standard output then ends printing,
+/// not the process.
+static KEEPS_SERVING: AtomicBool = AtomicBool::new(false);
+/// Set once a write to standard output has failed while serving.
+static STDOUT_CLOSED: AtomicBool = AtomicBool::new(false);
+
+/// Makes a closed standard output stop the printing instead of the command.
+pub(crate) fn keep_serving_without_stdout() {
+    KEEPS_SERVING.store(true, Ordering::Relaxed);
+}
+
+/// Writes `text` to standard output and flushes it. When the reader has gone (a closed
+/// pipe, as `| head -1` leaves), a batch command ends quietly with status 0; another
+/// failure ends it with one line and status 1. A serving command stops printing instead
+/// and keeps serving.
+pub(crate) fn write_stdout(text: &str) {
+    if STDOUT_CLOSED.load(Ordering::Relaxed) {
+        return;
+    }
+    let mut out = std::io::stdout().lock();
+    let Err(error) = out.write_all(text.as_bytes()).and_then(|()| out.flush()) else {
+        return;
+    };
+    let closed = error.kind() == std::io::ErrorKind::BrokenPipe;
+    if KEEPS_SERVING.load(Ordering::Relaxed) {
+        STDOUT_CLOSED.store(true, Ordering::Relaxed);
+        if !closed {
+            eprintln!("roadmap-monitor: standard output: {error}; printing stopped");
+        }
+        return;
+    }
+    if closed {
+        std::process::exit(0);
+    }
+    eprintln!("roadmap-monitor: standard output: {error}");
+    std::process::exit(1);
+}
+
+/// `println!` through [`write_stdout`]: a closed standard output never panics.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(&format!("{}\n", format_args!($($arg)*)))
+    };
+}
+pub(crate) use outln;
 
 /// A failed command: its exit status and the one line for standard error.
 #[derive(Debug)]
@@ -86,15 +134,63 @@ enum Command {
     Render(render::Args),
 }
 
+/// Every option that takes a value accepts one starting with `-` when it is a number
+/// (`--eps -1` is the value -1, not an unknown flag), in every command at any depth.
+fn accept_negative_numbers(command: clap::Command) -> clap::Command {
+    command
+        .mut_args(|arg| {
+            if arg.get_action().takes_values() {
+                arg.allow_negative_numbers(true)
+            } else {
+                arg
+            }
+        })
+        .mut_subcommands(accept_negative_numbers)
+}
+
+/// A parse error as one line naming the flag and what is wrong: clap's own message without
+/// its usage, tips and line breaks.
+fn one_line(error: &clap::Error) -> String {
+    let rendered = error.render().to_string();
+    let mut parts = Vec::new();
+    for line in rendered.lines() {
+        let line = line.trim();
+        if line.starts_with("Usage:") || line.starts_with("For more information") {
+            break;
+        }
+        if line.is_empty() || line.starts_with("tip:") {
+            continue;
+        }
+        parts.push(line.strip_prefix("error: ").unwrap_or(line));
+    }
+    parts.join(" ")
+}
+
+/// The parsed command line, or the exit status after printing help, the version, or the one
+/// line for a bad flag or value (exit status 2).
+fn parse(args: impl IntoIterator<Item = std::ffi::OsString>) -> Result<Cli, i32> {
+    let parsed = accept_negative_numbers(Cli::command())
+        .try_get_matches_from(args)
+        .and_then(|mut matches| Cli::from_arg_matches_mut(&mut matches));
+    parsed.map_err(|e| match e.kind() {
+        clap::error::ErrorKind::DisplayHelp
+        | clap::error::ErrorKind::DisplayVersion
+        | clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = e.print();
+            if e.use_stderr() { 2 } else { 0 }
+        }
+        _ => {
+            eprintln!("roadmap-monitor: {}", one_line(&e));
+            2
+        }
+    })
+}
+
 /// Runs the command line and returns the process exit status.
 pub fn main() -> i32 {
-    let cli = match Cli::try_parse() {
+    let cli = match parse(std::env::args_os()) {
         Ok(cli) => cli,
-        Err(e) => {
-            let status = if e.use_stderr() { 2 } else { 0 };
-            let _ = e.print();
-            return status;
-        }
+        Err(status) => return status,
     };
     let result: Result<(), CliError> = match cli.command {
         #[cfg(feature = "ipc")]
