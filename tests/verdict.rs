@@ -3,7 +3,7 @@
 //! the confident rule stops wrongly at most `delta` of the time, and the free-space
 //! components of a boxes scene are sound.
 
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use roadmap_monitor::space::{AlignedBox, BoxesSpace, load_scene};
 use roadmap_monitor::{CheckpointStats, Criterion, Monitor, MonitorConfig, Visibility};
@@ -153,6 +153,10 @@ fn intervals_hold_their_confidence() {
                     as u32;
             }
             let floor = confidence - 0.02;
+            eprintln!(
+                "{name} at {confidence}: coverage {} connectivity {} of {trials} (truth {true_coverage:.3} {true_connectivity:.3})",
+                coverage_hits, connectivity_hits
+            );
             let coverage_rate = coverage_hits as f64 / trials as f64;
             let connectivity_rate = connectivity_hits as f64 / trials as f64;
             assert!(
@@ -208,6 +212,7 @@ fn confident_rule_stops_wrongly_at_most_delta_of_the_time() {
         }
     }
     let rate = wrong as f64 / trials as f64;
+    eprintln!("stopped wrongly in {wrong} of {trials} runs");
     // delta plus three standard errors of the simulation.
     let slack = 3.0 * (delta * (1.0 - delta) / trials as f64).sqrt();
     assert!(
