@@ -115,6 +115,8 @@ fn absurd_knn_values_do_not_allocate_or_panic() {
             "60",
             "--witness-count",
             "10",
+            "--criterion",
+            "none",
             "--json",
         ]);
         let stderr = String::from_utf8_lossy(&out.stderr);

@@ -47,7 +47,93 @@ pub struct GridRule {
     pub criterion: Criterion,
 }
 
-const KEYS: &str = "window, eps, cov_eps, conn_eps, rho, max_nodes";
+const KEYS: &str =
+    "window, eps, cov_eps, conn_eps, rho, max_nodes; or delta, bound, tolerance, max_nodes";
+
+/// The keys of a grid of confident rules (docs/convergence.md).
+const CONFIDENT_KEYS: [&str; 3] = ["delta", "bound", "tolerance"];
+
+/// The `key=values` parts of a grid, each key once.
+fn grid_parts(grid: &str) -> Result<Vec<(&str, &str)>, String> {
+    let mut parts: Vec<(&str, &str)> = Vec::new();
+    for part in grid.split(';').map(str::trim).filter(|p| !p.is_empty()) {
+        let (key, values) = part
+            .split_once('=')
+            .ok_or_else(|| format!("{part:?} is not key=values (keys: {KEYS})"))?;
+        let key = match key.trim() {
+            "k" => "window",
+            "cap" => "max_nodes",
+            k => k,
+        };
+        if parts.iter().any(|(k, _)| *k == key) {
+            return Err(format!("{key} given twice"));
+        }
+        parts.push((key, values));
+    }
+    Ok(parts)
+}
+
+/// A grid of confident rules: the cartesian product of `delta`, `bound`, `tolerance`
+/// (each defaulting to the rule's default) and `max_nodes`.
+fn parse_confident_grid(parts: &[(&str, &str)]) -> Result<Vec<GridRule>, String> {
+    let Criterion::Confident {
+        delta,
+        bound,
+        tolerance,
+    } = Criterion::confident_default()
+    else {
+        unreachable!("the default confident rule is a Confident leaf")
+    };
+    let mut values = [
+        vec![Some(delta)],
+        vec![Some(bound)],
+        vec![Some(tolerance)],
+        vec![None],
+    ];
+    for (key, text) in parts {
+        let slot = match *key {
+            "delta" => 0,
+            "bound" => 1,
+            "tolerance" => 2,
+            "max_nodes" => 3,
+            other => {
+                return Err(format!(
+                    "{other}: not a key of a grid of confident rules (delta, bound, tolerance, max_nodes)"
+                ));
+            }
+        };
+        values[slot] = parse_values(key, text)?;
+    }
+    let mut rules = Vec::new();
+    for d in &values[0] {
+        for b in &values[1] {
+            for t in &values[2] {
+                for cap in &values[3] {
+                    let (d, b, t) = (
+                        d.unwrap_or(delta),
+                        b.unwrap_or(bound),
+                        t.unwrap_or(tolerance),
+                    );
+                    let mut label = format!("confident delta={d} bound={b} tolerance={t}");
+                    let mut criterion =
+                        Criterion::confident(d, b, t).map_err(|e| format!("{label}: {e}"))?;
+                    if let Some(cap) = cap {
+                        if *cap < 0.0 || cap.fract() != 0.0 {
+                            return Err(format!("max_nodes: {cap} is not a node count"));
+                        }
+                        let _ = write!(label, " max_nodes={cap}");
+                        criterion = criterion | Criterion::node_cap(*cap as u64);
+                    }
+                    rules.push(GridRule { label, criterion });
+                }
+            }
+        }
+    }
+    if rules.len() > 100_000 {
+        return Err(format!("{} rules: at most 100000", rules.len()));
+    }
+    Ok(rules)
+}
 
 /// Values of one grid key: a comma list of numbers or `start:stop:step` ranges
 /// (inclusive), `none` for no node cap.
@@ -109,25 +195,16 @@ fn as_window(x: f64) -> Result<usize, String> {
 /// The rules of one grid, in the order of the cartesian product (the last key varies
 /// fastest as written: window, then the eps, rho, max_nodes).
 pub fn parse_grid(grid: &str) -> Result<Vec<GridRule>, String> {
+    let parts = grid_parts(grid)?;
+    if parts.iter().any(|(k, _)| CONFIDENT_KEYS.contains(k)) {
+        return parse_confident_grid(&parts);
+    }
     let mut window = vec![Some(3.0)];
     let mut eps = vec![Some(0.01)];
     let (mut cov_eps, mut conn_eps) = (None, None);
     let mut rho = vec![Some(0.05)];
     let mut max_nodes = vec![None];
-    let mut seen = Vec::new();
-    for part in grid.split(';').map(str::trim).filter(|p| !p.is_empty()) {
-        let (key, values) = part
-            .split_once('=')
-            .ok_or_else(|| format!("{part:?} is not key=values (keys: {KEYS})"))?;
-        let key = match key.trim() {
-            "k" => "window",
-            "cap" => "max_nodes",
-            k => k,
-        };
-        if seen.contains(&key.to_string()) {
-            return Err(format!("{key} given twice"));
-        }
-        seen.push(key.to_string());
+    for (key, values) in parts {
         let parsed = parse_values(key, values)?;
         match key {
             "window" => window = parsed,
@@ -417,6 +494,30 @@ pub fn run(args: Args) -> Result<(), CliError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn confident_grid_is_the_cartesian_product() {
+        let rules = parse_grid("bound=0.001,0.002;delta=0.05,0.1;cap=none,3000").unwrap();
+        assert_eq!(rules.len(), 8);
+        assert_eq!(
+            rules[0].label,
+            "confident delta=0.05 bound=0.001 tolerance=0.05"
+        );
+        assert_eq!(
+            rules[0].criterion,
+            Criterion::confident(0.05, 0.001, 0.05).unwrap()
+        );
+        assert_eq!(
+            rules[7].criterion,
+            Criterion::confident(0.1, 0.002, 0.05).unwrap() | Criterion::node_cap(3000)
+        );
+        assert!(
+            parse_grid("bound=0.001;window=3")
+                .unwrap_err()
+                .contains("window")
+        );
+        assert!(parse_grid("bound=0").unwrap_err().contains("bound"));
+    }
 
     #[test]
     fn grid_is_the_cartesian_product() {
