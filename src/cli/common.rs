@@ -30,8 +30,8 @@ pub struct CriterionChoice {
     /// The convergence criterion: confident, spec3b or none, each optionally with
     /// parameters as NAME:key=value,... (confident: delta, bound, tolerance; spec3b:
     /// window, eps, rho; docs/convergence.md). Parameters not given take the rule's
-    /// defaults. Without --criterion and without --window/--eps/--rho: the command's
-    /// default (for a recorded run, the run's own criterion; else confident).
+    /// defaults, never a recorded run's. With no criterion option at all: a recorded run's
+    /// own criterion (replay, criteria, convert), else confident.
     #[arg(long, value_name = "NAME")]
     pub criterion: Option<String>,
     /// SPEC §3b window k [default 3]; selects spec3b when --criterion is not given.

@@ -12,8 +12,10 @@ use std::path::PathBuf;
 
 /// The scene, witnesses, usable fraction and basis, and criterion of a run. Each option
 /// given overrides what a binary log's header says; an option neither given nor in a
-/// header takes the SPEC default (x = 0.01, basis largest, no witnesses, k = 3,
-/// eps = 0.01, rho = 0.05).
+/// header takes its default (x = 0.01, basis largest, no witnesses). The criterion is one
+/// rule: any criterion option given describes the criterion whole (parameters not given
+/// take that rule's defaults, never the log's); with none, the log's own criterion, else
+/// the crate's default.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct RunSettings {
     /// A scene file or the name of a built-in scene [default: the one the log names].
