@@ -199,3 +199,33 @@ fn replay_takes_the_criterion_as_one_rule() {
     refused(&replay(&["--criterion", "bogus"]), "--criterion");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn confidence_sets_the_intervals_level() {
+    let wide = &json_lines(&run_with(&["--criterion", "none", "--confidence", "0.99"]))[0];
+    let narrow = &json_lines(&run_with(&["--criterion", "none", "--confidence", "0.5"]))[0];
+    assert_eq!(wide["coverage"], narrow["coverage"]);
+    let width = |s: &serde_json::Value, f: &str| {
+        s[format!("{f}_high")].as_f64().unwrap() - s[format!("{f}_low")].as_f64().unwrap()
+    };
+    assert!(
+        width(wide, "connectivity") > width(narrow, "connectivity"),
+        "{wide} {narrow}"
+    );
+    assert!(width(wide, "coverage") >= width(narrow, "coverage"));
+    for bad in ["1.5", "0", "-0.2", "nan"] {
+        refused(&run_with(&["--confidence", bad]), "--confidence");
+    }
+    refused(
+        &binary(&[
+            "eval",
+            "--scene",
+            "boxes-2d",
+            "--roadmap",
+            "none.json",
+            "--confidence",
+            "1",
+        ]),
+        "--confidence",
+    );
+}

@@ -21,6 +21,9 @@ pub struct MonitorArgs {
     /// What x is a fraction of: largest (component) or total (nodes).
     #[arg(long, default_value = "largest")]
     pub usable_basis: UsableBasis,
+    /// The confidence level of the coverage and connectivity intervals, in (0, 1).
+    #[arg(long, default_value_t = crate::DEFAULT_CONFIDENCE, allow_negative_numbers = true)]
+    pub confidence: f64,
 }
 
 /// `--criterion` and the SPEC §3b parameters `--window`, `--eps`, `--rho`: one rule for
@@ -45,6 +48,10 @@ pub struct CriterionChoice {
     /// selects spec3b when --criterion is not given.
     #[arg(long, allow_negative_numbers = true)]
     pub rho: Option<f64>,
+    /// The confidence level of the coverage and connectivity intervals, in (0, 1)
+    /// [default: a recorded run's, else 0.95].
+    #[arg(long, allow_negative_numbers = true)]
+    pub confidence: Option<f64>,
 }
 
 impl CriterionChoice {
@@ -54,6 +61,18 @@ impl CriterionChoice {
             || self.window.is_some()
             || self.eps.is_some()
             || self.rho.is_some()
+    }
+
+    /// `--confidence`, else `default`, checked to lie in (0, 1).
+    pub fn confidence_or(&self, default: f64) -> Result<f64, CliError> {
+        let level = self.confidence.unwrap_or(default);
+        if level > 0.0 && level < 1.0 {
+            Ok(level)
+        } else {
+            Err(CliError::bad_input(format!(
+                "--confidence: {level} is not in (0, 1)"
+            )))
+        }
     }
 
     /// The criterion these options describe, or `default` when none is given.
@@ -140,6 +159,7 @@ pub fn build_error(error: BuildError, args: &MonitorArgs) -> CliError {
         ),
         BuildError::UsableFraction(_) => format!("--usable-fraction: {error}"),
         BuildError::Criterion(_) => format!("--criterion: {error}"),
+        BuildError::Confidence(_) => format!("--confidence: {error}"),
         _ => format!("{}: {error}", args.scene),
     };
     CliError::bad_input(message)
@@ -156,6 +176,7 @@ pub fn config(
         .usable_basis(args.usable_basis)
         .witnesses(witnesses(&args.witnesses)?)
         .criterion(criterion)
+        .confidence(args.confidence)
         .build()
         .map_err(|e| build_error(e, args))?;
     Ok((scene, config))

@@ -105,6 +105,9 @@ impl RunSettings {
             )
             .witnesses(witnesses)
             .criterion(self.criterion(header)?)
+            .confidence(self.criterion.confidence_or(
+                logged.map_or(crate::DEFAULT_CONFIDENCE, MonitorConfig::confidence),
+            )?)
             .build();
         config.map_err(|e| {
             let at = match &e {
@@ -115,7 +118,7 @@ impl RunSettings {
                         p.display().to_string()
                     }),
                 crate::BuildError::UsableFraction(_) => "--usable-fraction".into(),
-                crate::BuildError::Criterion(_) => "--window/--eps/--rho".into(),
+                crate::BuildError::Criterion(_) => "--criterion".into(),
                 _ => "config".into(),
             };
             CliError::bad_input(format!("{at}: {e}"))

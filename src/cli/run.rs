@@ -71,6 +71,7 @@ pub(super) struct Setup {
     pub usable_fraction: f64,
     pub usable_basis: UsableBasis,
     pub criterion: Criterion,
+    pub confidence: f64,
 }
 
 pub(super) fn parse_setup(
@@ -99,6 +100,7 @@ pub(super) fn parse_setup(
             )));
         }
     };
+    let confidence = criterion.confidence_or(crate::DEFAULT_CONFIDENCE)?;
     let criterion = criterion.resolve(Criterion::default())?;
     if max_attempts == 0 {
         return Err(CliError::bad_input("--max-attempts: must be at least 1"));
@@ -120,6 +122,7 @@ pub(super) fn parse_setup(
         usable_fraction,
         usable_basis,
         criterion,
+        confidence,
     })
 }
 
@@ -157,6 +160,7 @@ impl Setup {
             .usable_basis(self.usable_basis)
             .witnesses(witnesses)
             .criterion(criterion)
+            .confidence(self.confidence)
             .build()
             .map_err(|e| CliError::bad_input(e.to_string()))
     }

@@ -259,6 +259,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     config.usable_fraction = args.usable_fraction;
     config.usable_basis = basis;
     config.criterion = args.criterion.resolve(Criterion::default())?;
+    config.confidence = args.criterion.confidence_or(crate::DEFAULT_CONFIDENCE)?;
     config.once = args.once;
     config.idle_spin = std::time::Duration::from_micros(args.idle_spin_us);
     if let Some(path) = &args.witnesses {

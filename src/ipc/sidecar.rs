@@ -43,6 +43,8 @@ pub struct SidecarConfig {
     pub usable_basis: UsableBasis,
     /// The convergence criterion.
     pub criterion: Criterion,
+    /// The confidence level of the coverage and connectivity intervals.
+    pub confidence: f64,
     /// Exit after the first session ends (goodbye or planner death) instead of waiting for
     /// the next planner.
     pub once: bool,
@@ -74,6 +76,7 @@ impl SidecarConfig {
             usable_fraction: 0.01,
             usable_basis: UsableBasis::Largest,
             criterion: Criterion::default(),
+            confidence: crate::DEFAULT_CONFIDENCE,
             once: false,
             liveness_interval: Duration::from_millis(100),
             idle_spin: IDLE_SPIN,
@@ -768,6 +771,7 @@ fn build_monitor(
         .usable_fraction(config.usable_fraction)
         .usable_basis(config.usable_basis)
         .criterion(config.criterion.clone())
+        .confidence(config.confidence)
         .witnesses(witnesses)
         .build()
         .map_err(|e| e.to_string())?;
