@@ -466,30 +466,35 @@ impl WitnessState {
             }
         }
         let connectable: u64 = covered.iter().map(|w| w.count_ones() as u64).sum();
-        // reach[w] = union of the witness sets of the usable components w sees.
-        let mut reach = vec![0u64; words * self.count];
-        let mut set = vec![0u64; words];
-        for &s in &usable_slots {
-            for (word, column) in self.columns.iter().enumerate() {
-                set[word] = column.sets[s as usize];
-            }
-            for word in 0..words {
-                let mut bits = set[word];
-                while bits != 0 {
-                    let w = 64 * word + bits.trailing_zeros() as usize;
-                    bits &= bits - 1;
-                    for (r, s) in reach[w * words..(w + 1) * words].iter_mut().zip(&set) {
-                        *r |= s;
-                    }
-                }
-            }
-        }
+        // Per covered witness, its reach: the union of the witness sets of the usable
+        // components it sees, one row at a time (memory O(W / 64), not O(W^2 / 64)).
+        let sets: Vec<Vec<u64>> = usable_slots
+            .iter()
+            .map(|&s| self.columns.iter().map(|c| c.sets[s as usize]).collect())
+            .collect();
+        let sizes: Vec<u64> = sets
+            .iter()
+            .map(|set| set.iter().map(|w| w.count_ones() as u64).sum())
+            .collect();
+        let mut row = vec![0u64; words];
+        let mut seen: Vec<usize> = Vec::new();
         let (mut ordered, mut partner_pairs) = (0u64, 0u64);
-        for row in reach.chunks_exact(words.max(1)) {
-            // `row` holds the witness itself and its `reach - 1` partners.
-            let reach: u64 = row.iter().map(|w| w.count_ones() as u64).sum();
+        for w in (0..self.count).filter(|&w| covered[w / 64] >> (w % 64) & 1 == 1) {
+            seen.clear();
+            seen.extend((0..sets.len()).filter(|&i| sets[i][w / 64] >> (w % 64) & 1 == 1));
+            // The reach holds the witness itself and its `reach - 1` partners; a witness
+            // that sees one usable component reaches exactly that component's witnesses.
+            let reach = if let [only] = seen[..] {
+                sizes[only]
+            } else {
+                row.fill(0);
+                for &i in &seen {
+                    row.iter_mut().zip(&sets[i]).for_each(|(r, s)| *r |= s);
+                }
+                row.iter().map(|w| w.count_ones() as u64).sum()
+            };
             ordered += reach;
-            partner_pairs += reach.saturating_sub(1) * reach.saturating_sub(2);
+            partner_pairs += (reach - 1) * reach.saturating_sub(2);
         }
         WitnessFigures {
             connectable,
