@@ -437,27 +437,14 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
         if monitor.nodes() != self.nodes() {
             return Err(PrmError::MonitorNotEmpty);
         }
-        let mut q = vec![0.0; self.dimension];
-        let mut neighbours = Vec::new();
-        for _ in 0..count {
-            self.sampler.generate(&mut self.rng, &mut q)?;
-            let id = self.nodes();
-            neighbours.clear();
-            self.connect_node(id, &q, &mut neighbours);
+        self.grow(count, |id, q, neighbours| {
             let started = Instant::now();
-            let added = monitor
-                .add_node(id, &q)
-                .map_err(PrmError::AddNode)
-                .and_then(|()| {
-                    monitor
-                        .add_edges(id, &neighbours)
-                        .map_err(PrmError::AddEdge)
-                });
-            self.monitor_time += started.elapsed();
-            added?;
-            self.keep_node(id, &q, &neighbours);
-        }
-        Ok(())
+            monitor.add_node(id, q).map_err(PrmError::AddNode)?;
+            monitor
+                .add_edges(id, neighbours)
+                .map_err(PrmError::AddEdge)?;
+            Ok(started.elapsed())
+        })
     }
 
     /// Samples and connects `count` nodes as [`add_nodes`](Self::add_nodes) does, with no
@@ -477,6 +464,17 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
     /// # Ok::<(), PrmError>(())
     /// ```
     pub fn add_nodes_unwatched(&mut self, count: u64) -> Result<(), PrmError> {
+        self.grow(count, |_, _, _| Ok(std::time::Duration::ZERO))
+    }
+
+    /// Samples, connects and keeps `count` nodes, telling `watch` of each one (its id,
+    /// configuration and edges) before it is kept; `watch` returns the time it took, which
+    /// counts as the monitor's. A node `watch` refuses is not kept.
+    fn grow(
+        &mut self,
+        count: u64,
+        mut watch: impl FnMut(u64, &[f64], &[u64]) -> Result<std::time::Duration, PrmError>,
+    ) -> Result<(), PrmError> {
         let mut q = vec![0.0; self.dimension];
         let mut neighbours = Vec::new();
         for _ in 0..count {
@@ -484,6 +482,7 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
             let id = self.nodes();
             neighbours.clear();
             self.connect_node(id, &q, &mut neighbours);
+            self.monitor_time += watch(id, &q, &neighbours)?;
             self.keep_node(id, &q, &neighbours);
         }
         Ok(())
