@@ -60,6 +60,8 @@
 //! - `scene` (default): rigid and articulated robots among parry3d obstacles.
 //! - `ipc` (default): the iceoryx2 sidecar and its clients.
 //! - `cli` (default): the `roadmap-monitor` command.
+//! - `capi` (default): the C ABI of [`ffi`] (`clients/c/roadmap_monitor_capi.h`), built
+//!   into the `cdylib` and `staticlib`.
 //!
 //! # Choices where SPEC.md is silent
 //!
@@ -77,6 +79,8 @@ mod config;
 mod criteria;
 pub mod error;
 pub mod event;
+#[cfg(feature = "capi")]
+pub mod ffi;
 pub mod io;
 #[cfg(feature = "ipc")]
 pub mod ipc;

@@ -1,0 +1,144 @@
+/*
+ * roadmap_monitor_capi.h: the C ABI of the roadmap-monitor crate (feature `capi`, on by
+ * default): the in-process monitor for planners written in C and C++.
+ *
+ * Link with libroadmap_monitor.so (cdylib) or libroadmap_monitor.a (staticlib; then also
+ * -lpthread -ldl -lm). docs/c-and-cpp.md gives the rules; in short:
+ *
+ *  - Every call returns an rm_status; rm_last_error() then names what was wrong ("" after a
+ *    success), per thread. A refused call changes nothing.
+ *  - No Rust panic crosses the boundary: it becomes RM_ERR_PANIC and poisons the monitor.
+ *  - The visibility callback returns 1 (visible), 0 (not) or anything else (an error, which
+ *    aborts the asking call with RM_ERR_CALLBACK). It must not throw a C++ exception. It is
+ *    called one call at a time unless options.thread_safe is nonzero, possibly from threads
+ *    other than the caller's. Only rm_monitor_checkpoint, rm_monitor_figures and
+ *    rm_monitor_create (when sampling witnesses) call it.
+ *  - A monitor handle is used by one thread at a time; the library owns it until
+ *    rm_monitor_free. Pointers passed in are only read during the call.
+ *
+ * Checked against the library by tests/capi.rs.
+ */
+#ifndef ROADMAP_MONITOR_CAPI_H
+#define ROADMAP_MONITOR_CAPI_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define RM_CAPI_VERSION 1u
+#define RM_STOPPED_BY_LEN 128
+
+typedef enum rm_status {
+    RM_OK = 0,
+    RM_ERR_NULL = 1,          /* a pointer the call needs is null */
+    RM_ERR_CONFIG = 2,        /* rm_monitor_create: the options are refused */
+    RM_ERR_DIMENSION = 3,     /* a configuration of the wrong dimension */
+    RM_ERR_NOT_FINITE = 4,    /* NaN or an infinity in a configuration */
+    RM_ERR_OUT_OF_BOUNDS = 5, /* a configuration outside the bounds */
+    RM_ERR_DUPLICATE_ID = 6,  /* the id exists (or a removed id came back elsewhere) */
+    RM_ERR_UNKNOWN_NODE = 7,  /* an id that is not a node */
+    RM_ERR_SELF_LOOP = 8,     /* an edge from a node to itself */
+    RM_ERR_NO_SUCH_EDGE = 9,  /* both nodes exist, no edge joins them */
+    RM_ERR_CALLBACK = 10,     /* the visibility callback reported an error */
+    RM_ERR_POISONED = 11,     /* an earlier failure left the monitor unusable: free it */
+    RM_ERR_PANIC = 12,        /* a bug in the library, caught */
+    RM_ERR_FULL = 13          /* the roadmap holds the most nodes it can index */
+} rm_status;
+
+/* The local planner: 1 visible, 0 not visible, anything else an error. */
+typedef int (*rm_visible_fn)(void *user, const double *p, const double *q, size_t dimension);
+
+typedef struct rm_options {
+    size_t dimension;           /* >= 1 */
+    rm_visible_fn visible;      /* required */
+    void *user;                 /* passed to visible */
+    int thread_safe;            /* nonzero: visible may run on several threads at once */
+    const double *lower;        /* bounds, dimension values each, or both NULL */
+    const double *upper;
+    const double *witnesses;    /* witness_count * dimension values, or NULL */
+    size_t witness_count;
+    size_t sample_witnesses;    /* witnesses NULL: sample this many within the bounds,
+                                   valid where visible(q, q) == 1 */
+    uint64_t seed;              /* of the witness sampler (ChaCha8, as in Rust) */
+    double usable_fraction;     /* [0, 1], default 0.01 */
+    int usable_basis;           /* 0 largest component (default), 1 all nodes */
+    const char *criterion;      /* as on the CLI: "confident:bound=0.002", "spec3b", "none";
+                                   NULL: the default ("confident") */
+    uint64_t node_cap;          /* nonzero: also stop at this many nodes */
+    double confidence;          /* of the intervals, (0, 1), default 0.95 */
+    int rollback_on_callback_error; /* nonzero: a failing callback leaves the monitor as it
+                                       was (one copy of it per checkpoint); zero: poisons it */
+} rm_options;
+
+typedef struct rm_figures {
+    uint64_t nodes;
+    uint64_t edges;
+    uint64_t components;
+    uint64_t usable_components;
+    uint64_t largest_component;
+    uint64_t witnesses;
+    uint64_t witness_connectable;
+    double coverage;
+    uint64_t witness_queries;
+    double connectivity;
+    double efficiency;
+    double coverage_low;
+    double coverage_high;
+    double connectivity_low;
+    double connectivity_high;
+} rm_figures;
+
+typedef struct rm_checkpoint {
+    uint64_t checkpoint;        /* 1-based */
+    rm_figures figures;
+    uint64_t revealing;
+    uint64_t trapped;
+    uint64_t new_nodes;
+    uint64_t oracle_calls;
+    int converged;              /* 1 when the convergence criterion holds */
+    int stopped;                /* 1 when a criterion says stop; stopped_by names it */
+    char stopped_by[RM_STOPPED_BY_LEN]; /* NUL-terminated, "" when not stopped */
+} rm_checkpoint;
+
+typedef struct rm_monitor rm_monitor; /* opaque */
+
+uint32_t rm_abi_version(void);
+/* Never NULL; valid until this thread's next call into the library. */
+const char *rm_last_error(void);
+
+rm_status rm_options_default(rm_options *options);
+/* *out is NULL on failure. */
+rm_status rm_monitor_create(const rm_options *options, rm_monitor **out);
+/* NULL is a no-op. */
+void rm_monitor_free(rm_monitor *monitor);
+
+rm_status rm_monitor_add_node(rm_monitor *monitor, uint64_t id, const double *q, size_t dimension);
+/* All or none: ids[i] at qs[i * dimension]. */
+rm_status rm_monitor_add_nodes(rm_monitor *monitor, const uint64_t *ids, const double *qs,
+                               size_t count, size_t dimension);
+/* *added (may be NULL): 1 if the edge was new. */
+rm_status rm_monitor_add_edge(rm_monitor *monitor, uint64_t a, uint64_t b, int *added);
+/* All or none: edges a-others[i]; *added (may be NULL): how many were new. */
+rm_status rm_monitor_add_edges(rm_monitor *monitor, uint64_t a, const uint64_t *others,
+                               size_t count, uint64_t *added);
+rm_status rm_monitor_remove_edge(rm_monitor *monitor, uint64_t a, uint64_t b);
+rm_status rm_monitor_remove_node(rm_monitor *monitor, uint64_t id);
+
+rm_status rm_monitor_checkpoint(rm_monitor *monitor, rm_checkpoint *out);
+rm_status rm_monitor_figures(rm_monitor *monitor, rm_figures *out);
+/* Each out pointer may be NULL. */
+rm_status rm_monitor_counts(rm_monitor *monitor, uint64_t *nodes, uint64_t *edges,
+                            uint64_t *oracle_calls);
+rm_status rm_monitor_converged(rm_monitor *monitor, int *out);
+rm_status rm_monitor_should_stop(rm_monitor *monitor, int *out);
+/* Up to capacity witnesses into out (capacity * dimension values); *count = all of them. */
+rm_status rm_monitor_witnesses(rm_monitor *monitor, double *out, size_t capacity, size_t *count);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* ROADMAP_MONITOR_CAPI_H */

@@ -1,0 +1,1112 @@
+//! The C ABI over the in-process [`Monitor`] (feature `capi`): the functions declared in
+//! `clients/c/roadmap_monitor_capi.h`, for planners written in C and C++ (OMPL, MoveIt).
+//!
+//! Rules every function keeps (docs/c-and-cpp.md):
+//!
+//! - It returns an [`RmStatus`]; [`rm_last_error`] then holds a message naming what was
+//!   wrong (empty after a success), per thread.
+//! - A refused call changes nothing.
+//! - No Rust panic crosses the boundary: a panic is caught and becomes
+//!   [`RmStatus::Panic`]; the monitor it happened in is then *poisoned* (every later call
+//!   on it but [`rm_monitor_free`] returns [`RmStatus::Poisoned`]), since a half-done call
+//!   cannot be trusted.
+//! - The visibility callback answers 1 (visible), 0 (not visible) or anything else (an
+//!   error). An error aborts the call that asked: [`RmStatus::Callback`]. Only
+//!   [`rm_monitor_checkpoint`] and [`rm_monitor_figures`] ask (and [`rm_monitor_create`],
+//!   when it samples witnesses); after such a failure the monitor is restored to its state
+//!   before the call when it was created with `rollback_on_callback_error` (that costs a
+//!   copy of the monitor per asking call), and poisoned otherwise.
+//!
+//! Everything here is `unsafe extern "C"`: the caller promises that each non-null pointer
+//! points at as many valid values as the call's counts say.
+
+use crate::sampler::Sampler;
+use crate::{
+    AddEdgeError, AddNodeError, BuildError, CheckpointReport, ConfigurationError, Criterion,
+    DEFAULT_CONFIDENCE, Figures, Monitor, MonitorConfig, RemoveEdgeError, RemoveNodeError,
+    UsableBasis, Visibility,
+};
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use std::cell::RefCell;
+use std::collections::{HashMap, HashSet};
+use std::ffi::{CStr, CString, c_char, c_int, c_void};
+use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
+use std::sync::atomic::{AtomicI32, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// The version of this ABI: [`rm_abi_version`] returns it; the header defines
+/// `RM_CAPI_VERSION` to the same number.
+pub const RM_CAPI_VERSION: u32 = 1;
+
+/// The room for `stopped_by` in [`RmCheckpoint`], with its terminating NUL.
+pub const RM_STOPPED_BY_LEN: usize = 128;
+
+/// What a call of the C ABI did.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RmStatus {
+    /// Done.
+    Ok = 0,
+    /// A pointer the call needs is null.
+    Null = 1,
+    /// The options of `rm_monitor_create` are refused (dimension 0, bounds, witnesses,
+    /// usable fraction or basis, criterion, confidence).
+    Config = 2,
+    /// A configuration has the wrong dimension.
+    Dimension = 3,
+    /// A configuration holds NaN or an infinity.
+    NotFinite = 4,
+    /// A configuration lies outside the bounds.
+    OutOfBounds = 5,
+    /// A node id exists already (or came back with another configuration).
+    DuplicateId = 6,
+    /// A node id is not a node of the roadmap.
+    UnknownNode = 7,
+    /// An edge from a node to itself.
+    SelfLoop = 8,
+    /// Two nodes exist but no edge joins them.
+    NoSuchEdge = 9,
+    /// The visibility callback reported an error.
+    Callback = 10,
+    /// An earlier failure left this monitor unusable; free it.
+    Poisoned = 11,
+    /// A Rust panic was caught (a bug in the library: please report it).
+    Panic = 12,
+    /// The roadmap holds the most nodes the monitor can index.
+    Full = 13,
+}
+
+/// The visibility callback: `p` and `q` point at `dimension` values each; returns 1 when
+/// the local planner connects them, 0 when it does not, anything else for an error.
+pub type RmVisibleFn = Option<
+    unsafe extern "C" fn(
+        user: *mut c_void,
+        p: *const f64,
+        q: *const f64,
+        dimension: usize,
+    ) -> c_int,
+>;
+
+/// How to build a monitor; [`rm_options_default`] fills the defaults.
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct RmOptions {
+    /// The dimension of C-space (at least 1).
+    pub dimension: usize,
+    /// The local planner; required.
+    pub visible: RmVisibleFn,
+    /// Passed to every call of `visible`.
+    pub user: *mut c_void,
+    /// Nonzero when `visible` may be called from several threads at once; otherwise the
+    /// calls are serialized (they may still come from threads other than the caller's).
+    pub thread_safe: c_int,
+    /// The bounds of C-space, `dimension` values each, or both null for unbounded. Nodes and
+    /// witnesses outside them are refused; required to sample witnesses.
+    pub lower: *const f64,
+    /// See `lower`.
+    pub upper: *const f64,
+    /// Given witnesses, `witness_count * dimension` values (witness-major), or null.
+    pub witnesses: *const f64,
+    /// How many given witnesses.
+    pub witness_count: usize,
+    /// When `witnesses` is null: how many witnesses to sample uniformly within the bounds,
+    /// kept where `visible(q, q)` is 1 (at most `1000 * n + 1000` attempts).
+    pub sample_witnesses: usize,
+    /// The seed of the witness sampler (ChaCha8, as `sample_witnesses` in Rust: the same
+    /// seed and bounds give the same witnesses as a `BoxesSpace` with those bounds).
+    pub seed: u64,
+    /// The usable fraction in [0, 1] (default 0.01).
+    pub usable_fraction: f64,
+    /// What the fraction is of: 0 the largest component (default), 1 all nodes.
+    pub usable_basis: c_int,
+    /// The criterion as on the command line (`confident`, `spec3b:window=4`, `none`, ...);
+    /// null for the default (`confident`).
+    pub criterion: *const c_char,
+    /// When nonzero, also stop at this many nodes (`criterion | node_cap`).
+    pub node_cap: u64,
+    /// The confidence level of the intervals, in (0, 1) (default 0.95).
+    pub confidence: f64,
+    /// Nonzero: a checkpoint whose callback fails leaves the monitor as it was before the
+    /// call, at the cost of one copy of the monitor per checkpoint. Zero: it poisons it.
+    pub rollback_on_callback_error: c_int,
+}
+
+/// The SPEC §2 figures and their intervals, as [`Figures`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RmFigures {
+    /// Live nodes.
+    pub nodes: u64,
+    /// Edges.
+    pub edges: u64,
+    /// Connected components.
+    pub components: u64,
+    /// Usable components.
+    pub usable_components: u64,
+    /// Nodes in the largest component.
+    pub largest_component: u64,
+    /// Witnesses.
+    pub witnesses: u64,
+    /// Witnesses that see a usable component.
+    pub witness_connectable: u64,
+    /// Coverage.
+    pub coverage: f64,
+    /// Witness pairs connected through a usable component.
+    pub witness_queries: u64,
+    /// Connectivity.
+    pub connectivity: f64,
+    /// Efficiency.
+    pub efficiency: f64,
+    /// Lower end of the coverage interval.
+    pub coverage_low: f64,
+    /// Upper end of the coverage interval.
+    pub coverage_high: f64,
+    /// Lower end of the connectivity interval.
+    pub connectivity_low: f64,
+    /// Upper end of the connectivity interval.
+    pub connectivity_high: f64,
+}
+
+impl From<&Figures> for RmFigures {
+    fn from(f: &Figures) -> Self {
+        Self {
+            nodes: f.nodes,
+            edges: f.edges,
+            components: f.components,
+            usable_components: f.usable_components,
+            largest_component: f.largest_component,
+            witnesses: f.witnesses,
+            witness_connectable: f.witness_connectable,
+            coverage: f.coverage,
+            witness_queries: f.witness_queries,
+            connectivity: f.connectivity,
+            efficiency: f.efficiency,
+            coverage_low: f.coverage_low,
+            coverage_high: f.coverage_high,
+            connectivity_low: f.connectivity_low,
+            connectivity_high: f.connectivity_high,
+        }
+    }
+}
+
+/// One checkpoint's report, as [`CheckpointReport`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug)]
+pub struct RmCheckpoint {
+    /// 1-based checkpoint number.
+    pub checkpoint: u64,
+    /// The figures now.
+    pub figures: RmFigures,
+    /// Revealing nodes against the previous checkpoint.
+    pub revealing: u64,
+    /// Trapped nodes against the previous checkpoint.
+    pub trapped: u64,
+    /// Nodes that were not nodes at the previous checkpoint.
+    pub new_nodes: u64,
+    /// Visibility queries so far.
+    pub oracle_calls: u64,
+    /// 1 when the convergence criterion holds.
+    pub converged: c_int,
+    /// 1 when a criterion (convergence or a limit) says stop; then `stopped_by` names it.
+    pub stopped: c_int,
+    /// The name of the criterion that holds, NUL-terminated (cut at 127 bytes), or "".
+    pub stopped_by: [c_char; RM_STOPPED_BY_LEN],
+}
+
+impl From<&CheckpointReport> for RmCheckpoint {
+    fn from(r: &CheckpointReport) -> Self {
+        let mut stopped_by = [0 as c_char; RM_STOPPED_BY_LEN];
+        if let Some(name) = &r.stopped_by {
+            for (slot, &byte) in stopped_by
+                .iter_mut()
+                .zip(name.as_bytes().iter().take(RM_STOPPED_BY_LEN - 1))
+            {
+                *slot = byte as c_char;
+            }
+        }
+        Self {
+            checkpoint: r.checkpoint,
+            figures: RmFigures::from(&r.figures),
+            revealing: r.revealing,
+            trapped: r.trapped,
+            new_nodes: r.new_nodes,
+            oracle_calls: r.oracle_calls,
+            converged: r.converged as c_int,
+            stopped: r.stopped_by.is_some() as c_int,
+            stopped_by,
+        }
+    }
+}
+
+/// The payload a failing callback unwinds with (through `resume_unwind`, so that no panic
+/// message is printed).
+struct CallbackFailure(c_int);
+
+/// The planner's local planner behind a C function pointer.
+struct CVisibility {
+    visible: unsafe extern "C" fn(*mut c_void, *const f64, *const f64, usize) -> c_int,
+    user: *mut c_void,
+    /// Serializes the calls of a callback that is not thread-safe.
+    serial: Option<Mutex<()>>,
+    bounds: Option<(Vec<f64>, Vec<f64>)>,
+    dimension: usize,
+    /// The first error code the callback returned (0: none yet).
+    failure: AtomicI32,
+}
+
+// The caller promises (rm_options) that `user` may be used from other threads, one at a
+// time unless `thread_safe`; `serial` enforces the one at a time.
+unsafe impl Send for CVisibility {}
+unsafe impl Sync for CVisibility {}
+
+impl CVisibility {
+    fn ask(&self, p: &[f64], q: &[f64]) -> bool {
+        if self.failure.load(Ordering::Relaxed) != 0 {
+            resume_unwind(Box::new(CallbackFailure(
+                self.failure.load(Ordering::Relaxed),
+            )));
+        }
+        let answer = {
+            let _turn = self
+                .serial
+                .as_ref()
+                .map(|m| m.lock().unwrap_or_else(|poisoned| poisoned.into_inner()));
+            // SAFETY: both slices hold `dimension` values; the caller vouched for `user`.
+            unsafe { (self.visible)(self.user, p.as_ptr(), q.as_ptr(), self.dimension) }
+        };
+        match answer {
+            0 => false,
+            1 => true,
+            code => {
+                let code = if code == 0 { -1 } else { code };
+                self.failure.store(code, Ordering::Relaxed);
+                resume_unwind(Box::new(CallbackFailure(code)));
+            }
+        }
+    }
+}
+
+impl Visibility for CVisibility {
+    fn visible(&self, p: &[f64], q: &[f64]) -> bool {
+        self.contains(p) && self.contains(q) && self.ask(p, q)
+    }
+    fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
+        self.ask(p, q)
+    }
+    fn contains(&self, q: &[f64]) -> bool {
+        match &self.bounds {
+            None => true,
+            Some((lower, upper)) => q
+                .iter()
+                .zip(lower.iter().zip(upper))
+                .all(|(&x, (&lo, &hi))| lo <= x && x <= hi),
+        }
+    }
+    fn dimension(&self) -> Option<usize> {
+        Some(self.dimension)
+    }
+}
+
+/// Uniform samples within the bounds, valid where `visible(q, q)`: the same draws as
+/// `BoxesSpace`'s sampler.
+struct BoundsSampler<'a>(&'a CVisibility, &'a [f64], &'a [f64]);
+
+impl Sampler for BoundsSampler<'_> {
+    fn dimension(&self) -> usize {
+        self.0.dimension
+    }
+    fn sample(&self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> bool {
+        for (i, x) in out.iter_mut().enumerate() {
+            let (lo, hi) = (self.1[i], self.2[i]);
+            *x = if lo == hi {
+                lo
+            } else {
+                rng.random_range(lo..=hi)
+            };
+        }
+        self.0.ask(out, out)
+    }
+}
+
+/// A monitor behind the C ABI: opaque to C.
+pub struct RmMonitor {
+    monitor: Monitor<Arc<CVisibility>>,
+    visibility: Arc<CVisibility>,
+    /// Configurations of removed nodes, so that a batch of nodes can be checked whole
+    /// before any is added (a removed id may come back only with its configuration).
+    removed: HashMap<u64, Vec<f64>>,
+    rollback: bool,
+    poisoned: Option<String>,
+}
+
+thread_local! {
+    static LAST_ERROR: RefCell<CString> = RefCell::new(CString::default());
+}
+
+fn set_last_error(message: &str) {
+    let text = CString::new(message.replace('\0', " ")).unwrap_or_default();
+    LAST_ERROR.with(|slot| *slot.borrow_mut() = text);
+}
+
+/// A refusal: a status and what was wrong.
+struct Refusal(RmStatus, String);
+
+type Outcome = Result<(), Refusal>;
+
+fn refuse(status: RmStatus, message: impl Into<String>) -> Refusal {
+    Refusal(status, message.into())
+}
+
+/// Runs `body`, catching any panic; records the message and returns the status.
+fn guarded(body: impl FnOnce() -> Outcome) -> RmStatus {
+    let outcome = catch_unwind(AssertUnwindSafe(body)).unwrap_or_else(|payload| {
+        Err(match payload.downcast_ref::<CallbackFailure>() {
+            Some(CallbackFailure(code)) => refuse(
+                RmStatus::Callback,
+                format!("the visibility callback reported error {code}"),
+            ),
+            None => refuse(RmStatus::Panic, format!("panic: {}", panic_text(&*payload))),
+        })
+    });
+    match outcome {
+        Ok(()) => {
+            set_last_error("");
+            RmStatus::Ok
+        }
+        Err(Refusal(status, message)) => {
+            set_last_error(&message);
+            status
+        }
+    }
+}
+
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown payload".to_string()
+    }
+}
+
+/// The monitor behind `handle`, unless null or poisoned.
+///
+/// # Safety
+///
+/// `handle` is null or came from `rm_monitor_create` and was not freed.
+unsafe fn live<'a>(handle: *mut RmMonitor) -> Result<&'a mut RmMonitor, Refusal> {
+    // SAFETY: the caller's promise.
+    let m = unsafe { handle.as_mut() }.ok_or_else(|| refuse(RmStatus::Null, "monitor is null"))?;
+    if let Some(why) = &m.poisoned {
+        return Err(refuse(
+            RmStatus::Poisoned,
+            format!("the monitor is unusable after an earlier failure ({why}); free it"),
+        ));
+    }
+    Ok(m)
+}
+
+/// A slice from a C pointer and a length; null is refused unless the length is 0.
+///
+/// # Safety
+///
+/// A non-null `ptr` points at `len` values.
+unsafe fn slice<'a, T>(ptr: *const T, len: usize, what: &str) -> Result<&'a [T], Refusal> {
+    if len == 0 {
+        return Ok(&[]);
+    }
+    if ptr.is_null() {
+        return Err(refuse(RmStatus::Null, format!("{what} is null")));
+    }
+    // SAFETY: the caller's promise.
+    Ok(unsafe { std::slice::from_raw_parts(ptr, len) })
+}
+
+fn configuration_refusal(what: String, error: &ConfigurationError) -> Refusal {
+    let status = match error {
+        ConfigurationError::WrongDimension { .. } => RmStatus::Dimension,
+        ConfigurationError::NotFinite { .. } => RmStatus::NotFinite,
+        ConfigurationError::OutOfBounds => RmStatus::OutOfBounds,
+    };
+    refuse(status, format!("{what}: {error}"))
+}
+
+fn build_refusal(error: BuildError) -> Refusal {
+    match &error {
+        BuildError::Witness { index, error } => {
+            configuration_refusal(format!("witness {index}"), error)
+        }
+        _ => refuse(RmStatus::Config, error.to_string()),
+    }
+}
+
+fn add_node_refusal(error: AddNodeError) -> Refusal {
+    match &error {
+        AddNodeError::Configuration { id, error } => {
+            configuration_refusal(format!("node {id}"), error)
+        }
+        AddNodeError::DuplicateId(_) | AddNodeError::ChangedConfiguration(_) => {
+            refuse(RmStatus::DuplicateId, error.to_string())
+        }
+        AddNodeError::Full => refuse(RmStatus::Full, error.to_string()),
+    }
+}
+
+fn add_edge_refusal(error: AddEdgeError) -> Refusal {
+    let status = match error {
+        AddEdgeError::UnknownNode(_) => RmStatus::UnknownNode,
+        AddEdgeError::SelfLoop(_) => RmStatus::SelfLoop,
+    };
+    refuse(status, error.to_string())
+}
+
+fn remove_edge_refusal(error: RemoveEdgeError) -> Refusal {
+    let status = match error {
+        RemoveEdgeError::UnknownNode(_) => RmStatus::UnknownNode,
+        RemoveEdgeError::NoSuchEdge(..) => RmStatus::NoSuchEdge,
+    };
+    refuse(status, error.to_string())
+}
+
+/// The ABI version, [`RM_CAPI_VERSION`]. Never fails.
+#[unsafe(no_mangle)]
+pub extern "C" fn rm_abi_version() -> u32 {
+    RM_CAPI_VERSION
+}
+
+/// The message of the calling thread's last call: what was wrong, or "" after a success.
+/// Valid until the thread's next call into the library; never null.
+#[unsafe(no_mangle)]
+pub extern "C" fn rm_last_error() -> *const c_char {
+    LAST_ERROR.with(|slot| slot.borrow().as_ptr())
+}
+
+/// Fills `options` with the defaults: no callback, no bounds, no witnesses, usable
+/// fraction 0.01 of the largest component, the default criterion, confidence 0.95.
+///
+/// # Safety
+///
+/// `options` is null or points at writable memory for one [`RmOptions`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_options_default(options: *mut RmOptions) -> RmStatus {
+    guarded(|| {
+        if options.is_null() {
+            return Err(refuse(RmStatus::Null, "options is null"));
+        }
+        let defaults = RmOptions {
+            dimension: 0,
+            visible: None,
+            user: std::ptr::null_mut(),
+            thread_safe: 0,
+            lower: std::ptr::null(),
+            upper: std::ptr::null(),
+            witnesses: std::ptr::null(),
+            witness_count: 0,
+            sample_witnesses: 0,
+            seed: 0,
+            usable_fraction: 0.01,
+            usable_basis: 0,
+            criterion: std::ptr::null(),
+            node_cap: 0,
+            confidence: DEFAULT_CONFIDENCE,
+            rollback_on_callback_error: 0,
+        };
+        // SAFETY: checked non-null; the caller vouched for the memory.
+        unsafe { options.write(defaults) };
+        Ok(())
+    })
+}
+
+/// Builds a monitor from `options` into `*out` (set to null on failure). O(witnesses)
+/// plus the sampling's callback calls.
+///
+/// Errors: `RM_ERR_NULL` (null `options`, `out`, `visible`, or a pointer whose count is
+/// not 0), `RM_ERR_CONFIG` (dimension 0, only one bound, a lower bound above its upper or
+/// not finite, sampling without bounds or with too few valid samples, both witnesses and
+/// sampling, a bad fraction, basis, criterion or confidence), `RM_ERR_DIMENSION` /
+/// `RM_ERR_NOT_FINITE` / `RM_ERR_OUT_OF_BOUNDS` for a given witness, `RM_ERR_CALLBACK`.
+///
+/// # Safety
+///
+/// `options` and `out` are null or valid; the pointers in `options` hold the counts it
+/// states.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_create(
+    options: *const RmOptions,
+    out: *mut *mut RmMonitor,
+) -> RmStatus {
+    guarded(|| {
+        if out.is_null() {
+            return Err(refuse(RmStatus::Null, "out is null"));
+        }
+        // SAFETY: checked non-null.
+        unsafe { out.write(std::ptr::null_mut()) };
+        // SAFETY: the caller's promise.
+        let o =
+            unsafe { options.as_ref() }.ok_or_else(|| refuse(RmStatus::Null, "options is null"))?;
+        // SAFETY: the caller's promise about the option's pointers.
+        let monitor = unsafe { create(o) }?;
+        // SAFETY: checked non-null.
+        unsafe { out.write(Box::into_raw(Box::new(monitor))) };
+        Ok(())
+    })
+}
+
+/// # Safety
+///
+/// The pointers in `o` hold the counts it states.
+unsafe fn create(o: &RmOptions) -> Result<RmMonitor, Refusal> {
+    let config_error = |m: &str| refuse(RmStatus::Config, m.to_string());
+    let d = o.dimension;
+    if d == 0 {
+        return Err(config_error("the dimension must be at least 1"));
+    }
+    let visible = o
+        .visible
+        .ok_or_else(|| refuse(RmStatus::Null, "options.visible is null"))?;
+    let bounds = match (o.lower.is_null(), o.upper.is_null()) {
+        (true, true) => None,
+        (false, false) => {
+            // SAFETY: the caller's promise: `dimension` values each.
+            let (lower, upper) =
+                unsafe { (slice(o.lower, d, "lower")?, slice(o.upper, d, "upper")?) };
+            for i in 0..d {
+                if !(lower[i].is_finite() && upper[i].is_finite() && lower[i] <= upper[i]) {
+                    return Err(config_error(&format!(
+                        "bounds[{i}]: lower {} and upper {} must be finite with lower <= upper",
+                        lower[i], upper[i]
+                    )));
+                }
+                if !(upper[i] - lower[i]).is_finite() {
+                    return Err(config_error(&format!(
+                        "bounds[{i}]: upper - lower overflows"
+                    )));
+                }
+            }
+            Some((lower.to_vec(), upper.to_vec()))
+        }
+        _ => return Err(config_error("give both lower and upper bounds, or neither")),
+    };
+    let usable_basis = match o.usable_basis {
+        0 => UsableBasis::Largest,
+        1 => UsableBasis::Total,
+        other => {
+            return Err(config_error(&format!(
+                "usable_basis {other} is neither 0 (largest) nor 1 (total)"
+            )));
+        }
+    };
+    let mut criterion = if o.criterion.is_null() {
+        Criterion::default()
+    } else {
+        // SAFETY: the caller's promise: a NUL-terminated string.
+        let text = unsafe { CStr::from_ptr(o.criterion) }
+            .to_str()
+            .map_err(|_| config_error("criterion is not UTF-8"))?;
+        text.parse::<Criterion>().map_err(build_refusal)?
+    };
+    if o.node_cap > 0 {
+        criterion = criterion | Criterion::node_cap(o.node_cap);
+    }
+    let visibility = Arc::new(CVisibility {
+        visible,
+        user: o.user,
+        serial: (o.thread_safe == 0).then(|| Mutex::new(())),
+        bounds,
+        dimension: d,
+        failure: AtomicI32::new(0),
+    });
+    let mut builder = MonitorConfig::builder(d)
+        .usable_fraction(o.usable_fraction)
+        .usable_basis(usable_basis)
+        .criterion(criterion)
+        .confidence(o.confidence);
+    if !o.witnesses.is_null() || o.witness_count > 0 {
+        if o.sample_witnesses > 0 {
+            return Err(config_error("give witnesses or sample_witnesses, not both"));
+        }
+        let count = o
+            .witness_count
+            .checked_mul(d)
+            .ok_or_else(|| config_error("witness_count * dimension overflows"))?;
+        // SAFETY: the caller's promise.
+        let flat = unsafe { slice(o.witnesses, count, "witnesses") }?;
+        builder = builder.witnesses(flat.chunks_exact(d).map(<[f64]>::to_vec).collect());
+    } else if o.sample_witnesses > 0 {
+        let (lower, upper) = visibility
+            .bounds
+            .as_ref()
+            .ok_or_else(|| config_error("sample_witnesses needs lower and upper bounds"))?;
+        let sampler = BoundsSampler(&visibility, lower, upper);
+        builder = builder.sample_witnesses(&sampler, o.sample_witnesses, o.seed);
+    }
+    let config = builder.build().map_err(build_refusal)?;
+    let monitor = Monitor::new(config, Arc::clone(&visibility)).map_err(build_refusal)?;
+    Ok(RmMonitor {
+        monitor,
+        visibility,
+        removed: HashMap::new(),
+        rollback: o.rollback_on_callback_error != 0,
+        poisoned: None,
+    })
+}
+
+/// Frees a monitor; null is a no-op. Never fails; the handle is invalid afterwards.
+///
+/// # Safety
+///
+/// `monitor` is null or came from `rm_monitor_create` and was not freed.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_free(monitor: *mut RmMonitor) {
+    if monitor.is_null() {
+        return;
+    }
+    // A panic while dropping must not unwind into C either.
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        // SAFETY: the caller's promise: a live handle, given back once.
+        drop(unsafe { Box::from_raw(monitor) });
+    }));
+}
+
+impl RmMonitor {
+    /// Checks node `id` at `q` as `Monitor::add_node` would, without adding it.
+    fn check_node(&self, id: u64, q: &[f64]) -> Outcome {
+        let d = self.visibility.dimension;
+        let error = if q.len() != d {
+            Some(ConfigurationError::WrongDimension {
+                expected: d,
+                got: q.len(),
+            })
+        } else if let Some(index) = q.iter().position(|x| !x.is_finite()) {
+            Some(ConfigurationError::NotFinite { index })
+        } else if !self.visibility.contains(q) {
+            Some(ConfigurationError::OutOfBounds)
+        } else {
+            None
+        };
+        if let Some(error) = error {
+            return Err(add_node_refusal(AddNodeError::Configuration { id, error }));
+        }
+        if self.monitor.contains_node(id) {
+            return Err(add_node_refusal(AddNodeError::DuplicateId(id)));
+        }
+        if self.removed.get(&id).is_some_and(|old| old.as_slice() != q) {
+            return Err(add_node_refusal(AddNodeError::ChangedConfiguration(id)));
+        }
+        Ok(())
+    }
+
+    fn add_node(&mut self, id: u64, q: &[f64]) -> Outcome {
+        self.monitor.add_node(id, q).map_err(add_node_refusal)?;
+        if !self.removed.is_empty() {
+            self.removed.remove(&id);
+        }
+        Ok(())
+    }
+
+    /// Runs a call that asks the callback: on a callback failure, restores the copy taken
+    /// before (rollback) or poisons the monitor; on a panic, poisons it.
+    fn asking<T>(
+        &mut self,
+        call: impl FnOnce(&mut Monitor<Arc<CVisibility>>) -> T,
+    ) -> Result<T, Refusal> {
+        let saved = self.rollback.then(|| self.monitor.clone());
+        match catch_unwind(AssertUnwindSafe(|| call(&mut self.monitor))) {
+            Ok(value) => Ok(value),
+            Err(payload) => {
+                let failure = payload.downcast_ref::<CallbackFailure>().map(|f| f.0);
+                self.visibility.failure.store(0, Ordering::Relaxed);
+                match (failure, saved) {
+                    (Some(code), Some(saved)) => {
+                        self.monitor = saved;
+                        Err(refuse(
+                            RmStatus::Callback,
+                            format!(
+                                "the visibility callback reported error {code}; the monitor is as before the call"
+                            ),
+                        ))
+                    }
+                    (Some(code), None) => {
+                        let why = format!("the visibility callback reported error {code}");
+                        self.poisoned = Some(why.clone());
+                        Err(refuse(
+                            RmStatus::Callback,
+                            format!("{why}; the monitor is poisoned"),
+                        ))
+                    }
+                    (None, _) => {
+                        let why = format!("panic: {}", panic_text(&*payload));
+                        self.poisoned = Some(why.clone());
+                        Err(refuse(RmStatus::Panic, why))
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Adds node `id` at `q` (`dimension` values, which must equal the monitor's). O(1)
+/// amortized; no callback.
+///
+/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_DIMENSION`, `RM_ERR_NOT_FINITE`,
+/// `RM_ERR_OUT_OF_BOUNDS`, `RM_ERR_DUPLICATE_ID`, `RM_ERR_FULL`.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null; `q` is null or holds `dimension` values.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_add_node(
+    monitor: *mut RmMonitor,
+    id: u64,
+    q: *const f64,
+    dimension: usize,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        if q.is_null() {
+            return Err(refuse(RmStatus::Null, "q is null"));
+        }
+        // SAFETY: non-null, and the caller's promise: `dimension` values.
+        let q = unsafe { std::slice::from_raw_parts(q, dimension) };
+        m.check_node(id, q)?;
+        m.add_node(id, q)
+    })
+}
+
+/// Adds `count` nodes: `ids[i]` at `qs[i * dimension ..]`. The whole batch is checked
+/// before any node is added (ids repeated within it included): a refusal adds none.
+/// O(count) amortized; no callback.
+///
+/// Errors: as [`rm_monitor_add_node`], naming the first bad node.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null; `ids` and `qs` are null or hold `count` and
+/// `count * dimension` values.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_add_nodes(
+    monitor: *mut RmMonitor,
+    ids: *const u64,
+    qs: *const f64,
+    count: usize,
+    dimension: usize,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        let values = count
+            .checked_mul(dimension)
+            .ok_or_else(|| refuse(RmStatus::Dimension, "count * dimension overflows"))?;
+        // SAFETY: the caller's promises.
+        let (ids, qs) = unsafe { (slice(ids, count, "ids")?, slice(qs, values, "qs")?) };
+        if count > 0 && dimension == 0 {
+            let d = m.visibility.dimension;
+            return Err(add_node_refusal(AddNodeError::Configuration {
+                id: ids[0],
+                error: ConfigurationError::WrongDimension {
+                    expected: d,
+                    got: 0,
+                },
+            }));
+        }
+        let mut seen = HashSet::with_capacity(count);
+        for (i, &id) in ids.iter().enumerate() {
+            m.check_node(id, &qs[i * dimension..(i + 1) * dimension])?;
+            if !seen.insert(id) {
+                return Err(add_node_refusal(AddNodeError::DuplicateId(id)));
+            }
+        }
+        if ids.len() as u64 + m.monitor.nodes() >= u32::MAX as u64 - 1 {
+            return Err(add_node_refusal(AddNodeError::Full));
+        }
+        for (i, &id) in ids.iter().enumerate() {
+            m.add_node(id, &qs[i * dimension..(i + 1) * dimension])?;
+        }
+        Ok(())
+    })
+}
+
+/// Adds the undirected edge `a`-`b`; `*added` (when not null) is 1 if it was new, 0 if it
+/// was there. O(1) amortized; no callback.
+///
+/// Errors: `RM_ERR_NULL` (monitor), `RM_ERR_POISONED`, `RM_ERR_UNKNOWN_NODE`,
+/// `RM_ERR_SELF_LOOP`.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null; `added` is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_add_edge(
+    monitor: *mut RmMonitor,
+    a: u64,
+    b: u64,
+    added: *mut c_int,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        let new = m.monitor.add_edge(a, b).map_err(add_edge_refusal)?;
+        if !added.is_null() {
+            // SAFETY: checked non-null; the caller's promise.
+            unsafe { added.write(new as c_int) };
+        }
+        Ok(())
+    })
+}
+
+/// Adds the edges from `a` to each of `others[0..count]`, as a planner does after
+/// connecting a new node; `*added` (when not null) is how many were new. All or none: a
+/// bad endpoint adds no edge. O(count) amortized; no callback.
+///
+/// Errors: as [`rm_monitor_add_edge`]; `RM_ERR_NULL` for a null `others` with `count > 0`.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null; `others` is null or holds `count` ids; `added`
+/// is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_add_edges(
+    monitor: *mut RmMonitor,
+    a: u64,
+    others: *const u64,
+    count: usize,
+    added: *mut u64,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promises.
+        let (m, others) = unsafe { (live(monitor)?, slice(others, count, "others")?) };
+        let new = m.monitor.add_edges(a, others).map_err(add_edge_refusal)?;
+        if !added.is_null() {
+            // SAFETY: checked non-null; the caller's promise.
+            unsafe { added.write(new) };
+        }
+        Ok(())
+    })
+}
+
+/// Removes the edge `a`-`b`. Cost as `Monitor::remove_edge`: a split search bounded by
+/// the smaller part; no callback.
+///
+/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_UNKNOWN_NODE`, `RM_ERR_NO_SUCH_EDGE`.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_remove_edge(
+    monitor: *mut RmMonitor,
+    a: u64,
+    b: u64,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        m.monitor.remove_edge(a, b).map_err(remove_edge_refusal)
+    })
+}
+
+/// Removes node `id` and its edges. It may come back later only with the same
+/// configuration. No callback.
+///
+/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_UNKNOWN_NODE`.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_remove_node(monitor: *mut RmMonitor, id: u64) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        let q = m
+            .monitor
+            .configuration(id)
+            .map(<[f64]>::to_vec)
+            .ok_or_else(|| {
+                refuse(
+                    RmStatus::UnknownNode,
+                    RemoveNodeError::UnknownNode(id).to_string(),
+                )
+            })?;
+        m.monitor
+            .remove_node(id)
+            .map_err(|e| refuse(RmStatus::UnknownNode, e.to_string()))?;
+        m.removed.insert(id, q);
+        Ok(())
+    })
+}
+
+/// Closes a checkpoint into `*out`: the figures, revealing and trapped nodes against the
+/// previous checkpoint, and the verdict. Asks the callback (each pair at most once per
+/// run); cost as `Monitor::checkpoint`.
+///
+/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_CALLBACK` (then the monitor is as
+/// before the call with `rollback_on_callback_error`, poisoned without), `RM_ERR_PANIC`.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null; `out` is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_checkpoint(
+    monitor: *mut RmMonitor,
+    out: *mut RmCheckpoint,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        if out.is_null() {
+            return Err(refuse(RmStatus::Null, "out is null"));
+        }
+        let report = m.asking(|monitor| monitor.checkpoint())?;
+        // SAFETY: checked non-null; the caller's promise.
+        unsafe { out.write(RmCheckpoint::from(&report)) };
+        Ok(())
+    })
+}
+
+/// The figures now into `*out`, without closing a checkpoint. Asks the callback about the
+/// witnesses of nodes added since the last read.
+///
+/// Errors: as [`rm_monitor_checkpoint`].
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null; `out` is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_figures(
+    monitor: *mut RmMonitor,
+    out: *mut RmFigures,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        if out.is_null() {
+            return Err(refuse(RmStatus::Null, "out is null"));
+        }
+        let figures = m.asking(|monitor| monitor.figures())?;
+        // SAFETY: checked non-null; the caller's promise.
+        unsafe { out.write(RmFigures::from(&figures)) };
+        Ok(())
+    })
+}
+
+/// The live nodes, edges and visibility queries so far, each into its pointer when not
+/// null. O(1); no callback.
+///
+/// Errors: `RM_ERR_NULL` (monitor), `RM_ERR_POISONED`.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null; each out pointer is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_counts(
+    monitor: *mut RmMonitor,
+    nodes: *mut u64,
+    edges: *mut u64,
+    oracle_calls: *mut u64,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        for (ptr, value) in [
+            (nodes, m.monitor.nodes()),
+            (edges, m.monitor.edges()),
+            (oracle_calls, m.monitor.oracle_calls()),
+        ] {
+            if !ptr.is_null() {
+                // SAFETY: checked non-null; the caller's promise.
+                unsafe { ptr.write(value) };
+            }
+        }
+        Ok(())
+    })
+}
+
+/// `*out` = 1 when the convergence criterion held at the last checkpoint, else 0. O(1).
+///
+/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null; `out` is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_converged(
+    monitor: *mut RmMonitor,
+    out: *mut c_int,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        if out.is_null() {
+            return Err(refuse(RmStatus::Null, "out is null"));
+        }
+        // SAFETY: checked non-null; the caller's promise.
+        unsafe { out.write(m.monitor.converged() as c_int) };
+        Ok(())
+    })
+}
+
+/// `*out` = 1 when the planner should stop (converged, or a limit such as `node_cap`
+/// reached) at the last checkpoint, else 0. O(1).
+///
+/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null; `out` is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_should_stop(
+    monitor: *mut RmMonitor,
+    out: *mut c_int,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        if out.is_null() {
+            return Err(refuse(RmStatus::Null, "out is null"));
+        }
+        // SAFETY: checked non-null; the caller's promise.
+        unsafe { out.write(m.monitor.should_stop() as c_int) };
+        Ok(())
+    })
+}
+
+/// The witnesses of the monitor (sampled or given): writes up to `capacity` of them
+/// (`capacity * dimension` values) into `out` and their number into `*count`. With
+/// `out` null or `capacity` 0 it only counts. No callback.
+///
+/// Errors: `RM_ERR_NULL` (monitor or count), `RM_ERR_POISONED`.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null; `out` is null or holds room for
+/// `capacity * dimension` values; `count` is null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_witnesses(
+    monitor: *mut RmMonitor,
+    out: *mut f64,
+    capacity: usize,
+    count: *mut usize,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        if count.is_null() {
+            return Err(refuse(RmStatus::Null, "count is null"));
+        }
+        let config = m.monitor.config();
+        let d = config.dimension();
+        if !out.is_null() {
+            for (i, w) in config.witnesses().take(capacity).enumerate() {
+                // SAFETY: the caller's promise: room for `capacity * d` values.
+                unsafe { std::ptr::copy_nonoverlapping(w.as_ptr(), out.add(i * d), d) };
+            }
+        }
+        // SAFETY: checked non-null; the caller's promise.
+        unsafe { count.write(config.witness_count()) };
+        Ok(())
+    })
+}
