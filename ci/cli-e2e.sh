@@ -39,7 +39,11 @@ last=$(echo "$lines" | tail -1)
 [ "$(field "$last" new_nodes)" = 1 ] || fail "replay new_nodes: $last"
 # Node 8 at (0.1, 0.95) sees node 0 straight down the left corridor: not revealing.
 [ "$(field "$last" revealing)" = 0 ] || fail "replay revealing: $last"
-[ "$(field "$last" stopped_by)" = null ] || fail "replay stopped_by: $last"
+# Both witnesses covered and connected: nothing is left to gain, which the default
+# (confident) criterion takes as converged; SPEC §3b needs k + 1 = 4 checkpoints.
+[ "$(field "$last" stopped_by)" = '"confident"' ] || fail "replay stopped_by: $last"
+spec=$("$bin" replay --scene "$dir/scene.json" --events "$dir/events.jsonl" --witnesses "$dir/witnesses.json" --criterion spec3b --json | tail -1)
+[ "$(field "$spec" stopped_by)" = null ] || fail "replay --criterion spec3b stopped_by: $spec"
 
 echo '{"op": "edge", "a": 0, "b": 99}' >> "$dir/events.jsonl"
 set +e
