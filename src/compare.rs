@@ -2,8 +2,8 @@
 
 use crate::config::UsableBasis;
 use crate::error::BuildError;
-use crate::io::RoadmapFile;
 use crate::report::Figures;
+use crate::roadmap::Roadmap;
 use crate::visibility::Visibility;
 use crate::{Monitor, MonitorConfig};
 use serde::{Deserialize, Serialize};
@@ -160,7 +160,7 @@ impl std::error::Error for CompareError {}
 
 /// One roadmap, indexed: components, usable components, adjacency.
 struct Indexed<'a> {
-    map: &'a RoadmapFile,
+    map: &'a Roadmap,
     figures: Figures,
     /// Component of each node (dense labels).
     component: Vec<u32>,
@@ -172,7 +172,7 @@ struct Indexed<'a> {
 
 fn index<'a, V: Visibility>(
     name: &'static str,
-    map: &'a RoadmapFile,
+    map: &'a Roadmap,
     visibility: &V,
     config: &MonitorConfig,
 ) -> Result<(Indexed<'a>, u64), CompareError> {
@@ -495,8 +495,8 @@ impl<V: Visibility> Sightings<'_, V> {
 /// ```
 pub fn compare<V: Visibility>(
     visibility: &V,
-    a: &RoadmapFile,
-    b: &RoadmapFile,
+    a: &Roadmap,
+    b: &Roadmap,
     witnesses: &[Vec<f64>],
     x: f64,
     basis: UsableBasis,

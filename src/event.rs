@@ -1,5 +1,6 @@
-//! The events a planner streams into a monitor.
+//! The events a planner streams into a monitor, and the sink accepted events pass through.
 
+use crate::report::CheckpointReport;
 use serde::{Deserialize, Serialize};
 
 /// One roadmap change, as a planner makes it; the JSON-lines event stream of SPEC §5 is
@@ -46,4 +47,115 @@ pub enum Event {
     },
     /// A checkpoint: compute the figures now.
     Checkpoint,
+}
+
+/// A borrowed [`Event`]: what the stream monitor of the clients hands its sink, so
+/// that passing events on costs no allocation.
+///
+/// ```
+/// use roadmap_monitor::{client::EventRef, Event};
+/// let e = EventRef::Node { id: 1, q: &[0.5] };
+/// assert_eq!(e.to_event(), Event::Node { id: 1, q: vec![0.5] });
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EventRef<'a> {
+    /// A node with its configuration.
+    Node {
+        /// The planner's id.
+        id: u64,
+        /// The configuration.
+        q: &'a [f64],
+    },
+    /// An edge.
+    Edge {
+        /// One endpoint.
+        a: u64,
+        /// The other endpoint.
+        b: u64,
+    },
+    /// An edge removal.
+    RemoveEdge {
+        /// One endpoint.
+        a: u64,
+        /// The other endpoint.
+        b: u64,
+    },
+    /// A node removal.
+    RemoveNode {
+        /// The node.
+        id: u64,
+    },
+    /// A checkpoint.
+    Checkpoint,
+}
+
+impl EventRef<'_> {
+    /// The owned [`Event`]. O(d).
+    ///
+    /// ```
+    /// assert_eq!(roadmap_monitor::client::EventRef::Checkpoint.to_event(), roadmap_monitor::Event::Checkpoint);
+    /// ```
+    pub fn to_event(&self) -> Event {
+        match *self {
+            Self::Node { id, q } => Event::Node { id, q: q.to_vec() },
+            Self::Edge { a, b } => Event::Edge { a, b },
+            Self::RemoveEdge { a, b } => Event::RemoveEdge { a, b },
+            Self::RemoveNode { id } => Event::RemoveNode { id },
+            Self::Checkpoint => Event::Checkpoint,
+        }
+    }
+
+    /// The borrowed form of `event`.
+    ///
+    /// ```
+    /// use roadmap_monitor::{client::EventRef, Event};
+    /// let e = Event::Edge { a: 1, b: 2 };
+    /// assert_eq!(EventRef::from_event(&e), EventRef::Edge { a: 1, b: 2 });
+    /// ```
+    pub fn from_event(event: &Event) -> EventRef<'_> {
+        match event {
+            Event::Node { id, q } => EventRef::Node { id: *id, q },
+            Event::Edge { a, b } => EventRef::Edge { a: *a, b: *b },
+            Event::RemoveEdge { a, b } => EventRef::RemoveEdge { a: *a, b: *b },
+            Event::RemoveNode { id } => EventRef::RemoveNode { id: *id },
+            Event::Checkpoint => EventRef::Checkpoint,
+        }
+    }
+}
+
+/// Where accepted events and checkpoint reports go after the monitor took them: a recorder,
+/// a logger. The sidecar and the in-process client call it for every event the monitor
+/// accepted, in order, and for every report right after its checkpoint event.
+///
+/// ```
+/// use roadmap_monitor::{client::{EventRef, EventSink}, CheckpointReport, Event};
+/// #[derive(Default)]
+/// struct Recorder(Vec<Event>);
+/// impl EventSink for Recorder {
+///     fn on_event(&mut self, event: EventRef<'_>) { self.0.push(event.to_event()); }
+///     fn on_checkpoint(&mut self, _report: &CheckpointReport) {}
+/// }
+/// let mut r = Recorder::default();
+/// r.on_event(EventRef::Checkpoint);
+/// assert_eq!(r.0, vec![Event::Checkpoint]);
+/// ```
+pub trait EventSink: Send {
+    /// An event the monitor accepted.
+    fn on_event(&mut self, event: EventRef<'_>);
+    /// The report of the checkpoint event just passed to [`on_event`](Self::on_event).
+    fn on_checkpoint(&mut self, report: &CheckpointReport);
+}
+
+/// The sink that keeps nothing.
+///
+/// ```
+/// use roadmap_monitor::client::{EventRef, EventSink, NoSink};
+/// NoSink.on_event(EventRef::Checkpoint);
+/// ```
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoSink;
+
+impl EventSink for NoSink {
+    fn on_event(&mut self, _event: EventRef<'_>) {}
+    fn on_checkpoint(&mut self, _report: &CheckpointReport) {}
 }

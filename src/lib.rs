@@ -83,6 +83,7 @@ pub mod ipc;
 pub mod log;
 mod monitor;
 mod report;
+mod roadmap;
 pub mod sampler;
 pub mod sampling;
 #[cfg(feature = "scene")]
@@ -96,9 +97,10 @@ pub use config::{
 };
 pub use criteria::{CONFIDENT_BOUND, CheckpointStats, Criterion, Verdict, confident_quiet_nodes};
 pub use error::*;
-pub use event::Event;
-pub use monitor::Monitor;
+pub use event::{Event, EventRef, EventSink, NoSink};
+pub use monitor::{Monitor, Snapshot, SnapshotError};
 pub use report::{CheckpointDetails, CheckpointReport, Figures};
+pub use roadmap::{Roadmap, RoadmapNode};
 pub use visibility::Visibility;
 
 #[cfg(feature = "cli")]

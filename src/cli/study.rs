@@ -12,7 +12,7 @@ use super::run::{
     DEFAULT_SCENE, DEFAULT_WITNESS_SEED, Panel, Series, Setup, create_dir, parse_setup,
     plot_panels, witnesses, write_file,
 };
-use crate::io::RoadmapFile;
+use crate::Roadmap;
 use crate::sampling::{Connect, Method, Prm};
 use crate::space::StateSpace;
 use crate::{Criterion, Monitor, UsableBasis, Visibility};
@@ -161,7 +161,7 @@ struct MapRow {
 /// A map frozen for the pairwise comparisons.
 struct Snapshot {
     row: MapRow,
-    roadmap: RoadmapFile,
+    roadmap: Roadmap,
 }
 
 /// SPEC §3 figures of a pair, both directions.
@@ -632,8 +632,8 @@ fn build_maps(
 /// (no witnesses: the tables' witness figures come from the monitors).
 pub(super) fn pairwise<V: Visibility>(
     visibility: &V,
-    a: &RoadmapFile,
-    b: &RoadmapFile,
+    a: &Roadmap,
+    b: &Roadmap,
     x: f64,
     basis: UsableBasis,
 ) -> Result<PairFigures, CliError> {

@@ -4,8 +4,8 @@ use super::api::{Batcher, Batching, MonitorClient, SendError, Transport, WaitErr
 use super::records::{
     BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_GOODBYE, ControlRecord, EdgeRecord, NodeWord,
 };
-use super::sink::{EventRef, EventSink, NoSink};
 use super::stream::{StreamMonitor, StreamReport};
+use crate::event::{EventRef, EventSink, NoSink};
 use crate::{Monitor, Visibility};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Condvar, Mutex};

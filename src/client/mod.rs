@@ -51,9 +51,9 @@ pub(crate) use forward_to_batcher;
 mod api;
 mod inprocess;
 mod records;
-mod sink;
 mod stream;
 
+pub use crate::event::{EventRef, EventSink, NoSink};
 #[cfg(feature = "ipc")]
 pub(crate) use api::{Batcher, Transport};
 pub use api::{Batching, MonitorClient, SendError, WaitError};
@@ -61,5 +61,4 @@ pub use inprocess::{InProcessClient, InProcessOptions};
 #[cfg(feature = "ipc")]
 pub(crate) use records::write_text;
 pub use records::*;
-pub use sink::{EventRef, EventSink, NoSink};
 pub use stream::{RejectedCounts, StreamMonitor, StreamReport};

@@ -5,7 +5,7 @@ use super::records::{
     BATCH_REMOVE, BatchHeader, MAX_DIMENSION, NodeWord, REPORT_CHECKPOINT, ReportRecord, STATUS_OK,
     node_batch_words, write_text,
 };
-use super::sink::{EventRef, EventSink, NoSink};
+use crate::event::{EventRef, EventSink, NoSink};
 use crate::{CheckpointReport, EventError, Figures, Monitor, Visibility};
 
 /// How much input a stream's receiver refused, by kind.

@@ -1,5 +1,6 @@
 use crate::event::Event;
-use serde::{Deserialize, Serialize};
+use crate::roadmap::Roadmap;
+use serde::Deserialize;
 use std::fmt;
 use std::io::BufRead;
 use std::path::{Path, PathBuf};
@@ -77,37 +78,15 @@ impl fmt::Display for ReadError {
 
 impl std::error::Error for ReadError {}
 
-/// One node of a roadmap file.
-///
-/// ```
-/// let n = roadmap_monitor::io::RoadmapNode { id: 7, q: vec![0.9, 0.1] };
-/// assert_eq!(n.id, 7);
-/// ```
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RoadmapNode {
-    /// The node's id.
-    pub id: u64,
-    /// Its configuration.
-    pub q: Vec<f64>,
-}
-
-/// A roadmap file (SPEC §5): nodes with ids and configurations, and edges as id pairs.
+/// A roadmap file (SPEC §5) is the serialized [`Roadmap`]: nodes with ids and
+/// configurations, and edges as id pairs.
 ///
 /// ```
 /// let r = roadmap_monitor::io::parse_roadmap("r.json", r#"{"nodes": [{"id": 0, "q": [0.1]}], "edges": []}"#)?;
 /// assert_eq!(r.nodes.len(), 1);
 /// # Ok::<(), roadmap_monitor::io::ReadError>(())
 /// ```
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RoadmapFile {
-    /// The nodes.
-    pub nodes: Vec<RoadmapNode>,
-    /// The edges.
-    #[serde(default)]
-    pub edges: Vec<[u64; 2]>,
-}
+pub type RoadmapFile = Roadmap;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -1,4 +1,5 @@
-use super::files::{ReadError, RoadmapFile, RoadmapNode};
+use super::files::{ReadError, RoadmapFile};
+use crate::roadmap::RoadmapNode;
 use quick_xml::Reader;
 use quick_xml::events::{BytesStart, Event};
 use std::collections::HashMap;

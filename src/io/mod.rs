@@ -7,8 +7,9 @@
 mod files;
 mod graphml;
 
+pub use crate::roadmap::RoadmapNode;
 pub use files::{
-    EventLines, ReadError, RoadmapFile, RoadmapNode, parse_event_line, parse_roadmap,
-    parse_witnesses, read_roadmap, read_witnesses,
+    EventLines, ReadError, RoadmapFile, parse_event_line, parse_roadmap, parse_witnesses,
+    read_roadmap, read_witnesses,
 };
 pub use graphml::parse_graphml;

@@ -1,7 +1,6 @@
 //! The bytes of the binary event log (docs/log-format.md), shared by writer and reader.
 
-use crate::config::{MonitorConfig, UsableBasis};
-use crate::criteria::Criterion;
+use crate::config::{MonitorConfig, PortableConfig};
 use crate::event::Event;
 use serde::{Deserialize, Serialize};
 
@@ -85,66 +84,6 @@ impl LogHeader {
         self.scene = Some(name.into());
         self.scene_fingerprint = Some(fingerprint);
         self
-    }
-}
-
-/// A [`MonitorConfig`] in a form that is safe to decode from untrusted bytes: the
-/// criterion travels as JSON (serde_json bounds its nesting, bincode would recurse without
-/// bound), and the whole is rebuilt through the validating builder.
-#[derive(Serialize, Deserialize)]
-pub(crate) struct PortableConfig {
-    dimension: u64,
-    usable_fraction: f64,
-    usable_basis_total: bool,
-    witnesses: Vec<f64>,
-    criterion_json: String,
-    confidence: f64,
-}
-
-impl PortableConfig {
-    pub(crate) fn from_config(config: &MonitorConfig) -> Self {
-        Self {
-            dimension: config.dimension() as u64,
-            usable_fraction: config.usable_fraction(),
-            usable_basis_total: config.usable_basis() == UsableBasis::Total,
-            witnesses: config.witnesses().flatten().copied().collect(),
-            criterion_json: serde_json::to_string(config.criterion())
-                .unwrap_or_else(|_| String::from("null")),
-            confidence: config.confidence(),
-        }
-    }
-
-    /// The config back, validated; the error says which part is wrong.
-    pub(crate) fn into_config(self) -> Result<MonitorConfig, String> {
-        let dimension = usize::try_from(self.dimension)
-            .ok()
-            .filter(|&d| d >= 1)
-            .ok_or_else(|| format!("dimension {} is not a positive size", self.dimension))?;
-        if self.witnesses.len() % dimension != 0 {
-            return Err(format!(
-                "{} witness values do not make whole {dimension}-D witnesses",
-                self.witnesses.len()
-            ));
-        }
-        let criterion: Criterion =
-            serde_json::from_str(&self.criterion_json).map_err(|e| format!("criterion: {e}"))?;
-        let witnesses = self
-            .witnesses
-            .chunks_exact(dimension)
-            .map(<[f64]>::to_vec)
-            .collect();
-        MonitorConfig::builder(dimension)
-            .usable_fraction(self.usable_fraction)
-            .usable_basis(if self.usable_basis_total {
-                UsableBasis::Total
-            } else {
-                UsableBasis::Largest
-            })
-            .witnesses(witnesses)
-            .criterion(criterion)
-            .confidence(self.confidence)
-            .build()
-            .map_err(|e| e.to_string())
     }
 }
 
@@ -345,18 +284,5 @@ mod tests {
                 .collect();
             assert_eq!(back, expected);
         }
-    }
-
-    #[test]
-    fn portable_config_round_trip() {
-        let config = MonitorConfig::builder(2)
-            .usable_fraction(0.25)
-            .usable_basis(UsableBasis::Total)
-            .witnesses(vec![vec![0.1, 0.2], vec![0.3, 0.4]])
-            .criterion(Criterion::spec(2, 0.02, 0.1) | Criterion::node_cap(10))
-            .build()
-            .unwrap();
-        let back = PortableConfig::from_config(&config).into_config().unwrap();
-        assert_eq!(back, config);
     }
 }

@@ -43,10 +43,9 @@ mod snapshot_file;
 mod source;
 mod writer;
 
-pub(crate) use format::PortableConfig;
+pub use crate::monitor::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};
 pub use format::{LOG_MAGIC, LOG_VERSION, LogHeader, MAX_HEADER_BYTES, MAX_RECORD_BYTES};
 pub use reader::{LogError, LogReader, ReadLog};
-pub use snapshot_file::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};
 pub use source::{EventFormat, EventPosition, EventSource, EventsError, open_events};
 pub use writer::{
     AppendError, DEFAULT_BATCH_BYTES, RecordError, Recorder, RecordingError, RecordingMonitor,

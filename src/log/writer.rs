@@ -1,11 +1,12 @@
 //! Writing the binary event log.
 
 use super::format::{
-    self, FRAME_BYTES, HeaderBody, LOG_MAGIC, LOG_VERSION, LogHeader, MAX_RECORD_BYTES,
-    PortableConfig, TAG_EDGE, encode_edges_from, encode_event, encode_node, encode_pair,
+    self, FRAME_BYTES, HeaderBody, LOG_MAGIC, LOG_VERSION, LogHeader, MAX_RECORD_BYTES, TAG_EDGE,
+    encode_edges_from, encode_event, encode_node, encode_pair,
 };
 use super::reader::{LogError, LogReader, ReadLog};
 use crate::Monitor;
+use crate::config::PortableConfig;
 use crate::error::{AddEdgeError, AddNodeError, EventError};
 use crate::event::Event;
 use crate::report::CheckpointReport;

@@ -5,6 +5,7 @@ mod edges;
 mod idmap;
 mod knowledge;
 mod snapshot;
+pub use snapshot::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};
 mod split;
 mod witness;
 

@@ -6,12 +6,182 @@ use super::idmap::{EMPTY, IdMap};
 use super::knowledge::Knowledge;
 use super::witness::WitnessState;
 use super::{LastCheckpoint, MAX_NODES, Monitor};
+use crate::config::PortableConfig;
 use crate::config::SplitSearch;
 use crate::criteria::CheckpointStats;
-use crate::log::{PortableConfig, Snapshot, SnapshotError};
 use crate::visibility::Visibility;
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
+use std::fmt;
+use std::io;
+
+/// The first eight bytes of every snapshot.
+pub const SNAPSHOT_MAGIC: [u8; 8] = *b"\x89RMSNAP\n";
+
+/// The snapshot format version this crate writes and reads.
+pub const SNAPSHOT_VERSION: u16 = 2;
+
+/// What went wrong saving, loading or restoring a snapshot.
+#[derive(Debug)]
+pub enum SnapshotError {
+    /// Reading or writing failed.
+    Io(io::Error),
+    /// The bytes do not start with [`SNAPSHOT_MAGIC`].
+    NotASnapshot,
+    /// A version or flags this build cannot read.
+    Unsupported {
+        /// The version found.
+        version: u16,
+        /// The flags found.
+        flags: u16,
+    },
+    /// The snapshot is cut short.
+    Truncated {
+        /// Bytes it needs.
+        needed: u64,
+        /// Bytes there were.
+        available: u64,
+    },
+    /// The payload's CRC32 does not match.
+    Checksum {
+        /// CRC stored.
+        stored: u32,
+        /// CRC of the bytes.
+        computed: u32,
+    },
+    /// The payload does not decode.
+    Decode(String),
+    /// The payload decodes but its parts disagree (a forged or buggy snapshot): names the
+    /// part.
+    Invalid(String),
+    /// The visibility given to [`crate::Monitor::restore`] has another dimension than
+    /// the snapshot's config.
+    VisibilityDimension {
+        /// The snapshot's dimension.
+        expected: usize,
+        /// The visibility's.
+        got: usize,
+    },
+    /// A witness of the snapshot lies outside the given visibility's bounds.
+    WitnessOutOfBounds {
+        /// Its position in the witness list.
+        index: usize,
+    },
+    /// A node of the snapshot lies outside the given visibility's bounds (the monitor
+    /// never asks about such a node: it refuses it when added).
+    NodeOutOfBounds {
+        /// The node's id.
+        id: u64,
+    },
+}
+
+impl fmt::Display for SnapshotError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Io(e) => write!(f, "snapshot: {e}"),
+            Self::NotASnapshot => write!(f, "snapshot: byte 0: not a roadmap-monitor snapshot"),
+            Self::Unsupported { version, flags } => write!(
+                f,
+                "snapshot: byte 8: version {version} flags {flags:#06x}; this build reads version {SNAPSHOT_VERSION}"
+            ),
+            Self::Truncated { needed, available } => {
+                write!(f, "snapshot: cut short ({available} of {needed} bytes)")
+            }
+            Self::Checksum { stored, computed } => write!(
+                f,
+                "snapshot: checksum mismatch (stored {stored:08x}, computed {computed:08x})"
+            ),
+            Self::Decode(why) => write!(f, "snapshot: bad payload: {why}"),
+            Self::Invalid(why) => write!(f, "snapshot: inconsistent state: {why}"),
+            Self::VisibilityDimension { expected, got } => write!(
+                f,
+                "snapshot: the visibility has dimension {got}, the snapshot {expected}"
+            ),
+            Self::WitnessOutOfBounds { index } => {
+                write!(
+                    f,
+                    "snapshot: witness {index} is outside the visibility's bounds"
+                )
+            }
+            Self::NodeOutOfBounds { id } => {
+                write!(f, "snapshot: node {id} is outside the visibility's bounds")
+            }
+        }
+    }
+}
+
+impl std::error::Error for SnapshotError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            Self::Io(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<io::Error> for SnapshotError {
+    fn from(e: io::Error) -> Self {
+        Self::Io(e)
+    }
+}
+
+/// A monitor's whole state at one moment (everything but the local planner, which the
+/// caller passes again to [`crate::Monitor::restore`]): made by
+/// [`crate::Monitor::snapshot`], saved and loaded as a versioned, CRC-checked file.
+///
+/// A run resumed from a snapshot gives exactly the reports of the run that went on,
+/// `oracle_calls` included: the snapshot keeps what the monitor had learned (which
+/// witness saw which component, which node pairs were asked).
+///
+/// ```
+/// use roadmap_monitor::{log::Snapshot, space::BoxesSpace, Monitor, MonitorConfig};
+/// let space = BoxesSpace::unit(2);
+/// let mut monitor = Monitor::new(MonitorConfig::builder(2).build()?, &space)?;
+/// monitor.add_node(0, &[0.5, 0.5])?;
+/// let mut file = Vec::new();
+/// monitor.snapshot().write_to(&mut file)?;
+/// let restored = Monitor::restore(Snapshot::read_from(&file[..])?, &space)?;
+/// assert_eq!(restored.nodes(), 1);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Snapshot {
+    payload: Vec<u8>,
+}
+
+impl Snapshot {
+    pub(crate) fn from_payload(payload: Vec<u8>) -> Self {
+        Self { payload }
+    }
+
+    pub(crate) fn payload(&self) -> &[u8] {
+        &self.payload
+    }
+
+    /// Size of the encoded state in bytes.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+    /// assert!(m.snapshot().len() > 0);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn len(&self) -> usize {
+        self.payload.len()
+    }
+
+    /// Whether the encoded state is empty (never, for a snapshot of a monitor).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+    /// assert!(!m.snapshot().is_empty());
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn is_empty(&self) -> bool {
+        self.payload.is_empty()
+    }
+}
 
 /// The state as written: the monitor's fields in order, the config in its portable form.
 #[derive(Serialize)]
@@ -129,24 +299,6 @@ impl<V: Visibility> Monitor<V> {
         let payload = bincode::serde::encode_to_vec(&state, bincode::config::standard())
             .expect("the monitor's state encodes");
         Snapshot::from_payload(payload)
-    }
-
-    /// Writes [`snapshot`](Self::snapshot) as a snapshot file to `writer`.
-    ///
-    /// # Errors
-    ///
-    /// [`SnapshotError::Io`].
-    ///
-    /// ```
-    /// # use roadmap_monitor::{log::Snapshot, space::BoxesSpace, Monitor, MonitorConfig};
-    /// let m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
-    /// let mut bytes = Vec::new();
-    /// m.save_snapshot(&mut bytes)?;
-    /// assert_eq!(Snapshot::read_from(&bytes[..])?, m.snapshot());
-    /// # Ok::<(), Box<dyn std::error::Error>>(())
-    /// ```
-    pub fn save_snapshot<W: std::io::Write>(&self, writer: W) -> Result<(), SnapshotError> {
-        self.snapshot().write_to(writer)
     }
 
     /// A monitor in the state of `snapshot`, asking `visibility` (which is not part of a

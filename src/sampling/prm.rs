@@ -610,7 +610,7 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
         Ok((steps, Stop::MaxNodes))
     }
 
-    /// The roadmap now, frozen, as the SPEC §5 roadmap file type (for `compare`).
+    /// The roadmap now, frozen, as a domain [`Roadmap`](crate::Roadmap) (for `compare`).
     ///
     /// ```
     /// # use roadmap_monitor::{sampling::*, space::BoxesSpace, Monitor, MonitorConfig};
@@ -622,13 +622,13 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
     /// assert_eq!((roadmap.nodes.len(), roadmap.edges.len()), (3, 2));
     /// # Ok::<(), PrmError>(())
     /// ```
-    pub fn roadmap(&self) -> crate::io::RoadmapFile {
-        crate::io::RoadmapFile {
+    pub fn roadmap(&self) -> crate::Roadmap {
+        crate::Roadmap {
             nodes: self
                 .configurations
                 .chunks_exact(self.dimension.max(1))
                 .enumerate()
-                .map(|(id, q)| crate::io::RoadmapNode {
+                .map(|(id, q)| crate::RoadmapNode {
                     id: id as u64,
                     q: q.to_vec(),
                 })
