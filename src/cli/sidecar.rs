@@ -1,11 +1,10 @@
 //! `roadmap-monitor sidecar`: a monitor in its own process, fed over iceoryx2.
 
 use super::CliError;
-use crate::client::{EventRef, EventSink, Hello, NoSink, REPORT_FINAL, StreamReport};
+use crate::client::{EventSink, Hello, NoSink, REPORT_FINAL, StreamReport};
 use crate::ipc::{SessionEnd, Sidecar, SidecarConfig, SidecarObserver};
-use crate::log::{LogHeader, Recorder, SyncFile};
+use crate::log::{LogHeader, Recorder, RecorderSink, SyncFile};
 use crate::space::load_scene;
-use crate::{CheckpointReport, Event};
 use crate::{Criterion, MonitorConfig, UsableBasis};
 
 #[derive(clap::Args, Debug)]
@@ -52,52 +51,6 @@ pub struct Args {
     /// at once).
     #[arg(long, default_value_t = crate::ipc::IDLE_SPIN.as_micros() as u64)]
     idle_spin_us: u64,
-}
-
-/// Records a session's accepted events; a write failure is reported once and recording
-/// stops, the sidecar goes on.
-struct RecordingSink {
-    recorder: Option<Recorder<SyncFile>>,
-    path: std::path::PathBuf,
-}
-
-impl RecordingSink {
-    fn fail(&mut self, error: impl std::fmt::Display) {
-        eprintln!(
-            "roadmap-monitor sidecar: {}: recording stopped: {error}",
-            self.path.display()
-        );
-        self.recorder = None;
-    }
-}
-
-impl EventSink for RecordingSink {
-    fn on_event(&mut self, event: EventRef<'_>) {
-        let Some(recorder) = self.recorder.as_mut() else {
-            return;
-        };
-        let result = match event {
-            EventRef::Node { id, q } => recorder.record_node(id, q),
-            EventRef::Edge { a, b } => recorder.record_edges(a, &[b]),
-            EventRef::Checkpoint => return, // recorded with its report
-            other => recorder.record(&other.to_event()),
-        };
-        if let Err(e) = result {
-            self.fail(e);
-        }
-    }
-
-    fn on_checkpoint(&mut self, _report: &CheckpointReport) {
-        let Some(recorder) = self.recorder.as_mut() else {
-            return;
-        };
-        let result = recorder
-            .record(&Event::Checkpoint)
-            .and_then(|()| recorder.flush());
-        if let Err(e) = result {
-            self.fail(e);
-        }
-    }
 }
 
 /// The recording of session `number` (1-based): FILE, then FILE.2, FILE.3, ...
@@ -176,25 +129,33 @@ impl SidecarObserver for Printer {
             }
         };
         let (path, file) = opened;
-        let mut sink = RecordingSink {
-            recorder: None,
-            path: path.clone(),
+        let stopped = |path: &std::path::Path, error: &dyn std::fmt::Display| {
+            eprintln!(
+                "roadmap-monitor sidecar: {}: recording stopped: {error}",
+                path.display()
+            );
         };
-        match file {
-            Ok(file) => match Recorder::new(SyncFile::new(file), &header) {
-                Ok(recorder) => {
-                    eprintln!(
-                        "roadmap-monitor sidecar: session {} records to {}",
-                        hello.session,
-                        path.display()
-                    );
-                    sink.recorder = Some(recorder);
-                }
-                Err(e) => sink.fail(e),
-            },
-            Err(e) => sink.fail(format!("cannot create: {e}")),
+        let recorder = match file {
+            Ok(file) => Recorder::new(SyncFile::new(file), &header),
+            Err(e) => {
+                stopped(&path, &format!("cannot create: {e}"));
+                return Box::new(NoSink);
+            }
+        };
+        match recorder {
+            Ok(recorder) => {
+                eprintln!(
+                    "roadmap-monitor sidecar: session {} records to {}",
+                    hello.session,
+                    path.display()
+                );
+                Box::new(RecorderSink::new(recorder, move |e| stopped(&path, e)))
+            }
+            Err(e) => {
+                stopped(&path, &e);
+                Box::new(NoSink)
+            }
         }
-        Box::new(sink)
     }
 
     fn session_refused(&mut self, hello: &Hello, reason: &str) {

@@ -1,11 +1,9 @@
 //! The monitor on a background thread of the planner's own process.
 
 use super::api::{Batcher, Batching, MonitorClient, SendError, Transport, WaitError};
-use super::records::{
-    BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_GOODBYE, ControlRecord, EdgeRecord, NodeWord,
-};
-use super::stream::{StreamMonitor, StreamReport};
-use crate::event::{EventRef, EventSink, NoSink};
+use super::records::{BATCH_ADD, BATCH_REMOVE, BatchHeader, ControlRecord, EdgeRecord, NodeWord};
+use super::stream::{Control, StreamMonitor, StreamReport};
+use crate::event::{EventSink, NoSink};
 use crate::{Monitor, Visibility};
 use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
 use std::sync::{Arc, Condvar, Mutex};
@@ -212,23 +210,15 @@ impl<V: Visibility + Send + 'static> InProcessClient<V> {
                             let _ = spare_nodes_tx.send(words);
                         }
                         Command::Edges(header, mut records) => {
-                            for r in &records {
-                                let (a, b) = (r.a, r.b);
-                                if header.kind == BATCH_ADD {
-                                    stream.accept(EventRef::Edge { a, b });
-                                } else {
-                                    stream.accept(EventRef::RemoveEdge { a, b });
-                                }
-                            }
+                            stream.accept_edge_batch(&header, &records);
                             records.clear();
                             let _ = spare_edges_tx.send(records);
                         }
-                        Command::Control(control) => {
-                            if control.kind == CONTROL_GOODBYE {
-                                break;
-                            }
-                            publish(stream.checkpoint());
-                        }
+                        Command::Control(control) => match stream.accept_control(&control) {
+                            Control::Checkpoint(report) => publish(report),
+                            Control::Goodbye => break,
+                            Control::Refused => {}
+                        },
                     }
                 }
                 let (lock, wake) = &*worker_shared;

@@ -61,4 +61,4 @@ pub use inprocess::{InProcessClient, InProcessOptions};
 #[cfg(feature = "ipc")]
 pub(crate) use records::write_text;
 pub use records::*;
-pub use stream::{RejectedCounts, StreamMonitor, StreamReport};
+pub use stream::{Control, RejectedCounts, StreamMonitor, StreamReport};

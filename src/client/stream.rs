@@ -2,7 +2,8 @@
 //! passes every accepted event through one sink.
 
 use super::records::{
-    BATCH_REMOVE, BatchHeader, MAX_DIMENSION, NodeWord, REPORT_CHECKPOINT, ReportRecord, STATUS_OK,
+    BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_CHECKPOINT, CONTROL_GOODBYE, ControlRecord,
+    EdgeRecord, MAX_DIMENSION, NodeWord, REPORT_CHECKPOINT, ReportRecord, STATUS_OK,
     node_batch_words, write_text,
 };
 use crate::event::{EventRef, EventSink, NoSink};
@@ -180,6 +181,23 @@ impl StreamReport {
     }
 }
 
+/// What a control record asked of a [`StreamMonitor`], once
+/// [`accept_control`](StreamMonitor::accept_control) has done it.
+///
+/// ```
+/// let c = roadmap_monitor::client::Control::Goodbye;
+/// assert!(matches!(c, roadmap_monitor::client::Control::Goodbye));
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub enum Control {
+    /// A checkpoint was made; its report.
+    Checkpoint(StreamReport),
+    /// The planner ends its session: stop reading it.
+    Goodbye,
+    /// A record of unknown kind, counted as a malformed message.
+    Refused,
+}
+
 /// A [`Monitor`] fed by a record stream: each event goes through
 /// [`accept`](Self::accept), which applies it, counts a refusal by kind (never panics),
 /// and hands an accepted event to the [`EventSink`].
@@ -296,29 +314,7 @@ impl<V: Visibility> StreamMonitor<V> {
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
     pub fn accept(&mut self, event: EventRef<'_>) -> Option<StreamReport> {
-        let result: Result<Option<CheckpointReport>, EventError> = match event {
-            EventRef::Node { id, q } => self
-                .monitor
-                .add_node(id, q)
-                .map(|_| None)
-                .map_err(Into::into),
-            EventRef::Edge { a, b } => self
-                .monitor
-                .add_edge(a, b)
-                .map(|_| None)
-                .map_err(Into::into),
-            EventRef::RemoveEdge { a, b } => self
-                .monitor
-                .remove_edge(a, b)
-                .map(|_| None)
-                .map_err(Into::into),
-            EventRef::RemoveNode { id } => self
-                .monitor
-                .remove_node(id)
-                .map(|_| None)
-                .map_err(Into::into),
-            EventRef::Checkpoint => Ok(Some(self.monitor.checkpoint())),
-        };
+        let result = self.monitor.apply_ref(event);
         match result {
             Ok(report) => {
                 self.accepted_events += 1;
@@ -404,6 +400,73 @@ impl<V: Visibility> StreamMonitor<V> {
                 id: node[0].as_id(),
                 q: &q[..dimension],
             });
+        }
+    }
+
+    /// Applies an edge batch: the path of every edge from either client. A batch whose
+    /// `header.count` is not its number of records, or of unknown kind, is refused whole
+    /// as a malformed message; otherwise each edge goes through [`accept`](Self::accept).
+    /// O(records + the monitor's cost).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::{BatchHeader, EdgeRecord, EventRef, StreamMonitor, BATCH_ADD}, Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let mut s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?);
+    /// s.accept(EventRef::Node { id: 0, q: &[0.2] });
+    /// s.accept(EventRef::Node { id: 1, q: &[0.4] });
+    /// let edges = [EdgeRecord { a: 0, b: 1 }];
+    /// let header = BatchHeader { session: 1, sequence: 2, kind: BATCH_ADD, count: 1 };
+    /// s.accept_edge_batch(&header, &edges);
+    /// s.accept_edge_batch(&BatchHeader { count: 2, ..header }, &edges); // count disagrees
+    /// s.accept_edge_batch(&BatchHeader { kind: 9, ..header }, &edges); // unknown kind
+    /// assert_eq!((s.monitor().edges(), s.rejected().messages), (1, 2));
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn accept_edge_batch(&mut self, header: &BatchHeader, records: &[EdgeRecord]) {
+        if header.count as usize != records.len() {
+            return self.reject_message(format!(
+                "edge batch {}: count {} but {} records",
+                header.sequence,
+                header.count,
+                records.len()
+            ));
+        }
+        match header.kind {
+            BATCH_ADD => records.iter().for_each(|r| {
+                self.accept(EventRef::Edge { a: r.a, b: r.b });
+            }),
+            BATCH_REMOVE => records.iter().for_each(|r| {
+                self.accept(EventRef::RemoveEdge { a: r.a, b: r.b });
+            }),
+            kind => self.reject_message(format!(
+                "edge batch {}: unknown kind {kind}",
+                header.sequence
+            )),
+        }
+    }
+
+    /// Applies a control record: the path of every checkpoint and goodbye from either
+    /// client. A record of unknown kind is refused as a malformed message. O(a checkpoint)
+    /// for a checkpoint, O(1) otherwise.
+    ///
+    /// ```
+    /// # use roadmap_monitor::client::{Control, ControlRecord, StreamMonitor, CONTROL_CHECKPOINT, CONTROL_GOODBYE};
+    /// # use roadmap_monitor::{Monitor, MonitorConfig, space::BoxesSpace};
+    /// # let mut s = StreamMonitor::new(Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?);
+    /// let record = ControlRecord { session: 1, sequence: 0, number: 1, kind: CONTROL_CHECKPOINT, reserved: 0 };
+    /// assert!(matches!(s.accept_control(&record), Control::Checkpoint(_)));
+    /// assert!(matches!(s.accept_control(&ControlRecord { kind: 7, ..record }), Control::Refused));
+    /// assert!(matches!(s.accept_control(&ControlRecord { kind: CONTROL_GOODBYE, ..record }), Control::Goodbye));
+    /// assert_eq!(s.rejected().messages, 1);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn accept_control(&mut self, record: &ControlRecord) -> Control {
+        match record.kind {
+            CONTROL_CHECKPOINT => Control::Checkpoint(self.checkpoint()),
+            CONTROL_GOODBYE => Control::Goodbye,
+            kind => {
+                self.reject_message(format!("control record of unknown kind {kind}"));
+                Control::Refused
+            }
         }
     }
 

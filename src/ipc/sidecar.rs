@@ -5,11 +5,10 @@ use super::services::{
     SidecarPorts, VERDICT_CONVERGED, VERDICT_REPORT, create_node, join_id, split_id,
 };
 use crate::client::{
-    BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_CHECKPOINT, CONTROL_GOODBYE, ControlRecord,
-    EdgeRecord, EventRef, EventSink, Hello, NodeWord, PROTOCOL_VERSION, REPORT_ACCEPTED,
-    REPORT_CHECKPOINT, REPORT_FINAL, REPORT_REFUSED, ReportRecord, STATUS_BAD_WITNESSES,
-    STATUS_BUSY, STATUS_DIMENSION_MISMATCH, STATUS_PROTOCOL_MISMATCH, STATUS_SCENE_MISMATCH,
-    StreamMonitor, StreamReport, write_text,
+    BatchHeader, CONTROL_GOODBYE, Control, ControlRecord, EdgeRecord, EventSink, Hello, NodeWord,
+    PROTOCOL_VERSION, REPORT_ACCEPTED, REPORT_CHECKPOINT, REPORT_FINAL, REPORT_REFUSED,
+    ReportRecord, STATUS_BAD_WITNESSES, STATUS_BUSY, STATUS_DIMENSION_MISMATCH,
+    STATUS_PROTOCOL_MISMATCH, STATUS_SCENE_MISMATCH, StreamMonitor, StreamReport, write_text,
 };
 use crate::space::{LoadedScene, StateSpace};
 use crate::{Criterion, Monitor, MonitorConfig, UsableBasis};
@@ -489,26 +488,25 @@ impl Sidecar {
                 }
                 Head::Edges => {
                     if let Some(sample) = self.edges_head.take() {
-                        apply_edges(&mut session.stream, sample.user_header(), sample.payload());
+                        session
+                            .stream
+                            .accept_edge_batch(sample.user_header(), sample.payload());
                     }
                 }
                 Head::Control => {
                     if let Some(sample) = self.control_head.take() {
                         let control = *sample.payload();
                         drop(sample);
-                        match control.kind {
-                            CONTROL_CHECKPOINT => {
-                                let report = session.stream.checkpoint();
+                        match session.stream.accept_control(&control) {
+                            Control::Checkpoint(report) => {
                                 let id = session.id;
                                 self.publish(observer, id, REPORT_CHECKPOINT, &report);
                             }
-                            CONTROL_GOODBYE => {
+                            Control::Goodbye => {
                                 self.end_session(observer, SessionEnd::Goodbye);
                                 return progressed;
                             }
-                            kind => session
-                                .stream
-                                .reject_message(format!("control record of unknown kind {kind}")),
+                            Control::Refused => {}
                         }
                     }
                 }
@@ -732,30 +730,6 @@ impl Sidecar {
             .ports
             .verdict
             .notify_with_custom_event_id(EventId::new(VERDICT_REPORT));
-    }
-}
-
-fn apply_edges(stream: &mut StreamMonitor<Space>, header: &BatchHeader, records: &[EdgeRecord]) {
-    if header.count as usize != records.len() {
-        stream.reject_message(format!(
-            "edge batch {}: count {} but {} records",
-            header.sequence,
-            header.count,
-            records.len()
-        ));
-        return;
-    }
-    match header.kind {
-        BATCH_ADD => records.iter().for_each(|r| {
-            stream.accept(EventRef::Edge { a: r.a, b: r.b });
-        }),
-        BATCH_REMOVE => records.iter().for_each(|r| {
-            stream.accept(EventRef::RemoveEdge { a: r.a, b: r.b });
-        }),
-        kind => stream.reject_message(format!(
-            "edge batch {}: unknown kind {kind}",
-            header.sequence
-        )),
     }
 }
 

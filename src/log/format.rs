@@ -1,7 +1,7 @@
 //! The bytes of the binary event log (docs/log-format.md), shared by writer and reader.
 
 use crate::config::{MonitorConfig, PortableConfig};
-use crate::event::Event;
+use crate::event::{Event, EventRef};
 use serde::{Deserialize, Serialize};
 
 /// The first eight bytes of every binary event log. The leading 0x89 is no ASCII and no
@@ -177,16 +177,16 @@ pub(crate) fn encode_edges_from(out: &mut Vec<u8>, a: u64, others: &[u64]) {
 
 /// Appends `event` to `out` exactly as `bincode::serde::encode_to_vec(WireEvent)` would.
 #[inline]
-pub(crate) fn encode_event(out: &mut Vec<u8>, event: &Event) {
+pub(crate) fn encode_event(out: &mut Vec<u8>, event: EventRef<'_>) {
     match event {
-        Event::Node { id, q } => encode_node(out, *id, q),
-        Event::Edge { a, b } => encode_pair(out, TAG_EDGE, *a, *b),
-        Event::RemoveEdge { a, b } => encode_pair(out, TAG_REMOVE_EDGE, *a, *b),
-        Event::RemoveNode { id } => {
+        EventRef::Node { id, q } => encode_node(out, id, q),
+        EventRef::Edge { a, b } => encode_pair(out, TAG_EDGE, a, b),
+        EventRef::RemoveEdge { a, b } => encode_pair(out, TAG_REMOVE_EDGE, a, b),
+        EventRef::RemoveNode { id } => {
             out.push(TAG_REMOVE_NODE);
-            put_varint(out, *id);
+            put_varint(out, id);
         }
-        Event::Checkpoint => out.push(TAG_CHECKPOINT),
+        EventRef::Checkpoint => out.push(TAG_CHECKPOINT),
     }
 }
 
@@ -253,7 +253,7 @@ mod tests {
             ];
             for (event, wire) in cases {
                 let mut mine = Vec::new();
-                encode_event(&mut mine, &event);
+                encode_event(&mut mine, EventRef::from_event(&event));
                 let theirs = bincode::serde::encode_to_vec(&wire, bincode_config()).unwrap();
                 assert_eq!(mine, theirs, "{event:?}");
                 let mut back = Vec::new();

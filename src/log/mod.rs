@@ -48,6 +48,6 @@ pub use format::{LOG_MAGIC, LOG_VERSION, LogHeader, MAX_HEADER_BYTES, MAX_RECORD
 pub use reader::{LogError, LogReader, ReadLog};
 pub use source::{EventFormat, EventPosition, EventSource, EventsError, open_events};
 pub use writer::{
-    AppendError, DEFAULT_BATCH_BYTES, RecordError, Recorder, RecordingError, RecordingMonitor,
-    SyncFile,
+    AppendError, DEFAULT_BATCH_BYTES, RecordError, Recorder, RecorderSink, RecordingError,
+    RecordingMonitor, SyncFile,
 };

@@ -8,7 +8,7 @@ use super::reader::{LogError, LogReader, ReadLog};
 use crate::Monitor;
 use crate::config::PortableConfig;
 use crate::error::{AddEdgeError, AddNodeError, EventError};
-use crate::event::Event;
+use crate::event::{Event, EventRef, EventSink};
 use crate::report::CheckpointReport;
 use crate::visibility::Visibility;
 use std::fmt;
@@ -476,10 +476,29 @@ impl<W: Write> Recorder<W> {
     /// ```
     #[inline]
     pub fn record(&mut self, event: &Event) -> Result<(), RecordError> {
+        self.record_ref(EventRef::from_event(event))
+    }
+
+    /// [`record`](Self::record) for a borrowed event. O(size of the event), amortized.
+    ///
+    /// # Errors
+    ///
+    /// As [`record`](Self::record).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder}, EventRef, MonitorConfig};
+    /// let mut r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// r.record_ref(EventRef::Node { id: 0, q: &[0.5] })?;
+    /// r.record_ref(EventRef::Checkpoint)?;
+    /// assert_eq!((r.events(), r.records()), (2, 1));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    #[inline]
+    pub fn record_ref(&mut self, event: EventRef<'_>) -> Result<(), RecordError> {
         let start = self.buffer.len();
         encode_event(&mut self.buffer, event);
         self.after_append(start, 1)?;
-        if matches!(event, Event::Checkpoint) {
+        if matches!(event, EventRef::Checkpoint) {
             return self.flush();
         }
         Ok(())
@@ -915,5 +934,104 @@ impl<V: Visibility, W: Write> RecordingMonitor<V, W> {
     /// ```
     pub fn into_parts(self) -> (Monitor<V>, Recorder<W>) {
         (self.monitor, self.recorder)
+    }
+}
+
+/// A [`Recorder`] as an [`EventSink`]: what the sidecar and the in-process client hand
+/// every accepted event and report to record a run. A write failure is passed once to
+/// the failure hook, and recording stops; the run goes on.
+///
+/// ```
+/// use roadmap_monitor::client::{EventSink, InProcessClient, MonitorClient};
+/// use roadmap_monitor::log::{LogHeader, LogReader, Recorder, RecorderSink};
+/// use roadmap_monitor::{space::BoxesSpace, Event, Monitor, MonitorConfig};
+/// use std::sync::{Arc, Mutex};
+///
+/// #[derive(Clone, Default)]
+/// struct Shared(Arc<Mutex<Vec<u8>>>);
+/// impl std::io::Write for Shared {
+///     fn write(&mut self, b: &[u8]) -> std::io::Result<usize> { self.0.lock().unwrap().write(b) }
+///     fn flush(&mut self) -> std::io::Result<()> { Ok(()) }
+/// }
+/// let config = MonitorConfig::builder(1).build()?;
+/// let bytes = Shared::default();
+/// let recorder = Recorder::new(bytes.clone(), &LogHeader::new(config.clone()))?;
+/// let sink = RecorderSink::new(recorder, |e| panic!("{e}"));
+/// let monitor = Monitor::new(config, BoxesSpace::unit(1))?;
+/// let mut client = InProcessClient::spawn_with_sink(monitor, Default::default(), Box::new(sink));
+/// client.add_node(0, &[0.5])?;
+/// client.add_edge(0, 7)?; // refused by the monitor: not recorded
+/// client.checkpoint()?;
+/// client.close();
+/// let log = LogReader::new(&bytes.0.lock().unwrap()[..])?.read_all();
+/// assert_eq!(log.events, vec![Event::Node { id: 0, q: vec![0.5] }, Event::Checkpoint]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub struct RecorderSink<W: Write> {
+    recorder: Option<Recorder<W>>,
+    on_failure: Box<dyn FnMut(&RecordError) + Send>,
+}
+
+impl<W: Write> fmt::Debug for RecorderSink<W> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("RecorderSink")
+            .field("recording", &self.is_recording())
+            .finish()
+    }
+}
+
+impl<W: Write> RecorderSink<W> {
+    /// A sink recording into `recorder`; `on_failure` hears the first write failure.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecorderSink}, MonitorConfig};
+    /// let r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// assert!(RecorderSink::new(r, |_| {}).is_recording());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn new(
+        recorder: Recorder<W>,
+        on_failure: impl FnMut(&RecordError) + Send + 'static,
+    ) -> Self {
+        Self {
+            recorder: Some(recorder),
+            on_failure: Box::new(on_failure),
+        }
+    }
+
+    /// Whether it still records (no write has failed). O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, Recorder, RecorderSink}, MonitorConfig};
+    /// # let r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// let sink = RecorderSink::new(r, |_| {});
+    /// assert!(sink.is_recording());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn is_recording(&self) -> bool {
+        self.recorder.is_some()
+    }
+
+    fn record(&mut self, event: EventRef<'_>) {
+        let Some(recorder) = self.recorder.as_mut() else {
+            return;
+        };
+        if let Err(error) = recorder.record_ref(event) {
+            (self.on_failure)(&error);
+            self.recorder = None;
+        }
+    }
+}
+
+impl<W: Write + Send> EventSink for RecorderSink<W> {
+    fn on_event(&mut self, event: EventRef<'_>) {
+        // A checkpoint is recorded with its report, which flushes the log.
+        if event != EventRef::Checkpoint {
+            self.record(event);
+        }
+    }
+
+    fn on_checkpoint(&mut self, _report: &CheckpointReport) {
+        self.record(EventRef::Checkpoint);
     }
 }

@@ -15,7 +15,7 @@ use crate::error::{
     AddEdgeError, AddNodeError, BuildError, ConfigurationError, EventError, RemoveEdgeError,
     RemoveNodeError,
 };
-use crate::event::Event;
+use crate::event::{Event, EventRef};
 use crate::report::{CheckpointDetails, CheckpointReport, Figures};
 use crate::visibility::Visibility;
 use components::{ComponentLayer, Components};
@@ -637,14 +637,36 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn apply(&mut self, event: &Event) -> Result<Option<CheckpointReport>, EventError> {
+        self.apply_ref(EventRef::from_event(event))
+    }
+
+    /// [`apply`](Self::apply) for a borrowed event: the one place an event becomes a call
+    /// (the stream receiver, the recorder and replay all come through here). O(the cost of
+    /// the method it calls).
+    ///
+    /// # Errors
+    ///
+    /// [`EventError`] as the corresponding method; the monitor is unchanged.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, EventRef, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// assert!(m.apply_ref(EventRef::Node { id: 0, q: &[0.5] })?.is_none());
+    /// assert!(m.apply_ref(EventRef::Edge { a: 0, b: 9 }).is_err());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn apply_ref(
+        &mut self,
+        event: EventRef<'_>,
+    ) -> Result<Option<CheckpointReport>, EventError> {
         match event {
-            Event::Node { id, q } => self.add_node(*id, q)?,
-            Event::Edge { a, b } => {
-                self.add_edge(*a, *b)?;
+            EventRef::Node { id, q } => self.add_node(id, q)?,
+            EventRef::Edge { a, b } => {
+                self.add_edge(a, b)?;
             }
-            Event::RemoveEdge { a, b } => self.remove_edge(*a, *b)?,
-            Event::RemoveNode { id } => self.remove_node(*id)?,
-            Event::Checkpoint => return Ok(Some(self.checkpoint())),
+            EventRef::RemoveEdge { a, b } => self.remove_edge(a, b)?,
+            EventRef::RemoveNode { id } => self.remove_node(id)?,
+            EventRef::Checkpoint => return Ok(Some(self.checkpoint())),
         }
         Ok(None)
     }
