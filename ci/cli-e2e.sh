@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# End-to-end checks of `eval` and `replay` on the SPEC §5 examples: exact figures, exit codes,
+# End-to-end checks of `eval` and `replay` on the docs/metrics.md §5 examples: exact figures, exit codes,
 # and one line on stderr for bad input.
 set -euo pipefail
 bin=${1:-target/release/roadmap-monitor}

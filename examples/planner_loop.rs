@@ -4,7 +4,7 @@
 //!
 //! Uniform samples in the built-in `boxes-2d` scene, each connected to its 8 nearest
 //! visible earlier nodes; a checkpoint every 100 nodes; 200 witnesses. The monitor's
-//! default criterion (SPEC §3b) decides when to stop; 20,000 nodes is the budget.
+//! default criterion (docs/metrics.md §3b) decides when to stop; 20,000 nodes is the budget.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

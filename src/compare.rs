@@ -1,4 +1,4 @@
-//! Comparing two roadmaps over the same C-space (SPEC §3).
+//! Comparing two roadmaps over the same C-space (docs/metrics.md §3).
 
 use crate::config::UsableBasis;
 use crate::error::BuildError;
@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fmt;
 
-/// The SPEC §3 figures of a pair of roadmaps, both directions, and the SPEC §2 figures
-/// of each.
+/// The docs/metrics.md §3 figures of a pair of roadmaps, both directions, and the docs/metrics.md
+/// §2 figures of each.
 ///
 /// ```
 /// use roadmap_monitor::compare::compare;
@@ -34,15 +34,15 @@ pub struct Comparison {
     pub b_to_a: Direction,
     /// Node and path similarity are 1 in both directions.
     pub similar: bool,
-    /// SPEC §2 figures of `a`.
+    /// docs/metrics.md §2 figures of `a`.
     pub a: Figures,
-    /// SPEC §2 figures of `b`.
+    /// docs/metrics.md §2 figures of `b`.
     pub b: Figures,
     /// Visibility queries made.
     pub oracle_calls: u64,
 }
 
-/// The SPEC §3 figures of one direction `x -> y`.
+/// The docs/metrics.md §3 figures of one direction `x -> y`.
 ///
 /// ```
 /// let d = roadmap_monitor::compare::Direction::default();
@@ -70,8 +70,8 @@ pub struct Direction {
 }
 
 impl Comparison {
-    /// One JSON object with the SPEC §3 names (`revealing_a_to_b`, ...), `similar`, and
-    /// the SPEC §2 figures under `a` and `b` (witness figures left out when there are no
+    /// One JSON object with the docs/metrics.md §3 names (`revealing_a_to_b`, ...), `similar`, and
+    /// the docs/metrics.md §2 figures under `a` and `b` (witness figures left out when there are no
     /// witnesses).
     ///
     /// ```
@@ -285,8 +285,8 @@ impl<V: Visibility> Sightings<'_, V> {
         }
         // An edge of either map proves visibility, between nodes the maps share.
         let edge_in = |map: &Indexed,
-                       from: &crate::io::RoadmapNode,
-                       to: &crate::io::RoadmapNode| {
+                       from: &crate::roadmap::RoadmapNode,
+                       to: &crate::roadmap::RoadmapNode| {
             match (map.index_of.get(&from.id), map.index_of.get(&to.id)) {
                 (Some(&i), Some(&j)) => {
                     map.map.nodes[i as usize].q == from.q
@@ -464,8 +464,8 @@ impl<V: Visibility> Sightings<'_, V> {
     }
 }
 
-/// Compares roadmaps `a` and `b` over the space of `visibility` (SPEC §3), with
-/// `witnesses` for their SPEC §2 figures, usable fraction `x` and `basis`.
+/// Compares roadmaps `a` and `b` over the space of `visibility` (docs/metrics.md §3), with
+/// `witnesses` for their docs/metrics.md §2 figures, usable fraction `x` and `basis`.
 ///
 /// A node of `a` and a node of `b` are the same node when they have the same id and the
 /// same configuration; the same node sees itself, and an edge of either map between

@@ -5,7 +5,7 @@ use crate::error::{BuildError, ConfigurationError};
 use crate::sampler::{Sampler, draw};
 use serde::{Deserialize, Serialize};
 
-/// What the usable fraction `x` is a fraction of (SPEC §2).
+/// What the usable fraction `x` is a fraction of (docs/metrics.md §2).
 ///
 /// ```
 /// use roadmap_monitor::UsableBasis;

@@ -3,7 +3,7 @@
 use crate::report::CheckpointReport;
 use serde::{Deserialize, Serialize};
 
-/// One roadmap change, as a planner makes it; the JSON-lines event stream of SPEC §5 is
+/// One roadmap change, as a planner makes it; the JSON-lines event stream of docs/metrics.md §5 is
 /// one of these per line.
 ///
 /// # Example

@@ -26,7 +26,7 @@
 //! use roadmap_monitor::space::{AlignedBox, BoxesSpace};
 //! use roadmap_monitor::{Criterion, Monitor, MonitorConfig};
 //!
-//! // The reference space of SPEC §4: a square with a wall that has a door.
+//! // The reference space of docs/metrics.md §4: a square with a wall that has a door.
 //! let space = BoxesSpace::new(
 //!     vec![0.0, 0.0],
 //!     vec![1.0, 1.0],
@@ -61,7 +61,7 @@
 //! - `ipc` (default): the iceoryx2 sidecar and its clients.
 //! - `cli` (default): the `roadmap-monitor` command.
 //!
-//! # Choices where SPEC.md is silent
+//! # Choices the definitions (docs/metrics.md) leave open
 //!
 //! - Witnesses are compared by position; a witness equal to a node is still a witness
 //!   (it sees the node only if the local planner says so).

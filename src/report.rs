@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// The figures of one roadmap (SPEC §2).
+/// The figures of one roadmap (docs/metrics.md §2).
 ///
 /// ```
 /// use roadmap_monitor::{Monitor, MonitorConfig, space::BoxesSpace};
@@ -59,7 +59,7 @@ fn one() -> f64 {
 }
 
 impl Figures {
-    /// The figures as a JSON object with the SPEC §2 names.
+    /// The figures as a JSON object with the docs/metrics.md §2 names.
     ///
     /// ```
     /// let v = roadmap_monitor::Figures::default().to_json();
@@ -73,7 +73,7 @@ impl Figures {
     }
 }
 
-/// What a checkpoint reports: the SPEC §6 `replay` figures.
+/// What a checkpoint reports: the docs/metrics.md §6 `replay` figures.
 ///
 /// ```
 /// use roadmap_monitor::{Monitor, MonitorConfig, space::BoxesSpace};
@@ -98,14 +98,14 @@ pub struct CheckpointReport {
     pub new_nodes: u64,
     /// Visibility queries the monitor has made so far.
     pub oracle_calls: u64,
-    /// Whether the convergence criterion says converged (SPEC §3b by default).
+    /// Whether the convergence criterion says converged (docs/metrics.md §3b by default).
     pub converged: bool,
     /// The name of the criterion that holds, or `None`.
     pub stopped_by: Option<String>,
 }
 
 impl CheckpointReport {
-    /// One flat JSON object with the SPEC §6 `replay` names.
+    /// One flat JSON object with the docs/metrics.md §6 `replay` names.
     ///
     /// ```
     /// # use roadmap_monitor::{Monitor, MonitorConfig, space::BoxesSpace};

@@ -1,4 +1,4 @@
-//! `compare` against a brute force written straight from SPEC §3, both directions, every
+//! `compare` against a brute force written straight from docs/metrics.md §3, both directions, every
 //! field, on random `boxes` cases.
 
 mod common;
@@ -25,7 +25,7 @@ fn has_edge(map: &RoadmapFile, u: &RoadmapNode, v: &RoadmapNode) -> bool {
             .any(|&[a, b]| (a == u.id && b == v.id) || (a == v.id && b == u.id))
 }
 
-/// SPEC §1: a node sees itself, an edge (of either map, in compare) proves visibility,
+/// docs/metrics.md §1: a node sees itself, an edge (of either map, in compare) proves visibility,
 /// else the local planner.
 fn sees(
     space: &BoxesSpace,

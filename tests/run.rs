@@ -79,7 +79,7 @@ fn run_stops_on_convergence_and_writes_its_files() {
     let last = lines.last().unwrap();
     assert_eq!(last["converged"], true);
     assert_eq!(last["stopped_by"], "spec3b");
-    // SPEC §3b: the last k = 3 checkpoints changed little and revealed little.
+    // docs/metrics.md §3b: the last k = 3 checkpoints changed little and revealed little.
     for pair in lines[lines.len() - 4..].windows(2) {
         let dcov = pair[1]["coverage"].as_f64().unwrap() - pair[0]["coverage"].as_f64().unwrap();
         assert!(dcov.abs() <= 0.01);

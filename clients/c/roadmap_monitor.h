@@ -141,7 +141,7 @@ typedef struct rm_hello {
     uint32_t flags;
 } rm_hello;
 
-/* The sidecar's answer: SPEC section 6 replay figures, converged, rejected counts.
+/* The sidecar's answer: docs/metrics.md §6 replay figures, converged, rejected counts.
  * Text fields are UTF-8, NUL-padded. 560 bytes. */
 typedef struct rm_report_record {
     RM_TYPE_NAME(RM_REPORT_RECORD_TYPE_NAME)

@@ -166,7 +166,7 @@ class ReportRecord(ctypes.Structure):
     )
 
     def to_dict(self):
-        """The report as a dict with the SPEC section 6 names (text fields decoded)."""
+        """The report as a dict with the docs/metrics.md §6 names (text fields decoded)."""
         out = {}
         for name, _ in self._fields_:
             value = getattr(self, name)

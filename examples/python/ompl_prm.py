@@ -94,7 +94,7 @@ def free_state(space, valid, d, lower, upper, seed_value):
 
 def main():
     parser = argparse.ArgumentParser()
-    parser.add_argument("--scene", required=True, help="boxes scene JSON file (SPEC section 5)")
+    parser.add_argument("--scene", required=True, help="boxes scene JSON file (docs/metrics.md §5)")
     parser.add_argument("--service", required=True)
     parser.add_argument("--slice", type=float, default=0.05, help="seconds of growRoadmap per checkpoint")
     parser.add_argument("--max-seconds", type=float, default=60.0)

@@ -12,7 +12,7 @@ pub struct MonitorArgs {
     /// A scene file or the name of a built-in scene.
     #[arg(long)]
     pub scene: String,
-    /// A witness file (SPEC §5); none means W = 0.
+    /// A witness file (docs/metrics.md §5); none means W = 0.
     #[arg(long)]
     pub witnesses: Option<PathBuf>,
     /// The usable fraction x in [0, 1].
@@ -23,7 +23,7 @@ pub struct MonitorArgs {
     pub usable_basis: UsableBasis,
 }
 
-/// `--criterion` and the SPEC §3b parameters `--window`, `--eps`, `--rho`: one rule for
+/// `--criterion` and the docs/metrics.md §3b parameters `--window`, `--eps`, `--rho`: one rule for
 /// every command that takes a convergence criterion.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct CriterionChoice {
@@ -34,14 +34,14 @@ pub struct CriterionChoice {
     /// default (for a recorded run, the run's own criterion; else confident).
     #[arg(long, value_name = "NAME")]
     pub criterion: Option<String>,
-    /// SPEC §3b window k [default 3]; selects spec3b when --criterion is not given.
+    /// docs/metrics.md §3b window k [default 3]; selects spec3b when --criterion is not given.
     #[arg(long)]
     pub window: Option<usize>,
-    /// SPEC §3b largest change eps of coverage and connectivity per checkpoint [default
+    /// docs/metrics.md §3b largest change eps of coverage and connectivity per checkpoint [default
     /// 0.01]; selects spec3b when --criterion is not given.
     #[arg(long, allow_negative_numbers = true)]
     pub eps: Option<f64>,
-    /// SPEC §3b largest fraction rho of new nodes that may be revealing [default 0.05];
+    /// docs/metrics.md §3b largest fraction rho of new nodes that may be revealing [default 0.05];
     /// selects spec3b when --criterion is not given.
     #[arg(long, allow_negative_numbers = true)]
     pub rho: Option<f64>,
@@ -86,7 +86,7 @@ impl CriterionChoice {
     }
 }
 
-/// The `(window, eps, rho)` of a SPEC §3b criterion as [`Criterion::spec`] builds it.
+/// The `(window, eps, rho)` of a docs/metrics.md §3b criterion as [`Criterion::spec`] builds it.
 fn spec_parameters(rule: &Criterion) -> Option<(usize, f64, f64)> {
     let Criterion::Named { name, criterion } = rule else {
         return None;

@@ -1,4 +1,4 @@
-//! `roadmap-monitor compare`: the SPEC §3 figures of two roadmaps.
+//! `roadmap-monitor compare`: the docs/metrics.md §3 figures of two roadmaps.
 
 use super::CliError;
 use super::common::{self, MonitorArgs};
@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
-    /// SPEC §5 roadmap JSON.
+    /// docs/metrics.md §5 roadmap JSON.
     Json,
     /// OMPL's PlannerData GraphML export (vertex `coords`).
     Graphml,

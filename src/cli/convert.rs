@@ -12,14 +12,14 @@ use std::path::PathBuf;
 
 /// The scene, witnesses, usable fraction and basis, and criterion of a run. Each option
 /// given overrides what a binary log's header says; an option neither given nor in a
-/// header takes the SPEC default (x = 0.01, basis largest, no witnesses, k = 3,
+/// header takes the defaults of docs/metrics.md (x = 0.01, basis largest, no witnesses, k = 3,
 /// eps = 0.01, rho = 0.05).
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct RunSettings {
     /// A scene file or the name of a built-in scene [default: the one the log names].
     #[arg(long)]
     pub scene: Option<String>,
-    /// A witness file (SPEC §5) [default: the log's witnesses, else none].
+    /// A witness file (docs/metrics.md §5) [default: the log's witnesses, else none].
     #[arg(long)]
     pub witnesses: Option<PathBuf>,
     /// The usable fraction x in [0, 1] [default: the log's, else 0.01].

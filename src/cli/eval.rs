@@ -1,4 +1,4 @@
-//! `roadmap-monitor eval`: the SPEC §2 figures of one roadmap.
+//! `roadmap-monitor eval`: the docs/metrics.md §2 figures of one roadmap.
 
 use super::CliError;
 use super::common::{self, MonitorArgs};
@@ -9,7 +9,7 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     pub monitor: MonitorArgs,
-    /// The roadmap file (SPEC §5).
+    /// The roadmap file (docs/metrics.md §5).
     #[arg(long)]
     pub roadmap: PathBuf,
     /// Print one JSON object.

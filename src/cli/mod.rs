@@ -76,7 +76,7 @@ pub struct CliError {
 }
 
 impl CliError {
-    /// Bad input (exit status 2), as SPEC §6 asks.
+    /// Bad input (exit status 2), as docs/metrics.md §6 asks.
     pub fn bad_input(message: impl Into<String>) -> Self {
         Self {
             status: 2,
@@ -116,11 +116,11 @@ enum Command {
     Run(run::Args),
     /// Reproduce the paper's study (Sections 4 and 5) on a scene.
     Study(study::Args),
-    /// The SPEC §2 figures of one roadmap.
+    /// The docs/metrics.md §2 figures of one roadmap.
     Eval(eval::Args),
-    /// The SPEC §3 figures of two roadmaps over the same scene.
+    /// The docs/metrics.md §3 figures of two roadmaps over the same scene.
     Compare(compare::Args),
-    /// Replays an event stream; one report per checkpoint (SPEC §6).
+    /// Replays an event stream; one report per checkpoint (docs/metrics.md §6).
     Replay(replay::Args),
     /// Tries many stopping rules on one recorded run.
     Criteria(criteria::Args),

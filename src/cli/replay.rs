@@ -11,7 +11,8 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     pub settings: RunSettings,
-    /// The event stream: SPEC §5 JSON lines or a binary log (told apart by its first byte).
+    /// The event stream: docs/metrics.md §5 JSON lines or a binary log (told apart by its first
+    /// byte).
     #[arg(long)]
     pub events: PathBuf,
     /// Print one JSON object per checkpoint.

@@ -13,7 +13,7 @@ pub struct Args {
     /// fingerprint.
     #[arg(long)]
     scene: String,
-    /// Witness file (SPEC §5), used when a planner sends no witnesses.
+    /// Witness file (docs/metrics.md §5), used when a planner sends no witnesses.
     #[arg(long, conflicts_with = "witness_count")]
     witnesses: Option<String>,
     /// Sample this many witnesses uniformly from C-free instead (boxes scenes).
@@ -25,10 +25,10 @@ pub struct Args {
     /// The NAME of the services `roadmap-monitor/NAME/*`.
     #[arg(long)]
     service: String,
-    /// SPEC §2 usable fraction x.
+    /// docs/metrics.md §2 usable fraction x.
     #[arg(long, default_value_t = 0.01)]
     usable_fraction: f64,
-    /// SPEC §2 basis: largest or total.
+    /// docs/metrics.md §2 basis: largest or total.
     #[arg(long, default_value = "largest")]
     usable_basis: String,
     #[command(flatten)]

@@ -5,7 +5,7 @@
 //! nodes, trapped nodes and witness queries solved (Figures 4-6).
 //! Section 5: witnesses = 25 samples of each method; Table 2 (each method at 100 nodes)
 //! and Table 3 (at convergence or 5000 nodes), single-map figures and the pairwise
-//! figures of SPEC §3 for the paper's ten pairs, each the mean over the runs.
+//! figures of docs/metrics.md §3 for the paper's ten pairs, each the mean over the runs.
 
 use super::CliError;
 use super::run::{
@@ -164,7 +164,7 @@ struct Snapshot {
     roadmap: Roadmap,
 }
 
-/// SPEC §3 figures of a pair, both directions.
+/// docs/metrics.md §3 figures of a pair, both directions.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub(super) struct PairFigures {
     spanning_a_to_b: u64,
@@ -628,7 +628,7 @@ fn build_maps(
     Ok((table2, table3))
 }
 
-/// The SPEC §3 figures the tables print, both ways, from [`crate::compare::compare`]
+/// The docs/metrics.md §3 figures the tables print, both ways, from [`crate::compare::compare`]
 /// (no witnesses: the tables' witness figures come from the monitors).
 pub(super) fn pairwise<V: Visibility>(
     visibility: &V,

@@ -5,7 +5,7 @@
 #[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 
-/// The most values a configuration can have on the shared-memory path (SPEC §1).
+/// The most values a configuration can have on the shared-memory path (docs/metrics.md §1).
 ///
 /// ```
 /// assert_eq!(roadmap_monitor::client::MAX_DIMENSION, 32);
@@ -380,7 +380,7 @@ pub const STOPPED_BY_LEN: usize = 64;
 /// ```
 pub const MESSAGE_LEN: usize = 256;
 
-/// What the monitor says back: the SPEC §6 `replay` figures, `converged`, the criterion
+/// What the monitor says back: the docs/metrics.md §6 `replay` figures, `converged`, the criterion
 /// that stopped it, and counts of rejected input. 560 bytes.
 ///
 /// Text fields are UTF-8, padded with NUL bytes (a full field has no NUL).

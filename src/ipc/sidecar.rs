@@ -36,9 +36,9 @@ pub struct SidecarConfig {
     pub scene: LoadedScene,
     /// Witnesses used when a hello brings none.
     pub witnesses: Vec<Vec<f64>>,
-    /// SPEC §2 `x`.
+    /// docs/metrics.md §2 `x`.
     pub usable_fraction: f64,
-    /// SPEC §2 basis.
+    /// docs/metrics.md §2 basis.
     pub usable_basis: UsableBasis,
     /// The convergence criterion.
     pub criterion: Criterion,
@@ -56,8 +56,8 @@ pub struct SidecarConfig {
 }
 
 impl SidecarConfig {
-    /// Defaults: no witnesses of its own, SPEC defaults, serve sessions until stopped,
-    /// liveness every 100 ms, 200 µs of polling before blocking.
+    /// Defaults: no witnesses of its own, the defaults of docs/metrics.md, serve sessions until
+    /// stopped, liveness every 100 ms, 200 µs of polling before blocking.
     ///
     /// ```
     /// # let scene = roadmap_monitor::space::load_scene("boxes-2d")?;

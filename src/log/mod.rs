@@ -7,7 +7,7 @@
 //! monitor's config and witnesses, then framed records (length, CRC32, bincode 2
 //! payload of one or more events).
 //!
-//! [`open_events`] reads SPEC §5 JSON lines and the binary log alike, telling them apart
+//! [`open_events`] reads docs/metrics.md §5 JSON lines and the binary log alike, telling them apart
 //! by the first byte.
 //!
 //! [`Snapshot`]s of a monitor ([`crate::Monitor::snapshot`], [`crate::Monitor::restore`])

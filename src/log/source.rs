@@ -1,4 +1,4 @@
-//! Events from a file of either kind: SPEC §5 JSON lines or the binary log.
+//! Events from a file of either kind: docs/metrics.md §5 JSON lines or the binary log.
 
 use super::format::{LOG_MAGIC, LogHeader};
 use super::reader::{LogError, LogReader};
@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 /// Which kind of event file a source reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EventFormat {
-    /// SPEC §5 JSON lines.
+    /// docs/metrics.md §5 JSON lines.
     Jsonl,
     /// The binary event log of docs/log-format.md.
     Binary,

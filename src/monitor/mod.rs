@@ -41,7 +41,8 @@ fn set_bit(bits: &mut [u64], i: u32, on: bool) {
     *word = if on { *word | mask } else { *word & !mask };
 }
 
-/// SPEC §2: a component of `size` live nodes is usable at `threshold` (x times the basis).
+/// docs/metrics.md §2: a component of `size` live nodes is usable at `threshold` (x times the
+/// basis).
 fn usable_size(size: u32, threshold: f64) -> bool {
     size >= 1 && size as f64 >= threshold
 }
@@ -91,7 +92,7 @@ struct LastCheckpoint {
 ///   smaller part ([`SplitSearch`](crate::SplitSearch)); what was asked stays known, so
 ///   removals never make a question worth asking twice.
 ///
-/// Every figure equals a brute-force recomputation from SPEC.md's definitions (the
+/// Every figure equals a brute-force recomputation from docs/metrics.md's definitions (the
 /// property tests in `tests/` hold it to that).
 ///
 /// Rejected calls return a typed error and leave the monitor exactly as before.
@@ -860,7 +861,7 @@ impl<V: Visibility> Monitor<V> {
         }
     }
 
-    /// The SPEC §2 figures of the roadmap now. Asks the witnesses about the nodes added
+    /// The docs/metrics.md §2 figures of the roadmap now. Asks the witnesses about the nodes added
     /// since the last read (each (witness, node) pair at most once over the run), then
     /// costs O(components + usable components x witnesses / 64).
     ///

@@ -637,7 +637,7 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
         }
     }
 
-    /// The roadmap in the SPEC §5 roadmap format.
+    /// The roadmap in the docs/metrics.md §5 roadmap format.
     ///
     /// ```
     /// # use roadmap_monitor::{sampling::*, space::BoxesSpace, Monitor, MonitorConfig};

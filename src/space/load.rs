@@ -173,7 +173,7 @@ fn boxes_4d_json() -> String {
     )
 }
 
-/// Loads `--scene`: the name of a built-in scene, or the path of a scene file (SPEC §5).
+/// Loads `--scene`: the name of a built-in scene, or the path of a scene file (docs/metrics.md §5).
 ///
 /// # Errors
 ///

@@ -1,6 +1,6 @@
 //! Built-in configuration spaces.
 //!
-//! [`BoxesSpace`] is the reference space of SPEC §4: exact, so that every metric can be
+//! [`BoxesSpace`] is the reference space of docs/metrics.md §4: exact, so that every metric can be
 //! checked by brute force. Robots among real obstacles live in the `scene` module.
 
 mod boxes;

@@ -1,4 +1,4 @@
-//! The brute force: every figure straight from SPEC.md's definitions, with no cleverness.
+//! The brute force: every figure straight from docs/metrics.md's definitions, with no cleverness.
 //! Components by a fresh BFS, every figure by nested loops over the oracle.
 #![allow(dead_code)]
 
@@ -75,7 +75,7 @@ impl Roadmap {
     }
 }
 
-/// The SPEC §2 figures and the §6 replay figures, computed by brute force.
+/// The docs/metrics.md §2 figures and the §6 replay figures, computed by brute force.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Expected {
     pub nodes: u64,
@@ -167,7 +167,7 @@ pub fn figures<V: Visibility>(
 
 /// Node-to-node visibility between a node of `a` (the roadmap now) and a node of `b` (the
 /// roadmap at the previous checkpoint): the same node sees itself, an edge present now
-/// proves visibility (SPEC §1: a removed edge proves nothing), else the oracle.
+/// proves visibility (docs/metrics.md §1: a removed edge proves nothing), else the oracle.
 fn nodes_see<V: Visibility>(
     space: &V,
     a: &Roadmap,
@@ -219,7 +219,7 @@ pub fn revealing_trapped<V: Visibility>(
     (revealing, trapped)
 }
 
-/// SPEC §3b, straight from the text.
+/// docs/metrics.md §3b, straight from the text.
 pub fn converged(history: &[(f64, f64, u64, u64)], k: usize, eps: f64, rho: f64) -> bool {
     let i = history.len(); // checkpoint i, 1-based
     if i < k + 1 {
