@@ -1,6 +1,6 @@
-//! The core depends on nothing outside it: no file of the core names a module that sits
-//! above it (docs/design.md, "Layers"). Read from the source files, so a new `use` of an
-//! outer module fails here before it becomes a cycle.
+//! The layers of docs/design.md ("Layout"), read from the source files: no file of the
+//! core names a module above it, and each module above names only the ones its row of the
+//! table allows. A new `use` across the layers fails here before it becomes a cycle.
 
 use std::path::{Path, PathBuf};
 
@@ -16,9 +16,9 @@ const CORE_FILES: &[&str] = &[
     "visibility.rs",
 ];
 
-/// The modules above the core.
+/// The modules above the core (all but `sampler`, which names nothing of the crate).
 const OUTER_MODULES: &[&str] = &[
-    "io", "log", "scene", "sampling", "ipc", "client", "cli", "compare",
+    "io", "log", "scene", "sampling", "ipc", "client", "cli", "compare", "space",
 ];
 
 /// The crate-level modules `text` names: the first segment after each `crate::`, and
@@ -70,6 +70,19 @@ fn crate_modules_named(text: &str) -> Vec<String> {
     named
 }
 
+/// The modules above the core, each with the modules besides the core it may name.
+const MAY_USE: &[(&str, &[&str])] = &[
+    ("sampler", &[]),
+    ("space", &["scene"]),
+    ("scene", &["space"]),
+    ("compare", &[]),
+    ("sampling", &["space"]),
+    ("io", &[]),
+    ("log", &["io", "space"]),
+    ("client", &[]),
+    ("ipc", &["client", "space"]),
+];
+
 fn rust_files_under(dir: &Path, out: &mut Vec<PathBuf>) {
     for entry in std::fs::read_dir(dir).expect("the directory reads") {
         let path = entry.expect("the entry reads").path();
@@ -113,6 +126,37 @@ fn the_core_names_no_outer_module() {
         for module in crate_modules_named(&text) {
             if OUTER_MODULES.contains(&module.as_str()) {
                 offences.push(format!("{} names crate::{module}", path.display()));
+            }
+        }
+    }
+    assert!(offences.is_empty(), "{}", offences.join("\n"));
+}
+
+/// The files of module `name`: `src/name.rs` or everything under `src/name/`.
+fn module_files(name: &str) -> Vec<PathBuf> {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    if src.join(name).is_dir() {
+        rust_files_under(&src.join(name), &mut files);
+    } else {
+        files.push(src.join(format!("{name}.rs")));
+    }
+    files
+}
+
+#[test]
+fn each_outer_module_names_only_what_its_row_allows() {
+    let mut offences = Vec::new();
+    for (module, allowed) in MAY_USE {
+        for path in module_files(module) {
+            let text = std::fs::read_to_string(&path)
+                .unwrap_or_else(|e| panic!("{} does not read: {e}", path.display()));
+            for named in crate_modules_named(&text) {
+                // `sampler` names nothing of the crate, so any module may use it.
+                let outer = OUTER_MODULES.contains(&named.as_str());
+                if outer && named != *module && !allowed.contains(&named.as_str()) {
+                    offences.push(format!("{} names crate::{named}", path.display()));
+                }
             }
         }
     }
