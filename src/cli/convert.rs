@@ -12,7 +12,7 @@ use std::path::PathBuf;
 
 /// The scene, witnesses, usable fraction and basis, and criterion of a run. Each option
 /// given overrides what a binary log's header says; an option neither given nor in a
-/// header takes the defaults of docs/metrics.md (x = 0.01, basis largest, no witnesses, k = 3,
+/// header takes the SPEC default (x = 0.01, basis largest, no witnesses, k = 3,
 /// eps = 0.01, rho = 0.05).
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct RunSettings {
