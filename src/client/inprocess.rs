@@ -215,7 +215,7 @@ impl<V: Visibility + Send + 'static> InProcessClient<V> {
                             let _ = spare_edges_tx.send(records);
                         }
                         Command::Control(control) => match stream.accept_control(&control) {
-                            Control::Checkpoint(report) => publish(report),
+                            Control::Checkpoint(report) => publish(*report),
                             Control::Goodbye => break,
                             Control::Refused => {}
                         },

@@ -190,8 +190,8 @@ impl StreamReport {
 /// ```
 #[derive(Clone, Debug, PartialEq)]
 pub enum Control {
-    /// A checkpoint was made; its report.
-    Checkpoint(StreamReport),
+    /// A checkpoint was made; its report (boxed: the other outcomes carry nothing).
+    Checkpoint(Box<StreamReport>),
     /// The planner ends its session: stop reading it.
     Goodbye,
     /// A record of unknown kind, counted as a malformed message.
@@ -461,7 +461,7 @@ impl<V: Visibility> StreamMonitor<V> {
     /// ```
     pub fn accept_control(&mut self, record: &ControlRecord) -> Control {
         match record.kind {
-            CONTROL_CHECKPOINT => Control::Checkpoint(self.checkpoint()),
+            CONTROL_CHECKPOINT => Control::Checkpoint(Box::new(self.checkpoint())),
             CONTROL_GOODBYE => Control::Goodbye,
             kind => {
                 self.reject_message(format!("control record of unknown kind {kind}"));
