@@ -162,3 +162,30 @@ fn each_outer_module_names_only_what_its_row_allows() {
     }
     assert!(offences.is_empty(), "{}", offences.join("\n"));
 }
+
+/// Every module of the crate is placed: in the core, in the table, or `cli` (which may use
+/// everything), so that a new module cannot slip past the checks above.
+#[test]
+fn every_module_has_a_layer() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut unplaced = Vec::new();
+    for entry in std::fs::read_dir(&src).expect("src/ reads") {
+        let path = entry.expect("the entry reads").path();
+        let file = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or_default();
+        let module = file.strip_suffix(".rs").unwrap_or(file);
+        let placed = CORE_FILES.contains(&file)
+            || module == "monitor"
+            || MAY_USE.iter().any(|(m, _)| *m == module)
+            || ["cli", "bin", "lib"].contains(&module);
+        if !placed {
+            unplaced.push(file.to_string());
+        }
+    }
+    assert!(
+        unplaced.is_empty(),
+        "place these in docs/design.md's table and here: {unplaced:?}"
+    );
+}
