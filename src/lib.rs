@@ -26,7 +26,7 @@
 //! use roadmap_monitor::space::{AlignedBox, BoxesSpace};
 //! use roadmap_monitor::{Criterion, Monitor, MonitorConfig};
 //!
-//! // The reference space of SPEC §4: a square with a wall that has a door.
+//! // The reference space of docs/metrics.md §4: a square with a wall that has a door.
 //! let space = BoxesSpace::new(
 //!     vec![0.0, 0.0],
 //!     vec![1.0, 1.0],
@@ -63,7 +63,7 @@
 //! - `capi` (default): the C ABI of [`ffi`] (`clients/c/roadmap_monitor_capi.h`), built
 //!   into the `cdylib` and `staticlib`.
 //!
-//! # Choices where SPEC.md is silent
+//! # Choices the definitions (docs/metrics.md) leave open
 //!
 //! - Witnesses are compared by position; a witness equal to a node is still a witness
 //!   (it sees the node only if the local planner says so).
@@ -87,6 +87,7 @@ pub mod ipc;
 pub mod log;
 mod monitor;
 mod report;
+mod roadmap;
 pub mod sampler;
 pub mod sampling;
 #[cfg(feature = "scene")]
@@ -100,9 +101,10 @@ pub use config::{
 };
 pub use criteria::{CONFIDENT_BOUND, CheckpointStats, Criterion, Verdict, confident_quiet_nodes};
 pub use error::*;
-pub use event::Event;
-pub use monitor::Monitor;
+pub use event::{Event, EventRef, EventSink, NoSink};
+pub use monitor::{Monitor, Snapshot, SnapshotError};
 pub use report::{CheckpointDetails, CheckpointReport, Figures};
+pub use roadmap::{Roadmap, RoadmapNode};
 pub use visibility::Visibility;
 
 #[cfg(feature = "cli")]

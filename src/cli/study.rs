@@ -5,14 +5,14 @@
 //! nodes, trapped nodes and witness queries solved (Figures 4-6).
 //! Section 5: witnesses = 25 samples of each method; Table 2 (each method at 100 nodes)
 //! and Table 3 (at convergence or 5000 nodes), single-map figures and the pairwise
-//! figures of SPEC §3 for the paper's ten pairs, each the mean over the runs.
+//! figures of docs/metrics.md §3 for the paper's ten pairs, each the mean over the runs.
 
 use super::CliError;
 use super::run::{
     DEFAULT_SCENE, DEFAULT_WITNESS_SEED, Panel, Series, Setup, create_dir, parse_setup,
     plot_panels, witnesses, write_file,
 };
-use crate::io::RoadmapFile;
+use crate::Roadmap;
 use crate::sampling::{Connect, Method, Prm};
 use crate::space::StateSpace;
 use crate::{Criterion, Monitor, UsableBasis, Visibility};
@@ -161,10 +161,10 @@ struct MapRow {
 /// A map frozen for the pairwise comparisons.
 struct Snapshot {
     row: MapRow,
-    roadmap: RoadmapFile,
+    roadmap: Roadmap,
 }
 
-/// SPEC §3 figures of a pair, both directions.
+/// docs/metrics.md §3 figures of a pair, both directions.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub(super) struct PairFigures {
     spanning_a_to_b: u64,
@@ -628,12 +628,12 @@ fn build_maps(
     Ok((table2, table3))
 }
 
-/// The SPEC §3 figures the tables print, both ways, from [`crate::compare::compare`]
+/// The docs/metrics.md §3 figures the tables print, both ways, from [`crate::compare::compare`]
 /// (no witnesses: the tables' witness figures come from the monitors).
 pub(super) fn pairwise<V: Visibility>(
     visibility: &V,
-    a: &RoadmapFile,
-    b: &RoadmapFile,
+    a: &Roadmap,
+    b: &Roadmap,
     x: f64,
     basis: UsableBasis,
 ) -> Result<PairFigures, CliError> {

@@ -1,4 +1,4 @@
-//! Readers for the SPEC §5 files: roadmaps, witnesses and JSON-lines event streams, and
+//! Readers for the docs/metrics.md §5 files: roadmaps, witnesses and JSON-lines event streams, and
 //! OMPL's PlannerData GraphML export.
 //!
 //! Every error names the file, then the line (event streams) or the field (as a path such
@@ -7,8 +7,9 @@
 mod files;
 mod graphml;
 
+pub use crate::roadmap::RoadmapNode;
 pub use files::{
-    EventLines, ReadError, RoadmapFile, RoadmapNode, parse_event_line, parse_roadmap,
-    parse_witnesses, read_roadmap, read_witnesses,
+    EventLines, ReadError, RoadmapFile, parse_event_line, parse_roadmap, parse_witnesses,
+    read_roadmap, read_witnesses,
 };
 pub use graphml::parse_graphml;

@@ -5,11 +5,10 @@ use super::services::{
     SidecarPorts, VERDICT_CONVERGED, VERDICT_REPORT, create_node, join_id, split_id,
 };
 use crate::client::{
-    BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_CHECKPOINT, CONTROL_GOODBYE, ControlRecord,
-    EdgeRecord, EventRef, EventSink, Hello, NodeWord, PROTOCOL_VERSION, REPORT_ACCEPTED,
-    REPORT_CHECKPOINT, REPORT_FINAL, REPORT_REFUSED, ReportRecord, STATUS_BAD_WITNESSES,
-    STATUS_BUSY, STATUS_DIMENSION_MISMATCH, STATUS_PROTOCOL_MISMATCH, STATUS_SCENE_MISMATCH,
-    StreamMonitor, StreamReport, write_text,
+    BatchHeader, CONTROL_GOODBYE, Control, ControlRecord, EdgeRecord, EventSink, Hello, NodeWord,
+    PROTOCOL_VERSION, REPORT_ACCEPTED, REPORT_CHECKPOINT, REPORT_FINAL, REPORT_REFUSED,
+    ReportRecord, STATUS_BAD_WITNESSES, STATUS_BUSY, STATUS_DIMENSION_MISMATCH,
+    STATUS_PROTOCOL_MISMATCH, STATUS_SCENE_MISMATCH, StreamMonitor, StreamReport, write_text,
 };
 use crate::space::{LoadedScene, StateSpace};
 use crate::{Criterion, Monitor, MonitorConfig, UsableBasis};
@@ -37,9 +36,9 @@ pub struct SidecarConfig {
     pub scene: LoadedScene,
     /// Witnesses used when a hello brings none.
     pub witnesses: Vec<Vec<f64>>,
-    /// SPEC §2 `x`.
+    /// docs/metrics.md §2 `x`.
     pub usable_fraction: f64,
-    /// SPEC §2 basis.
+    /// docs/metrics.md §2 basis.
     pub usable_basis: UsableBasis,
     /// The convergence criterion.
     pub criterion: Criterion,
@@ -59,8 +58,8 @@ pub struct SidecarConfig {
 }
 
 impl SidecarConfig {
-    /// Defaults: no witnesses of its own, SPEC defaults, serve sessions until stopped,
-    /// liveness every 100 ms, 200 µs of polling before blocking.
+    /// Defaults: no witnesses of its own, the defaults of docs/metrics.md, serve sessions until
+    /// stopped, liveness every 100 ms, 200 µs of polling before blocking.
     ///
     /// ```
     /// # let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
@@ -492,26 +491,25 @@ impl Sidecar {
                 }
                 Head::Edges => {
                     if let Some(sample) = self.edges_head.take() {
-                        apply_edges(&mut session.stream, sample.user_header(), sample.payload());
+                        session
+                            .stream
+                            .accept_edge_batch(sample.user_header(), sample.payload());
                     }
                 }
                 Head::Control => {
                     if let Some(sample) = self.control_head.take() {
                         let control = *sample.payload();
                         drop(sample);
-                        match control.kind {
-                            CONTROL_CHECKPOINT => {
-                                let report = session.stream.checkpoint();
+                        match session.stream.accept_control(&control) {
+                            Control::Checkpoint(report) => {
                                 let id = session.id;
                                 self.publish(observer, id, REPORT_CHECKPOINT, &report);
                             }
-                            CONTROL_GOODBYE => {
+                            Control::Goodbye => {
                                 self.end_session(observer, SessionEnd::Goodbye);
                                 return progressed;
                             }
-                            kind => session
-                                .stream
-                                .reject_message(format!("control record of unknown kind {kind}")),
+                            Control::Refused => {}
                         }
                     }
                 }
@@ -735,30 +733,6 @@ impl Sidecar {
             .ports
             .verdict
             .notify_with_custom_event_id(EventId::new(VERDICT_REPORT));
-    }
-}
-
-fn apply_edges(stream: &mut StreamMonitor<Space>, header: &BatchHeader, records: &[EdgeRecord]) {
-    if header.count as usize != records.len() {
-        stream.reject_message(format!(
-            "edge batch {}: count {} but {} records",
-            header.sequence,
-            header.count,
-            records.len()
-        ));
-        return;
-    }
-    match header.kind {
-        BATCH_ADD => records.iter().for_each(|r| {
-            stream.accept(EventRef::Edge { a: r.a, b: r.b });
-        }),
-        BATCH_REMOVE => records.iter().for_each(|r| {
-            stream.accept(EventRef::RemoveEdge { a: r.a, b: r.b });
-        }),
-        kind => stream.reject_message(format!(
-            "edge batch {}: unknown kind {kind}",
-            header.sequence
-        )),
     }
 }
 

@@ -7,7 +7,7 @@
 //! monitor's config and witnesses, then framed records (length, CRC32, bincode 2
 //! payload of one or more events).
 //!
-//! [`open_events`] reads SPEC §5 JSON lines and the binary log alike, telling them apart
+//! [`open_events`] reads docs/metrics.md §5 JSON lines and the binary log alike, telling them apart
 //! by the first byte.
 //!
 //! [`Snapshot`]s of a monitor ([`crate::Monitor::snapshot`], [`crate::Monitor::restore`])
@@ -43,12 +43,11 @@ mod snapshot_file;
 mod source;
 mod writer;
 
-pub(crate) use format::PortableConfig;
+pub use crate::monitor::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};
 pub use format::{LOG_MAGIC, LOG_VERSION, LogHeader, MAX_HEADER_BYTES, MAX_RECORD_BYTES};
 pub use reader::{LogError, LogReader, ReadLog};
-pub use snapshot_file::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};
 pub use source::{EventFormat, EventPosition, EventSource, EventsError, open_events};
 pub use writer::{
-    AppendError, DEFAULT_BATCH_BYTES, RecordError, Recorder, RecordingError, RecordingMonitor,
-    SyncFile,
+    AppendError, DEFAULT_BATCH_BYTES, RecordError, Recorder, RecorderSink, RecordingError,
+    RecordingMonitor, SyncFile,
 };

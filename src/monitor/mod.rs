@@ -5,6 +5,7 @@ mod edges;
 mod idmap;
 mod knowledge;
 mod snapshot;
+pub use snapshot::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};
 mod split;
 mod witness;
 
@@ -14,7 +15,7 @@ use crate::error::{
     AddEdgeError, AddNodeError, BuildError, ConfigurationError, EventError, RemoveEdgeError,
     RemoveNodeError,
 };
-use crate::event::Event;
+use crate::event::{Event, EventRef};
 use crate::report::{CheckpointDetails, CheckpointReport, Figures};
 use crate::visibility::Visibility;
 use components::{ComponentLayer, Components};
@@ -40,7 +41,8 @@ fn set_bit(bits: &mut [u64], i: u32, on: bool) {
     *word = if on { *word | mask } else { *word & !mask };
 }
 
-/// SPEC §2: a component of `size` live nodes is usable at `threshold` (x times the basis).
+/// docs/metrics.md §2: a component of `size` live nodes is usable at `threshold` (x times the
+/// basis).
 fn usable_size(size: u32, threshold: f64) -> bool {
     size >= 1 && size as f64 >= threshold
 }
@@ -90,7 +92,7 @@ struct LastCheckpoint {
 ///   smaller part ([`SplitSearch`](crate::SplitSearch)); what was asked stays known, so
 ///   removals never make a question worth asking twice.
 ///
-/// Every figure equals a brute-force recomputation from SPEC.md's definitions (the
+/// Every figure equals a brute-force recomputation from docs/metrics.md's definitions (the
 /// property tests in `tests/` hold it to that).
 ///
 /// Rejected calls return a typed error and leave the monitor exactly as before.
@@ -636,14 +638,36 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn apply(&mut self, event: &Event) -> Result<Option<CheckpointReport>, EventError> {
+        self.apply_ref(EventRef::from_event(event))
+    }
+
+    /// [`apply`](Self::apply) for a borrowed event: the one place an event becomes a call
+    /// (the stream receiver, the recorder and replay all come through here). O(the cost of
+    /// the method it calls).
+    ///
+    /// # Errors
+    ///
+    /// [`EventError`] as the corresponding method; the monitor is unchanged.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, EventRef, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// assert!(m.apply_ref(EventRef::Node { id: 0, q: &[0.5] })?.is_none());
+    /// assert!(m.apply_ref(EventRef::Edge { a: 0, b: 9 }).is_err());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn apply_ref(
+        &mut self,
+        event: EventRef<'_>,
+    ) -> Result<Option<CheckpointReport>, EventError> {
         match event {
-            Event::Node { id, q } => self.add_node(*id, q)?,
-            Event::Edge { a, b } => {
-                self.add_edge(*a, *b)?;
+            EventRef::Node { id, q } => self.add_node(id, q)?,
+            EventRef::Edge { a, b } => {
+                self.add_edge(a, b)?;
             }
-            Event::RemoveEdge { a, b } => self.remove_edge(*a, *b)?,
-            Event::RemoveNode { id } => self.remove_node(*id)?,
-            Event::Checkpoint => return Ok(Some(self.checkpoint())),
+            EventRef::RemoveEdge { a, b } => self.remove_edge(a, b)?,
+            EventRef::RemoveNode { id } => self.remove_node(id)?,
+            EventRef::Checkpoint => return Ok(Some(self.checkpoint())),
         }
         Ok(None)
     }
@@ -837,7 +861,7 @@ impl<V: Visibility> Monitor<V> {
         }
     }
 
-    /// The SPEC §2 figures of the roadmap now. Asks the witnesses about the nodes added
+    /// The docs/metrics.md §2 figures of the roadmap now. Asks the witnesses about the nodes added
     /// since the last read (each (witness, node) pair at most once over the run), then
     /// costs O(components + usable components x witnesses / 64).
     ///
