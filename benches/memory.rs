@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::args::Args;
+use common::Args;
 use roadmap_monitor::sampling::{Connect, Method, Prm, SamplerSettings, sample_nodes};
 use roadmap_monitor::space::load_scene;
 use roadmap_monitor::{Criterion, Monitor, MonitorConfig};

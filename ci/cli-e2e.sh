@@ -40,7 +40,7 @@ last=$(echo "$lines" | tail -1)
 # Node 8 at (0.1, 0.95) sees node 0 straight down the left corridor: not revealing.
 [ "$(field "$last" revealing)" = 0 ] || fail "replay revealing: $last"
 # Both witnesses covered and connected: nothing is left to gain, which the default
-# (confident) criterion takes as converged; SPEC §3b needs k + 1 = 4 checkpoints.
+# (confident) criterion takes as converged; docs/metrics.md §3b needs k + 1 = 4 checkpoints.
 [ "$(field "$last" stopped_by)" = '"confident"' ] || fail "replay stopped_by: $last"
 spec=$("$bin" replay --scene "$dir/scene.json" --events "$dir/events.jsonl" --witnesses "$dir/witnesses.json" --criterion spec3b --json | tail -1)
 [ "$(field "$spec" stopped_by)" = null ] || fail "replay --criterion spec3b stopped_by: $spec"

@@ -85,9 +85,14 @@ pub struct Verdict {
 /// checkpoints `j` with `i - window < j <= i`; the change at `j` is the figure at `j`
 /// minus the figure at `j - 1`.
 ///
-/// The default, [`Criterion::spec_default`], is SPEC §3b: coverage and connectivity each
-/// changed by at most `eps = 0.01` at each of the last `k = 3` checkpoints, and at each of
-/// them at most `rho = 0.05` of the new nodes were revealing. Why these: a change of one
+/// The default, [`Criterion::confident_default`], stops when, with 95% confidence, the
+/// chance that one more node still changes the roadmap's quality is below 0.002, or when
+/// nothing material is left to gain (docs/convergence.md).
+///
+/// [`Criterion::spec_default`] is docs/metrics.md §3b, named `spec3b`: coverage and
+/// connectivity each changed by at most `eps = 0.01` at each of the last `k = 3`
+/// checkpoints, and at each of them at most `rho = 0.05` of the new nodes were revealing.
+/// On scenes with narrow passages it stops too early (docs/convergence.md). Why these: a change of one
 /// hundredth is below what the paper's tables resolve (whole percents); three quiet
 /// checkpoints in a row guard against a single lucky step (the paper's Figures 4-6 show
 /// plateaus that break after one or two steps); and few revealing nodes means new samples
@@ -214,7 +219,7 @@ impl Default for Criterion {
 }
 
 impl Criterion {
-    /// SPEC §3b with its defaults `k = 3`, `eps = 0.01`, `rho = 0.05`, named
+    /// docs/metrics.md §3b with its defaults `k = 3`, `eps = 0.01`, `rho = 0.05`, named
     /// `convergence`.
     ///
     /// ```
@@ -224,7 +229,7 @@ impl Criterion {
         Self::spec(3, 0.01, 0.05)
     }
 
-    /// SPEC §3b with a window `k`, a largest change `eps` and a revealing rate `rho`:
+    /// docs/metrics.md §3b with a window `k`, a largest change `eps` and a revealing rate `rho`:
     /// coverage stable, connectivity stable and revealing rate, all over the same window,
     /// named `convergence`.
     ///

@@ -132,7 +132,7 @@ pub struct RmOptions {
     pub rollback_on_callback_error: c_int,
 }
 
-/// The SPEC §2 figures and their intervals, as [`Figures`].
+/// The docs/metrics.md §2 figures and their intervals, as [`Figures`].
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct RmFigures {

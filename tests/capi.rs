@@ -64,7 +64,7 @@ fn compile(source: &str, name: &str) -> PathBuf {
     out
 }
 
-/// The reference space of SPEC §4, as drive.c's callback has it.
+/// The reference space of docs/metrics.md §4, as drive.c's callback has it.
 fn reference_space() -> BoxesSpace {
     BoxesSpace::new(
         vec![0.0, 0.0],

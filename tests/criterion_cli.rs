@@ -1,4 +1,4 @@
-//! `--criterion` and the SPEC §3b flags on the commands that take a criterion, through
+//! `--criterion` and the docs/metrics.md §3b flags on the commands that take a criterion, through
 //! the real binary.
 
 use std::process::{Command, Output};

@@ -81,6 +81,7 @@ const MAY_USE: &[(&str, &[&str])] = &[
     ("log", &["io", "space"]),
     ("client", &[]),
     ("ipc", &["client", "space"]),
+    ("ffi", &[]),
 ];
 
 fn rust_files_under(dir: &Path, out: &mut Vec<PathBuf>) {

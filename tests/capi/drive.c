@@ -1,5 +1,5 @@
 /* Drives every call of roadmap_monitor_capi.h, each bad input included, against the
- * reference space of SPEC §4 (the unit square, a wall with a door). Prints the events it
+ * reference space of docs/metrics.md §4 (the unit square, a wall with a door). Prints the events it
  * sent and each checkpoint's report as JSON lines, for tests/capi.rs to replay through the
  * Rust monitor; a failed expectation prints "FAIL ..." and exits 1. */
 #include "roadmap_monitor_capi.h"
