@@ -319,12 +319,17 @@ fn print_summary(s: &serde_json::Value) {
         s["usable_components"],
         s["largest_component"]
     );
+    let f = |key: &str| s[key].as_f64().unwrap_or(0.0);
     crate::cli::outln!(
-        "  coverage {:.3} ({} of {} witnesses)  connectivity {:.3} ({} queries)",
-        s["coverage"].as_f64().unwrap_or(0.0),
+        "  coverage {:.3} [{:.3}, {:.3}] ({} of {} witnesses)  connectivity {:.3} [{:.3}, {:.3}] ({} queries)",
+        f("coverage"),
+        f("coverage_low"),
+        f("coverage_high"),
         s["witness_connectable"],
         s["witnesses"],
-        s["connectivity"].as_f64().unwrap_or(0.0),
+        f("connectivity"),
+        f("connectivity_low"),
+        f("connectivity_high"),
         s["witness_queries"]
     );
     crate::cli::outln!(
