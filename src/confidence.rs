@@ -32,7 +32,7 @@ pub fn normal_quantile(confidence: f64) -> f64 {
 /// assert!((lo - 0.4038).abs() < 1e-3 && (hi - 0.5962).abs() < 1e-3);
 /// ```
 pub fn wilson_interval(p: f64, n: f64, z: f64) -> (f64, f64) {
-    if !(n > 0.0) {
+    if n.is_nan() || n <= 0.0 {
         return (0.0, 1.0);
     }
     let z2 = z * z;
