@@ -391,6 +391,31 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
+/// Writes what `read` gives of the live monitor behind `monitor` into `*out`: the shape
+/// of every call that reads one value out. Refuses a null or poisoned monitor and a null
+/// `out` before `read` runs.
+///
+/// # Safety
+///
+/// `monitor` is null or a live handle; `out` is null or writable.
+unsafe fn read_into<T>(
+    monitor: *mut RmMonitor,
+    out: *mut T,
+    read: impl FnOnce(&mut RmMonitor) -> Result<T, Refusal>,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let m = unsafe { live(monitor)? };
+        if out.is_null() {
+            return Err(refuse(RmStatus::Null, "out is null"));
+        }
+        let value = read(m)?;
+        // SAFETY: checked non-null; the caller's promise.
+        unsafe { out.write(value) };
+        Ok(())
+    })
+}
+
 /// The monitor behind `handle`, unless null or poisoned.
 ///
 /// # Safety
@@ -954,17 +979,14 @@ pub unsafe extern "C" fn rm_monitor_checkpoint(
     monitor: *mut RmMonitor,
     out: *mut RmCheckpoint,
 ) -> RmStatus {
-    guarded(|| {
-        // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        if out.is_null() {
-            return Err(refuse(RmStatus::Null, "out is null"));
-        }
-        let report = m.asking(|monitor| monitor.checkpoint())?;
-        // SAFETY: checked non-null; the caller's promise.
-        unsafe { out.write(RmCheckpoint::from(&report)) };
-        Ok(())
-    })
+    // SAFETY: the caller's promise.
+    unsafe {
+        read_into(monitor, out, |m| {
+            Ok(RmCheckpoint::from(
+                &m.asking(|monitor| monitor.checkpoint())?,
+            ))
+        })
+    }
 }
 
 /// The figures now into `*out`, without closing a checkpoint. Asks the callback about the
@@ -980,17 +1002,12 @@ pub unsafe extern "C" fn rm_monitor_figures(
     monitor: *mut RmMonitor,
     out: *mut RmFigures,
 ) -> RmStatus {
-    guarded(|| {
-        // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        if out.is_null() {
-            return Err(refuse(RmStatus::Null, "out is null"));
-        }
-        let figures = m.asking(|monitor| monitor.figures())?;
-        // SAFETY: checked non-null; the caller's promise.
-        unsafe { out.write(RmFigures::from(&figures)) };
-        Ok(())
-    })
+    // SAFETY: the caller's promise.
+    unsafe {
+        read_into(monitor, out, |m| {
+            Ok(RmFigures::from(&m.asking(|monitor| monitor.figures())?))
+        })
+    }
 }
 
 /// The live nodes, edges and visibility queries so far, each into its pointer when not
@@ -1037,16 +1054,8 @@ pub unsafe extern "C" fn rm_monitor_converged(
     monitor: *mut RmMonitor,
     out: *mut c_int,
 ) -> RmStatus {
-    guarded(|| {
-        // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        if out.is_null() {
-            return Err(refuse(RmStatus::Null, "out is null"));
-        }
-        // SAFETY: checked non-null; the caller's promise.
-        unsafe { out.write(m.monitor.converged() as c_int) };
-        Ok(())
-    })
+    // SAFETY: the caller's promise.
+    unsafe { read_into(monitor, out, |m| Ok(m.monitor.converged() as c_int)) }
 }
 
 /// `*out` = 1 when the planner should stop (converged, or a limit such as `node_cap`
@@ -1062,16 +1071,8 @@ pub unsafe extern "C" fn rm_monitor_should_stop(
     monitor: *mut RmMonitor,
     out: *mut c_int,
 ) -> RmStatus {
-    guarded(|| {
-        // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        if out.is_null() {
-            return Err(refuse(RmStatus::Null, "out is null"));
-        }
-        // SAFETY: checked non-null; the caller's promise.
-        unsafe { out.write(m.monitor.should_stop() as c_int) };
-        Ok(())
-    })
+    // SAFETY: the caller's promise.
+    unsafe { read_into(monitor, out, |m| Ok(m.monitor.should_stop() as c_int)) }
 }
 
 /// The witnesses of the monitor (sampled or given): writes up to `capacity` of them
