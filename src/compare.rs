@@ -304,12 +304,18 @@ impl<V: Visibility> Sightings<'_, V> {
             return answer;
         }
         self.calls += 1;
-        let answer = self.visibility.visible(&nn.q, &mm.q);
+        // Both nodes passed the monitor's bounds check in `index`.
+        let answer = self.visibility.visible_inside(&nn.q, &mm.q);
         self.between.insert(key, answer);
         answer
     }
 
     /// For each node of `x`: the components of `y` it sees (sorted), among `wanted`.
+    ///
+    /// The nodes of `y` are asked nearest first (by coordinates): a component is seen at its
+    /// first visible member, and visible members are usually near, so a seen component
+    /// costs few questions. The answer is the same in any order; only unseen components
+    /// cost every member.
     fn components_seen(
         &mut self,
         x: &Indexed,
@@ -317,16 +323,38 @@ impl<V: Visibility> Sightings<'_, V> {
         x_is_a: bool,
         wanted: impl Fn(u32) -> bool,
     ) -> Vec<Vec<u32>> {
+        let wanted: Vec<bool> = (0..y.members.len() as u32).map(&wanted).collect();
+        let wanted_count = wanted.iter().filter(|&&w| w).count();
+        let mut order: Vec<(f64, u32)> = Vec::with_capacity(y.map.nodes.len());
+        let mut seen = vec![false; y.members.len()];
         (0..x.map.nodes.len() as u32)
             .map(|n| {
-                (0..y.members.len() as u32)
-                    .filter(|&c| wanted(c))
-                    .filter(|&c| {
-                        y.members[c as usize]
-                            .iter()
-                            .any(|&m| self.sees(x, n, y, m, x_is_a))
+                let q = &x.map.nodes[n as usize].q;
+                order.clear();
+                order.extend(y.map.nodes.iter().enumerate().filter_map(|(m, node)| {
+                    wanted[y.component[m] as usize].then(|| {
+                        let d: f64 = q.iter().zip(&node.q).map(|(a, b)| (a - b) * (a - b)).sum();
+                        (d, m as u32)
                     })
-                    .collect()
+                }));
+                order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+                seen.iter_mut().for_each(|s| *s = false);
+                let mut found = Vec::new();
+                for &(_, m) in &order {
+                    let c = y.component[m as usize];
+                    if seen[c as usize] {
+                        continue;
+                    }
+                    if self.sees(x, n, y, m, x_is_a) {
+                        seen[c as usize] = true;
+                        found.push(c);
+                        if found.len() == wanted_count {
+                            break;
+                        }
+                    }
+                }
+                found.sort_unstable();
+                found
             })
             .collect()
     }
@@ -458,7 +486,7 @@ impl<V: Visibility> Sightings<'_, V> {
         self.calls += 1;
         let answer = self
             .visibility
-            .visible(&x.map.nodes[n as usize].q, &x.map.nodes[m as usize].q);
+            .visible_inside(&x.map.nodes[n as usize].q, &x.map.nodes[m as usize].q);
         memo.insert(key, answer);
         answer
     }

@@ -93,6 +93,7 @@ pub mod sampling;
 #[cfg(feature = "scene")]
 pub mod scene;
 pub mod space;
+pub mod study;
 mod visibility;
 
 pub use confidence::{connectivity_interval, normal_quantile, wilson_interval};

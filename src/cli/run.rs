@@ -507,6 +507,8 @@ pub(super) struct Series {
     pub name: String,
     pub points: Vec<(f64, f64)>,
     pub band: Option<Vec<(f64, f64)>>,
+    /// Points drawn as rings on the curve (where a criterion stopped).
+    pub marks: Vec<(f64, f64)>,
 }
 
 impl Series {
@@ -515,7 +517,13 @@ impl Series {
             name: name.to_string(),
             points,
             band: None,
+            marks: Vec::new(),
         }
+    }
+
+    pub(super) fn with_marks(mut self, marks: Vec<(f64, f64)>) -> Self {
+        self.marks = marks;
+        self
     }
 
     pub(super) fn with_band(mut self, band: Vec<(f64, f64)>) -> Self {
@@ -606,6 +614,14 @@ pub(super) fn plot_panels(
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(2))
                     });
+                chart
+                    .draw_series(
+                        series
+                            .marks
+                            .iter()
+                            .map(|&p| Circle::new(p, 6, BLACK.stroke_width(2))),
+                    )
+                    .map_err(|e| fail(&e))?;
                 if let Some(band) = &series.band {
                     let xs = series.points.iter().map(|p| p.0);
                     let upper = xs.clone().zip(band.iter().map(|b| b.1));

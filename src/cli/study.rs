@@ -1,28 +1,22 @@
-//! `roadmap-monitor study`: the paper's Sections 4 and 5 on one scene.
-//!
-//! Section 4: every method at its step size for `--runs` seeds, a fixed number of steps,
-//! against uniform witnesses; per step the mean and spread over the runs of revealing
-//! nodes, trapped nodes and witness queries solved (Figures 4-6).
-//! Section 5: witnesses = 25 samples of each method; Table 2 (each method at 100 nodes)
-//! and Table 3 (at convergence or 5000 nodes), single-map figures and the pairwise
-//! figures of docs/metrics.md §3 for the paper's ten pairs, each the mean over the runs.
+//! `roadmap-monitor study`: the paper's Sections 4 and 5 on one scene, run by
+//! [`crate::study::run_study`] and written out here as Markdown, CSV, JSON and SVG.
 
 use super::CliError;
 use super::run::{
-    DEFAULT_SCENE, DEFAULT_WITNESS_SEED, Panel, Series, Setup, create_dir, parse_setup,
-    plot_panels, witnesses, write_file,
+    DEFAULT_SCENE, DEFAULT_WITNESS_SEED, Panel, Series, create_dir, parse_setup, plot_panels,
+    witnesses, write_file,
 };
-use crate::Roadmap;
-use crate::sampling::{Connect, Method, Prm};
-use crate::space::StateSpace;
-use crate::{Criterion, Monitor, UsableBasis, Visibility};
-use rayon::prelude::*;
-use std::collections::HashMap;
+use crate::sampling::{Connect, Method};
+use crate::study::{
+    MapRow, MethodRun, PAIRS, PairFigures, StepPoint, Study, StudyConfig, mean_sd, run_study,
+    table1_step,
+};
+use crate::{Criterion, UsableBasis};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -38,6 +32,14 @@ pub struct Args {
     /// Write the tables (Markdown, CSV, JSON), section4.csv and the SVG figures here.
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// With --out: also write every Table 2 and Table 3 map (maps/METHOD-SEED-table2.json,
+    /// ...) and the witnesses of both sections, so that `eval` and `compare` can check them.
+    #[arg(long, requires = "out")]
+    pub maps: bool,
+    /// A small study for a smoke test: 2 runs, 3 steps, at most 600 nodes (overrides
+    /// --runs, --steps and --max-nodes).
+    #[arg(long)]
+    pub quick: bool,
     /// Connection strategy: auto (all pairs on the boxes scenes, knn:10 on robot scenes),
     /// all, knn:K or radius:R.
     #[arg(long, default_value = "auto")]
@@ -63,6 +65,10 @@ pub struct Args {
     /// Table 3: node cap when a map does not converge.
     #[arg(long, default_value_t = 5000)]
     pub max_nodes: u64,
+    /// Table 3: compare the maps of the first N seeds pairwise (all when not given);
+    /// Table 2's maps are compared for every seed.
+    #[arg(long)]
+    pub table3_pair_runs: Option<u64>,
     /// Usable fraction x in [0, 1].
     #[arg(long, default_value_t = 0.01)]
     pub usable_fraction: f64,
@@ -79,38 +85,10 @@ pub struct Args {
     pub json: bool,
 }
 
-/// The paper's ten pairs of Tables 2 and 3, in its order.
-const PAIRS: [(Method, Method); 10] = [
-    (Method::Bridge, Method::Gauss),
-    (Method::Bridge, Method::Maprm),
-    (Method::Gauss, Method::Maprm),
-    (Method::Obprm, Method::Bridge),
-    (Method::Obprm, Method::Gauss),
-    (Method::Obprm, Method::Basic),
-    (Method::Obprm, Method::Maprm),
-    (Method::Basic, Method::Bridge),
-    (Method::Basic, Method::Gauss),
-    (Method::Basic, Method::Maprm),
-];
-
-/// Step sizes: Table 1 for the paper's scenes (MAPRM, which Table 1 lacks, takes
-/// GaussPRM's), Table 1's Hook column divided by ten for the 2-D scenes and the boxes
-/// scenes (MAPRM between GaussPRM and Bridge-Test), so that a run shows about ten steps
-/// before it converges.
-fn default_step(scene: &str, method: Method) -> u64 {
-    let column = match scene {
-        "hook" => [300, 50, 200, 150, 200],
-        "maze" => [200, 50, 50, 50, 50],
-        "serial-walls" => [400, 200, 100, 50, 100],
-        _ => [30, 10, 20, 15, 20],
-    };
-    column[Method::ALL.iter().position(|&m| m == method).unwrap_or(0)]
-}
-
-fn step_sizes(scene: &str, text: &Option<String>) -> Result<HashMap<Method, u64>, CliError> {
-    let mut sizes: HashMap<Method, u64> = Method::ALL
+fn step_sizes(scene: &str, text: &Option<String>) -> Result<BTreeMap<Method, u64>, CliError> {
+    let mut sizes: BTreeMap<Method, u64> = Method::ALL
         .iter()
-        .map(|&m| (m, default_step(scene, m)))
+        .map(|&m| (m, table1_step(scene, m)))
         .collect();
     if let Some(text) = text {
         for item in text.split(',').filter(|s| !s.is_empty()) {
@@ -131,53 +109,12 @@ fn step_sizes(scene: &str, text: &Option<String>) -> Result<HashMap<Method, u64>
     Ok(sizes)
 }
 
-/// One Section 4 step of one run.
-#[derive(Clone, Debug, serde::Serialize)]
-struct StepPoint {
-    nodes: u64,
-    revealing: u64,
-    trapped: u64,
-    witness_queries: u64,
-    coverage: f64,
-    connectivity: f64,
-    converged: bool,
-}
-
-/// The single-map figures of a Table 2/3 row, for one run.
-#[derive(Clone, Debug, Default, serde::Serialize)]
-struct MapRow {
-    nodes: u64,
-    validity_checks: u64,
-    clearance_queries: u64,
-    components: u64,
-    usable_components: u64,
-    witness_connectable: u64,
-    witness_queries: u64,
-    coverage: f64,
-    connectivity: f64,
-    converged: bool,
-}
-
-/// A map frozen for the pairwise comparisons.
-struct Snapshot {
-    row: MapRow,
-    roadmap: Roadmap,
-}
-
-/// docs/metrics.md §3 figures of a pair, both directions.
-#[derive(Clone, Copy, Debug, Default, serde::Serialize)]
-pub(super) struct PairFigures {
-    spanning_a_to_b: u64,
-    spanning_b_to_a: u64,
-    revealing_a_to_b: u64,
-    trapped_a_to_b: u64,
-    revealing_b_to_a: u64,
-    trapped_b_to_a: u64,
-}
-
-type Space = dyn StateSpace + Send + Sync;
-
-pub fn run(args: Args) -> Result<(), CliError> {
+pub fn run(mut args: Args) -> Result<(), CliError> {
+    if args.quick {
+        args.runs = 2;
+        args.steps = 3;
+        args.max_nodes = args.max_nodes.min(600);
+    }
     let mut setup = parse_setup(
         &args.scene,
         if args.connect == "auto" {
@@ -210,10 +147,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
             "--witnesses-per-method: must be at least 1",
         ));
     }
-    let scene_key = builtin_key(&setup.scene.name);
-    let sizes = step_sizes(scene_key, &args.step_sizes)?;
-    let space: &Space = &*setup.scene.space;
-    let started = Instant::now();
+    let sizes = step_sizes(builtin_key(&setup.scene.name), &args.step_sizes)?;
+    let space = &*setup.scene.space;
 
     let uniform = witnesses(
         space,
@@ -244,122 +179,30 @@ pub fn run(args: Args) -> Result<(), CliError> {
             mix.len()
         );
     }
-
-    let jobs: Vec<(Method, u64)> = Method::ALL
-        .iter()
-        .flat_map(|&m| (0..args.runs).map(move |r| (m, r)))
-        .collect();
-    let bar = progress(3 * jobs.len() as u64);
+    let config = StudyConfig {
+        runs: args.runs,
+        first_seed: args.seed,
+        steps: args.steps,
+        step_sizes: sizes,
+        table2_nodes: args.table2_nodes,
+        max_nodes: args.max_nodes,
+        table3_pair_runs: args.table3_pair_runs.unwrap_or(args.runs).min(args.runs),
+        connect: setup.connect,
+        settings: setup.settings.clone(),
+        usable_fraction: setup.usable_fraction,
+        usable_basis: setup.usable_basis,
+        confidence: setup.confidence,
+        criterion: setup.criterion.clone(),
+        uniform_witnesses: uniform,
+        mixed_witnesses: mix,
+    };
+    let bar = progress(args.runs * (Method::ALL.len() + PAIRS.len()) as u64);
     let done = AtomicU64::new(0);
-    let tick = || {
+    let study = run_study(space, &config, &|| {
         bar.set_position(done.fetch_add(1, Ordering::Relaxed) + 1);
-    };
-
-    // Section 4.
-    let evolution: Vec<Result<Vec<StepPoint>, CliError>> = jobs
-        .par_iter()
-        .map(|&(method, r)| {
-            let out = evolve(
-                &setup,
-                space,
-                method,
-                args.seed + r,
-                sizes[&method],
-                args.steps,
-                &uniform,
-            );
-            tick();
-            out
-        })
-        .collect();
-    let evolution: Vec<Vec<StepPoint>> = evolution.into_iter().collect::<Result<_, _>>()?;
-
-    // Section 5: maps at 100 nodes and at convergence.
-    let maps: Vec<Result<(Snapshot, Snapshot), CliError>> = jobs
-        .par_iter()
-        .map(|&(method, r)| {
-            let out = build_maps(
-                &setup,
-                space,
-                method,
-                args.seed + r,
-                sizes[&method],
-                &args,
-                &mix,
-            );
-            tick();
-            out
-        })
-        .collect();
-    let maps: Vec<(Snapshot, Snapshot)> = maps.into_iter().collect::<Result<_, _>>()?;
-    let map_of = |method: Method, r: u64| {
-        let i = jobs
-            .iter()
-            .position(|&j| j == (method, r))
-            .expect("every job ran");
-        &maps[i]
-    };
-    let pair_jobs: Vec<(usize, u64)> = (0..PAIRS.len())
-        .flat_map(|p| (0..args.runs).map(move |r| (p, r)))
-        .collect();
-    let pair_results: Vec<Result<(PairFigures, PairFigures), CliError>> = pair_jobs
-        .par_iter()
-        .map(|&(p, r)| {
-            let (a, b) = PAIRS[p];
-            let (a2, a3) = map_of(a, r);
-            let (b2, b3) = map_of(b, r);
-            let basis = setup.usable_basis;
-            let x = setup.usable_fraction;
-            let out = pairwise(&space, &a2.roadmap, &b2.roadmap, x, basis)
-                .and_then(|t2| Ok((t2, pairwise(&space, &a3.roadmap, &b3.roadmap, x, basis)?)));
-            if r == 0 {
-                for _ in 0..(jobs.len() / PAIRS.len()).max(1) {
-                    tick();
-                }
-            }
-            out
-        })
-        .collect();
+    })
+    .map_err(|e| CliError::failure(e.to_string()))?;
     bar.finish_and_clear();
-    let pair_results: Vec<(PairFigures, PairFigures)> =
-        pair_results.into_iter().collect::<Result<_, _>>()?;
-    let seconds = started.elapsed().as_secs_f64();
-
-    // Gather.
-    let rows = |pick: &dyn Fn(&(Snapshot, Snapshot)) -> &Snapshot| -> Vec<(Method, Vec<MapRow>)> {
-        Method::ALL
-            .iter()
-            .map(|&m| {
-                (
-                    m,
-                    (0..args.runs)
-                        .map(|r| pick(map_of(m, r)).row.clone())
-                        .collect(),
-                )
-            })
-            .collect()
-    };
-    let table2_rows = rows(&|s| &s.0);
-    let table3_rows = rows(&|s| &s.1);
-    let pairs_of = |which: usize| -> Vec<Vec<PairFigures>> {
-        (0..PAIRS.len())
-            .map(|p| {
-                (0..args.runs)
-                    .map(|r| {
-                        let i = pair_jobs.iter().position(|&j| j == (p, r)).expect("ran");
-                        if which == 2 {
-                            pair_results[i].0
-                        } else {
-                            pair_results[i].1
-                        }
-                    })
-                    .collect()
-            })
-            .collect()
-    };
-    let table2_pairs = pairs_of(2);
-    let table3_pairs = pairs_of(3);
-    let mix_pairs = (mix.len() * mix.len().saturating_sub(1) / 2) as f64;
 
     let header = format!(
         "Scene: {} ({}-D). Runs: {} per method (seeds {}..={}). Connection: {}. Usable: at least {} of the {} component. Witnesses: {} per method ({} in all) for Tables 2 and 3; {} uniform for Section 4. Convergence: {}. Step sizes: {}. Figures are means over the runs (sd in the CSV/JSON). {:.1} s.",
@@ -368,152 +211,81 @@ pub fn run(args: Args) -> Result<(), CliError> {
         args.runs,
         args.seed,
         args.seed + args.runs - 1,
-        setup.connect,
-        setup.usable_fraction,
-        match setup.usable_basis {
+        config.connect,
+        config.usable_fraction,
+        match config.usable_basis {
             UsableBasis::Largest => "largest",
             UsableBasis::Total => "total (nodes)",
         },
         args.witnesses_per_method,
-        mix.len(),
-        uniform.len(),
-        criterion_description(&setup.criterion),
+        config.mixed_witnesses.len(),
+        config.uniform_witnesses.len(),
+        criterion_description(&config.criterion),
         Method::ALL
             .iter()
-            .map(|m| format!("{}={}", m.name(), sizes[m]))
+            .map(|&m| format!("{}={}", m.name(), config.step_of(m)))
             .collect::<Vec<_>>()
             .join(", "),
-        seconds
+        study.seconds
     );
-    let table2 = table_markdown(
+    let tables = Tables::new(&study, &config);
+    let table2 = tables.markdown(
         &format!("Table 2: each method at {} nodes", args.table2_nodes),
-        &table2_rows,
-        &table2_pairs,
-        mix.len(),
-        mix_pairs,
+        Which::Table2,
     );
-    let table3 = table_markdown(
+    let table3 = tables.markdown(
         &format!(
-            "Table 3: each method at convergence or {} nodes",
-            args.max_nodes
+            "Table 3: each method at convergence or {} nodes{}",
+            args.max_nodes,
+            if config.table3_pair_runs < args.runs {
+                format!(
+                    " (pairwise rows: the first {} seeds)",
+                    config.table3_pair_runs
+                )
+            } else {
+                String::new()
+            }
         ),
-        &table3_rows,
-        &table3_pairs,
-        mix.len(),
-        mix_pairs,
+        Which::Table3,
     );
-    let section4 = section4_markdown(&jobs, &evolution, &sizes, args.steps);
-
+    let section4 = section4_markdown(&study, &config);
     let json = serde_json::json!({
         "scene": setup.scene.name,
-        "connect": setup.connect.to_string(),
+        "connect": config.connect.to_string(),
+        "criterion": config.criterion.name(),
         "runs": args.runs,
         "first_seed": args.seed,
-        "step_sizes": Method::ALL.iter().map(|m| (m.name().to_string(), sizes[m])).collect::<HashMap<_, _>>(),
-        "witnesses_section4": uniform.len(),
-        "witnesses_section5": mix.len(),
-        "seconds": seconds,
+        "step_sizes": Method::ALL.iter().map(|&m| (m.name().to_string(), config.step_of(m))).collect::<BTreeMap<_, _>>(),
+        "witnesses_section4": config.uniform_witnesses.len(),
+        "witnesses_section5": config.mixed_witnesses.len(),
+        "seconds": study.seconds,
         "section4": Method::ALL.iter().map(|&m| {
-            let runs: Vec<&Vec<StepPoint>> = jobs.iter().zip(&evolution).filter(|(j, _)| j.0 == m).map(|(_, e)| e).collect();
+            let runs: Vec<&Vec<StepPoint>> = study.runs_of(m).map(|r| &r.section4).collect();
             (m.name().to_string(), serde_json::to_value(runs).unwrap_or_default())
         }).collect::<serde_json::Map<_, _>>(),
-        "table2": table_json(&table2_rows, &table2_pairs, mix.len(), mix_pairs),
-        "table3": table_json(&table3_rows, &table3_pairs, mix.len(), mix_pairs),
+        "section4_stop": Method::ALL.iter().map(|&m| {
+            let stops: Vec<Option<u64>> = study.runs_of(m).map(|r| r.section4_stop).collect();
+            (m.name().to_string(), serde_json::to_value(stops).unwrap_or_default())
+        }).collect::<serde_json::Map<_, _>>(),
+        "table2": tables.json(Which::Table2),
+        "table3": tables.json(Which::Table3),
     });
 
     if let Some(dir) = &args.out {
         create_dir(dir)?;
         write_file(&dir.join("table2.md"), &table2)?;
         write_file(&dir.join("table3.md"), &table3)?;
-        write_file(
-            &dir.join("table2.csv"),
-            &table_csv(&table2_rows, &table2_pairs, mix.len(), mix_pairs),
-        )?;
-        write_file(
-            &dir.join("table3.csv"),
-            &table_csv(&table3_rows, &table3_pairs, mix.len(), mix_pairs),
-        )?;
+        write_file(&dir.join("table2.csv"), &tables.csv(Which::Table2))?;
+        write_file(&dir.join("table3.csv"), &tables.csv(Which::Table3))?;
         write_file(
             &dir.join("study.json"),
             &serde_json::to_string_pretty(&json).unwrap_or_default(),
         )?;
-        write_file(&dir.join("section4.csv"), &section4_csv(&jobs, &evolution))?;
+        write_file(&dir.join("section4.csv"), &section4_csv(&study))?;
         write_file(&dir.join("section4.md"), &section4)?;
-        for (file, title, pick) in [
-            (
-                "section4-revealing.svg",
-                "revealing nodes per step",
-                (|p: &StepPoint| p.revealing as f64) as fn(&StepPoint) -> f64,
-            ),
-            (
-                "section4-trapped.svg",
-                "trapped nodes per step",
-                |p: &StepPoint| p.trapped as f64,
-            ),
-            (
-                "section4-witness-queries.svg",
-                "witness queries solved",
-                |p: &StepPoint| p.witness_queries as f64,
-            ),
-        ] {
-            let overview = Panel {
-                title: "all methods (mean over runs)".into(),
-                y_label: "mean over runs".into(),
-                fixed_unit: false,
-                series: Method::ALL
-                    .iter()
-                    .map(|&m| {
-                        let runs: Vec<&Vec<StepPoint>> = jobs
-                            .iter()
-                            .zip(&evolution)
-                            .filter(|(j, _)| j.0 == m)
-                            .map(|(_, e)| e)
-                            .collect();
-                        let (means, _) = per_step(&runs, pick);
-                        Series::line(
-                            m.paper_name(),
-                            means
-                                .iter()
-                                .enumerate()
-                                .map(|(i, &y)| ((i + 1) as f64, y))
-                                .collect(),
-                        )
-                    })
-                    .collect(),
-            };
-            let panels: Vec<Panel> = std::iter::once(overview)
-                .chain(Method::ALL.iter().map(|&m| {
-                    let runs: Vec<&Vec<StepPoint>> = jobs
-                        .iter()
-                        .zip(&evolution)
-                        .filter(|(j, _)| j.0 == m)
-                        .map(|(_, e)| e)
-                        .collect();
-                    let (means, sds) = per_step(&runs, pick);
-                    Panel {
-                        title: format!("{} (step {})", m.paper_name(), sizes[&m]),
-                        y_label: "mean over runs".into(),
-                        fixed_unit: false,
-                        series: vec![Series {
-                            name: format!("mean +- sd, {} runs", runs.len()),
-                            points: means
-                                .iter()
-                                .enumerate()
-                                .map(|(i, &y)| ((i + 1) as f64, y))
-                                .collect(),
-                            band: Some(
-                                means
-                                    .iter()
-                                    .zip(&sds)
-                                    .map(|(m, s)| (m - s, m + s))
-                                    .collect(),
-                            ),
-                        }],
-                    }
-                }))
-                .collect();
-            let svg = plot_panels(&format!("{}: {title}", setup.scene.name), "step", &panels)?;
-            write_file(&dir.join(file), &svg)?;
+        write_section4_svgs(dir, &setup.scene.name, &study, &config)?;
+        if args.maps {
+            write_maps(dir, &study, &config)?;
         }
     }
 
@@ -523,6 +295,148 @@ pub fn run(args: Args) -> Result<(), CliError> {
         crate::cli::outln!("{header}\n\n{section4}\n{table2}\n{table3}");
     }
     Ok(())
+}
+
+/// Every Table 2 and Table 3 map as a roadmap file, and both sections' witnesses.
+fn write_maps(dir: &std::path::Path, study: &Study, config: &StudyConfig) -> Result<(), CliError> {
+    let maps = dir.join("maps");
+    create_dir(&maps)?;
+    let witnesses = |w: &[Vec<f64>]| serde_json::json!({ "witnesses": w }).to_string();
+    write_file(
+        &dir.join("witnesses-section4.json"),
+        &witnesses(&config.uniform_witnesses),
+    )?;
+    write_file(
+        &dir.join("witnesses-section5.json"),
+        &witnesses(&config.mixed_witnesses),
+    )?;
+    for run in &study.runs {
+        for (table, map) in [("table2", &run.table2_map), ("table3", &run.table3_map)] {
+            let text = serde_json::to_string(map)
+                .map_err(|e| CliError::failure(format!("roadmap: {e}")))?;
+            write_file(
+                &maps.join(format!("{}-{}-{table}.json", run.method.name(), run.seed)),
+                &text,
+            )?;
+        }
+    }
+    Ok(())
+}
+
+/// Figures 4-6: one panel with every method's mean, then one per method with mean +- sd
+/// and a ring on the mean curve at each run's Section 4 stop within the steps shown.
+fn write_section4_svgs(
+    dir: &std::path::Path,
+    scene: &str,
+    study: &Study,
+    config: &StudyConfig,
+) -> Result<(), CliError> {
+    for (file, title, pick) in [
+        (
+            "section4-revealing.svg",
+            "revealing nodes per step",
+            (|p: &StepPoint| p.revealing as f64) as fn(&StepPoint) -> f64,
+        ),
+        (
+            "section4-trapped.svg",
+            "trapped nodes per step",
+            |p: &StepPoint| p.trapped as f64,
+        ),
+        (
+            "section4-witness-queries.svg",
+            "witness queries solved",
+            |p: &StepPoint| p.witness_queries as f64,
+        ),
+    ] {
+        let marked = file == "section4-witness-queries.svg";
+        let overview = Panel {
+            title: "all methods (mean over runs)".into(),
+            y_label: "mean over runs".into(),
+            fixed_unit: false,
+            series: Method::ALL
+                .iter()
+                .map(|&m| {
+                    let stats = study.section4_series(m, pick);
+                    Series::line(
+                        m.paper_name(),
+                        stats
+                            .iter()
+                            .enumerate()
+                            .map(|(i, s)| ((i + 1) as f64, s.mean))
+                            .collect(),
+                    )
+                })
+                .collect(),
+        };
+        let panels: Vec<Panel> = std::iter::once(overview)
+            .chain(Method::ALL.iter().map(|&m| {
+                let stats = study.section4_series(m, pick);
+                let runs: Vec<&MethodRun> = study.runs_of(m).collect();
+                let points: Vec<(f64, f64)> = stats
+                    .iter()
+                    .enumerate()
+                    .map(|(i, s)| ((i + 1) as f64, s.mean))
+                    .collect();
+                let marks: Vec<(f64, f64)> = if marked {
+                    runs.iter()
+                        .filter_map(|r| r.section4_stop)
+                        .filter_map(|step| points.get(step as usize - 1).copied())
+                        .collect()
+                } else {
+                    Vec::new()
+                };
+                let title = if marked {
+                    format!(
+                        "{} (step {}); {}",
+                        m.paper_name(),
+                        config.step_of(m),
+                        stop_summary(&runs, config)
+                    )
+                } else {
+                    format!("{} (step {})", m.paper_name(), config.step_of(m))
+                };
+                Panel {
+                    title,
+                    y_label: "mean over runs".into(),
+                    fixed_unit: false,
+                    series: vec![
+                        Series::line(&format!("mean +- sd, {} runs", runs.len()), points)
+                            .with_band(
+                                stats
+                                    .iter()
+                                    .map(|s| (s.mean - s.sd, s.mean + s.sd))
+                                    .collect(),
+                            )
+                            .with_marks(marks),
+                    ],
+                }
+            }))
+            .collect();
+        let svg = plot_panels(&format!("{scene}: {title}"), "step", &panels)?;
+        write_file(&dir.join(file), &svg)?;
+    }
+    Ok(())
+}
+
+/// Where the criterion stopped a method's Section 4 runs, in words: "default stop (ring):
+/// 3 of 10 runs, steps 7, 9, 12; 7 not by 5000 nodes".
+fn stop_summary(runs: &[&MethodRun], config: &StudyConfig) -> String {
+    let stops: Vec<u64> = runs.iter().filter_map(|r| r.section4_stop).collect();
+    let never = runs.len() - stops.len();
+    let mut text = format!(
+        "{} stop (ring): {} of {} runs",
+        config.criterion.name(),
+        stops.len(),
+        runs.len()
+    );
+    if !stops.is_empty() {
+        let list: Vec<String> = stops.iter().map(|s| s.to_string()).collect();
+        let _ = write!(text, ", step {}", list.join(", "));
+    }
+    if never > 0 {
+        let _ = write!(text, "; {never} not by {} nodes", config.max_nodes);
+    }
+    text
 }
 
 /// The built-in name a scene argument stands for (a file path keeps its file stem).
@@ -546,130 +460,6 @@ fn progress(len: u64) -> indicatif::ProgressBar {
     bar
 }
 
-/// A Section 4 run: `steps` steps of `step` nodes, whatever the monitor says.
-fn evolve(
-    setup: &Setup,
-    space: &Space,
-    method: Method,
-    seed: u64,
-    step: u64,
-    steps: u64,
-    uniform: &[Vec<f64>],
-) -> Result<Vec<StepPoint>, CliError> {
-    let config = setup.monitor_config(uniform.to_vec(), setup.criterion.clone())?;
-    let mut monitor =
-        Monitor::new(config, space).map_err(|e| CliError::bad_input(e.to_string()))?;
-    let mut prm = Prm::new(space, method, &setup.settings, seed, setup.connect)
-        .map_err(|e| CliError::bad_input(format!("{method}: {e}")))?;
-    let mut points = Vec::new();
-    for _ in 0..steps {
-        let record = prm
-            .step(step, &mut monitor)
-            .map_err(|e| CliError::failure(format!("{method} seed {seed}: {e}")))?;
-        let r = &record.report;
-        points.push(StepPoint {
-            nodes: r.figures.nodes,
-            revealing: r.revealing,
-            trapped: r.trapped,
-            witness_queries: r.figures.witness_queries,
-            coverage: r.figures.coverage,
-            connectivity: r.figures.connectivity,
-            converged: r.converged,
-        });
-    }
-    Ok(points)
-}
-
-/// A Section 5 run: a first step to `table2_nodes` (Table 2), then steps of `step` until
-/// the monitor says converged or `max_nodes` (Table 3).
-fn build_maps(
-    setup: &Setup,
-    space: &Space,
-    method: Method,
-    seed: u64,
-    step: u64,
-    args: &Args,
-    mix: &[Vec<f64>],
-) -> Result<(Snapshot, Snapshot), CliError> {
-    let criterion = setup.criterion.clone() | Criterion::node_cap(args.max_nodes);
-    let config = setup.monitor_config(mix.to_vec(), criterion)?;
-    let mut monitor =
-        Monitor::new(config, space).map_err(|e| CliError::bad_input(e.to_string()))?;
-    let mut prm = Prm::new(space, method, &setup.settings, seed, setup.connect)
-        .map_err(|e| CliError::bad_input(format!("{method}: {e}")))?;
-    let fail =
-        |e: crate::sampling::PrmError| CliError::failure(format!("{method} seed {seed}: {e}"));
-    let first = prm
-        .step(args.table2_nodes.min(args.max_nodes), &mut monitor)
-        .map_err(fail)?;
-    let snapshot = |record: &crate::sampling::StepRecord, prm: &Prm<'_, Space>| Snapshot {
-        row: MapRow {
-            nodes: record.report.figures.nodes,
-            validity_checks: record.sampler.validity_checks,
-            clearance_queries: record.sampler.clearance_queries,
-            components: record.report.figures.components,
-            usable_components: record.report.figures.usable_components,
-            witness_connectable: record.report.figures.witness_connectable,
-            witness_queries: record.report.figures.witness_queries,
-            coverage: record.report.figures.coverage,
-            connectivity: record.report.figures.connectivity,
-            converged: record.report.converged,
-        },
-        roadmap: prm.roadmap(),
-    };
-    let table2 = snapshot(&first, &prm);
-    let mut last = first;
-    while !monitor.should_stop() && prm.nodes() < args.max_nodes {
-        last = prm
-            .step(step.min(args.max_nodes - prm.nodes()), &mut monitor)
-            .map_err(fail)?;
-    }
-    let table3 = snapshot(&last, &prm);
-    Ok((table2, table3))
-}
-
-/// The docs/metrics.md §3 figures the tables print, both ways, from [`crate::compare::compare`]
-/// (no witnesses: the tables' witness figures come from the monitors).
-pub(super) fn pairwise<V: Visibility>(
-    visibility: &V,
-    a: &Roadmap,
-    b: &Roadmap,
-    x: f64,
-    basis: UsableBasis,
-) -> Result<PairFigures, CliError> {
-    let c = crate::compare::compare(visibility, a, b, &[], x, basis)
-        .map_err(|e| CliError::failure(format!("compare: {e}")))?;
-    Ok(PairFigures {
-        spanning_a_to_b: c.a_to_b.spanning,
-        spanning_b_to_a: c.b_to_a.spanning,
-        revealing_a_to_b: c.a_to_b.revealing,
-        trapped_a_to_b: c.a_to_b.trapped,
-        revealing_b_to_a: c.b_to_a.revealing,
-        trapped_b_to_a: c.b_to_a.trapped,
-    })
-}
-
-fn mean_sd(values: &[f64]) -> (f64, f64) {
-    let n = values.len() as f64;
-    if values.is_empty() {
-        return (0.0, 0.0);
-    }
-    let mean = values.iter().sum::<f64>() / n;
-    let var = if values.len() > 1 {
-        values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0)
-    } else {
-        0.0
-    };
-    (mean, var.sqrt())
-}
-
-fn per_step(runs: &[&Vec<StepPoint>], pick: fn(&StepPoint) -> f64) -> (Vec<f64>, Vec<f64>) {
-    let steps = runs.iter().map(|r| r.len()).min().unwrap_or(0);
-    (0..steps)
-        .map(|s| mean_sd(&runs.iter().map(|r| pick(&r[s])).collect::<Vec<_>>()))
-        .unzip()
-}
-
 const ROW_COLUMNS: [&str; 7] = [
     "Method",
     "Nodes",
@@ -689,6 +479,187 @@ const PAIR_COLUMNS: [&str; 8] = [
     "Coverage b->a",
     "Trapped b->a",
 ];
+const ROW_NAMES: [&str; 6] = [
+    "nodes",
+    "cd_nodegen",
+    "components",
+    "usable_components",
+    "witness_connectable_percent",
+    "witness_queries_percent",
+];
+const PAIR_NAMES: [&str; 6] = [
+    "spanning_a_to_b",
+    "spanning_b_to_a",
+    "revealing_a_to_b",
+    "trapped_a_to_b",
+    "revealing_b_to_a",
+    "trapped_b_to_a",
+];
+
+#[derive(Clone, Copy, PartialEq)]
+enum Which {
+    Table2,
+    Table3,
+}
+
+/// Tables 2 and 3 gathered from a study: per method its runs' rows, per pair its runs'
+/// figures.
+struct Tables<'a> {
+    study: &'a Study,
+    witnesses: usize,
+    witness_pairs: f64,
+}
+
+impl<'a> Tables<'a> {
+    fn new(study: &'a Study, config: &StudyConfig) -> Self {
+        let w = config.mixed_witnesses.len();
+        Self {
+            study,
+            witnesses: w,
+            witness_pairs: (w * w.saturating_sub(1) / 2) as f64,
+        }
+    }
+
+    fn rows(&self, method: Method, which: Which) -> Vec<&'a MapRow> {
+        self.study
+            .runs_of(method)
+            .map(|r| match which {
+                Which::Table2 => &r.table2,
+                Which::Table3 => &r.table3,
+            })
+            .collect()
+    }
+
+    fn pairs(&self, a: Method, b: Method, which: Which) -> Vec<PairFigures> {
+        self.study
+            .pairs_of(a, b)
+            .filter_map(|p| match which {
+                Which::Table2 => Some(p.table2),
+                Which::Table3 => p.table3,
+            })
+            .collect()
+    }
+
+    fn row_values(&self, r: &MapRow) -> [f64; 6] {
+        [
+            r.nodes as f64,
+            r.validity_checks as f64,
+            r.components as f64,
+            r.usable_components as f64,
+            100.0 * r.witness_connectable as f64 / self.witnesses.max(1) as f64,
+            100.0 * r.witness_queries as f64 / self.witness_pairs.max(1.0),
+        ]
+    }
+
+    fn row_stats(&self, method: Method, which: Which) -> [(f64, f64); 6] {
+        column_stats(
+            &self
+                .rows(method, which)
+                .iter()
+                .map(|r| self.row_values(r))
+                .collect::<Vec<_>>(),
+        )
+    }
+
+    fn pair_stats(&self, a: Method, b: Method, which: Which) -> [(f64, f64); 6] {
+        column_stats(
+            &self
+                .pairs(a, b, which)
+                .iter()
+                .map(pair_values)
+                .collect::<Vec<_>>(),
+        )
+    }
+
+    fn markdown(&self, title: &str, which: Which) -> String {
+        let mut s = format!(
+            "### {title}\n\n| {} |\n|{}\n",
+            ROW_COLUMNS.join(" | "),
+            "---|".repeat(ROW_COLUMNS.len())
+        );
+        for &method in &Method::ALL {
+            let stats = self.row_stats(method, which);
+            let rows = self.rows(method, which);
+            let converged = rows.iter().filter(|r| r.converged).count();
+            let _ = writeln!(
+                s,
+                "| {} | {:.0} | {:.0} | {:.1} | {:.1} | {:.1}% | {:.1}% |{}",
+                method.paper_name(),
+                stats[0].0,
+                stats[1].0,
+                stats[2].0,
+                stats[3].0,
+                stats[4].0,
+                stats[5].0,
+                if which == Which::Table3 {
+                    format!(" {converged} of {} runs converged", rows.len())
+                } else {
+                    String::new()
+                }
+            );
+        }
+        let _ = write!(
+            s,
+            "\n| {} |\n|{}\n",
+            PAIR_COLUMNS.join(" | "),
+            "---|".repeat(PAIR_COLUMNS.len())
+        );
+        for &(a, b) in &PAIRS {
+            let cells: Vec<String> = self
+                .pair_stats(a, b, which)
+                .iter()
+                .map(|(m, _)| format!("{m:.1}"))
+                .collect();
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} |",
+                a.paper_name(),
+                b.paper_name(),
+                cells.join(" | ")
+            );
+        }
+        s
+    }
+
+    fn csv(&self, which: Which) -> String {
+        let mut s = String::from("kind,a,b,figure,mean,sd,runs\n");
+        for &method in &Method::ALL {
+            let runs = self.rows(method, which).len();
+            for (name, (m, sd)) in ROW_NAMES.iter().zip(self.row_stats(method, which)) {
+                let _ = writeln!(s, "map,{},,{name},{m},{sd},{runs}", method.name());
+            }
+        }
+        for &(a, b) in &PAIRS {
+            let runs = self.pairs(a, b, which).len();
+            for (name, (m, sd)) in PAIR_NAMES.iter().zip(self.pair_stats(a, b, which)) {
+                let _ = writeln!(s, "pair,{},{},{name},{m},{sd},{runs}", a.name(), b.name());
+            }
+        }
+        s
+    }
+
+    fn json(&self, which: Which) -> serde_json::Value {
+        serde_json::json!({
+            "witnesses": self.witnesses,
+            "witness_pairs": self.witness_pairs,
+            "maps": Method::ALL.iter().map(|&m| serde_json::json!({
+                "method": m.name(),
+                "runs": self.study.runs_of(m).map(|r| serde_json::json!({
+                    "seed": r.seed,
+                    "row": match which { Which::Table2 => &r.table2, Which::Table3 => &r.table3 },
+                })).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+            "pairs": PAIRS.iter().map(|&(a, b)| serde_json::json!({
+                "a": a.name(),
+                "b": b.name(),
+                "runs": self.study.pairs_of(a, b).filter_map(|p| {
+                    let figures = match which { Which::Table2 => Some(p.table2), Which::Table3 => p.table3 };
+                    figures.map(|f| serde_json::json!({"seed": p.seed, "figures": f}))
+                }).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+        })
+    }
+}
 
 fn pair_values(p: &PairFigures) -> [f64; 6] {
     [
@@ -701,216 +672,105 @@ fn pair_values(p: &PairFigures) -> [f64; 6] {
     ]
 }
 
-fn row_values(r: &MapRow, w: usize, pairs: f64) -> [f64; 6] {
-    [
-        r.nodes as f64,
-        r.validity_checks as f64,
-        r.components as f64,
-        r.usable_components as f64,
-        100.0 * r.witness_connectable as f64 / w.max(1) as f64,
-        100.0 * r.witness_queries as f64 / pairs.max(1.0),
-    ]
-}
-
 fn column_stats<const N: usize>(values: &[[f64; N]]) -> [(f64, f64); N] {
-    std::array::from_fn(|i| mean_sd(&values.iter().map(|v| v[i]).collect::<Vec<_>>()))
-}
-
-fn table_markdown(
-    title: &str,
-    rows: &[(Method, Vec<MapRow>)],
-    pairs: &[Vec<PairFigures>],
-    w: usize,
-    w_pairs: f64,
-) -> String {
-    let mut s = format!(
-        "### {title}\n\n| {} |\n|{}\n",
-        ROW_COLUMNS.join(" | "),
-        "---|".repeat(ROW_COLUMNS.len())
-    );
-    for (method, runs) in rows {
-        let stats = column_stats(
-            &runs
-                .iter()
-                .map(|r| row_values(r, w, w_pairs))
-                .collect::<Vec<_>>(),
-        );
-        let converged = runs.iter().filter(|r| r.converged).count();
-        let _ = writeln!(
-            s,
-            "| {} | {:.0} | {:.0} | {:.1} | {:.1} | {:.1}% | {:.1}% |{}",
-            method.paper_name(),
-            stats[0].0,
-            stats[1].0,
-            stats[2].0,
-            stats[3].0,
-            stats[4].0,
-            stats[5].0,
-            if converged > 0 && converged < runs.len() {
-                format!(" <!-- {converged} of {} runs converged -->", runs.len())
-            } else {
-                String::new()
-            }
-        );
-    }
-    let _ = write!(
-        s,
-        "\n| {} |\n|{}\n",
-        PAIR_COLUMNS.join(" | "),
-        "---|".repeat(PAIR_COLUMNS.len())
-    );
-    for ((a, b), runs) in PAIRS.iter().zip(pairs) {
-        let stats = column_stats(&runs.iter().map(pair_values).collect::<Vec<_>>());
-        let cells: Vec<String> = stats.iter().map(|(m, _)| format!("{m:.1}")).collect();
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} |",
-            a.paper_name(),
-            b.paper_name(),
-            cells.join(" | ")
-        );
-    }
-    s
-}
-
-fn table_csv(
-    rows: &[(Method, Vec<MapRow>)],
-    pairs: &[Vec<PairFigures>],
-    w: usize,
-    w_pairs: f64,
-) -> String {
-    let mut s = String::from("kind,a,b,figure,mean,sd,runs\n");
-    let names = [
-        "nodes",
-        "cd_nodegen",
-        "components",
-        "usable_components",
-        "witness_connectable_percent",
-        "witness_queries_percent",
-    ];
-    for (method, runs) in rows {
-        let stats = column_stats(
-            &runs
-                .iter()
-                .map(|r| row_values(r, w, w_pairs))
-                .collect::<Vec<_>>(),
-        );
-        for (name, (m, sd)) in names.iter().zip(stats) {
-            let _ = writeln!(s, "map,{},,{name},{m},{sd},{}", method.name(), runs.len());
-        }
-    }
-    let pair_names = [
-        "spanning_a_to_b",
-        "spanning_b_to_a",
-        "revealing_a_to_b",
-        "trapped_a_to_b",
-        "revealing_b_to_a",
-        "trapped_b_to_a",
-    ];
-    for ((a, b), runs) in PAIRS.iter().zip(pairs) {
-        let stats = column_stats(&runs.iter().map(pair_values).collect::<Vec<_>>());
-        for (name, (m, sd)) in pair_names.iter().zip(stats) {
-            let _ = writeln!(
-                s,
-                "pair,{},{},{name},{m},{sd},{}",
-                a.name(),
-                b.name(),
-                runs.len()
-            );
-        }
-    }
-    s
-}
-
-fn table_json(
-    rows: &[(Method, Vec<MapRow>)],
-    pairs: &[Vec<PairFigures>],
-    w: usize,
-    w_pairs: f64,
-) -> serde_json::Value {
-    serde_json::json!({
-        "witnesses": w,
-        "witness_pairs": w_pairs,
-        "maps": rows.iter().map(|(m, runs)| serde_json::json!({"method": m.name(), "runs": runs})).collect::<Vec<_>>(),
-        "pairs": PAIRS.iter().zip(pairs).map(|((a, b), runs)| serde_json::json!({"a": a.name(), "b": b.name(), "runs": runs})).collect::<Vec<_>>(),
+    std::array::from_fn(|i| {
+        let s = mean_sd(&values.iter().map(|v| v[i]).collect::<Vec<_>>());
+        (s.mean, s.sd)
     })
 }
 
-fn section4_markdown(
-    jobs: &[(Method, u64)],
-    evolution: &[Vec<StepPoint>],
-    sizes: &HashMap<Method, u64>,
-    steps: u64,
-) -> String {
+fn section4_markdown(study: &Study, config: &StudyConfig) -> String {
     let mut s = format!(
-        "### Section 4: evolution over {steps} steps (mean over runs)\n\n| Method | Step | Runs converged | Mean first converged step | Revealing, step 1 | Revealing, last | Trapped, max mean | Witness queries, last | Coverage, last |\n|---|---|---|---|---|---|---|---|---|\n"
+        "### Section 4: evolution over {} steps (mean over runs)\n\n| Method | Step | Runs converged in the steps shown | Mean first converged step | Stopped by {} (any step to {} nodes) | Revealing, step 1 | Revealing, last | Trapped, max mean | Witness queries, last | Coverage, last |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        config.steps,
+        config.criterion.name(),
+        config.max_nodes,
     );
     for &m in &Method::ALL {
-        let runs: Vec<&Vec<StepPoint>> = jobs
-            .iter()
-            .zip(evolution)
-            .filter(|(j, _)| j.0 == m)
-            .map(|(_, e)| e)
-            .collect();
+        let runs: Vec<&MethodRun> = study.runs_of(m).collect();
         let firsts: Vec<f64> = runs
             .iter()
-            .filter_map(|r| r.iter().position(|p| p.converged).map(|i| (i + 1) as f64))
+            .filter_map(|r| r.section4.iter().position(|p| p.converged))
+            .map(|i| (i + 1) as f64)
             .collect();
-        let (rev, _) = per_step(&runs, |p| p.revealing as f64);
-        let (trap, _) = per_step(&runs, |p| p.trapped as f64);
-        let (wq, _) = per_step(&runs, |p| p.witness_queries as f64);
-        let (cov, _) = per_step(&runs, |p| p.coverage);
+        let stops: Vec<f64> = runs
+            .iter()
+            .filter_map(|r| r.section4_stop)
+            .map(|s| s as f64)
+            .collect();
+        let last = |pick: fn(&StepPoint) -> f64| {
+            study
+                .section4_series(m, pick)
+                .last()
+                .map_or(0.0, |s| s.mean)
+        };
+        let revealing = study.section4_series(m, |p| p.revealing as f64);
+        let trapped_max = study
+            .section4_series(m, |p| p.trapped as f64)
+            .iter()
+            .map(|s| s.mean)
+            .fold(0.0, f64::max);
         let _ = writeln!(
             s,
-            "| {} | {} | {} of {} | {} | {:.1} | {:.1} | {:.1} | {:.0} | {:.3} |",
+            "| {} | {} | {} of {} | {} | {} | {:.1} | {:.1} | {:.1} | {:.0} | {:.3} |",
             m.paper_name(),
-            sizes[&m],
+            config.step_of(m),
             firsts.len(),
             runs.len(),
             if firsts.is_empty() {
                 "-".to_string()
             } else {
-                format!("{:.1}", mean_sd(&firsts).0)
+                format!("{:.1}", mean_sd(&firsts).mean)
             },
-            rev.first().copied().unwrap_or(0.0),
-            rev.last().copied().unwrap_or(0.0),
-            trap.iter().copied().fold(0.0, f64::max),
-            wq.last().copied().unwrap_or(0.0),
-            cov.last().copied().unwrap_or(0.0),
+            if stops.is_empty() {
+                format!("0 of {}", runs.len())
+            } else {
+                format!(
+                    "{} of {}, mean step {:.1}",
+                    stops.len(),
+                    runs.len(),
+                    mean_sd(&stops).mean
+                )
+            },
+            revealing.first().map_or(0.0, |s| s.mean),
+            revealing.last().map_or(0.0, |s| s.mean),
+            trapped_max,
+            last(|p| p.witness_queries as f64),
+            last(|p| p.coverage),
         );
     }
     s
 }
 
-fn section4_csv(jobs: &[(Method, u64)], evolution: &[Vec<StepPoint>]) -> String {
+fn section4_csv(study: &Study) -> String {
     let mut s = String::from(
         "method,step,runs,nodes_mean,revealing_mean,revealing_sd,trapped_mean,trapped_sd,witness_queries_mean,witness_queries_sd,coverage_mean,connectivity_mean,converged_runs\n",
     );
     for &m in &Method::ALL {
-        let runs: Vec<&Vec<StepPoint>> = jobs
-            .iter()
-            .zip(evolution)
-            .filter(|(j, _)| j.0 == m)
-            .map(|(_, e)| e)
-            .collect();
-        let steps = runs.iter().map(|r| r.len()).min().unwrap_or(0);
-        for i in 0..steps {
-            let col = |f: fn(&StepPoint) -> f64| {
-                mean_sd(&runs.iter().map(|r| f(&r[i])).collect::<Vec<_>>())
-            };
-            let (nodes, _) = col(|p| p.nodes as f64);
-            let (rm, rs) = col(|p| p.revealing as f64);
-            let (tm, ts) = col(|p| p.trapped as f64);
-            let (qm, qs) = col(|p| p.witness_queries as f64);
-            let (cm, _) = col(|p| p.coverage);
-            let (nm, _) = col(|p| p.connectivity);
-            let conv = runs.iter().filter(|r| r[i].converged).count();
+        let runs: Vec<&MethodRun> = study.runs_of(m).collect();
+        let nodes = study.section4_series(m, |p| p.nodes as f64);
+        let revealing = study.section4_series(m, |p| p.revealing as f64);
+        let trapped = study.section4_series(m, |p| p.trapped as f64);
+        let queries = study.section4_series(m, |p| p.witness_queries as f64);
+        let coverage = study.section4_series(m, |p| p.coverage);
+        let connectivity = study.section4_series(m, |p| p.connectivity);
+        for i in 0..nodes.len() {
+            let converged = runs.iter().filter(|r| r.section4[i].converged).count();
             let _ = writeln!(
                 s,
-                "{},{},{},{nodes},{rm},{rs},{tm},{ts},{qm},{qs},{cm},{nm},{conv}",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{converged}",
                 m.name(),
                 i + 1,
-                runs.len()
+                runs.len(),
+                nodes[i].mean,
+                revealing[i].mean,
+                revealing[i].sd,
+                trapped[i].mean,
+                trapped[i].sd,
+                queries[i].mean,
+                queries[i].sd,
+                coverage[i].mean,
+                connectivity[i].mean,
             );
         }
     }

@@ -434,15 +434,45 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
         count: u64,
         monitor: &mut Monitor<V>,
     ) -> Result<(), PrmError> {
-        if monitor.nodes() != self.nodes() {
+        self.add_nodes_to_each(count, &mut [monitor])
+    }
+
+    /// Samples and connects `count` nodes as [`add_nodes`](Self::add_nodes) does, handing
+    /// each node and its edges to every monitor of `monitors` in turn: one roadmap watched
+    /// by monitors of different witnesses or criteria, for the collision work of one.
+    ///
+    /// # Errors
+    ///
+    /// As [`add_nodes`](Self::add_nodes); [`PrmError::MonitorNotEmpty`] (before any node)
+    /// when a monitor does not hold exactly the driver's nodes. When a monitor refuses a
+    /// node, the monitors before it in `monitors` keep that node and the driver does not.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{sampling::*, space::BoxesSpace, Monitor, MonitorConfig};
+    /// let space = BoxesSpace::unit(2);
+    /// let mut prm = Prm::new(&space, Method::Basic, &SamplerSettings::default(), 0, Connect::All)?;
+    /// let mut a = Monitor::new(MonitorConfig::builder(2).build().unwrap(), &space).unwrap();
+    /// let mut b = Monitor::new(MonitorConfig::builder(2).build().unwrap(), &space).unwrap();
+    /// prm.add_nodes_to_each(4, &mut [&mut a, &mut b])?;
+    /// assert_eq!((a.nodes(), b.nodes(), a.edges()), (4, 4, b.edges()));
+    /// # Ok::<(), PrmError>(())
+    /// ```
+    pub fn add_nodes_to_each<V: Visibility>(
+        &mut self,
+        count: u64,
+        monitors: &mut [&mut Monitor<V>],
+    ) -> Result<(), PrmError> {
+        if monitors.iter().any(|m| m.nodes() != self.nodes()) {
             return Err(PrmError::MonitorNotEmpty);
         }
         self.grow(count, |id, q, neighbours| {
             let started = Instant::now();
-            monitor.add_node(id, q).map_err(PrmError::AddNode)?;
-            monitor
-                .add_edges(id, neighbours)
-                .map_err(PrmError::AddEdge)?;
+            for monitor in monitors.iter_mut() {
+                monitor.add_node(id, q).map_err(PrmError::AddNode)?;
+                monitor
+                    .add_edges(id, neighbours)
+                    .map_err(PrmError::AddEdge)?;
+            }
             Ok(started.elapsed())
         })
     }
