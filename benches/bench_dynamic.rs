@@ -44,7 +44,8 @@ use rand_chacha::ChaCha8Rng;
 mod common;
 
 use common::Compared;
-use roadmap_monitor::space::{BoxesSpace, load_scene};
+use roadmap_monitor::catalogue::load_scene;
+use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{Monitor, MonitorConfig, SplitSearch, Visibility};
 use std::collections::HashMap;
 use std::time::Instant;
@@ -276,7 +277,7 @@ fn main() {
         (only, search)
     });
     let scene = load_scene("boxes-4d").expect("the built-in scene");
-    let space = scene.boxes.expect("a boxes scene");
+    let space = std::sync::Arc::new(scene.as_boxes().expect("a boxes scene").clone());
     let generated = Instant::now();
     let stream = stream(&space, nodes, 11);
     let generate_s = generated.elapsed().as_secs_f64();

@@ -18,11 +18,12 @@ mod common;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use roadmap_monitor::catalogue::parse_scene;
 use roadmap_monitor::client::{
     Batching, InProcessClient, InProcessOptions, MonitorClient, StreamReport,
 };
 use roadmap_monitor::ipc::{ConnectOptions, QuietObserver, Sidecar, SidecarClient, SidecarConfig};
-use roadmap_monitor::space::{BoxesSpace, parse_scene};
+use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{Monitor, MonitorConfig};
 use serde::{Deserialize, Serialize};
 use std::io::{BufReader, BufWriter, Read, Write};

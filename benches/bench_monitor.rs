@@ -28,7 +28,8 @@ mod common;
 use common::{Compared, node_id};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use roadmap_monitor::space::{BoxesSpace, load_scene};
+use roadmap_monitor::catalogue::load_scene;
+use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{Monitor, MonitorConfig, UsableBasis, Visibility};
 use std::collections::HashMap;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -289,7 +290,7 @@ fn main() {
     let record = common::record::measure(event_nodes, args.size(3, 1));
 
     let scene = load_scene("boxes-4d").expect("built-in scene");
-    let space: &BoxesSpace = scene.boxes.as_deref().expect("a boxes scene");
+    let space: &BoxesSpace = scene.as_boxes().expect("a boxes scene");
     let steps = workload(space, nodes, 11);
     let config = MonitorConfig::builder(4)
         .sample_witnesses(space, 500, 5)

@@ -21,7 +21,6 @@ mod common;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use roadmap_monitor::sampler::Sampler;
 use roadmap_monitor::scene::{self, LocalPlanner};
 use roadmap_monitor::space::StateSpace;
 use std::time::Instant;
@@ -68,7 +67,7 @@ fn main() {
     let mut q = vec![0.0; dim];
     let (lo, hi) = (space.lower().to_vec(), space.upper().to_vec());
     for _ in 0..validity_checks {
-        space.sample(&mut rng, &mut q);
+        space.sample_uniform(&mut rng, &mut q);
         configs.push(q.clone());
     }
     let epoch = Instant::now();
@@ -94,7 +93,8 @@ fn main() {
     let mut edges = Vec::with_capacity(edge_count);
     let mut p = vec![0.0; dim];
     while edges.len() < edge_count {
-        if !space.sample(&mut rng, &mut p) {
+        space.sample_uniform(&mut rng, &mut p);
+        if !space.is_valid(&p) {
             continue;
         }
         loop {

@@ -10,8 +10,8 @@
 mod common;
 
 use common::Args;
+use roadmap_monitor::catalogue::load_scene;
 use roadmap_monitor::sampling::{Connect, Method, Prm, SamplerSettings, sample_nodes};
-use roadmap_monitor::space::load_scene;
 use roadmap_monitor::{Criterion, Monitor, MonitorConfig};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};

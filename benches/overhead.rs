@@ -13,8 +13,9 @@
 //! shortcut), reported as `monitored_full_s` and `overhead_full`. `cargo bench` passes
 //! `--bench`, which is ignored.
 
+use roadmap_monitor::catalogue::{LoadedScene, load_scene};
 use roadmap_monitor::sampling::{Connect, Method, Prm, SamplerSettings, sample_nodes};
-use roadmap_monitor::space::{LoadedScene, StateSpace, load_scene};
+use roadmap_monitor::space::StateSpace;
 use roadmap_monitor::{Monitor, MonitorConfig, Visibility};
 use serde_json::{Value, json};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -94,8 +95,8 @@ struct Run {
 fn settings(scene: &LoadedScene) -> SamplerSettings {
     SamplerSettings {
         max_attempts: 100_000,
-        bounds_as_walls: scene.boxes.is_some(),
-        local_planner_check: scene.boxes.is_none(),
+        bounds_as_walls: scene.as_boxes().is_some(),
+        local_planner_check: scene.as_boxes().is_none(),
         ..SamplerSettings::default()
     }
 }

@@ -15,8 +15,8 @@
 //! `cargo bench --bench verdict -- --json [--quick] [--seeds N] [--horizon N]
 //! [--scenes a,b] [--svg FILE]`
 
+use roadmap_monitor::catalogue::{LoadedScene, builtin_scene_names, load_scene};
 use roadmap_monitor::sampling::{Connect, Method, Prm, SamplerSettings, sample_nodes};
-use roadmap_monitor::space::{LoadedScene, builtin_scene_names, load_scene};
 use roadmap_monitor::{CheckpointReport, CheckpointStats, Criterion, Monitor, MonitorConfig};
 use serde_json::{Value, json};
 use std::sync::Mutex;
@@ -89,13 +89,13 @@ struct Run {
 fn record(scene: &LoadedScene, method: Method, seed: u64, horizon: u64) -> Run {
     let space = &*scene.space;
     let settings = SamplerSettings {
-        bounds_as_walls: scene.boxes.is_some(),
-        local_planner_check: scene.boxes.is_none(),
+        bounds_as_walls: scene.as_boxes().is_some(),
+        local_planner_check: scene.as_boxes().is_none(),
         ..SamplerSettings::default()
     };
     let witnesses = sample_nodes(space, Method::Basic, &settings, WITNESSES, WITNESS_SEED)
         .expect("witnesses of a built-in scene");
-    let truth = scene.boxes.as_ref().map(|b| {
+    let truth = scene.as_boxes().map(|b| {
         b.free_space_components()
             .expect("a built-in boxes scene decomposes")
             .connectivity(&witnesses)

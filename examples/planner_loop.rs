@@ -8,7 +8,8 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use roadmap_monitor::space::{BoxesSpace, load_scene};
+use roadmap_monitor::catalogue::load_scene;
+use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{Criterion, Monitor, MonitorConfig, Visibility};
 
 /// Connection radius: a PRM tries only nearby nodes.
@@ -16,7 +17,7 @@ const RADIUS: f64 = 0.15;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let scene = load_scene("boxes-2d")?;
-    let space: &BoxesSpace = scene.boxes.as_deref().expect("boxes-2d is a boxes scene");
+    let space: &BoxesSpace = scene.as_boxes().expect("boxes-2d is a boxes scene");
     let config = MonitorConfig::builder(2)
         .sample_witnesses(space, 200, 1)
         .criterion(Criterion::spec_default() | Criterion::node_cap(20_000))

@@ -3,7 +3,6 @@
 //! prints the components' sizes and whether start and goal are connected.
 
 use roadmap_monitor::Visibility;
-use roadmap_monitor::sampler::Sampler;
 use roadmap_monitor::scene;
 use roadmap_monitor::space::StateSpace;
 
@@ -26,7 +25,8 @@ fn main() {
     let mut nodes = vec![s.start().unwrap().to_vec(), s.goal().unwrap().to_vec()];
     let mut q = vec![0.0; space.state_dimension()];
     while nodes.len() < n + 2 {
-        if space.sample(&mut rng, &mut q) {
+        space.sample_uniform(&mut rng, &mut q);
+        if space.is_valid(&q) {
             nodes.push(q.clone());
         }
     }

@@ -2,7 +2,6 @@
 
 use crate::criteria::Criterion;
 use crate::error::{BuildError, ConfigurationError};
-use crate::sampler::{Sampler, draw};
 use serde::{Deserialize, Serialize};
 
 /// What the usable fraction `x` is a fraction of (docs/metrics.md §2).
@@ -333,33 +332,14 @@ impl MonitorConfigBuilder {
         self
     }
 
-    /// The witnesses, drawn now: `count` valid samples of `sampler` with `seed` (ChaCha8,
-    /// reproducible), with at most `1000 * count + 1000` attempts.
-    ///
-    /// ```
-    /// use roadmap_monitor::{MonitorConfig, space::BoxesSpace};
-    /// let c = MonitorConfig::builder(2).sample_witnesses(&BoxesSpace::unit(2), 50, 1).build()?;
-    /// assert_eq!(c.witness_count(), 50);
-    /// # Ok::<(), roadmap_monitor::BuildError>(())
-    /// ```
-    pub fn sample_witnesses<S: Sampler + ?Sized>(
-        mut self,
-        sampler: &S,
-        count: usize,
-        seed: u64,
-    ) -> Self {
-        let attempts = 1000 * count as u64 + 1000;
-        self.witnesses = if sampler.dimension() != self.dimension {
-            Err(BuildError::SamplerDimension {
-                expected: self.dimension,
-                got: sampler.dimension(),
-            })
-        } else {
-            draw(sampler, count, seed, attempts).ok_or(BuildError::WitnessSampling {
-                requested: count,
-                attempts,
-            })
-        };
+    /// The dimension the config is built for (witness sampling checks the space's).
+    pub(crate) fn configured_dimension(&self) -> usize {
+        self.dimension
+    }
+
+    /// The witnesses, or why they could not be drawn (reported by `build`).
+    pub(crate) fn drawn_witnesses(mut self, witnesses: Result<Vec<Vec<f64>>, BuildError>) -> Self {
+        self.witnesses = witnesses;
         self
     }
 
@@ -457,20 +437,24 @@ impl PortableConfig {
         }
     }
 
-    /// The config back, validated; the error says which part is wrong.
-    pub(crate) fn into_config(self) -> Result<MonitorConfig, String> {
+    /// The config back, validated.
+    ///
+    /// # Errors
+    ///
+    /// [`PortableConfigError`] naming the part that is wrong. O(witness values).
+    pub(crate) fn into_config(self) -> Result<MonitorConfig, PortableConfigError> {
         let dimension = usize::try_from(self.dimension)
             .ok()
             .filter(|&d| d >= 1)
-            .ok_or_else(|| format!("dimension {} is not a positive size", self.dimension))?;
+            .ok_or(PortableConfigError::Dimension(self.dimension))?;
         if self.witnesses.len() % dimension != 0 {
-            return Err(format!(
-                "{} witness values do not make whole {dimension}-D witnesses",
-                self.witnesses.len()
-            ));
+            return Err(PortableConfigError::WitnessValues {
+                values: self.witnesses.len(),
+                dimension,
+            });
         }
-        let criterion: Criterion =
-            serde_json::from_str(&self.criterion_json).map_err(|e| format!("criterion: {e}"))?;
+        let criterion: Criterion = serde_json::from_str(&self.criterion_json)
+            .map_err(|e| PortableConfigError::Criterion(e.to_string()))?;
         let witnesses = self
             .witnesses
             .chunks_exact(dimension)
@@ -487,9 +471,43 @@ impl PortableConfig {
             .criterion(criterion)
             .confidence(self.confidence)
             .build()
-            .map_err(|e| e.to_string())
+            .map_err(PortableConfigError::Build)
     }
 }
+
+/// Why a [`PortableConfig`] (from a log header or a snapshot) is not a config.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) enum PortableConfigError {
+    /// The dimension is 0 or does not fit a `usize`.
+    Dimension(u64),
+    /// The witness values do not make whole witnesses of the dimension.
+    WitnessValues {
+        /// How many values there are.
+        values: usize,
+        /// The dimension.
+        dimension: usize,
+    },
+    /// The criterion's JSON does not decode (serde_json's message).
+    Criterion(String),
+    /// The builder refuses the parts (a witness, the fraction, the criterion's values...).
+    Build(BuildError),
+}
+
+impl std::fmt::Display for PortableConfigError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Dimension(d) => write!(f, "dimension {d} is not a positive size"),
+            Self::WitnessValues { values, dimension } => write!(
+                f,
+                "{values} witness values do not make whole {dimension}-D witnesses"
+            ),
+            Self::Criterion(message) => write!(f, "criterion: {message}"),
+            Self::Build(e) => e.fmt(f),
+        }
+    }
+}
+
+impl std::error::Error for PortableConfigError {}
 
 #[cfg(test)]
 mod tests {
@@ -506,5 +524,50 @@ mod tests {
             .unwrap();
         let back = PortableConfig::from_config(&config).into_config().unwrap();
         assert_eq!(back, config);
+    }
+
+    #[test]
+    fn a_bad_portable_config_says_which_part_is_wrong() {
+        let good = || PortableConfig::from_config(&MonitorConfig::builder(2).build().unwrap());
+        let zero = PortableConfig {
+            dimension: 0,
+            ..good()
+        };
+        assert_eq!(
+            zero.into_config().unwrap_err(),
+            PortableConfigError::Dimension(0)
+        );
+        let ragged = PortableConfig {
+            witnesses: vec![0.5; 3],
+            ..good()
+        };
+        let err = ragged.into_config().unwrap_err();
+        assert_eq!(
+            err,
+            PortableConfigError::WitnessValues {
+                values: 3,
+                dimension: 2
+            }
+        );
+        assert_eq!(
+            err.to_string(),
+            "3 witness values do not make whole 2-D witnesses"
+        );
+        let criterion = PortableConfig {
+            criterion_json: "{".into(),
+            ..good()
+        };
+        assert!(matches!(
+            criterion.into_config(),
+            Err(PortableConfigError::Criterion(_))
+        ));
+        let fraction = PortableConfig {
+            usable_fraction: 2.0,
+            ..good()
+        };
+        assert_eq!(
+            fraction.into_config().unwrap_err(),
+            PortableConfigError::Build(BuildError::UsableFraction(2.0))
+        );
     }
 }

@@ -20,14 +20,12 @@
 //! Everything here is `unsafe extern "C"`: the caller promises that each non-null pointer
 //! points at as many valid values as the call's counts say.
 
-use crate::sampler::Sampler;
+use crate::space::StateSpace;
 use crate::{
     AddEdgeError, AddNodeError, BuildError, CheckpointReport, ConfigurationError, Criterion,
     DEFAULT_CONFIDENCE, Figures, Monitor, MonitorConfig, RemoveEdgeError, RemoveNodeError,
     UsableBasis, Visibility,
 };
-use rand::RngExt;
-use rand_chacha::ChaCha8Rng;
 use std::cell::RefCell;
 use std::collections::{HashMap, HashSet};
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
@@ -308,24 +306,33 @@ impl Visibility for CVisibility {
     }
 }
 
-/// Uniform samples within the bounds, valid where `visible(q, q)`: the same draws as
-/// `BoxesSpace`'s sampler.
+/// The callback's bounds as a space to draw witnesses in: uniform in the bounds
+/// (`StateSpace::sample_uniform`, the same draws as `BoxesSpace`), valid where
+/// `visible(q, q)`.
 struct BoundsSampler<'a>(&'a CVisibility, &'a [f64], &'a [f64]);
 
-impl Sampler for BoundsSampler<'_> {
-    fn dimension(&self) -> usize {
-        self.0.dimension
+impl Visibility for BoundsSampler<'_> {
+    fn visible(&self, p: &[f64], q: &[f64]) -> bool {
+        self.0.ask(p, q)
     }
-    fn sample(&self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> bool {
-        for (i, x) in out.iter_mut().enumerate() {
-            let (lo, hi) = (self.1[i], self.2[i]);
-            *x = if lo == hi {
-                lo
-            } else {
-                rng.random_range(lo..=hi)
-            };
-        }
-        self.0.ask(out, out)
+}
+
+impl StateSpace for BoundsSampler<'_> {
+    fn lower(&self) -> &[f64] {
+        self.1
+    }
+    fn upper(&self) -> &[f64] {
+        self.2
+    }
+    fn is_valid(&self, q: &[f64]) -> bool {
+        self.0.ask(q, q)
+    }
+    fn distance(&self, p: &[f64], q: &[f64]) -> f64 {
+        p.iter()
+            .zip(q)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt()
     }
 }
 

@@ -72,6 +72,7 @@
 //! - `add_edge` returns whether the edge was new; a repeated edge changes nothing.
 #![deny(missing_docs)]
 
+pub mod catalogue;
 pub mod client;
 pub mod compare;
 mod confidence;
@@ -88,7 +89,6 @@ pub mod log;
 mod monitor;
 mod report;
 mod roadmap;
-pub mod sampler;
 pub mod sampling;
 #[cfg(feature = "scene")]
 pub mod scene;

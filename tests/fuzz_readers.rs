@@ -6,9 +6,10 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use roadmap_monitor::catalogue::parse_scene;
 use roadmap_monitor::io::{EventLines, parse_graphml, parse_roadmap, parse_witnesses};
 use roadmap_monitor::log::{LogHeader, LogReader, Recorder, Snapshot};
-use roadmap_monitor::space::{BoxesSpace, parse_scene};
+use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{Event, Monitor, MonitorConfig};
 
 /// Pieces that tend to matter to a reader: delimiters, numbers at the edges of their

@@ -122,7 +122,7 @@ fn in_process(witness_list: Vec<Vec<f64>>) -> InProcessClient<roadmap_monitor::s
 }
 
 fn sidecar_client(service: &str, witness_list: Vec<Vec<f64>>) -> SidecarClient {
-    let scene = roadmap_monitor::space::load_scene("boxes-2d").unwrap();
+    let scene = roadmap_monitor::catalogue::load_scene("boxes-2d").unwrap();
     let mut options = ConnectOptions::new(2);
     options.scene_fingerprint = scene.fingerprint;
     options.witnesses = witness_list;

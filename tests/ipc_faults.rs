@@ -464,7 +464,7 @@ fn a_recording_sidecar_killed_mid_run_keeps_every_flushed_checkpoint() {
         published.len()
     );
     // Replaying the log gives the figures the sidecar published.
-    let scene = roadmap_monitor::space::load_scene("boxes-2d").unwrap();
+    let scene = roadmap_monitor::catalogue::load_scene("boxes-2d").unwrap();
     let config = read.header.config.clone();
     let mut monitor = roadmap_monitor::Monitor::new(config, scene.space.clone()).unwrap();
     let mut replayed = Vec::new();

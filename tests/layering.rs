@@ -16,9 +16,19 @@ const CORE_FILES: &[&str] = &[
     "visibility.rs",
 ];
 
-/// The modules above the core (all but `sampler`, which names nothing of the crate).
+/// The modules above the core.
 const OUTER_MODULES: &[&str] = &[
-    "io", "log", "scene", "sampling", "ipc", "client", "cli", "compare", "space",
+    "io",
+    "log",
+    "scene",
+    "sampling",
+    "ipc",
+    "client",
+    "cli",
+    "compare",
+    "space",
+    "catalogue",
+    "ffi",
 ];
 
 /// The crate-level modules `text` names: the first segment after each `crate::`, and
@@ -72,16 +82,16 @@ fn crate_modules_named(text: &str) -> Vec<String> {
 
 /// The modules above the core, each with the modules besides the core it may name.
 const MAY_USE: &[(&str, &[&str])] = &[
-    ("sampler", &[]),
-    ("space", &["scene"]),
+    ("space", &[]),
     ("scene", &["space"]),
+    ("catalogue", &["space", "scene"]),
     ("compare", &[]),
     ("sampling", &["space"]),
     ("io", &[]),
-    ("log", &["io", "space"]),
+    ("log", &["io", "space", "catalogue"]),
     ("client", &[]),
-    ("ipc", &["client", "space"]),
-    ("ffi", &[]),
+    ("ipc", &["client", "space", "catalogue"]),
+    ("ffi", &["space"]),
 ];
 
 fn rust_files_under(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -153,7 +163,6 @@ fn each_outer_module_names_only_what_its_row_allows() {
             let text = std::fs::read_to_string(&path)
                 .unwrap_or_else(|e| panic!("{} does not read: {e}", path.display()));
             for named in crate_modules_named(&text) {
-                // `sampler` names nothing of the crate, so any module may use it.
                 let outer = OUTER_MODULES.contains(&named.as_str());
                 if outer && named != *module && !allowed.contains(&named.as_str()) {
                     offences.push(format!("{} names crate::{named}", path.display()));

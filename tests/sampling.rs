@@ -4,14 +4,15 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use roadmap_monitor::Visibility;
+use roadmap_monitor::catalogue::load_scene;
 use roadmap_monitor::sampling::{Method, NodeSampler, SampleError, SamplerSettings};
-use roadmap_monitor::space::{AlignedBox, BoxesSpace, StateSpace, load_scene};
+use roadmap_monitor::space::{AlignedBox, BoxesSpace, StateSpace};
 
 const SAMPLES: usize = 300;
 
 fn boxes_2d() -> BoxesSpace {
     let scene = load_scene("boxes-2d").expect("built-in scene");
-    (*scene.boxes.expect("a boxes scene")).clone()
+    scene.as_boxes().expect("a boxes scene").clone()
 }
 
 fn draw(

@@ -1,10 +1,11 @@
 //! The PRM driver against brute force: its edges are visible pairs, all-pairs components
 //! are those of the whole visibility graph, k-nearest candidates are the true nearest.
 
+use roadmap_monitor::catalogue::load_scene;
 use roadmap_monitor::sampling::{
     Connect, Method, Prm, PrmError, SamplerSettings, Stop, sample_nodes,
 };
-use roadmap_monitor::space::{StateSpace, load_scene};
+use roadmap_monitor::space::StateSpace;
 use roadmap_monitor::{Criterion, Monitor, MonitorConfig};
 
 fn components(n: usize, edges: &[(usize, usize)]) -> Vec<usize> {

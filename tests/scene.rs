@@ -5,12 +5,12 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use roadmap_monitor::Visibility;
-use roadmap_monitor::sampler::Sampler;
+use roadmap_monitor::catalogue::{builtin_scene_names, load_scene};
 use roadmap_monitor::scene::render::{Picture, Roadmap, render_svg};
 use roadmap_monitor::scene::{
     self, Joint, LocalPlanner, Obstacle, Part, PartShape, Robot, SceneSpace,
 };
-use roadmap_monitor::space::{StateSpace, builtin_scene_names, load_scene};
+use roadmap_monitor::space::StateSpace;
 use std::f64::consts::{FRAC_PI_2, PI};
 
 const SAFE: LocalPlanner = LocalPlanner::Safe { tolerance: 1e-3 };
@@ -304,7 +304,8 @@ fn random_edges(
     let mut p = vec![0.0; d];
     let mut out = Vec::new();
     while out.len() < count {
-        if !space.sample(&mut rng, &mut p) {
+        space.sample_uniform(&mut rng, &mut p);
+        if !space.is_valid(&p) {
             continue;
         }
         if let Some(near) = near {
@@ -459,7 +460,7 @@ fn builtin_scenes_load_through_every_scene_option() {
     for name in scene::builtin_names() {
         assert!(builtin_scene_names().contains(&name));
         let loaded = load_scene(name).unwrap();
-        assert!(loaded.boxes.is_none());
+        assert!(loaded.as_boxes().is_none());
         let s = scene::builtin(name).unwrap();
         assert_eq!(loaded.space.state_dimension(), s.space().state_dimension());
         assert!(loaded.space.is_valid(s.start().unwrap()));
@@ -508,7 +509,7 @@ fn counters_count_every_check() {
 fn uniform_samples_are_valid_and_in_bounds() {
     let s = scene::builtin("maze").unwrap();
     let space = s.space();
-    let w = roadmap_monitor::sampler::draw(&**space, 200, 3, 100_000).unwrap();
+    let w = roadmap_monitor::space::sample_valid(&**space, 200, 3, 100_000).unwrap();
     for q in &w {
         assert!(space.contains(q) && space.is_valid(q));
         let angle = (q[3] * q[3] + q[4] * q[4] + q[5] * q[5]).sqrt();
@@ -567,7 +568,7 @@ fn bad_scene_files_name_the_field() {
     // A missing file names the path; through load_scene too.
     let err = load_scene("/no/such/scene.json").unwrap_err().to_string();
     assert!(err.contains("/no/such/scene.json"), "{err}");
-    let err = roadmap_monitor::space::parse_scene(
+    let err = roadmap_monitor::catalogue::parse_scene(
         "f.json",
         &good.replace("\"box\", \"half", "\"cone\", \"half"),
     )
@@ -617,9 +618,10 @@ fn render_draws_scenes_and_roadmaps() {
                 .contains("<polygon")
         );
     }
-    let boxes = load_scene("boxes-4d").unwrap().boxes.unwrap();
+    let loaded = load_scene("boxes-4d").unwrap();
+    let boxes = loaded.as_boxes().unwrap();
     assert!(
-        render_svg(Picture::Boxes(&boxes), None)
+        render_svg(Picture::Boxes(boxes), None)
             .unwrap()
             .contains("<polygon")
     );
@@ -707,7 +709,8 @@ fn clearance_agrees_with_validity_and_is_a_lower_bound() {
         let mut q = vec![0.0; d];
         let (mut valid, mut invalid) = (0, 0);
         for _ in 0..400 {
-            let ok = space.sample(&mut rng, &mut q);
+            space.sample_uniform(&mut rng, &mut q);
+            let ok = space.is_valid(&q);
             let c = space.clearance(&q).unwrap();
             if ok {
                 valid += 1;

@@ -5,7 +5,8 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use roadmap_monitor::space::{AlignedBox, BoxesSpace, load_scene};
+use roadmap_monitor::catalogue::load_scene;
+use roadmap_monitor::space::{AlignedBox, BoxesSpace};
 use roadmap_monitor::{CheckpointStats, Criterion, Monitor, MonitorConfig, Visibility};
 
 /// A square with a wall across it that has a gap near the top.
@@ -295,7 +296,7 @@ fn free_space_components_are_sound() {
     }
     for name in ["boxes-2d", "boxes-4d"] {
         let scene = load_scene(name).unwrap();
-        let boxes = scene.boxes.expect("a boxes scene");
+        let boxes = scene.as_boxes().expect("a boxes scene");
         assert_eq!(boxes.free_space_components().unwrap().count(), 1, "{name}");
     }
     let split = BoxesSpace::new(

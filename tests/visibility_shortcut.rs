@@ -8,14 +8,18 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use roadmap_monitor::Visibility;
-use roadmap_monitor::sampler::Sampler;
 use roadmap_monitor::scene::{self, LocalPlanner, Obstacle, Part, PartShape, Robot, SceneSpace};
 use roadmap_monitor::space::StateSpace;
 
 /// A configuration the scene's sampler accepts (valid), from `rng`.
 fn valid(space: &SceneSpace, rng: &mut ChaCha8Rng) -> Vec<f64> {
     let mut q = vec![0.0; space.state_dimension()];
-    while !space.sample(rng, &mut q) {}
+    loop {
+        space.sample_uniform(rng, &mut q);
+        if space.is_valid(&q) {
+            break;
+        }
+    }
     q
 }
 

@@ -1,8 +1,8 @@
 //! Options and loading shared by the commands.
 
 use super::CliError;
+use crate::catalogue::{LoadedScene, load_scene};
 use crate::error::BuildError;
-use crate::space::{LoadedScene, load_scene};
 use crate::{Criterion, MonitorConfig, UsableBasis};
 use std::path::PathBuf;
 

@@ -4,8 +4,8 @@
 
 use super::CliError;
 use super::common;
+use crate::catalogue::LoadedScene;
 use crate::log::{EventSource, EventsError, LogHeader, Recorder, open_events};
-use crate::space::LoadedScene;
 use crate::{Criterion, Event, MonitorConfig, UsableBasis};
 use std::io::{BufWriter, Write};
 use std::path::PathBuf;

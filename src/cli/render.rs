@@ -56,16 +56,17 @@ fn read_roadmap(path: &std::path::Path) -> Result<Roadmap, CliError> {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let loaded =
-        crate::space::load_scene(&args.scene).map_err(|e| CliError::bad_input(e.to_string()))?;
+    let loaded = crate::catalogue::load_scene(&args.scene)
+        .map_err(|e| CliError::bad_input(e.to_string()))?;
     let roadmap = args.roadmap.as_deref().map(read_roadmap).transpose()?;
-    let robot;
-    let picture = match &loaded.boxes {
-        Some(b) => Picture::Boxes(b),
-        None => {
-            robot =
-                crate::scene::load(&args.scene).map_err(|e| CliError::bad_input(e.to_string()))?;
-            Picture::Robot(&robot)
+    let picture = match (loaded.as_boxes(), loaded.robot()) {
+        (Some(boxes), _) => Picture::Boxes(boxes),
+        (None, Some(robot)) => Picture::Robot(robot),
+        (None, None) => {
+            return Err(CliError::bad_input(format!(
+                "--scene {}: this scene cannot be drawn",
+                loaded.name
+            )));
         }
     };
     let svg = render_svg(picture, roadmap.as_ref()).map_err(|e| {

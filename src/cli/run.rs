@@ -2,10 +2,11 @@
 //! at convergence, print a summary and optionally write the run's files.
 
 use super::CliError;
+use crate::catalogue::{LoadedScene, load_scene};
 use crate::sampling::{
     Connect, Method, Prm, SampleError, SamplerSettings, StepRecord, Stop, sample_nodes,
 };
-use crate::space::{LoadedScene, StateSpace, load_scene};
+use crate::space::StateSpace;
 use crate::{Criterion, Monitor, MonitorConfig, UsableBasis};
 use plotters::prelude::*;
 use std::io::IsTerminal;
@@ -109,10 +110,10 @@ pub(super) fn parse_setup(
         max_attempts,
         // The clearance of the reference space ignores its bounds; the robot scenes
         // have walls of their own.
-        bounds_as_walls: scene.boxes.is_some(),
+        bounds_as_walls: scene.as_boxes().is_some(),
         // The robot scenes' local planner keeps a safety margin that `is_valid` does not:
         // keep only nodes it can leave.
-        local_planner_check: scene.boxes.is_none(),
+        local_planner_check: scene.as_boxes().is_none(),
         ..SamplerSettings::default()
     };
     Ok(Setup {

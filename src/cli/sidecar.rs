@@ -1,11 +1,11 @@
 //! `roadmap-monitor sidecar`: a monitor in its own process, fed over iceoryx2.
 
 use super::CliError;
+use crate::catalogue::load_scene;
 use crate::client::{EventSink, Hello, NoSink, REPORT_FINAL, StreamReport};
 use crate::ipc::{SessionEnd, Sidecar, SidecarConfig, SidecarObserver};
 use crate::log::{LogHeader, Recorder, RecorderSink, SyncFile};
-use crate::space::load_scene;
-use crate::{Criterion, MonitorConfig, UsableBasis};
+use crate::{BuildError, Criterion, MonitorConfig, UsableBasis};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -16,7 +16,7 @@ pub struct Args {
     /// Witness file (docs/metrics.md §5), used when a planner sends no witnesses.
     #[arg(long, conflicts_with = "witness_count")]
     witnesses: Option<String>,
-    /// Sample this many witnesses uniformly from C-free instead (boxes scenes).
+    /// Sample this many witnesses uniformly from C-free instead (docs/samplers.md, "Uniform").
     #[arg(long)]
     witness_count: Option<usize>,
     /// Seed for --witness-count.
@@ -226,11 +226,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if let Some(path) = &args.witnesses {
         config.witnesses = read_witness_file(path)?;
     } else if let Some(count) = args.witness_count {
-        let boxes = scene.boxes.as_ref().ok_or_else(|| {
-            CliError::bad_input("--witness-count: sampling needs a boxes scene; give --witnesses")
-        })?;
+        // Uniform as every sampler of the crate means it (the space's `sample_uniform`),
+        // kept when valid: robot scenes too.
         let sampled = MonitorConfig::builder(scene.space.state_dimension())
-            .sample_witnesses(boxes.as_ref(), count, args.seed)
+            .sample_witnesses(&*scene.space, count, args.seed)
             .build()
             .map_err(|e| CliError::bad_input(format!("--witness-count: {e}")))?;
         config.witnesses = sampled.witnesses().map(<[f64]>::to_vec).collect();
@@ -239,7 +238,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         check_record_path(path)?;
     }
     let mut sidecar = Sidecar::new(config).map_err(|e| match e {
-        crate::ipc::SidecarError::Config(m) => CliError::bad_input(m),
+        crate::ipc::SidecarError::Config(refused) => {
+            CliError::bad_input(config_refusal(&refused, args.witnesses.as_deref()))
+        }
         other => CliError::failure(other.to_string()),
     })?;
     eprintln!(
@@ -259,4 +260,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
     sidecar
         .run(&mut printer)
         .map_err(|e| CliError::failure(e.to_string()))
+}
+
+/// The one line for a sidecar config the builder refused, naming the flag (or the
+/// witness file) it came from.
+fn config_refusal(refused: &BuildError, witness_file: Option<&str>) -> String {
+    match (refused, witness_file) {
+        (BuildError::Witness { .. }, Some(path)) => format!("{path}: {refused}"),
+        (BuildError::Witness { .. }, None) => format!("--witness-count: {refused}"),
+        (BuildError::UsableFraction(_), _) => format!("--usable-fraction: {refused}"),
+        (BuildError::Confidence(_), _) => format!("--confidence: {refused}"),
+        _ => refused.to_string(),
+    }
 }

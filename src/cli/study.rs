@@ -190,7 +190,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         &args.criterion,
         args.max_attempts,
     )?;
-    if args.connect == "auto" && setup.scene.boxes.is_none() {
+    if args.connect == "auto" && setup.scene.as_boxes().is_none() {
         // Robot scenes: a local-planner call is a swept collision check, too dear for
         // all pairs within the time budget.
         setup.connect = Connect::Nearest(10);

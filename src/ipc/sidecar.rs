@@ -4,14 +4,15 @@ use super::services::{
     CONTROL_BUFFER, EDGE_BUFFER, Ipc, Liveness, NODE_BUFFER, Peer, ServiceError, Services,
     SidecarPorts, VERDICT_CONVERGED, VERDICT_REPORT, create_node, join_id, split_id,
 };
+use crate::catalogue::LoadedScene;
 use crate::client::{
     BatchHeader, CONTROL_GOODBYE, Control, ControlRecord, EdgeRecord, EventSink, Hello, NodeWord,
     PROTOCOL_VERSION, REPORT_ACCEPTED, REPORT_CHECKPOINT, REPORT_FINAL, REPORT_REFUSED,
     ReportRecord, STATUS_BAD_WITNESSES, STATUS_BUSY, STATUS_DIMENSION_MISMATCH,
     STATUS_PROTOCOL_MISMATCH, STATUS_SCENE_MISMATCH, StreamMonitor, StreamReport, write_text,
 };
-use crate::space::{LoadedScene, StateSpace};
-use crate::{Criterion, Monitor, MonitorConfig, UsableBasis};
+use crate::space::StateSpace;
+use crate::{BuildError, Criterion, Monitor, MonitorConfig, UsableBasis};
 use iceoryx2::prelude::*;
 use iceoryx2::sample::Sample;
 use std::fmt;
@@ -23,7 +24,7 @@ type Space = Arc<dyn StateSpace + Send + Sync>;
 /// How a sidecar runs.
 ///
 /// ```
-/// let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+/// let scene = roadmap_monitor::catalogue::load_scene("boxes-2d")?;
 /// let c = roadmap_monitor::ipc::SidecarConfig::new("demo", scene);
 /// assert!(c.witnesses.is_empty() && !c.once);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
@@ -62,7 +63,7 @@ impl SidecarConfig {
     /// stopped, liveness every 100 ms, 200 µs of polling before blocking.
     ///
     /// ```
-    /// # let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+    /// # let scene = roadmap_monitor::catalogue::load_scene("boxes-2d")?;
     /// let c = roadmap_monitor::ipc::SidecarConfig::new("x", scene);
     /// assert_eq!((c.usable_fraction, c.idle_spin.as_micros()), (0.01, 200));
     /// # Ok::<(), Box<dyn std::error::Error>>(())
@@ -175,15 +176,17 @@ impl SidecarObserver for QuietObserver {
 /// Why a sidecar could not start or run.
 ///
 /// ```
-/// let e = roadmap_monitor::ipc::SidecarError::Config("witness 0: bad".into());
-/// assert_eq!(e.to_string(), "witness 0: bad");
+/// use roadmap_monitor::{BuildError, ipc::SidecarError};
+/// let e = SidecarError::Config(BuildError::UsableFraction(2.0));
+/// assert_eq!(e.to_string(), "the sidecar's config: the usable fraction must be a number in [0, 1], got 2");
 /// ```
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum SidecarError {
     /// iceoryx2 failed.
     Service(ServiceError),
-    /// The sidecar's own witnesses or options are unusable.
-    Config(String),
+    /// The sidecar's own witnesses or options are unusable: what the monitor's config
+    /// builder (or [`Monitor::new`], for a witness outside the scene) refused.
+    Config(BuildError),
     /// Another live sidecar already serves this name.
     Busy(String),
 }
@@ -192,7 +195,7 @@ impl fmt::Display for SidecarError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::Service(e) => e.fmt(f),
-            Self::Config(m) => f.write_str(m),
+            Self::Config(e) => write!(f, "the sidecar's config: {e}"),
             Self::Busy(name) => write!(f, "another sidecar already serves roadmap-monitor/{name}/"),
         }
     }
@@ -218,7 +221,7 @@ struct Session {
 ///
 /// ```no_run
 /// use roadmap_monitor::ipc::{QuietObserver, Sidecar, SidecarConfig};
-/// let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+/// let scene = roadmap_monitor::catalogue::load_scene("boxes-2d")?;
 /// let mut sidecar = Sidecar::new(SidecarConfig::new("demo", scene))?;
 /// sidecar.run(&mut QuietObserver)?;
 /// # Ok::<(), Box<dyn std::error::Error>>(())
@@ -252,7 +255,7 @@ impl Sidecar {
     /// iceoryx2 fails to create the node, the services or the ports.
     ///
     /// ```no_run
-    /// # let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+    /// # let scene = roadmap_monitor::catalogue::load_scene("boxes-2d")?;
     /// let sidecar = roadmap_monitor::ipc::Sidecar::new(roadmap_monitor::ipc::SidecarConfig::new("demo", scene))?;
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
@@ -289,7 +292,7 @@ impl Sidecar {
     /// None today; kept for iceoryx2 failures that cannot be worked around.
     ///
     /// ```no_run
-    /// # let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+    /// # let scene = roadmap_monitor::catalogue::load_scene("boxes-2d")?;
     /// # let mut sidecar = roadmap_monitor::ipc::Sidecar::new(roadmap_monitor::ipc::SidecarConfig::new("demo", scene))?;
     /// sidecar.run(&mut roadmap_monitor::ipc::QuietObserver)?;
     /// # Ok::<(), Box<dyn std::error::Error>>(())
@@ -703,7 +706,7 @@ impl Sidecar {
         let monitor = match build_monitor(&self.config, witnesses) {
             Ok(m) => m,
             Err(why) => {
-                self.refuse(observer, &hello, STATUS_BAD_WITNESSES, &why);
+                self.refuse(observer, &hello, STATUS_BAD_WITNESSES, &why.to_string());
                 return;
             }
         };
@@ -737,17 +740,21 @@ impl Sidecar {
 }
 
 /// The monitor of a session: the scene's space, these witnesses, the sidecar's options.
+///
+/// # Errors
+///
+/// The [`BuildError`] of the config builder or of [`Monitor::new`] (a witness outside
+/// the scene's bounds). O(witnesses).
 fn build_monitor(
     config: &SidecarConfig,
     witnesses: Vec<Vec<f64>>,
-) -> Result<Monitor<Space>, String> {
+) -> Result<Monitor<Space>, BuildError> {
     let monitor_config = MonitorConfig::builder(config.scene.space.state_dimension())
         .usable_fraction(config.usable_fraction)
         .usable_basis(config.usable_basis)
         .criterion(config.criterion.clone())
         .confidence(config.confidence)
         .witnesses(witnesses)
-        .build()
-        .map_err(|e| e.to_string())?;
-    Monitor::new(monitor_config, config.scene.space.clone()).map_err(|e| e.to_string())
+        .build()?;
+    Monitor::new(monitor_config, config.scene.space.clone())
 }

@@ -6,8 +6,8 @@ use super::idmap::{EMPTY, IdMap};
 use super::knowledge::Knowledge;
 use super::witness::WitnessState;
 use super::{LastCheckpoint, MAX_NODES, Monitor};
-use crate::config::PortableConfig;
 use crate::config::SplitSearch;
+use crate::config::{PortableConfig, PortableConfigError};
 use crate::criteria::CheckpointStats;
 use crate::visibility::Visibility;
 use serde::{Deserialize, Serialize};
@@ -336,7 +336,7 @@ impl<V: Visibility> Monitor<V> {
                 c.to_builder()
                     .split_search(state.split_search)
                     .build()
-                    .map_err(|e| e.to_string())
+                    .map_err(PortableConfigError::Build)
             })
             .map_err(|e| invalid(format!("config: {e}")))?;
         if let Some(got) = visibility.dimension() {

@@ -195,7 +195,7 @@ pub struct StepRecord {
 ///
 /// ```
 /// use roadmap_monitor::sampling::{sample_nodes, Connect, Method, Prm, SamplerSettings};
-/// use roadmap_monitor::{space::load_scene, Criterion, Monitor, MonitorConfig};
+/// use roadmap_monitor::{catalogue::load_scene, Criterion, Monitor, MonitorConfig};
 ///
 /// let scene = load_scene("boxes-2d")?;
 /// let space = &*scene.space;

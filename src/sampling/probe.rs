@@ -6,7 +6,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
 /// Wraps a space, counts every validity check and clearance query a sampler makes, and
-/// offers the small geometric moves the samplers share (uniform draws, Gaussian and
+/// offers the small geometric moves the samplers share (the space's uniform draw, Gaussian and
 /// directional offsets scaled per axis by the extent of the bounds).
 pub(crate) struct Probe<'a, S: ?Sized> {
     pub(crate) space: &'a S,
@@ -76,16 +76,11 @@ impl<'a, S: StateSpace + ?Sized> Probe<'a, S> {
             .fold(f64::INFINITY, f64::min)
     }
 
-    /// A configuration drawn uniformly in the bounds.
+    /// A configuration drawn uniformly from the space: the space's own
+    /// [`sample_uniform`](StateSpace::sample_uniform) (rotations uniform over SO(3) in the
+    /// robot scenes). No validity check.
     pub(crate) fn uniform(&self, rng: &mut ChaCha8Rng, out: &mut [f64]) {
-        for (i, x) in out.iter_mut().enumerate() {
-            let (lo, hi) = (self.space.lower()[i], self.space.upper()[i]);
-            *x = if lo < hi {
-                rng.random_range(lo..=hi)
-            } else {
-                lo
-            };
-        }
+        self.space.sample_uniform(rng, out);
     }
 
     /// `out = q + N(0, (sigma * extent_i)^2)` on each axis.

@@ -5,9 +5,10 @@
 //!
 //! A [`SceneSpace`] is the configuration space of one robot among obstacles: it
 //! implements [`StateSpace`](crate::space::StateSpace) (validity, distance,
-//! interpolation, clearance), [`Visibility`](crate::Visibility) (a straight-line local
-//! planner, [`LocalPlanner::Safe`] or [`LocalPlanner::Discrete`]) and
-//! [`Sampler`](crate::sampler::Sampler) (uniform sampling), and counts every check.
+//! interpolation, clearance, and [`sample_uniform`](crate::space::StateSpace::sample_uniform)
+//! with rotations uniform over SO(3)) and [`Visibility`](crate::Visibility) (a
+//! straight-line local planner, [`LocalPlanner::Safe`] or [`LocalPlanner::Discrete`]),
+//! and counts every check.
 //!
 //! Configuration layouts ([`RobotKind`]):
 //!
@@ -18,7 +19,7 @@
 //! | `chain` | `[x, y, z, rx, ry, rz, q1, ..., qn]`: base as a rigid body, joint angles |
 //!
 //! Scene files extend the `boxes` scene of docs/metrics.md §5 with these `type`s; the format is in
-//! `docs/scene-format.md`. [`builtin`] gives the scenes modeled on the paper: `hook`,
+//! `docs/scene-format.md`, and the `catalogue` module reads them. [`builtin`] gives the scenes modeled on the paper: `hook`,
 //! `maze`, `serial-walls` and their planar analogues `hook-2d`, `maze-2d`,
 //! `serial-walls-2d`, each with a start, a goal and a hand-made free path between them.
 //!
@@ -184,7 +185,8 @@ impl Scene {
     }
 }
 
-/// The names of the built-in robot scenes.
+/// The names of the built-in robot scenes (the whole list, with the boxes scenes, is
+/// `catalogue::builtin_scene_names`).
 ///
 /// ```
 /// assert!(roadmap_monitor::scene::builtin_names().contains(&"serial-walls-2d"));
@@ -202,7 +204,8 @@ pub fn builtin_json(name: &str) -> Option<String> {
     builtin::json(name).map(|v| serde_json::to_string_pretty(&v).expect("JSON serializes"))
 }
 
-/// A built-in robot scene by name, or `None`.
+/// A built-in robot scene by name, or `None` (any scene, boxes too:
+/// `catalogue::load_scene`).
 ///
 /// ```
 /// let s = roadmap_monitor::scene::builtin("hook").unwrap();
@@ -215,7 +218,8 @@ pub fn builtin(name: &str) -> Option<Scene> {
 }
 
 /// Parses the JSON text of a robot scene (`type` `rigid-body`, `planar` or `chain`);
-/// `source` names it in errors.
+/// `source` names it in errors. A scene of any type, from a name or a file:
+/// `catalogue::load_scene`.
 ///
 /// # Errors
 ///
@@ -240,54 +244,4 @@ pub fn parse(source: &str, text: &str) -> Result<Scene, LoadSceneError> {
     file::parse_value(source, value)
 }
 
-/// Loads a robot scene: a built-in name or the path of a scene file.
-///
-/// # Errors
-///
-/// [`LoadSceneError`] when the file cannot be read, is not a robot scene, or is bad.
-///
-/// ```
-/// let s = roadmap_monitor::scene::load("maze")?;
-/// assert_eq!(s.name(), "maze");
-/// assert!(roadmap_monitor::scene::load("boxes-2d").is_err()); // not a robot scene
-/// # Ok::<(), roadmap_monitor::space::LoadSceneError>(())
-/// ```
-pub fn load(arg: &str) -> Result<Scene, LoadSceneError> {
-    if let Some(v) = builtin::json(arg) {
-        return file::parse_value(arg, v);
-    }
-    let text = crate::space::builtin_scene_json(arg)
-        .map(Ok)
-        .unwrap_or_else(|| {
-            std::fs::read_to_string(arg).map_err(|e| LoadSceneError {
-                source: arg.to_string(),
-                message: format!("cannot read: {e}"),
-            })
-        })?;
-    parse(arg, &text)
-}
-
-/// The hook of `space::parse_scene` for the robot types.
-pub(crate) fn parse_loaded(
-    source: &str,
-    kind: &str,
-    value: serde_json::Value,
-    fingerprint: u64,
-) -> Option<Result<crate::space::LoadedScene, LoadSceneError>> {
-    if !file::TYPES.contains(&kind) {
-        return None;
-    }
-    Some(
-        file::parse_value(source, value).map(|s| crate::space::LoadedScene {
-            name: source.to_string(),
-            space: s.space.clone(),
-            fingerprint,
-            boxes: None,
-        }),
-    )
-}
-
-/// The robot scene `type`s.
-pub(crate) fn types() -> &'static [&'static str] {
-    &file::TYPES
-}
+pub(crate) use file::{TYPES, parse_value};

@@ -750,13 +750,7 @@ impl Robot {
         out: &mut [f64],
     ) {
         use rand::RngExt;
-        for i in 0..out.len() {
-            out[i] = if lower[i] < upper[i] {
-                rng.random_range(lower[i]..=upper[i])
-            } else {
-                lower[i]
-            };
-        }
+        crate::space::uniform_in_bounds(lower, upper, rng, out);
         if self.kind != RobotKind::Planar {
             // Shoemake's uniform unit quaternion.
             let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());

@@ -3,7 +3,6 @@
 use super::geometry::{Obstacle, World};
 use super::robot::Robot;
 use crate::error::SceneError;
-use crate::sampler::Sampler;
 use crate::space::StateSpace;
 use crate::visibility::Visibility;
 use parry3d::math::{Pose, Vector};
@@ -636,9 +635,6 @@ impl Visibility for SceneSpace {
 }
 
 impl StateSpace for SceneSpace {
-    fn state_dimension(&self) -> usize {
-        self.lower.len()
-    }
     fn lower(&self) -> &[f64] {
         &self.lower
     }
@@ -670,14 +666,9 @@ impl StateSpace for SceneSpace {
             Some(best as f64)
         })
     }
-}
-
-impl Sampler for SceneSpace {
-    fn dimension(&self) -> usize {
-        self.lower.len()
-    }
-    fn sample(&self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> bool {
+    /// Translations and joint angles uniform in the bounds, the rotation uniform over
+    /// SO(3) (a planar robot's angle uniform in its bounds).
+    fn sample_uniform(&self, rng: &mut ChaCha8Rng, out: &mut [f64]) {
         self.robot.sample(rng, &self.lower, &self.upper, out);
-        self.is_valid(out)
     }
 }

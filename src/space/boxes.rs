@@ -1,8 +1,5 @@
 use crate::error::SceneError;
-use crate::sampler::Sampler;
 use crate::visibility::Visibility;
-use rand::RngExt;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 /// A closed axis-aligned box `[lower, upper]` of R^d.
@@ -278,23 +275,5 @@ impl Visibility for BoxesSpace {
 
     fn dimension(&self) -> Option<usize> {
         Some(self.dimension())
-    }
-}
-
-impl Sampler for BoxesSpace {
-    fn dimension(&self) -> usize {
-        BoxesSpace::dimension(self)
-    }
-
-    fn sample(&self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> bool {
-        for (i, x) in out.iter_mut().enumerate() {
-            let (lo, hi) = (self.bounds.lower[i], self.bounds.upper[i]);
-            *x = if lo == hi {
-                lo
-            } else {
-                rng.random_range(lo..=hi)
-            };
-        }
-        self.is_free(out)
     }
 }

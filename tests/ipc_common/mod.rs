@@ -4,8 +4,9 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use roadmap_monitor::catalogue::load_scene;
 use roadmap_monitor::client::{MonitorClient, StreamReport};
-use roadmap_monitor::space::{BoxesSpace, load_scene};
+use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{Event, Monitor, MonitorConfig, Visibility};
 use std::io::{BufRead, BufReader};
 use std::process::{Child, Command, Stdio};
@@ -94,7 +95,7 @@ impl Drop for SidecarProcess {
 
 pub fn scene_space() -> BoxesSpace {
     let scene = load_scene("boxes-2d").expect("built-in scene");
-    scene.boxes.expect("a boxes scene").as_ref().clone()
+    scene.as_boxes().expect("a boxes scene").clone()
 }
 
 pub fn witnesses(count: usize, seed: u64) -> Vec<Vec<f64>> {

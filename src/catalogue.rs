@@ -1,10 +1,33 @@
-use super::{AlignedBox, BoxesSpace, StateSpace};
+//! The scene catalogue: the built-in scene names, and the one place where a `--scene`
+//! argument (a built-in name or a scene file) is read and parsed, whatever its `type`.
+//!
+//! Above `space` and `scene`: it dispatches on the file's `type` to the boxes reader here
+//! or to the robot scene parser (feature `scene`), and returns a [`LoadedScene`] that
+//! keeps what it loaded, so that nobody parses a scene twice.
+
+#[cfg(feature = "scene")]
+use crate::scene::Scene;
+pub use crate::space::LoadSceneError;
+use crate::space::{AlignedBox, BoxesSpace, StateSpace};
 use serde::Deserialize;
 use std::fmt;
 use std::sync::Arc;
 
-/// A scene ready to plan in: its name, the space, and a fingerprint that two processes
-/// can compare to check that they use the same scene.
+/// A scene ready to plan in: its name, the space, a fingerprint that two processes can
+/// compare to check that they use the same scene, and, for a robot scene, the whole
+/// [`Scene`](crate::scene::Scene) (start, goal, waypoints) it was read from.
+///
+/// What the space can do is asked of the space: [`StateSpace::as_boxes`] (here
+/// [`LoadedScene::as_boxes`]) for the exact reference space.
+///
+/// ```
+/// let boxes = roadmap_monitor::catalogue::load_scene("boxes-2d")?;
+/// assert!(boxes.as_boxes().is_some());
+/// let hook = roadmap_monitor::catalogue::load_scene("hook")?;
+/// assert!(hook.as_boxes().is_none());
+/// assert!(hook.robot().is_some_and(|s| s.start().is_some()));
+/// # Ok::<(), roadmap_monitor::catalogue::LoadSceneError>(())
+/// ```
 #[derive(Clone)]
 pub struct LoadedScene {
     /// The built-in name, or the file path it was read from.
@@ -13,8 +36,37 @@ pub struct LoadedScene {
     pub space: Arc<dyn StateSpace + Send + Sync>,
     /// FNV-1a hash of the scene's canonical JSON text.
     pub fingerprint: u64,
-    /// The boxes space, when the scene is one (the exact reference space).
-    pub boxes: Option<Arc<BoxesSpace>>,
+    /// The robot scene the space belongs to, when it is one.
+    #[cfg(feature = "scene")]
+    robot: Option<Arc<Scene>>,
+}
+
+impl LoadedScene {
+    /// The space as the exact reference space, when it is one (the space's
+    /// [`StateSpace::as_boxes`]). O(1).
+    ///
+    /// ```
+    /// let s = roadmap_monitor::catalogue::load_scene("boxes-4d")?;
+    /// assert_eq!(s.as_boxes().map(|b| b.obstacles().len()), Some(30));
+    /// # Ok::<(), roadmap_monitor::catalogue::LoadSceneError>(())
+    /// ```
+    pub fn as_boxes(&self) -> Option<&BoxesSpace> {
+        self.space.as_boxes()
+    }
+
+    /// The robot scene, when the scene is one: the same space as [`space`](Self::space),
+    /// with the file's start, goal and waypoints. O(1).
+    ///
+    /// ```
+    /// let s = roadmap_monitor::catalogue::load_scene("maze-2d")?;
+    /// assert_eq!(s.robot().map(|r| r.name()), Some("maze-2d"));
+    /// assert!(roadmap_monitor::catalogue::load_scene("boxes-2d")?.robot().is_none());
+    /// # Ok::<(), roadmap_monitor::catalogue::LoadSceneError>(())
+    /// ```
+    #[cfg(feature = "scene")]
+    pub fn robot(&self) -> Option<&Scene> {
+        self.robot.as_deref()
+    }
 }
 
 impl fmt::Debug for LoadedScene {
@@ -26,29 +78,6 @@ impl fmt::Debug for LoadedScene {
             .finish()
     }
 }
-
-/// Why a scene could not be loaded: names the file (or built-in name), the field and what
-/// is wrong.
-///
-/// ```
-/// let err = roadmap_monitor::space::load_scene("no-such-scene").unwrap_err();
-/// assert!(err.to_string().contains("boxes-2d")); // lists the built-in names
-/// ```
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub struct LoadSceneError {
-    /// The file path or the name given.
-    pub source: String,
-    /// What is wrong, starting with the field when there is one.
-    pub message: String,
-}
-
-impl fmt::Display for LoadSceneError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}", self.source, self.message)
-    }
-}
-
-impl std::error::Error for LoadSceneError {}
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -71,28 +100,25 @@ pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-/// The names of the built-in scenes.
+/// The names of the built-in scenes: the boxes scenes, then (feature `scene`) the robot
+/// scenes.
 ///
 /// ```
-/// assert!(roadmap_monitor::space::builtin_scene_names().contains(&"boxes-2d"));
+/// let names = roadmap_monitor::catalogue::builtin_scene_names();
+/// assert!(names.contains(&"boxes-2d") && names.contains(&"hook"));
 /// ```
 pub fn builtin_scene_names() -> Vec<&'static str> {
+    #[allow(unused_mut)]
     let mut names = vec!["boxes-2d", "boxes-4d"];
-    names.extend(extra_builtin_names());
-    names
-}
-
-fn extra_builtin_names() -> Vec<&'static str> {
     #[cfg(feature = "scene")]
-    return crate::scene::builtin_names();
-    #[cfg(not(feature = "scene"))]
-    Vec::new()
+    names.extend(crate::scene::builtin_names());
+    names
 }
 
 /// The JSON text of a built-in scene, or `None` for an unknown name.
 ///
 /// ```
-/// assert!(roadmap_monitor::space::builtin_scene_json("boxes-2d").is_some());
+/// assert!(roadmap_monitor::catalogue::builtin_scene_json("boxes-2d").is_some());
 /// ```
 pub fn builtin_scene_json(name: &str) -> Option<String> {
     match name {
@@ -173,7 +199,8 @@ fn boxes_4d_json() -> String {
     )
 }
 
-/// Loads `--scene`: the name of a built-in scene, or the path of a scene file (docs/metrics.md §5).
+/// Loads `--scene`: the name of a built-in scene, or the path of a scene file
+/// (docs/metrics.md §5, docs/scene-format.md). A name wins over a file of that name.
 ///
 /// # Errors
 ///
@@ -181,9 +208,9 @@ fn boxes_4d_json() -> String {
 /// its path, the field and what is wrong.
 ///
 /// ```
-/// let scene = roadmap_monitor::space::load_scene("boxes-2d")?;
+/// let scene = roadmap_monitor::catalogue::load_scene("boxes-2d")?;
 /// assert_eq!(scene.space.state_dimension(), 2);
-/// # Ok::<(), roadmap_monitor::space::LoadSceneError>(())
+/// # Ok::<(), roadmap_monitor::catalogue::LoadSceneError>(())
 /// ```
 pub fn load_scene(arg: &str) -> Result<LoadedScene, LoadSceneError> {
     if let Some(text) = builtin_scene_json(arg) {
@@ -206,14 +233,15 @@ pub fn load_scene(arg: &str) -> Result<LoadedScene, LoadSceneError> {
     parse_scene(arg, &text)
 }
 
-/// Parses the JSON text of a scene; `source` names it in errors.
+/// Parses the JSON text of a scene of any `type`; `source` names it in errors (and becomes
+/// the [`LoadedScene::name`]).
 ///
 /// ```
-/// let s = roadmap_monitor::space::parse_scene("inline", r#"{"type": "boxes", "lower": [0], "upper": [1]}"#)?;
+/// let s = roadmap_monitor::catalogue::parse_scene("inline", r#"{"type": "boxes", "lower": [0], "upper": [1]}"#)?;
 /// assert_eq!(s.space.state_dimension(), 1);
-/// let err = roadmap_monitor::space::parse_scene("inline", r#"{"type": "boxes", "lower": [0], "upper": []}"#).unwrap_err();
+/// let err = roadmap_monitor::catalogue::parse_scene("inline", r#"{"type": "boxes", "lower": [0], "upper": []}"#).unwrap_err();
 /// assert!(err.to_string().contains("upper"));
-/// # Ok::<(), roadmap_monitor::space::LoadSceneError>(())
+/// # Ok::<(), roadmap_monitor::catalogue::LoadSceneError>(())
 /// ```
 pub fn parse_scene(source: &str, text: &str) -> Result<LoadedScene, LoadSceneError> {
     let fail = |message: String| LoadSceneError {
@@ -234,20 +262,28 @@ pub fn parse_scene(source: &str, text: &str) -> Result<LoadedScene, LoadSceneErr
             let file: BoxesFile = serde_json::from_value(value).map_err(|e| fail(e.to_string()))?;
             let space = BoxesSpace::new(file.lower, file.upper, file.obstacles)
                 .map_err(|e| fail(e.to_string()))?;
-            let space = Arc::new(space);
             Ok(LoadedScene {
                 name: source.to_string(),
-                space: space.clone(),
+                space: Arc::new(space),
                 fingerprint,
-                boxes: Some(space),
+                #[cfg(feature = "scene")]
+                robot: None,
             })
         }
-        other => parse_other_scene(source, other, value, fingerprint).unwrap_or_else(|| {
-            Err(fail(format!(
-                "type: unknown scene type {other:?} (known: {})",
-                known_types().join(", ")
-            )))
-        }),
+        #[cfg(feature = "scene")]
+        robot if crate::scene::TYPES.contains(&robot) => {
+            let scene = Arc::new(crate::scene::parse_value(source, value)?);
+            Ok(LoadedScene {
+                name: source.to_string(),
+                space: scene.space().clone(),
+                fingerprint,
+                robot: Some(scene),
+            })
+        }
+        other => Err(fail(format!(
+            "type: unknown scene type {other:?} (known: {})",
+            known_types().join(", ")
+        ))),
     }
 }
 
@@ -255,21 +291,6 @@ fn known_types() -> Vec<&'static str> {
     #[allow(unused_mut)]
     let mut types = vec!["boxes"];
     #[cfg(feature = "scene")]
-    types.extend(crate::scene::types());
+    types.extend(crate::scene::TYPES);
     types
-}
-
-fn parse_other_scene(
-    source: &str,
-    kind: &str,
-    value: serde_json::Value,
-    fingerprint: u64,
-) -> Option<Result<LoadedScene, LoadSceneError>> {
-    #[cfg(feature = "scene")]
-    return crate::scene::parse_loaded(source, kind, value, fingerprint);
-    #[cfg(not(feature = "scene"))]
-    {
-        let _ = (source, kind, value, fingerprint);
-        None
-    }
 }
