@@ -113,8 +113,8 @@ pub trait StateSpace: Visibility {
 ///
 /// # Panics
 ///
-/// When `lower` or `upper` is shorter than `out`, or an interval has `lower > upper`
-/// (every space checks its bounds when it is built).
+/// When `lower` or `upper` is shorter than `out`, or an interval is not finite or its
+/// width overflows (every space checks its bounds when it is built).
 ///
 /// ```
 /// use rand::SeedableRng;
@@ -161,7 +161,8 @@ pub fn sample_valid<S: StateSpace + ?Sized>(
     max_attempts: u64,
 ) -> Result<Vec<Vec<f64>>, SampleValidError> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut out = Vec::with_capacity(count);
+    // An absurd count runs out of attempts; it must not reserve memory first.
+    let mut out = Vec::with_capacity(count.min(1 << 16));
     let mut q = vec![0.0; space.state_dimension()];
     let mut attempts = 0u64;
     while out.len() < count {
@@ -233,7 +234,7 @@ impl MonitorConfigBuilder {
         count: usize,
         seed: u64,
     ) -> Self {
-        let attempts = 1000 * count as u64 + 1000;
+        let attempts = (count as u64).saturating_mul(1000).saturating_add(1000);
         let expected = self.configured_dimension();
         let drawn = if space.state_dimension() != expected {
             Err(BuildError::SamplerDimension {
