@@ -15,7 +15,7 @@ use std::sync::Arc;
 
 /// A scene ready to plan in: its name, the space, a fingerprint that two processes can
 /// compare to check that they use the same scene, and, for a robot scene, the whole
-/// [`Scene`](crate::scene::Scene) (start, goal, waypoints) it was read from.
+/// [`Scene`] (start, goal, waypoints) it was read from.
 ///
 /// What the space can do is asked of the space: [`StateSpace::as_boxes`] (here
 /// [`LoadedScene::as_boxes`]) for the exact reference space.

@@ -447,7 +447,7 @@ impl PortableConfig {
             .ok()
             .filter(|&d| d >= 1)
             .ok_or(PortableConfigError::Dimension(self.dimension))?;
-        if self.witnesses.len() % dimension != 0 {
+        if !self.witnesses.len().is_multiple_of(dimension) {
             return Err(PortableConfigError::WitnessValues {
                 values: self.witnesses.len(),
                 dimension,
