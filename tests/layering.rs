@@ -29,6 +29,7 @@ const OUTER_MODULES: &[&str] = &[
     "space",
     "catalogue",
     "ffi",
+    "study",
 ];
 
 /// The crate-level modules `text` names: the first segment after each `crate::`, and
@@ -87,6 +88,7 @@ const MAY_USE: &[(&str, &[&str])] = &[
     ("catalogue", &["space", "scene"]),
     ("compare", &[]),
     ("sampling", &["space"]),
+    ("study", &["sampling", "space", "compare"]),
     ("io", &[]),
     ("log", &["io", "space", "catalogue"]),
     ("client", &[]),

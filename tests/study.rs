@@ -2,9 +2,9 @@
 //! (Section 4, Section 5) that the paper describes, grown from the same seed, and every
 //! pairwise figure equals `compare` of the maps.
 
+use roadmap_monitor::catalogue::load_scene;
 use roadmap_monitor::compare::compare;
 use roadmap_monitor::sampling::{Connect, Method, Prm, SamplerSettings, sample_nodes};
-use roadmap_monitor::space::load_scene;
 use roadmap_monitor::study::{StudyConfig, StudyError, run_study};
 use roadmap_monitor::{Criterion, Monitor, MonitorConfig, UsableBasis};
 
