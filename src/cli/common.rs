@@ -6,6 +6,27 @@ use crate::error::BuildError;
 use crate::{Criterion, MonitorConfig, UsableBasis};
 use std::path::PathBuf;
 
+/// `--usable-fraction` and `--usable-basis`: one parse and one message for every command
+/// that builds a monitor.
+#[derive(clap::Args, Debug, Clone)]
+pub struct UsableArgs {
+    /// The usable fraction x in [0, 1].
+    #[arg(long, default_value_t = 0.01, value_parser = parse_fraction, allow_negative_numbers = true)]
+    pub usable_fraction: f64,
+    /// What x is a fraction of: largest (component) or total (nodes).
+    #[arg(long, default_value = "largest")]
+    pub usable_basis: UsableBasis,
+}
+
+/// A usable fraction: a number in [0, 1].
+pub fn parse_fraction(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(x) if (0.0..=1.0).contains(&x) => Ok(x),
+        Ok(x) => Err(format!("{x} is not in [0, 1]")),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
 /// `--scene`, `--witnesses`, `--usable-fraction`, `--usable-basis`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct MonitorArgs {
@@ -15,12 +36,8 @@ pub struct MonitorArgs {
     /// A witness file (docs/metrics.md §5); none means W = 0.
     #[arg(long)]
     pub witnesses: Option<PathBuf>,
-    /// The usable fraction x in [0, 1].
-    #[arg(long, default_value_t = 0.01)]
-    pub usable_fraction: f64,
-    /// What x is a fraction of: largest (component) or total (nodes).
-    #[arg(long, default_value = "largest")]
-    pub usable_basis: UsableBasis,
+    #[command(flatten)]
+    pub usable: UsableArgs,
     /// The confidence level of the coverage and connectivity intervals, in (0, 1).
     #[arg(long, default_value_t = crate::DEFAULT_CONFIDENCE, allow_negative_numbers = true)]
     pub confidence: f64,
@@ -172,8 +189,8 @@ pub fn config(
 ) -> Result<(LoadedScene, MonitorConfig), CliError> {
     let scene = scene(&args.scene)?;
     let config = MonitorConfig::builder(scene.space.state_dimension())
-        .usable_fraction(args.usable_fraction)
-        .usable_basis(args.usable_basis)
+        .usable_fraction(args.usable.usable_fraction)
+        .usable_basis(args.usable.usable_basis)
         .witnesses(witnesses(&args.witnesses)?)
         .criterion(criterion)
         .confidence(args.confidence)

@@ -53,19 +53,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let bad = |e: ReadError| CliError::bad_input(e.to_string());
     let a = read(&args.a, args.format).map_err(bad)?;
     let b = read(&args.b, args.format).map_err(bad)?;
-    if !(0.0..=1.0).contains(&args.monitor.usable_fraction) {
-        return Err(CliError::bad_input(format!(
-            "--usable-fraction: must be a number in [0, 1], got {}",
-            args.monitor.usable_fraction
-        )));
-    }
     let comparison = crate::compare::compare(
         &scene.space,
         &a,
         &b,
         &witnesses,
-        args.monitor.usable_fraction,
-        args.monitor.usable_basis,
+        args.monitor.usable.usable_fraction,
+        args.monitor.usable.usable_basis,
     )
     .map_err(|e| {
         let file = match e.map {

@@ -25,7 +25,7 @@ pub struct RunSettings {
     #[arg(long)]
     pub witnesses: Option<PathBuf>,
     /// The usable fraction x in [0, 1] [default: the log's, else 0.01].
-    #[arg(long)]
+    #[arg(long, value_parser = common::parse_fraction, allow_negative_numbers = true)]
     pub usable_fraction: Option<f64>,
     /// What x is a fraction of: largest (component) or total (nodes) [default: the
     /// log's, else largest].

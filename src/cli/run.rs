@@ -45,12 +45,8 @@ pub struct Args {
     /// Seed of the witnesses.
     #[arg(long, default_value_t = DEFAULT_WITNESS_SEED)]
     pub witness_seed: u64,
-    /// Usable fraction x in [0, 1].
-    #[arg(long, default_value_t = 0.01)]
-    pub usable_fraction: f64,
-    /// Usable basis: largest or total.
-    #[arg(long, default_value = "largest")]
-    pub usable_basis: String,
+    #[command(flatten)]
+    pub usable: super::common::UsableArgs,
     #[command(flatten)]
     pub criterion: super::common::CriterionChoice,
     /// Attempts per node before a sampler gives up.
@@ -78,8 +74,7 @@ pub(super) struct Setup {
 pub(super) fn parse_setup(
     scene: &str,
     connect: &str,
-    usable_fraction: f64,
-    usable_basis: &str,
+    usable: &super::common::UsableArgs,
     criterion: &super::common::CriterionChoice,
     max_attempts: u64,
 ) -> Result<Setup, CliError> {
@@ -87,20 +82,6 @@ pub(super) fn parse_setup(
     let connect: Connect = connect
         .parse()
         .map_err(|e| CliError::bad_input(format!("--connect: {e}")))?;
-    if !(0.0..=1.0).contains(&usable_fraction) {
-        return Err(CliError::bad_input(format!(
-            "--usable-fraction: {usable_fraction} is not in [0, 1]"
-        )));
-    }
-    let usable_basis = match usable_basis {
-        "largest" => UsableBasis::Largest,
-        "total" => UsableBasis::Total,
-        other => {
-            return Err(CliError::bad_input(format!(
-                "--usable-basis: {other:?} is not one of largest, total"
-            )));
-        }
-    };
     let confidence = criterion.confidence_or(crate::DEFAULT_CONFIDENCE)?;
     let criterion = criterion.resolve(Criterion::default())?;
     if max_attempts == 0 {
@@ -120,8 +101,8 @@ pub(super) fn parse_setup(
         scene,
         connect,
         settings,
-        usable_fraction,
-        usable_basis,
+        usable_fraction: usable.usable_fraction,
+        usable_basis: usable.usable_basis,
         criterion,
         confidence,
     })
@@ -172,8 +153,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let setup = parse_setup(
         &args.scene,
         &args.connect,
-        args.usable_fraction,
-        &args.usable_basis,
+        &args.usable,
         &args.criterion,
         args.max_attempts,
     )?;

@@ -5,7 +5,7 @@ use crate::catalogue::load_scene;
 use crate::client::{EventSink, Hello, NoSink, REPORT_FINAL, StreamReport};
 use crate::ipc::{SessionEnd, Sidecar, SidecarConfig, SidecarObserver};
 use crate::log::{LogHeader, Recorder, RecorderSink, SyncFile};
-use crate::{BuildError, Criterion, MonitorConfig, UsableBasis};
+use crate::{BuildError, Criterion, MonitorConfig};
 
 #[derive(clap::Args, Debug)]
 pub struct Args {
@@ -25,12 +25,8 @@ pub struct Args {
     /// The NAME of the services `roadmap-monitor/NAME/*`.
     #[arg(long)]
     service: String,
-    /// docs/metrics.md §2 usable fraction x.
-    #[arg(long, default_value_t = 0.01)]
-    usable_fraction: f64,
-    /// docs/metrics.md §2 basis: largest or total.
-    #[arg(long, default_value = "largest")]
-    usable_basis: String,
+    #[command(flatten)]
+    usable: super::common::UsableArgs,
     #[command(flatten)]
     criterion: super::common::CriterionChoice,
     /// Exit when the first planner session ends (goodbye or death) instead of waiting for
@@ -207,18 +203,9 @@ impl SidecarObserver for Printer {
 
 pub fn run(args: Args) -> Result<(), CliError> {
     let scene = load_scene(&args.scene).map_err(|e| CliError::bad_input(e.to_string()))?;
-    let basis: UsableBasis = match args.usable_basis.as_str() {
-        "largest" => UsableBasis::Largest,
-        "total" => UsableBasis::Total,
-        other => {
-            return Err(CliError::bad_input(format!(
-                "--usable-basis: expected largest or total, got {other}"
-            )));
-        }
-    };
     let mut config = SidecarConfig::new(&args.service, scene.clone());
-    config.usable_fraction = args.usable_fraction;
-    config.usable_basis = basis;
+    config.usable_fraction = args.usable.usable_fraction;
+    config.usable_basis = args.usable.usable_basis;
     config.criterion = args.criterion.resolve(Criterion::default())?;
     config.confidence = args.criterion.confidence_or(crate::DEFAULT_CONFIDENCE)?;
     config.once = args.once;

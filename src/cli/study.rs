@@ -69,12 +69,8 @@ pub struct Args {
     /// Table 2's maps are compared for every seed.
     #[arg(long)]
     pub table3_pair_runs: Option<u64>,
-    /// Usable fraction x in [0, 1].
-    #[arg(long, default_value_t = 0.01)]
-    pub usable_fraction: f64,
-    /// Usable basis: largest or total.
-    #[arg(long, default_value = "largest")]
-    pub usable_basis: String,
+    #[command(flatten)]
+    pub usable: super::common::UsableArgs,
     #[command(flatten)]
     pub criterion: super::common::CriterionChoice,
     /// Attempts per node before a sampler gives up.
@@ -122,8 +118,7 @@ pub fn run(mut args: Args) -> Result<(), CliError> {
         } else {
             &args.connect
         },
-        args.usable_fraction,
-        &args.usable_basis,
+        &args.usable,
         &args.criterion,
         args.max_attempts,
     )?;
