@@ -154,7 +154,7 @@ pub fn criterion_with_cap(
 }
 
 pub fn scene(arg: &str) -> Result<LoadedScene, CliError> {
-    load_scene(arg).map_err(|e| CliError::bad_input(e.to_string()))
+    load_scene(arg).map_err(|e| CliError::bad_input(format!("--scene {e}")))
 }
 
 /// The witnesses of `--witnesses`, or none.

@@ -56,8 +56,7 @@ fn read_roadmap(path: &std::path::Path) -> Result<Roadmap, CliError> {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let loaded = crate::catalogue::load_scene(&args.scene)
-        .map_err(|e| CliError::bad_input(e.to_string()))?;
+    let loaded = super::common::scene(&args.scene)?;
     let roadmap = args.roadmap.as_deref().map(read_roadmap).transpose()?;
     let picture = match (loaded.as_boxes(), loaded.robot()) {
         (Some(boxes), _) => Picture::Boxes(boxes),

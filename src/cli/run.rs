@@ -2,7 +2,7 @@
 //! at convergence, print a summary and optionally write the run's files.
 
 use super::CliError;
-use crate::catalogue::{LoadedScene, load_scene};
+use crate::catalogue::LoadedScene;
 use crate::sampling::{
     Connect, Method, Prm, SampleError, SamplerSettings, StepRecord, Stop, sample_nodes,
 };
@@ -78,7 +78,7 @@ pub(super) fn parse_setup(
     criterion: &super::common::CriterionChoice,
     max_attempts: u64,
 ) -> Result<Setup, CliError> {
-    let scene = load_scene(scene).map_err(|e| CliError::bad_input(format!("--scene {e}")))?;
+    let scene = super::common::scene(scene)?;
     let connect: Connect = connect
         .parse()
         .map_err(|e| CliError::bad_input(format!("--connect: {e}")))?;

@@ -1,7 +1,6 @@
 //! `roadmap-monitor sidecar`: a monitor in its own process, fed over iceoryx2.
 
 use super::CliError;
-use crate::catalogue::load_scene;
 use crate::client::{EventSink, Hello, NoSink, REPORT_FINAL, StreamReport};
 use crate::ipc::{SessionEnd, Sidecar, SidecarConfig, SidecarObserver};
 use crate::log::{LogHeader, Recorder, RecorderSink, SyncFile};
@@ -202,7 +201,7 @@ impl SidecarObserver for Printer {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let scene = load_scene(&args.scene).map_err(|e| CliError::bad_input(e.to_string()))?;
+    let scene = super::common::scene(&args.scene)?;
     let mut config = SidecarConfig::new(&args.service, scene.clone());
     config.usable_fraction = args.usable.usable_fraction;
     config.usable_basis = args.usable.usable_basis;
