@@ -4,7 +4,7 @@
 
 use super::CliError;
 use super::common;
-use crate::log::{EventSource, EventsError, LogHeader, Recorder, open_events};
+use crate::log::{EventRecorder, EventSource, EventsError, LogHeader, Recorder, open_events};
 use crate::space::LoadedScene;
 use crate::{Criterion, Event, MonitorConfig, UsableBasis};
 use std::io::{BufWriter, Write};
@@ -170,10 +170,11 @@ pub fn events_error(e: EventsError) -> CliError {
 pub struct Args {
     #[command(flatten)]
     pub settings: RunSettings,
-    /// The input event file (JSON lines or binary log; told apart by the first byte).
+    /// The input event file (JSON lines, binary log or MCAP; told apart by the first bytes).
     #[arg(long)]
     pub events: PathBuf,
-    /// The output: a name ending in `.jsonl` gets JSON lines, any other the binary log.
+    /// The output: a name ending in `.jsonl` gets JSON lines, `.mcap` an MCAP recording
+    /// (with checkpoint reports when the scene is known), any other the binary log.
     #[arg(long)]
     pub out: PathBuf,
     /// Print a JSON summary.
@@ -181,9 +182,88 @@ pub struct Args {
     pub json: bool,
 }
 
+/// What `convert --out` writes, by the file name's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum OutFormat {
+    Jsonl,
+    Binary,
+    Mcap,
+}
+
+impl OutFormat {
+    fn of(out: &std::path::Path) -> Result<Self, CliError> {
+        match out.extension().and_then(|e| e.to_str()) {
+            Some("jsonl") => Ok(Self::Jsonl),
+            #[cfg(feature = "mcap")]
+            Some("mcap") => Ok(Self::Mcap),
+            #[cfg(not(feature = "mcap"))]
+            Some("mcap") => Err(CliError::bad_input(
+                "--out: this build writes no MCAP (the `mcap` feature is off)",
+            )),
+            _ => Ok(Self::Binary),
+        }
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Jsonl => "jsonl",
+            Self::Binary => "binary",
+            Self::Mcap => "mcap",
+        }
+    }
+
+    fn description(self) -> &'static str {
+        match self {
+            Self::Jsonl => "JSON lines",
+            Self::Binary => "binary log",
+            Self::Mcap => "MCAP",
+        }
+    }
+}
+
+/// Records the `buffered` events, then the rest of `source`, into `recorder`; with a
+/// `monitor`, each checkpoint is recorded with the report the monitor gives for it.
+/// Returns the recorder and the number of events.
+fn copy_events<R: EventRecorder, V: crate::Visibility>(
+    buffered: Vec<Event>,
+    source: &mut EventSource,
+    mut recorder: R,
+    mut monitor: Option<crate::Monitor<V>>,
+) -> Result<(R, u64), CliError> {
+    let path = source.path().display().to_string();
+    let mut count = 0u64;
+    let mut record = |recorder: &mut R, event: &Event, at: &dyn Fn() -> String| {
+        let report = match monitor.as_mut() {
+            Some(m) => m
+                .apply(event)
+                .map_err(|e| CliError::bad_input(format!("{path}: {}: {e}", at())))?,
+            None => None,
+        };
+        match report {
+            Some(report) => recorder.record_checkpoint(&report),
+            None => recorder.record_ref(crate::EventRef::from_event(event)),
+        }
+        .map_err(|e| CliError::failure(e.to_string()))
+    };
+    for event in &buffered {
+        record(&mut recorder, event, &|| {
+            "an event before the first node".into()
+        })?;
+        count += 1;
+    }
+    while let Some(event) = source.next() {
+        let event = event.map_err(events_error)?;
+        let position = EventSource::position(source);
+        record(&mut recorder, &event, &|| position.to_string())?;
+        count += 1;
+    }
+    Ok((recorder, count))
+}
+
 pub fn run(args: Args) -> Result<(), CliError> {
     let mut source = open_events(&args.events).map_err(events_error)?;
-    let to_jsonl = args.out.extension().is_some_and(|e| e == "jsonl");
+    let format = OutFormat::of(&args.out)?;
+    let to_jsonl = format == OutFormat::Jsonl;
     let out_name = args.out.display().to_string();
     let write_error = |e: std::io::Error| CliError::failure(format!("{out_name}: {e}"));
     let mut count = 0u64;
@@ -229,30 +309,40 @@ pub fn run(args: Args) -> Result<(), CliError> {
         if let Some(s) = &scene {
             log_header = log_header.with_scene(s.name.clone(), s.fingerprint);
         }
-        let mut recorder = Recorder::create(&args.out, &log_header)
-            .map_err(|e| CliError::failure(e.to_string()))?;
-        let record = |recorder: &mut Recorder<_>, event: &Event| {
-            recorder
-                .record(event)
-                .map_err(|e| CliError::failure(format!("{out_name}: {e}")))
-        };
-        for event in &buffered {
-            record(&mut recorder, event)?;
-            count += 1;
+        let failed = |e: crate::log::RecordError| CliError::failure(format!("{out_name}: {e}"));
+        if format == OutFormat::Mcap {
+            #[cfg(feature = "mcap")]
+            {
+                // The checkpoint channel needs the reports: replay when the scene is known.
+                let monitor = match &scene {
+                    Some(s) => Some(
+                        crate::Monitor::new(log_header.config.clone(), s.space.clone())
+                            .map_err(|e| args.settings.monitor_error(e, &args.events, s))?,
+                    ),
+                    None => None,
+                };
+                let recorder = crate::log::McapRecorder::create(&args.out, &log_header)
+                    .map_err(|e| CliError::failure(e.to_string()))?;
+                let (recorder, written) = copy_events(buffered, &mut source, recorder, monitor)?;
+                count = written;
+                recorder.finish().map_err(failed)?;
+            }
+        } else {
+            let recorder = Recorder::create(&args.out, &log_header)
+                .map_err(|e| CliError::failure(e.to_string()))?;
+            let (recorder, written) = copy_events::<
+                _,
+                std::sync::Arc<dyn crate::space::StateSpace + Send + Sync>,
+            >(buffered, &mut source, recorder, None)?;
+            count = written;
+            recorder.finish().map_err(failed)?;
         }
-        for event in source.by_ref() {
-            record(&mut recorder, &event.map_err(events_error)?)?;
-            count += 1;
-        }
-        recorder
-            .finish()
-            .map_err(|e| CliError::failure(format!("{out_name}: {e}")))?;
     }
     let summary = serde_json::json!({
         "events": count,
         "in": args.events.display().to_string(),
         "out": out_name,
-        "format": if to_jsonl { "jsonl" } else { "binary" },
+        "format": format.name(),
     });
     if args.json {
         common::print_json(&summary);
@@ -261,7 +351,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             "{count} events from {} to {} ({})",
             args.events.display(),
             args.out.display(),
-            if to_jsonl { "JSON lines" } else { "binary log" }
+            format.description()
         );
     }
     Ok(())

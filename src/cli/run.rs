@@ -55,7 +55,8 @@ pub struct Args {
     /// Attempts per node before a sampler gives up.
     #[arg(long, default_value_t = 100_000)]
     pub max_attempts: u64,
-    /// Write metrics.csv, metrics.jsonl, roadmap.json and evolution.svg here.
+    /// Write metrics.csv, metrics.jsonl, roadmap.json, evolution.svg and run.mcap (the
+    /// run's events and checkpoint reports as an MCAP recording) here.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Print the summary as one JSON object.
@@ -217,6 +218,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
 
     if let Some(dir) = &args.out {
         write_outputs(dir, method, &steps, &prm)?;
+        #[cfg(feature = "mcap")]
+        {
+            let header = crate::log::LogHeader::new(monitor.config().clone())
+                .with_scene(setup.scene.name.clone(), setup.scene.fingerprint);
+            write_recording(&dir.join("run.mcap"), &header, &steps, &prm)?;
+        }
     }
     let last = steps
         .last()
@@ -419,6 +426,46 @@ pub(super) fn write_file(path: &Path, text: &str) -> Result<(), CliError> {
 pub(super) fn create_dir(dir: &Path) -> Result<(), CliError> {
     std::fs::create_dir_all(dir)
         .map_err(|e| CliError::failure(format!("{}: cannot create: {e}", dir.display())))
+}
+
+/// Writes the run as an MCAP recording at `path`: the events the monitor was given, in
+/// its order (node `id`, then its edges, from the driver's roadmap), and each step's
+/// checkpoint with its report. Written after the run, so that recording costs the
+/// run's timing nothing; `replay` of the file gives the run's reports. O(roadmap).
+#[cfg(feature = "mcap")]
+fn write_recording(
+    path: &Path,
+    header: &crate::log::LogHeader,
+    steps: &[StepRecord],
+    prm: &Prm<'_, dyn StateSpace + '_>,
+) -> Result<(), CliError> {
+    use crate::log::EventRecorder;
+    let failed = |e: crate::log::RecordError| CliError::failure(format!("{}: {e}", path.display()));
+    let mut recorder = crate::log::McapRecorder::create(path, header).map_err(failed)?;
+    let edges = prm.edges();
+    let mut next_edge = 0;
+    let mut checkpoints = steps.iter().peekable();
+    let mut neighbours = Vec::new();
+    for id in 0..prm.nodes() {
+        let q = prm
+            .configuration(id)
+            .expect("ids below nodes() have configurations");
+        recorder.record_node(id, q).map_err(failed)?;
+        neighbours.clear();
+        while let Some(&(other, _)) = edges.get(next_edge).filter(|(_, to)| *to == id) {
+            neighbours.push(other);
+            next_edge += 1;
+        }
+        recorder.record_edges(id, &neighbours).map_err(failed)?;
+        while let Some(step) = checkpoints.next_if(|s| s.report.figures.nodes == id + 1) {
+            recorder.record_checkpoint(&step.report).map_err(failed)?;
+        }
+    }
+    for step in checkpoints {
+        recorder.record_checkpoint(&step.report).map_err(failed)?;
+    }
+    recorder.finish().map_err(failed)?;
+    Ok(())
 }
 
 fn write_outputs(

@@ -3,7 +3,7 @@
 use super::CliError;
 use crate::client::{EventSink, Hello, NoSink, REPORT_FINAL, StreamReport};
 use crate::ipc::{SessionEnd, Sidecar, SidecarConfig, SidecarObserver};
-use crate::log::{LogHeader, Recorder, RecorderSink, SyncFile};
+use crate::log::{LogHeader, RecordError, Recorder, RecorderSink, SyncFile};
 use crate::space::load_scene;
 use crate::{Criterion, MonitorConfig, UsableBasis};
 
@@ -40,8 +40,9 @@ pub struct Args {
     /// Print one JSON object per report on standard output.
     #[arg(long)]
     json: bool,
-    /// Record every accepted event to this binary event log, flushed to disk at every
-    /// checkpoint (session 2 and later get `.2`, `.3`, ... appended; a name already taken
+    /// Record every accepted event to this file, flushed to disk at every checkpoint: an
+    /// MCAP recording (with the checkpoint reports) when FILE ends in `.mcap`, else the
+    /// binary event log (session 2 and later get `.2`, `.3`, ... appended; a name already taken
     /// is skipped for the next number, never overwritten). Refused at start-up when FILE
     /// exists or cannot be created.
     #[arg(long)]
@@ -61,6 +62,11 @@ fn record_path(base: &std::path::Path, number: u64) -> std::path::PathBuf {
     let mut name = base.as_os_str().to_owned();
     name.push(format!(".{number}"));
     name.into()
+}
+
+/// Whether `--record` names an MCAP file (by its `.mcap` extension).
+fn is_mcap(base: &std::path::Path) -> bool {
+    base.extension().is_some_and(|e| e == "mcap")
 }
 
 /// Creates `path`, failing if it exists.
@@ -135,21 +141,42 @@ impl SidecarObserver for Printer {
                 path.display()
             );
         };
-        let recorder = match file {
-            Ok(file) => Recorder::new(SyncFile::new(file), &header),
+        let file = match file {
+            Ok(file) => SyncFile::new(file),
             Err(e) => {
                 stopped(&path, &format!("cannot create: {e}"));
                 return Box::new(NoSink);
             }
         };
-        match recorder {
-            Ok(recorder) => {
+        // The base name's extension chooses the format (a later session's `x.mcap.2` too).
+        let sink: Result<Box<dyn EventSink>, RecordError> = if is_mcap(base) {
+            #[cfg(feature = "mcap")]
+            {
+                let path = path.clone();
+                crate::log::McapRecorder::new(file, &header).map(|recorder| {
+                    Box::new(RecorderSink::new(recorder, move |e| stopped(&path, e)))
+                        as Box<dyn EventSink>
+                })
+            }
+            #[cfg(not(feature = "mcap"))]
+            Err(RecordError::Header(
+                "this build writes no MCAP (the `mcap` feature is off)".into(),
+            ))
+        } else {
+            let path = path.clone();
+            Recorder::new(file, &header).map(|recorder| {
+                Box::new(RecorderSink::new(recorder, move |e| stopped(&path, e)))
+                    as Box<dyn EventSink>
+            })
+        };
+        match sink {
+            Ok(sink) => {
                 eprintln!(
                     "roadmap-monitor sidecar: session {} records to {}",
                     hello.session,
                     path.display()
                 );
-                Box::new(RecorderSink::new(recorder, move |e| stopped(&path, e)))
+                sink
             }
             Err(e) => {
                 stopped(&path, &e);

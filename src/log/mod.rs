@@ -7,8 +7,13 @@
 //! monitor's config and witnesses, then framed records (length, CRC32, bincode 2
 //! payload of one or more events).
 //!
-//! [`open_events`] reads docs/metrics.md §5 JSON lines and the binary log alike, telling them apart
-//! by the first byte.
+//! [`open_events`] reads docs/metrics.md §5 JSON lines, the binary log and MCAP
+//! recordings alike, telling them apart by their first bytes.
+//!
+//! With the `mcap` feature (on by default), an [`McapRecorder`] records a run as an MCAP
+//! file that Foxglove, Rerun and the `mcap` libraries open: the event stream, one JSON
+//! message per checkpoint report, and the settings as metadata. [`RecordingMonitor`] and
+//! [`RecorderSink`] record through either recorder ([`EventRecorder`]).
 //!
 //! [`Snapshot`]s of a monitor ([`crate::Monitor::snapshot`], [`crate::Monitor::restore`])
 //! let a run stop and resume with exactly the figures it would have had.
@@ -38,6 +43,10 @@
 //! ```
 
 mod format;
+#[cfg(feature = "mcap")]
+mod mcap_reader;
+#[cfg(feature = "mcap")]
+mod mcap_writer;
 mod reader;
 mod snapshot_file;
 mod source;
@@ -45,9 +54,16 @@ mod writer;
 
 pub use crate::monitor::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};
 pub use format::{LOG_MAGIC, LOG_VERSION, LogHeader, MAX_HEADER_BYTES, MAX_RECORD_BYTES};
+#[cfg(feature = "mcap")]
+pub use mcap_reader::{McapReadError, McapReader};
+#[cfg(feature = "mcap")]
+pub use mcap_writer::{
+    CHECKPOINTS_SCHEMA, CHECKPOINTS_TOPIC, EVENTS_ENCODING, EVENTS_SCHEMA, EVENTS_TOPIC,
+    HEADER_METADATA, MCAP_MAGIC, McapRecorder,
+};
 pub use reader::{LogError, LogReader, ReadLog};
 pub use source::{EventFormat, EventPosition, EventSource, EventsError, open_events};
 pub use writer::{
-    AppendError, DEFAULT_BATCH_BYTES, RecordError, Recorder, RecorderSink, RecordingError,
-    RecordingMonitor, SyncFile,
+    AppendError, DEFAULT_BATCH_BYTES, EventRecorder, RecordError, Recorder, RecorderSink,
+    RecordingError, RecordingMonitor, SyncFile,
 };

@@ -1,6 +1,9 @@
-//! Events from a file of either kind: docs/metrics.md §5 JSON lines or the binary log.
+//! Events from a file of any kind: docs/metrics.md §5 JSON lines, the binary log, or an
+//! MCAP recording: the one place event files are told apart and decoded.
 
 use super::format::{LOG_MAGIC, LogHeader};
+#[cfg(feature = "mcap")]
+use super::mcap_reader::{McapReadError, McapReader};
 use super::reader::{LogError, LogReader};
 use crate::event::Event;
 use crate::io::{EventLines, ReadError};
@@ -16,6 +19,8 @@ pub enum EventFormat {
     Jsonl,
     /// The binary event log of docs/log-format.md.
     Binary,
+    /// An MCAP recording (docs/log-format.md, "MCAP recordings").
+    Mcap,
 }
 
 /// A failed read of an event file, naming the file and the line (JSON lines) or byte
@@ -38,6 +43,43 @@ pub enum EventsError {
         /// The offset and what is wrong.
         error: LogError,
     },
+    /// A bad or cut MCAP recording, or an MCAP file with no roadmap channel.
+    #[cfg(feature = "mcap")]
+    Mcap {
+        /// The file.
+        path: PathBuf,
+        /// The offset (channel, log time) and what is wrong.
+        error: McapReadError,
+    },
+    /// An MCAP file, and this build has no MCAP support (the `mcap` feature is off).
+    #[cfg(not(feature = "mcap"))]
+    McapUnsupported {
+        /// The file.
+        path: PathBuf,
+    },
+}
+
+impl EventsError {
+    /// Whether the file was merely cut short (a binary log or MCAP file whose writer was
+    /// killed): every event before the cut was read.
+    ///
+    /// ```no_run
+    /// # use roadmap_monitor::log::open_events;
+    /// for event in open_events("run.mcap")? {
+    ///     if let Err(e) = event {
+    ///         println!("{e} (cut short: {})", e.is_truncation());
+    ///     }
+    /// }
+    /// # Ok::<(), roadmap_monitor::log::EventsError>(())
+    /// ```
+    pub fn is_truncation(&self) -> bool {
+        match self {
+            Self::Log { error, .. } => error.is_truncation(),
+            #[cfg(feature = "mcap")]
+            Self::Mcap { error, .. } => error.is_truncation(),
+            _ => false,
+        }
+    }
 }
 
 impl fmt::Display for EventsError {
@@ -46,6 +88,14 @@ impl fmt::Display for EventsError {
             Self::Open { path, source } => write!(f, "{}: {source}", path.display()),
             Self::Jsonl(error) => error.fmt(f),
             Self::Log { path, error } => write!(f, "{}: {error}", path.display()),
+            #[cfg(feature = "mcap")]
+            Self::Mcap { path, error } => write!(f, "{}: {error}", path.display()),
+            #[cfg(not(feature = "mcap"))]
+            Self::McapUnsupported { path } => write!(
+                f,
+                "{}: an MCAP file, and this build reads none (the `mcap` feature is off)",
+                path.display()
+            ),
         }
     }
 }
@@ -56,6 +106,10 @@ impl std::error::Error for EventsError {
             Self::Open { source, .. } => Some(source),
             Self::Jsonl(error) => Some(error),
             Self::Log { error, .. } => Some(error),
+            #[cfg(feature = "mcap")]
+            Self::Mcap { error, .. } => Some(error),
+            #[cfg(not(feature = "mcap"))]
+            Self::McapUnsupported { .. } => None,
         }
     }
 }
@@ -63,10 +117,12 @@ impl std::error::Error for EventsError {
 enum Inner {
     Jsonl(EventLines<BufReader<File>>),
     Binary(LogReader<BufReader<File>>),
+    #[cfg(feature = "mcap")]
+    Mcap(McapReader<BufReader<File>>),
 }
 
-/// The events of a file of either kind, in order, with the binary log's header when there
-/// is one. Made by [`open_events`].
+/// The events of a file of any kind, in order, with the run's settings (the binary log's
+/// header, an MCAP recording's metadata) when there are some. Made by [`open_events`].
 pub struct EventSource {
     path: PathBuf,
     header: Option<LogHeader>,
@@ -75,14 +131,21 @@ pub struct EventSource {
     line: u64,
 }
 
-/// Where an event is in its file: a line of JSON lines, or the byte offset of the binary
-/// record that holds it.
+/// Where an event is in its file: a line of JSON lines, the byte offset of the binary
+/// record that holds it, or the byte offset and log time of the MCAP message.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EventPosition {
     /// The 1-based line.
     Line(u64),
     /// The offset of the record.
     Byte(u64),
+    /// The MCAP message: its offset and log time.
+    Message {
+        /// Offset of the message record.
+        offset: u64,
+        /// Its log time.
+        log_time: u64,
+    },
 }
 
 impl fmt::Display for EventPosition {
@@ -90,6 +153,9 @@ impl fmt::Display for EventPosition {
         match self {
             Self::Line(line) => write!(f, "line {line}"),
             Self::Byte(offset) => write!(f, "record at byte {offset}"),
+            Self::Message { offset, log_time } => {
+                write!(f, "message at byte {offset} (log time {log_time})")
+            }
         }
     }
 }
@@ -106,10 +172,13 @@ impl EventSource {
         match self.inner {
             Inner::Jsonl(_) => EventFormat::Jsonl,
             Inner::Binary(_) => EventFormat::Binary,
+            #[cfg(feature = "mcap")]
+            Inner::Mcap(_) => EventFormat::Mcap,
         }
     }
 
-    /// The binary log's header (config, witnesses, scene); `None` for JSON lines.
+    /// The run's settings (config, witnesses, scene) from the binary log's header or the
+    /// MCAP file's metadata; `None` for JSON lines.
     ///
     /// ```no_run
     /// # use roadmap_monitor::log::open_events;
@@ -146,6 +215,14 @@ impl EventSource {
         match &self.inner {
             Inner::Jsonl(_) => EventPosition::Line(self.line),
             Inner::Binary(b) => EventPosition::Byte(b.current_record_offset()),
+            #[cfg(feature = "mcap")]
+            Inner::Mcap(m) => {
+                let at = m.position();
+                EventPosition::Message {
+                    offset: at.offset,
+                    log_time: at.log_time,
+                }
+            }
         }
     }
 }
@@ -179,18 +256,28 @@ impl Iterator for EventSource {
                     error,
                 })
             }),
+            #[cfg(feature = "mcap")]
+            Inner::Mcap(m) => m.next().map(|r| {
+                r.map_err(|error| EventsError::Mcap {
+                    path: self.path.clone(),
+                    error,
+                })
+            }),
         }
     }
 }
 
-/// Opens an event file and tells its kind by its first byte: [`LOG_MAGIC`]'s 0x89 (which
-/// no JSON text starts with) means the binary log, anything else JSON lines. The binary
-/// header is read and checked now; events are read lazily as the source is iterated.
+/// Opens an event file and tells its kind by its first bytes: 0x89 (which no JSON text
+/// starts with) then `M` means MCAP (`\x89MCAP0\r\n`), 0x89 otherwise the binary log
+/// ([`LOG_MAGIC`]), anything else JSON lines. The binary header, or the MCAP file's
+/// settings metadata, is read and checked now; events are read lazily as the source is
+/// iterated.
 ///
 /// # Errors
 ///
 /// [`EventsError::Open`] when the file cannot be read, [`EventsError::Log`] for a bad
-/// binary header. Bad events come from the iterator.
+/// binary header, `EventsError::Mcap` for a bad start of an MCAP file or one with no
+/// roadmap channel. Bad events come from the iterator.
 ///
 /// ```
 /// use roadmap_monitor::{log::{open_events, EventFormat}, Event};
@@ -211,7 +298,25 @@ pub fn open_events(path: impl AsRef<Path>) -> Result<EventSource, EventsError> {
     };
     let file = File::open(&path).map_err(open_error)?;
     let mut reader = BufReader::with_capacity(1 << 16, file);
-    let first = reader.fill_buf().map_err(open_error)?.first().copied();
+    let start = reader.fill_buf().map_err(open_error)?;
+    let first = start.first().copied();
+    if first == Some(LOG_MAGIC[0]) && start.get(1) == Some(&b'M') {
+        #[cfg(feature = "mcap")]
+        {
+            let mcap = McapReader::new(reader).map_err(|error| EventsError::Mcap {
+                path: path.clone(),
+                error,
+            })?;
+            return Ok(EventSource {
+                header: mcap.header().cloned(),
+                inner: Inner::Mcap(mcap),
+                path,
+                line: 0,
+            });
+        }
+        #[cfg(not(feature = "mcap"))]
+        return Err(EventsError::McapUnsupported { path });
+    }
     if first == Some(LOG_MAGIC[0]) {
         let log = LogReader::new(reader).map_err(|error| EventsError::Log {
             path: path.clone(),

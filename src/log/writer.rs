@@ -21,6 +21,68 @@ use std::path::{Path, PathBuf};
 /// that a crash loses little.
 pub const DEFAULT_BATCH_BYTES: usize = 64 << 10;
 
+/// What records a run: the binary log's [`Recorder`] and the MCAP file's
+/// [`McapRecorder`](super::McapRecorder) alike. [`RecordingMonitor`] and [`RecorderSink`]
+/// record through it, so either format records the same calls.
+///
+/// ```
+/// use roadmap_monitor::log::{EventRecorder, LogHeader, LogReader, Recorder};
+/// use roadmap_monitor::{EventRef, MonitorConfig};
+/// fn two_nodes(r: &mut impl EventRecorder) -> Result<(), roadmap_monitor::log::RecordError> {
+///     r.record_node(0, &[0.25])?;
+///     r.record_node(1, &[0.75])?;
+///     r.record_edges(1, &[0])
+/// }
+/// let mut r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+/// two_nodes(&mut r)?;
+/// assert_eq!(EventRecorder::events(&r), 3);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub trait EventRecorder {
+    /// Records `event`. A checkpoint recorded this way carries no report; prefer
+    /// [`record_checkpoint`](Self::record_checkpoint). O(size of the event), amortized.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordError`] when the sink fails or the event is too large.
+    fn record_ref(&mut self, event: EventRef<'_>) -> Result<(), RecordError>;
+
+    /// Records a node event. O(dimension), amortized.
+    ///
+    /// # Errors
+    ///
+    /// As [`record_ref`](Self::record_ref).
+    fn record_node(&mut self, id: u64, q: &[f64]) -> Result<(), RecordError> {
+        self.record_ref(EventRef::Node { id, q })
+    }
+
+    /// Records one edge event from `a` to each of `others`. O(`others.len()`), amortized.
+    ///
+    /// # Errors
+    ///
+    /// As [`record_ref`](Self::record_ref).
+    fn record_edges(&mut self, a: u64, others: &[u64]) -> Result<(), RecordError>;
+
+    /// Records a checkpoint event with the report the monitor gave for it, and flushes
+    /// (a recorder that keeps no reports records the event alone). O(report + pending
+    /// events).
+    ///
+    /// # Errors
+    ///
+    /// As [`record_ref`](Self::record_ref).
+    fn record_checkpoint(&mut self, report: &CheckpointReport) -> Result<(), RecordError>;
+
+    /// Writes the pending events and flushes the sink.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordError`] when writing or flushing fails.
+    fn flush(&mut self) -> Result<(), RecordError>;
+
+    /// Events recorded so far (pending ones included). O(1).
+    fn events(&self) -> u64;
+}
+
 /// A failed write of the event log.
 #[derive(Debug)]
 pub enum RecordError {
@@ -46,6 +108,13 @@ pub enum RecordError {
     },
     /// The header could not be encoded.
     Header(String),
+    /// The MCAP writer failed (an I/O error or a refused record) at this log time.
+    Mcap {
+        /// The log time (event index) of what was being written.
+        log_time: u64,
+        /// What the writer said.
+        message: String,
+    },
 }
 
 impl fmt::Display for RecordError {
@@ -66,6 +135,12 @@ impl fmt::Display for RecordError {
                 "event log: an event of {bytes} bytes exceeds the record maximum {MAX_RECORD_BYTES}"
             ),
             Self::Header(why) => write!(f, "event log: cannot encode the header: {why}"),
+            Self::Mcap { log_time, message } => {
+                write!(
+                    f,
+                    "MCAP recording: write failed at log time {log_time}: {message}"
+                )
+            }
         }
     }
 }
@@ -74,7 +149,7 @@ impl std::error::Error for RecordError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             Self::Create { source, .. } | Self::Write { source, .. } => Some(source),
-            Self::Header(_) | Self::TooLarge { .. } => None,
+            Self::Header(_) | Self::TooLarge { .. } | Self::Mcap { .. } => None,
         }
     }
 }
@@ -156,6 +231,13 @@ impl SyncFile {
         }
         self.started += self.pending;
         self.pending = 0;
+    }
+}
+
+/// Seeking moves in the file (the MCAP writer asks for its position).
+impl Seek for SyncFile {
+    fn seek(&mut self, position: SeekFrom) -> io::Result<u64> {
+        self.file.seek(position)
     }
 }
 
@@ -655,6 +737,31 @@ impl<W: Write> Recorder<W> {
     }
 }
 
+impl<W: Write> EventRecorder for Recorder<W> {
+    #[inline]
+    fn record_ref(&mut self, event: EventRef<'_>) -> Result<(), RecordError> {
+        Recorder::record_ref(self, event)
+    }
+    #[inline]
+    fn record_node(&mut self, id: u64, q: &[f64]) -> Result<(), RecordError> {
+        Recorder::record_node(self, id, q)
+    }
+    #[inline]
+    fn record_edges(&mut self, a: u64, others: &[u64]) -> Result<(), RecordError> {
+        Recorder::record_edges(self, a, others)
+    }
+    /// The binary log keeps no reports: a replay computes them again.
+    fn record_checkpoint(&mut self, _report: &CheckpointReport) -> Result<(), RecordError> {
+        Recorder::record_ref(self, EventRef::Checkpoint)
+    }
+    fn flush(&mut self) -> Result<(), RecordError> {
+        Recorder::flush(self)
+    }
+    fn events(&self) -> u64 {
+        Recorder::events(self)
+    }
+}
+
 impl<W: Write> Drop for Recorder<W> {
     fn drop(&mut self) {
         if self.sink.is_some() {
@@ -663,8 +770,9 @@ impl<W: Write> Drop for Recorder<W> {
     }
 }
 
-/// A [`Monitor`] whose every accepted change is also written to a [`Recorder`]: the
-/// in-process way to record a run. Rejected calls are not recorded (they leave the monitor
+/// A [`Monitor`] whose every accepted change is also written to an [`EventRecorder`] (a
+/// binary [`Recorder`] or an [`McapRecorder`](super::McapRecorder)): the in-process way
+/// to record a run. Rejected calls are not recorded (they leave the monitor
 /// unchanged, so a replay of the log is the same run).
 ///
 /// ```
@@ -681,9 +789,9 @@ impl<W: Write> Drop for Recorder<W> {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Debug)]
-pub struct RecordingMonitor<V, W: Write> {
+pub struct RecordingMonitor<V, R: EventRecorder> {
     monitor: Monitor<V>,
-    recorder: Recorder<W>,
+    recorder: R,
 }
 
 /// A failed call of a [`RecordingMonitor`]: the monitor refused it, or the log failed.
@@ -731,7 +839,7 @@ impl From<AddEdgeError> for RecordingError {
     }
 }
 
-impl<V: Visibility, W: Write> RecordingMonitor<V, W> {
+impl<V: Visibility, R: EventRecorder> RecordingMonitor<V, R> {
     /// Records what `monitor` is given from now on into `recorder`.
     ///
     /// ```
@@ -742,7 +850,7 @@ impl<V: Visibility, W: Write> RecordingMonitor<V, W> {
     /// assert_eq!(m.monitor().nodes(), 0);
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
-    pub fn new(monitor: Monitor<V>, recorder: Recorder<W>) -> Self {
+    pub fn new(monitor: Monitor<V>, recorder: R) -> Self {
         Self { monitor, recorder }
     }
 
@@ -770,7 +878,7 @@ impl<V: Visibility, W: Write> RecordingMonitor<V, W> {
     /// assert_eq!(m.recorder().records(), 0);
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
-    pub fn recorder(&self) -> &Recorder<W> {
+    pub fn recorder(&self) -> &R {
         &self.recorder
     }
 
@@ -859,7 +967,10 @@ impl<V: Visibility, W: Write> RecordingMonitor<V, W> {
             .monitor
             .apply(event)
             .map_err(RecordingError::Rejected)?;
-        self.recorder.record(event)?;
+        match &report {
+            Some(report) => self.recorder.record_checkpoint(report)?,
+            None => self.recorder.record_ref(EventRef::from_event(event))?,
+        }
         Ok(report)
     }
 
@@ -880,7 +991,7 @@ impl<V: Visibility, W: Write> RecordingMonitor<V, W> {
     /// ```
     pub fn checkpoint(&mut self) -> Result<CheckpointReport, RecordingError> {
         let report = self.monitor.checkpoint();
-        self.recorder.record(&Event::Checkpoint)?;
+        self.recorder.record_checkpoint(&report)?;
         Ok(report)
     }
 
@@ -932,7 +1043,7 @@ impl<V: Visibility, W: Write> RecordingMonitor<V, W> {
     /// # let _ = monitor;
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
-    pub fn into_parts(self) -> (Monitor<V>, Recorder<W>) {
+    pub fn into_parts(self) -> (Monitor<V>, R) {
         (self.monitor, self.recorder)
     }
 }
@@ -967,12 +1078,12 @@ impl<V: Visibility, W: Write> RecordingMonitor<V, W> {
 /// assert_eq!(log.events, vec![Event::Node { id: 0, q: vec![0.5] }, Event::Checkpoint]);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
-pub struct RecorderSink<W: Write> {
-    recorder: Option<Recorder<W>>,
+pub struct RecorderSink<R: EventRecorder> {
+    recorder: Option<R>,
     on_failure: Box<dyn FnMut(&RecordError) + Send>,
 }
 
-impl<W: Write> fmt::Debug for RecorderSink<W> {
+impl<R: EventRecorder> fmt::Debug for RecorderSink<R> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("RecorderSink")
             .field("recording", &self.is_recording())
@@ -980,7 +1091,7 @@ impl<W: Write> fmt::Debug for RecorderSink<W> {
     }
 }
 
-impl<W: Write> RecorderSink<W> {
+impl<R: EventRecorder> RecorderSink<R> {
     /// A sink recording into `recorder`; `on_failure` hears the first write failure.
     ///
     /// ```
@@ -989,10 +1100,7 @@ impl<W: Write> RecorderSink<W> {
     /// assert!(RecorderSink::new(r, |_| {}).is_recording());
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
-    pub fn new(
-        recorder: Recorder<W>,
-        on_failure: impl FnMut(&RecordError) + Send + 'static,
-    ) -> Self {
+    pub fn new(recorder: R, on_failure: impl FnMut(&RecordError) + Send + 'static) -> Self {
         Self {
             recorder: Some(recorder),
             on_failure: Box::new(on_failure),
@@ -1012,26 +1120,26 @@ impl<W: Write> RecorderSink<W> {
         self.recorder.is_some()
     }
 
-    fn record(&mut self, event: EventRef<'_>) {
+    fn record(&mut self, write: impl FnOnce(&mut R) -> Result<(), RecordError>) {
         let Some(recorder) = self.recorder.as_mut() else {
             return;
         };
-        if let Err(error) = recorder.record_ref(event) {
+        if let Err(error) = write(recorder) {
             (self.on_failure)(&error);
             self.recorder = None;
         }
     }
 }
 
-impl<W: Write + Send> EventSink for RecorderSink<W> {
+impl<R: EventRecorder + Send> EventSink for RecorderSink<R> {
     fn on_event(&mut self, event: EventRef<'_>) {
         // A checkpoint is recorded with its report, which flushes the log.
         if event != EventRef::Checkpoint {
-            self.record(event);
+            self.record(|r| r.record_ref(event));
         }
     }
 
-    fn on_checkpoint(&mut self, _report: &CheckpointReport) {
-        self.record(EventRef::Checkpoint);
+    fn on_checkpoint(&mut self, report: &CheckpointReport) {
+        self.record(|r| r.record_checkpoint(report));
     }
 }
