@@ -1,4 +1,5 @@
-//! What recording costs: the monitor's bookkeeping run with and without a binary event log.
+//! What recording costs: the monitor's bookkeeping run with and without a binary event log
+//! or an MCAP recording.
 //!
 //! `cargo bench --bench bench_record -- --json` prints one JSON object.
 //!
@@ -7,7 +8,9 @@
 //! side, each repeated and the fastest kept: without recording; recording to a file that
 //! is synced to disk at every checkpoint (`Recorder::create`, the default); recording to
 //! a file that is only written to the OS (no sync). `record_overhead` is the synced time
-//! over the time without (the target is <= 1.3). The measurement itself is
+//! over the time without (the target is <= 1.3). `mcap_record_overhead` is the same for an
+//! MCAP recording (`McapRecorder::create`, synced at every checkpoint), timed in the same
+//! interleaved rounds (target <= 1.3). The measurement itself is
 //! `benches/common/record.rs`, which `bench_monitor` reports too.
 //!
 //! Options: `--json`, `--nodes N` (default 1000000), `--repeat R` (default 3), `--quick`

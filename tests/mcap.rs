@@ -230,7 +230,24 @@ fn round_trips_keep_every_event_and_all_three_formats_replay_alike() {
     );
     assert_eq!(event_times[0], 0);
 
-    // criteria and eval read MCAP as they read the binary log.
+    // eval takes a recorded run for its roadmap: the figures of the run's end.
+    let eval = |file: &str| {
+        let out = run(&["eval", "--roadmap", file, "--json"]
+            .iter()
+            .copied()
+            .chain(settings)
+            .collect::<Vec<_>>());
+        assert!(out.status.success(), "eval {file}: {}", stderr(&out));
+        serde_json::from_str::<serde_json::Value>(&stdout(&out)).unwrap()
+    };
+    let figures = eval(&mcap_file);
+    assert_eq!(figures, eval(&bin_log));
+    let last = printed.last().unwrap();
+    for key in ["nodes", "edges", "components", "coverage", "connectivity"] {
+        assert_eq!(figures[key], last[key], "{key}");
+    }
+
+    // criteria reads MCAP as it reads the binary log.
     for file in [&bin_log, &mcap_file] {
         let out = run(&["criteria", "--events", file, "--json"]);
         assert!(out.status.success(), "criteria {file}: {}", stderr(&out));

@@ -6,12 +6,16 @@
 //! side, each repeated and the fastest kept: without recording; recording to a file that
 //! is synced to disk at every checkpoint (`Recorder::create`, the default); recording to
 //! a file that is only written to the OS (no sync). `record_overhead` is the synced time
-//! over the time without (the target is <= 1.3).
+//! over the time without (the target is <= 1.3); `mcap_record_overhead` the same for an
+//! MCAP recording synced at every checkpoint (`McapRecorder::create`), timed in the same
+//! rounds (target <= 1.3 too).
 
 use super::node_id;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use roadmap_monitor::log::{LogHeader, Recorder, RecordingMonitor};
+#[cfg(feature = "mcap")]
+use roadmap_monitor::log::McapRecorder;
+use roadmap_monitor::log::{EventRecorder, LogHeader, Recorder, RecordingMonitor};
 use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{Monitor, MonitorConfig};
 use std::io::Write;
@@ -64,11 +68,14 @@ fn without(space: &BoxesSpace, config: &MonitorConfig, nodes: u64) -> f64 {
     start.elapsed().as_secs_f64()
 }
 
-fn with<W: Write>(
+/// The run recorded into `recorder`; `finish` closes the recording (inside the timing)
+/// and says how many bytes it holds.
+fn with<R: EventRecorder>(
     space: &BoxesSpace,
     config: &MonitorConfig,
     nodes: u64,
-    recorder: Recorder<W>,
+    recorder: R,
+    finish: impl FnOnce(R) -> u64,
 ) -> (f64, u64) {
     let start = Instant::now();
     let run = std::cell::RefCell::new(RecordingMonitor::new(
@@ -90,9 +97,15 @@ fn with<W: Write>(
     );
     let (monitor, recorder) = run.into_inner().into_parts();
     std::hint::black_box(monitor.components());
+    let bytes = finish(recorder);
+    (start.elapsed().as_secs_f64(), bytes)
+}
+
+/// Closes a binary log: its bytes.
+fn finish_binary<W: Write>(recorder: Recorder<W>) -> u64 {
     let bytes = recorder.bytes_written();
     recorder.finish().unwrap();
-    (start.elapsed().as_secs_f64(), bytes)
+    bytes
 }
 
 /// The recording measurement on `nodes` nodes, the fastest of `repeat` runs of each
@@ -101,10 +114,13 @@ pub fn measure(nodes: u64, repeat: u64) -> serde_json::Value {
     let space = BoxesSpace::unit(7);
     let config = MonitorConfig::builder(7).build().unwrap();
     let path = std::env::temp_dir().join(format!("bench_record-{}.rmlog", std::process::id()));
+    let mcap_path = path.with_extension("mcap");
     let header = LogHeader::new(config.clone());
 
     let (mut plain, mut synced, mut flushed) = (f64::MAX, f64::MAX, f64::MAX);
+    let (mut mcap_synced, mut mcap_bytes) = (f64::MAX, 0);
     let mut log_bytes = 0;
+    // The variants interleaved, so that a drift of the machine's speed touches all.
     for _ in 0..repeat {
         plain = plain.min(without(&space, &config, nodes));
         let (t, bytes) = with(
@@ -112,19 +128,37 @@ pub fn measure(nodes: u64, repeat: u64) -> serde_json::Value {
             &config,
             nodes,
             Recorder::create(&path, &header).unwrap(),
+            finish_binary,
         );
         synced = synced.min(t);
         log_bytes = bytes;
+        #[cfg(feature = "mcap")]
+        {
+            let (t, _) = with(
+                &space,
+                &config,
+                nodes,
+                McapRecorder::create(&mcap_path, &header).unwrap(),
+                |r| {
+                    r.finish().unwrap();
+                    std::fs::metadata(&mcap_path).unwrap().len()
+                },
+            );
+            mcap_synced = mcap_synced.min(t);
+            mcap_bytes = std::fs::metadata(&mcap_path).unwrap().len();
+        }
         let file = std::fs::File::create(&path).unwrap();
         let (t, _) = with(
             &space,
             &config,
             nodes,
             Recorder::new(file, &header).unwrap(),
+            finish_binary,
         );
         flushed = flushed.min(t);
     }
     let _ = std::fs::remove_file(&path);
+    let _ = std::fs::remove_file(&mcap_path);
     let events = nodes + nodes.saturating_sub(1) * EDGES as u64 + nodes / CHECKPOINT_EVERY;
     serde_json::json!({
         "nodes": nodes,
@@ -140,5 +174,10 @@ pub fn measure(nodes: u64, repeat: u64) -> serde_json::Value {
         "log_bytes": log_bytes,
         "bytes_per_event": log_bytes as f64 / events as f64,
         "target_record_overhead": 1.3,
+        // The same run recorded as MCAP (synced at every checkpoint, like the binary log).
+        "seconds_with_mcap_synced": if mcap_bytes > 0 { serde_json::json!(mcap_synced) } else { serde_json::Value::Null },
+        "mcap_record_overhead": if mcap_bytes > 0 { serde_json::json!(mcap_synced / plain) } else { serde_json::Value::Null },
+        "mcap_bytes": mcap_bytes,
+        "mcap_bytes_per_event": mcap_bytes as f64 / events as f64,
     })
 }
