@@ -605,3 +605,66 @@ fn a_sidecar_recording_killed_with_sigkill_keeps_every_flushed_checkpoint() {
         }
     }
 }
+
+#[test]
+fn every_flipped_byte_and_random_tails_are_errors_or_events_never_panics() {
+    // A small recording: 40 events of the stream, two checkpoints, several chunks.
+    let mut events: Vec<Event> = prm_stream(30, 10, 0.3, 4).into_iter().take(40).collect();
+    events.push(Event::Checkpoint);
+    let header = LogHeader::new(MonitorConfig::builder(2).build().unwrap());
+    let mut recorder = McapRecorder::in_memory(&header)
+        .unwrap()
+        .with_batch_bytes(100);
+    for event in &events {
+        recorder
+            .record_ref(roadmap_monitor::EventRef::from_event(event))
+            .unwrap();
+    }
+    let bytes = recorder.finish().unwrap().into_inner();
+    let mut errors = 0;
+    for at in 0..bytes.len() {
+        for flip in [0x01u8, 0xff] {
+            let mut bad = bytes.clone();
+            bad[at] ^= flip;
+            let Ok(reader) = McapReader::new(&bad[..]) else {
+                errors += 1;
+                continue;
+            };
+            let mut read = Vec::new();
+            for item in reader {
+                match item {
+                    Ok(event) => read.push(event),
+                    Err(_) => {
+                        errors += 1;
+                        break;
+                    }
+                }
+            }
+            // Chunks are CRC-checked: what reads is what was recorded.
+            assert_eq!(
+                read,
+                events[..read.len().min(events.len())],
+                "byte {at} ^ {flip:#x}"
+            );
+        }
+    }
+    assert!(
+        errors > bytes.len(),
+        "{errors} errors in {} flips",
+        2 * bytes.len()
+    );
+    // Random bytes after the magic, including forged huge lengths.
+    let mut state = 99u64;
+    for length in [1usize, 9, 10, 100, 5000] {
+        for _ in 0..50 {
+            let mut file = b"\x89MCAP0\r\n".to_vec();
+            for _ in 0..length {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1);
+                file.push((state >> 56) as u8);
+            }
+            if let Ok(reader) = McapReader::new(&file[..]) {
+                assert!(reader.count() <= length);
+            }
+        }
+    }
+}

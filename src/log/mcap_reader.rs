@@ -160,6 +160,9 @@ struct State {
     pending: VecDeque<Event>,
     /// For the pending events, how many came from which message, in order.
     positions: VecDeque<(usize, MessagePosition)>,
+    /// Events decoded from the event channel so far: in a file this crate wrote, each
+    /// event message's log time must equal it, so that no damaged record hides a chunk.
+    events_decoded: u64,
     /// Offset of the next top-level record.
     offset: u64,
     data_end: bool,
@@ -248,8 +251,18 @@ impl State {
             message,
         };
         if Some(header.channel_id) == self.events_channel {
+            if self.header.is_some() && header.log_time != self.events_decoded {
+                return Err(decode_error(
+                    0,
+                    format!(
+                        "it starts at event {} but {} events came before it: a damaged record hides messages",
+                        header.log_time, self.events_decoded
+                    ),
+                ));
+            }
             let mut events = Vec::new();
             let result = decode_events(data, &mut events);
+            self.events_decoded += events.len() as u64;
             // The events before a bad one stand, as a binary log's records before a bad
             // one do.
             self.push(
@@ -412,6 +425,9 @@ impl<R: Read> McapReader<R> {
     pub fn new(input: R) -> Result<Self, McapReadError> {
         let options = LinearReaderOptions::default()
             .with_emit_chunks(true)
+            // The data end's CRC covers every record: a damaged one that parses as
+            // something else is caught there at the latest.
+            .with_validate_data_section_crc(true)
             .with_record_length_limit(MAX_HEADER_BYTES as usize + (1 << 20));
         let mut reader = Self {
             input,
