@@ -118,6 +118,8 @@ pub fn measure(nodes: u64, repeat: u64) -> serde_json::Value {
     let header = LogHeader::new(config.clone());
 
     let (mut plain, mut synced, mut flushed) = (f64::MAX, f64::MAX, f64::MAX);
+    // Without the `mcap` feature these stay as they are and the MCAP fields are null.
+    #[cfg_attr(not(feature = "mcap"), allow(unused_mut))]
     let (mut mcap_synced, mut mcap_bytes) = (f64::MAX, 0);
     let mut log_bytes = 0;
     // The variants interleaved, so that a drift of the machine's speed touches all.

@@ -465,7 +465,7 @@ impl<R: Read> McapReader<R> {
         self.state.header.as_ref()
     }
 
-    pub(crate) fn position(&self) -> MessagePosition {
+    pub(crate) fn message_position(&self) -> MessagePosition {
         self.current
     }
 

@@ -117,8 +117,9 @@ impl std::error::Error for EventsError {
 enum Inner {
     Jsonl(EventLines<BufReader<File>>),
     Binary(LogReader<BufReader<File>>),
+    /// Boxed: the linear reader's buffers make it several times the others' size.
     #[cfg(feature = "mcap")]
-    Mcap(McapReader<BufReader<File>>),
+    Mcap(Box<McapReader<BufReader<File>>>),
 }
 
 /// The events of a file of any kind, in order, with the run's settings (the binary log's
@@ -217,7 +218,7 @@ impl EventSource {
             Inner::Binary(b) => EventPosition::Byte(b.current_record_offset()),
             #[cfg(feature = "mcap")]
             Inner::Mcap(m) => {
-                let at = m.position();
+                let at = m.message_position();
                 EventPosition::Message {
                     offset: at.offset,
                     log_time: at.log_time,
@@ -309,7 +310,7 @@ pub fn open_events(path: impl AsRef<Path>) -> Result<EventSource, EventsError> {
             })?;
             return Ok(EventSource {
                 header: mcap.header().cloned(),
-                inner: Inner::Mcap(mcap),
+                inner: Inner::Mcap(Box::new(mcap)),
                 path,
                 line: 0,
             });
