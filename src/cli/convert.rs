@@ -1,4 +1,4 @@
-//! `roadmap-monitor convert`: event files between JSON lines and the binary log; and the
+//! `roadmap-monitor convert`: event files between JSON lines, the binary log and MCAP; and the
 //! run settings that `replay`, `criteria` and `convert` take from a log's header unless
 //! the command line says otherwise.
 
@@ -11,7 +11,7 @@ use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
 /// The scene, witnesses, usable fraction and basis, and criterion of a run. Each option
-/// given overrides what a binary log's header says; an option neither given nor in a
+/// given overrides what a recording's header (binary log or MCAP) says; an option neither given nor in a
 /// header takes its default (x = 0.01, basis largest, no witnesses). The criterion is one
 /// rule: any criterion option given describes the criterion whole (parameters not given
 /// take that rule's defaults, never the log's); with none, the log's own criterion, else

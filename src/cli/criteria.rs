@@ -21,7 +21,7 @@ pub enum Format {
 pub struct Args {
     #[command(flatten)]
     pub settings: RunSettings,
-    /// The recorded run: JSON lines or a binary log.
+    /// The recorded run: JSON lines, a binary log or an MCAP recording.
     #[arg(long)]
     pub events: PathBuf,
     /// A grid of rules, e.g. "window=2,3,4;eps=0.005,0.01,0.02;rho=0.02,0.05,0.1"

@@ -1,5 +1,5 @@
-//! `roadmap-monitor replay`: a recorded event stream through the monitor, one report per
-//! checkpoint.
+//! `roadmap-monitor replay`: a recorded event stream (JSON lines, binary log or MCAP)
+//! through the monitor, one report per checkpoint.
 
 use super::CliError;
 use super::common;
@@ -11,8 +11,8 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     pub settings: RunSettings,
-    /// The event stream: docs/metrics.md §5 JSON lines or a binary log (told apart by its first
-    /// byte).
+    /// The event stream: docs/metrics.md §5 JSON lines, a binary log or an MCAP recording
+    /// (told apart by their first bytes).
     #[arg(long)]
     pub events: PathBuf,
     /// Print one JSON object per checkpoint.
