@@ -52,7 +52,7 @@ pub struct LogHeader {
     pub config: MonitorConfig,
     /// The scene as it was given (a built-in name or a file path), if known.
     pub scene: Option<String>,
-    /// The scene's fingerprint ([`crate::space::LoadedScene::fingerprint`]), if known.
+    /// The scene's fingerprint ([`crate::catalogue::LoadedScene::fingerprint`]), if known.
     pub scene_fingerprint: Option<u64>,
 }
 
