@@ -35,6 +35,11 @@ use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::atomic::{AtomicI32, Ordering};
 use std::sync::{Arc, Mutex};
 
+#[cfg(feature = "ipc")]
+mod sidecar;
+#[cfg(feature = "ipc")]
+pub use sidecar::{RmConnectOptions, rm_connect_options_default, rm_monitor_connect};
+
 /// The version of this ABI: [`rm_abi_version`] returns it; the header defines
 /// `RM_CAPI_VERSION` to the same number.
 pub const RM_CAPI_VERSION: u32 = 1;
@@ -75,6 +80,21 @@ pub enum RmStatus {
     Panic = 12,
     /// The roadmap holds the most nodes the monitor can index.
     Full = 13,
+    /// `rm_monitor_connect`: no sidecar answered, or it refused the session (wrong
+    /// dimension or scene, bad witnesses, busy); the message says which.
+    Connect = 14,
+    /// The sidecar is gone (it died or ended the session): free the handle.
+    Disconnected = 15,
+    /// The sidecar did not take the events, or send the report, within the timeout.
+    Timeout = 16,
+    /// The sidecar refused input that only it could judge (a node outside its scene's
+    /// bounds when no bounds were given at connect); the report is still filled.
+    Rejected = 17,
+    /// A sidecar handle is used on a thread other than the one that connected it.
+    WrongThread = 18,
+    /// The call is not available on this kind of handle (the figures between checkpoints
+    /// of a sidecar, the values of its own witnesses).
+    Unsupported = 19,
 }
 
 /// The visibility callback: `p` and `q` point at `dimension` values each; returns 1 when
@@ -329,8 +349,46 @@ impl Sampler for BoundsSampler<'_> {
     }
 }
 
-/// A monitor behind the C ABI: opaque to C.
+/// A monitor behind the C ABI, in this process or a sidecar session: opaque to C.
 pub struct RmMonitor {
+    handle: Box<dyn Handle>,
+}
+
+/// What a handle of either kind does: the in-process monitor ([`Local`]) or a session with
+/// a sidecar (`sidecar::Remote`). Each method checks its whole input before it changes
+/// anything, and refuses as the in-process monitor would.
+trait Handle {
+    /// Why the handle is unusable, if it is.
+    fn poisoned(&self) -> Option<&str>;
+    /// Marks the handle unusable (after a panic inside one of its calls).
+    fn poison(&mut self, why: String);
+    /// Refuses a call the handle cannot take on this thread or any more (a sidecar gone).
+    fn usable_here(&mut self) -> Outcome {
+        Ok(())
+    }
+    /// The dimension of its configurations.
+    fn dimension(&self) -> usize;
+    fn add_node(&mut self, id: u64, q: &[f64]) -> Outcome;
+    /// All or none; `qs` holds `ids.len() * dimension` values, `dimension` >= 1.
+    fn add_nodes(&mut self, ids: &[u64], qs: &[f64], dimension: usize) -> Outcome;
+    fn add_edge(&mut self, a: u64, b: u64) -> Result<bool, Refusal>;
+    fn add_edges(&mut self, a: u64, others: &[u64]) -> Result<u64, Refusal>;
+    fn remove_edge(&mut self, a: u64, b: u64) -> Outcome;
+    fn remove_node(&mut self, id: u64) -> Outcome;
+    /// The report, and a refusal to return beside it when the report is still worth
+    /// reading (a sidecar that refused input only it could judge).
+    fn checkpoint(&mut self) -> Result<(RmCheckpoint, Option<Refusal>), Refusal>;
+    fn figures(&mut self) -> Result<RmFigures, Refusal>;
+    /// Nodes, edges, visibility queries.
+    fn counts(&mut self) -> [u64; 3];
+    fn converged(&mut self) -> bool;
+    fn should_stop(&mut self) -> bool;
+    /// How many witnesses, and their values when this side knows them.
+    fn witnesses(&self) -> (usize, Option<Vec<&[f64]>>);
+}
+
+/// The in-process monitor behind a handle of `rm_monitor_create`.
+struct Local {
     monitor: Monitor<Arc<CVisibility>>,
     visibility: Arc<CVisibility>,
     /// Configurations of removed nodes, so that a batch of nodes can be checked whole
@@ -401,36 +459,53 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
 unsafe fn read_into<T>(
     monitor: *mut RmMonitor,
     out: *mut T,
-    read: impl FnOnce(&mut RmMonitor) -> Result<T, Refusal>,
+    read: impl FnOnce(&mut dyn Handle) -> Result<T, Refusal>,
 ) -> RmStatus {
     guarded(|| {
         // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        if out.is_null() {
-            return Err(refuse(RmStatus::Null, "out is null"));
-        }
-        let value = read(m)?;
+        let value = unsafe {
+            with_handle(monitor, |h| {
+                if out.is_null() {
+                    return Err(refuse(RmStatus::Null, "out is null"));
+                }
+                read(h)
+            })?
+        };
         // SAFETY: checked non-null; the caller's promise.
         unsafe { out.write(value) };
         Ok(())
     })
 }
 
-/// The monitor behind `handle`, unless null or poisoned.
+/// Runs `call` on the handle behind `monitor`, unless it is null, poisoned or unusable
+/// here; a panic inside poisons the handle (a half-done call cannot be trusted).
 ///
 /// # Safety
 ///
-/// `handle` is null or came from `rm_monitor_create` and was not freed.
-unsafe fn live<'a>(handle: *mut RmMonitor) -> Result<&'a mut RmMonitor, Refusal> {
+/// `monitor` is null or came from `rm_monitor_create` or `rm_monitor_connect` and was
+/// not freed.
+unsafe fn with_handle<T>(
+    monitor: *mut RmMonitor,
+    call: impl FnOnce(&mut dyn Handle) -> Result<T, Refusal>,
+) -> Result<T, Refusal> {
     // SAFETY: the caller's promise.
-    let m = unsafe { handle.as_mut() }.ok_or_else(|| refuse(RmStatus::Null, "monitor is null"))?;
-    if let Some(why) = &m.poisoned {
+    let m = unsafe { monitor.as_mut() }.ok_or_else(|| refuse(RmStatus::Null, "monitor is null"))?;
+    let handle = m.handle.as_mut();
+    if let Some(why) = handle.poisoned() {
         return Err(refuse(
             RmStatus::Poisoned,
             format!("the monitor is unusable after an earlier failure ({why}); free it"),
         ));
     }
-    Ok(m)
+    handle.usable_here()?;
+    match catch_unwind(AssertUnwindSafe(|| call(&mut *handle))) {
+        Ok(result) => result,
+        Err(payload) => {
+            let why = format!("panic: {}", panic_text(&*payload));
+            handle.poison(why.clone());
+            Err(refuse(RmStatus::Panic, why))
+        }
+    }
 }
 
 /// A slice from a C pointer and a length; null is refused unless the length is 0.
@@ -573,8 +648,11 @@ pub unsafe extern "C" fn rm_monitor_create(
             unsafe { options.as_ref() }.ok_or_else(|| refuse(RmStatus::Null, "options is null"))?;
         // SAFETY: the caller's promise about the option's pointers.
         let monitor = unsafe { create(o) }?;
+        let handle = RmMonitor {
+            handle: Box::new(monitor),
+        };
         // SAFETY: checked non-null.
-        unsafe { out.write(Box::into_raw(Box::new(monitor))) };
+        unsafe { out.write(Box::into_raw(Box::new(handle))) };
         Ok(())
     })
 }
@@ -582,7 +660,7 @@ pub unsafe extern "C" fn rm_monitor_create(
 /// # Safety
 ///
 /// The pointers in `o` hold the counts it states.
-unsafe fn create(o: &RmOptions) -> Result<RmMonitor, Refusal> {
+unsafe fn create(o: &RmOptions) -> Result<Local, Refusal> {
     let config_error = |m: &str| refuse(RmStatus::Config, m.to_string());
     let d = o.dimension;
     if d == 0 {
@@ -669,7 +747,7 @@ unsafe fn create(o: &RmOptions) -> Result<RmMonitor, Refusal> {
     }
     let config = builder.build().map_err(build_refusal)?;
     let monitor = Monitor::new(config, Arc::clone(&visibility)).map_err(build_refusal)?;
-    Ok(RmMonitor {
+    Ok(Local {
         monitor,
         visibility,
         removed: HashMap::new(),
@@ -695,7 +773,7 @@ pub unsafe extern "C" fn rm_monitor_free(monitor: *mut RmMonitor) {
     }));
 }
 
-impl RmMonitor {
+impl Local {
     /// Checks node `id` at `q` as `Monitor::add_node` would, without adding it.
     fn check_node(&self, id: u64, q: &[f64]) -> Outcome {
         let d = self.visibility.dimension;
@@ -723,7 +801,7 @@ impl RmMonitor {
         Ok(())
     }
 
-    fn add_node(&mut self, id: u64, q: &[f64]) -> Outcome {
+    fn add_checked_node(&mut self, id: u64, q: &[f64]) -> Outcome {
         self.monitor.add_node(id, q).map_err(add_node_refusal)?;
         if !self.removed.is_empty() {
             self.removed.remove(&id);
@@ -772,11 +850,95 @@ impl RmMonitor {
     }
 }
 
+impl Handle for Local {
+    fn poisoned(&self) -> Option<&str> {
+        self.poisoned.as_deref()
+    }
+    fn poison(&mut self, why: String) {
+        self.poisoned = Some(why);
+    }
+    fn dimension(&self) -> usize {
+        self.visibility.dimension
+    }
+    fn add_node(&mut self, id: u64, q: &[f64]) -> Outcome {
+        self.check_node(id, q)?;
+        self.add_checked_node(id, q)
+    }
+    fn add_nodes(&mut self, ids: &[u64], qs: &[f64], dimension: usize) -> Outcome {
+        let mut seen = HashSet::with_capacity(ids.len());
+        for (i, &id) in ids.iter().enumerate() {
+            self.check_node(id, &qs[i * dimension..(i + 1) * dimension])?;
+            if !seen.insert(id) {
+                return Err(add_node_refusal(AddNodeError::DuplicateId(id)));
+            }
+        }
+        if ids.len() as u64 + self.monitor.nodes() >= u32::MAX as u64 - 1 {
+            return Err(add_node_refusal(AddNodeError::Full));
+        }
+        for (i, &id) in ids.iter().enumerate() {
+            self.add_checked_node(id, &qs[i * dimension..(i + 1) * dimension])?;
+        }
+        Ok(())
+    }
+    fn add_edge(&mut self, a: u64, b: u64) -> Result<bool, Refusal> {
+        self.monitor.add_edge(a, b).map_err(add_edge_refusal)
+    }
+    fn add_edges(&mut self, a: u64, others: &[u64]) -> Result<u64, Refusal> {
+        self.monitor.add_edges(a, others).map_err(add_edge_refusal)
+    }
+    fn remove_edge(&mut self, a: u64, b: u64) -> Outcome {
+        self.monitor.remove_edge(a, b).map_err(remove_edge_refusal)
+    }
+    fn remove_node(&mut self, id: u64) -> Outcome {
+        let q = self
+            .monitor
+            .configuration(id)
+            .map(<[f64]>::to_vec)
+            .ok_or_else(|| {
+                refuse(
+                    RmStatus::UnknownNode,
+                    RemoveNodeError::UnknownNode(id).to_string(),
+                )
+            })?;
+        self.monitor
+            .remove_node(id)
+            .map_err(|e| refuse(RmStatus::UnknownNode, e.to_string()))?;
+        self.removed.insert(id, q);
+        Ok(())
+    }
+    fn checkpoint(&mut self) -> Result<(RmCheckpoint, Option<Refusal>), Refusal> {
+        let report = self.asking(|monitor| monitor.checkpoint())?;
+        Ok((RmCheckpoint::from(&report), None))
+    }
+    fn figures(&mut self) -> Result<RmFigures, Refusal> {
+        Ok(RmFigures::from(&self.asking(|monitor| monitor.figures())?))
+    }
+    fn counts(&mut self) -> [u64; 3] {
+        [
+            self.monitor.nodes(),
+            self.monitor.edges(),
+            self.monitor.oracle_calls(),
+        ]
+    }
+    fn converged(&mut self) -> bool {
+        self.monitor.converged()
+    }
+    fn should_stop(&mut self) -> bool {
+        self.monitor.should_stop()
+    }
+    fn witnesses(&self) -> (usize, Option<Vec<&[f64]>>) {
+        let config = self.monitor.config();
+        (config.witness_count(), Some(config.witnesses().collect()))
+    }
+}
+
 /// Adds node `id` at `q` (`dimension` values, which must equal the monitor's). O(1)
-/// amortized; no callback.
+/// amortized; no callback. On a sidecar handle the node is batched (sent when the batch
+/// is full, or at the next checkpoint).
 ///
 /// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_DIMENSION`, `RM_ERR_NOT_FINITE`,
-/// `RM_ERR_OUT_OF_BOUNDS`, `RM_ERR_DUPLICATE_ID`, `RM_ERR_FULL`.
+/// `RM_ERR_OUT_OF_BOUNDS`, `RM_ERR_DUPLICATE_ID`, `RM_ERR_FULL`; on a sidecar handle also
+/// `RM_ERR_DISCONNECTED`, `RM_ERR_TIMEOUT`, `RM_ERR_WRONG_THREAD`.
 ///
 /// # Safety
 ///
@@ -790,14 +952,16 @@ pub unsafe extern "C" fn rm_monitor_add_node(
 ) -> RmStatus {
     guarded(|| {
         // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        if q.is_null() {
-            return Err(refuse(RmStatus::Null, "q is null"));
+        unsafe {
+            with_handle(monitor, |h| {
+                if q.is_null() {
+                    return Err(refuse(RmStatus::Null, "q is null"));
+                }
+                // SAFETY: non-null, and the caller's promise: `dimension` values.
+                let q = std::slice::from_raw_parts(q, dimension);
+                h.add_node(id, q)
+            })
         }
-        // SAFETY: non-null, and the caller's promise: `dimension` values.
-        let q = unsafe { std::slice::from_raw_parts(q, dimension) };
-        m.check_node(id, q)?;
-        m.add_node(id, q)
     })
 }
 
@@ -821,36 +985,28 @@ pub unsafe extern "C" fn rm_monitor_add_nodes(
 ) -> RmStatus {
     guarded(|| {
         // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        let values = count
-            .checked_mul(dimension)
-            .ok_or_else(|| refuse(RmStatus::Dimension, "count * dimension overflows"))?;
-        // SAFETY: the caller's promises.
-        let (ids, qs) = unsafe { (slice(ids, count, "ids")?, slice(qs, values, "qs")?) };
-        if count > 0 && dimension == 0 {
-            let d = m.visibility.dimension;
-            return Err(add_node_refusal(AddNodeError::Configuration {
-                id: ids[0],
-                error: ConfigurationError::WrongDimension {
-                    expected: d,
-                    got: 0,
-                },
-            }));
+        unsafe {
+            with_handle(monitor, |h| {
+                let values = count
+                    .checked_mul(dimension)
+                    .ok_or_else(|| refuse(RmStatus::Dimension, "count * dimension overflows"))?;
+                // SAFETY: the caller's promises.
+                let (ids, qs) = (slice(ids, count, "ids")?, slice(qs, values, "qs")?);
+                if count == 0 {
+                    return Ok(());
+                }
+                if dimension == 0 {
+                    return Err(add_node_refusal(AddNodeError::Configuration {
+                        id: ids[0],
+                        error: ConfigurationError::WrongDimension {
+                            expected: h.dimension(),
+                            got: 0,
+                        },
+                    }));
+                }
+                h.add_nodes(ids, qs, dimension)
+            })
         }
-        let mut seen = HashSet::with_capacity(count);
-        for (i, &id) in ids.iter().enumerate() {
-            m.check_node(id, &qs[i * dimension..(i + 1) * dimension])?;
-            if !seen.insert(id) {
-                return Err(add_node_refusal(AddNodeError::DuplicateId(id)));
-            }
-        }
-        if ids.len() as u64 + m.monitor.nodes() >= u32::MAX as u64 - 1 {
-            return Err(add_node_refusal(AddNodeError::Full));
-        }
-        for (i, &id) in ids.iter().enumerate() {
-            m.add_node(id, &qs[i * dimension..(i + 1) * dimension])?;
-        }
-        Ok(())
     })
 }
 
@@ -858,7 +1014,8 @@ pub unsafe extern "C" fn rm_monitor_add_nodes(
 /// was there. O(1) amortized; no callback.
 ///
 /// Errors: `RM_ERR_NULL` (monitor), `RM_ERR_POISONED`, `RM_ERR_UNKNOWN_NODE`,
-/// `RM_ERR_SELF_LOOP`.
+/// `RM_ERR_SELF_LOOP`; on a sidecar handle also `RM_ERR_DISCONNECTED`, `RM_ERR_TIMEOUT`,
+/// `RM_ERR_WRONG_THREAD`.
 ///
 /// # Safety
 ///
@@ -872,8 +1029,7 @@ pub unsafe extern "C" fn rm_monitor_add_edge(
 ) -> RmStatus {
     guarded(|| {
         // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        let new = m.monitor.add_edge(a, b).map_err(add_edge_refusal)?;
+        let new = unsafe { with_handle(monitor, |h| h.add_edge(a, b))? };
         if !added.is_null() {
             // SAFETY: checked non-null; the caller's promise.
             unsafe { added.write(new as c_int) };
@@ -902,8 +1058,12 @@ pub unsafe extern "C" fn rm_monitor_add_edges(
 ) -> RmStatus {
     guarded(|| {
         // SAFETY: the caller's promises.
-        let (m, others) = unsafe { (live(monitor)?, slice(others, count, "others")?) };
-        let new = m.monitor.add_edges(a, others).map_err(add_edge_refusal)?;
+        let new = unsafe {
+            with_handle(monitor, |h| {
+                let others = slice(others, count, "others")?;
+                h.add_edges(a, others)
+            })?
+        };
         if !added.is_null() {
             // SAFETY: checked non-null; the caller's promise.
             unsafe { added.write(new) };
@@ -915,7 +1075,8 @@ pub unsafe extern "C" fn rm_monitor_add_edges(
 /// Removes the edge `a`-`b`. Cost as `Monitor::remove_edge`: a split search bounded by
 /// the smaller part; no callback.
 ///
-/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_UNKNOWN_NODE`, `RM_ERR_NO_SUCH_EDGE`.
+/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_UNKNOWN_NODE`, `RM_ERR_NO_SUCH_EDGE`;
+/// on a sidecar handle also `RM_ERR_DISCONNECTED`, `RM_ERR_TIMEOUT`, `RM_ERR_WRONG_THREAD`.
 ///
 /// # Safety
 ///
@@ -926,50 +1087,36 @@ pub unsafe extern "C" fn rm_monitor_remove_edge(
     a: u64,
     b: u64,
 ) -> RmStatus {
-    guarded(|| {
-        // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        m.monitor.remove_edge(a, b).map_err(remove_edge_refusal)
-    })
+    // SAFETY: the caller's promise.
+    guarded(|| unsafe { with_handle(monitor, |h| h.remove_edge(a, b)) })
 }
 
 /// Removes node `id` and its edges. It may come back later only with the same
 /// configuration. No callback.
 ///
-/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_UNKNOWN_NODE`.
+/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_UNKNOWN_NODE`; on a sidecar handle
+/// also `RM_ERR_DISCONNECTED`, `RM_ERR_TIMEOUT`, `RM_ERR_WRONG_THREAD`.
 ///
 /// # Safety
 ///
 /// `monitor` is a live handle or null.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn rm_monitor_remove_node(monitor: *mut RmMonitor, id: u64) -> RmStatus {
-    guarded(|| {
-        // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        let q = m
-            .monitor
-            .configuration(id)
-            .map(<[f64]>::to_vec)
-            .ok_or_else(|| {
-                refuse(
-                    RmStatus::UnknownNode,
-                    RemoveNodeError::UnknownNode(id).to_string(),
-                )
-            })?;
-        m.monitor
-            .remove_node(id)
-            .map_err(|e| refuse(RmStatus::UnknownNode, e.to_string()))?;
-        m.removed.insert(id, q);
-        Ok(())
-    })
+    // SAFETY: the caller's promise.
+    guarded(|| unsafe { with_handle(monitor, |h| h.remove_node(id)) })
 }
 
 /// Closes a checkpoint into `*out`: the figures, revealing and trapped nodes against the
-/// previous checkpoint, and the verdict. Asks the callback (each pair at most once per
-/// run); cost as `Monitor::checkpoint`.
+/// previous checkpoint, and the verdict. In process it asks the callback (each pair at
+/// most once per run; cost as `Monitor::checkpoint`); on a sidecar handle it sends what is
+/// pending and waits for the sidecar's report (at most the connect options'
+/// `report_timeout`).
 ///
 /// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_CALLBACK` (then the monitor is as
-/// before the call with `rollback_on_callback_error`, poisoned without), `RM_ERR_PANIC`.
+/// before the call with `rollback_on_callback_error`, poisoned without), `RM_ERR_PANIC`;
+/// on a sidecar handle `RM_ERR_DISCONNECTED`, `RM_ERR_TIMEOUT`, `RM_ERR_WRONG_THREAD`, and
+/// `RM_ERR_REJECTED` with `*out` filled (the sidecar refused input since the previous
+/// checkpoint that only it could judge; the report is of the roadmap it accepted).
 ///
 /// # Safety
 ///
@@ -979,20 +1126,27 @@ pub unsafe extern "C" fn rm_monitor_checkpoint(
     monitor: *mut RmMonitor,
     out: *mut RmCheckpoint,
 ) -> RmStatus {
-    // SAFETY: the caller's promise.
-    unsafe {
-        read_into(monitor, out, |m| {
-            Ok(RmCheckpoint::from(
-                &m.asking(|monitor| monitor.checkpoint())?,
-            ))
-        })
-    }
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let (report, refusal) = unsafe {
+            with_handle(monitor, |h| {
+                if out.is_null() {
+                    return Err(refuse(RmStatus::Null, "out is null"));
+                }
+                h.checkpoint()
+            })?
+        };
+        // SAFETY: checked non-null; the caller's promise.
+        unsafe { out.write(report) };
+        refusal.map_or(Ok(()), Err)
+    })
 }
 
 /// The figures now into `*out`, without closing a checkpoint. Asks the callback about the
-/// witnesses of nodes added since the last read.
+/// witnesses of nodes added since the last read. In process only: a sidecar computes
+/// figures at checkpoints.
 ///
-/// Errors: as [`rm_monitor_checkpoint`].
+/// Errors: as [`rm_monitor_checkpoint`]; `RM_ERR_UNSUPPORTED` on a sidecar handle.
 ///
 /// # Safety
 ///
@@ -1003,17 +1157,15 @@ pub unsafe extern "C" fn rm_monitor_figures(
     out: *mut RmFigures,
 ) -> RmStatus {
     // SAFETY: the caller's promise.
-    unsafe {
-        read_into(monitor, out, |m| {
-            Ok(RmFigures::from(&m.asking(|monitor| monitor.figures())?))
-        })
-    }
+    unsafe { read_into(monitor, out, |h| h.figures()) }
 }
 
 /// The live nodes, edges and visibility queries so far, each into its pointer when not
-/// null. O(1); no callback.
+/// null. O(1); no callback. On a sidecar handle the nodes and edges are those sent (or
+/// batched), the visibility queries those of the last report.
 ///
-/// Errors: `RM_ERR_NULL` (monitor), `RM_ERR_POISONED`.
+/// Errors: `RM_ERR_NULL` (monitor), `RM_ERR_POISONED`; on a sidecar handle also
+/// `RM_ERR_DISCONNECTED`, `RM_ERR_WRONG_THREAD`.
 ///
 /// # Safety
 ///
@@ -1027,12 +1179,8 @@ pub unsafe extern "C" fn rm_monitor_counts(
 ) -> RmStatus {
     guarded(|| {
         // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        for (ptr, value) in [
-            (nodes, m.monitor.nodes()),
-            (edges, m.monitor.edges()),
-            (oracle_calls, m.monitor.oracle_calls()),
-        ] {
+        let counts = unsafe { with_handle(monitor, |h| Ok(h.counts()))? };
+        for (ptr, value) in [nodes, edges, oracle_calls].into_iter().zip(counts) {
             if !ptr.is_null() {
                 // SAFETY: checked non-null; the caller's promise.
                 unsafe { ptr.write(value) };
@@ -1044,7 +1192,8 @@ pub unsafe extern "C" fn rm_monitor_counts(
 
 /// `*out` = 1 when the convergence criterion held at the last checkpoint, else 0. O(1).
 ///
-/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`.
+/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`; on a sidecar handle also
+/// `RM_ERR_DISCONNECTED`, `RM_ERR_WRONG_THREAD`.
 ///
 /// # Safety
 ///
@@ -1055,13 +1204,13 @@ pub unsafe extern "C" fn rm_monitor_converged(
     out: *mut c_int,
 ) -> RmStatus {
     // SAFETY: the caller's promise.
-    unsafe { read_into(monitor, out, |m| Ok(m.monitor.converged() as c_int)) }
+    unsafe { read_into(monitor, out, |h| Ok(h.converged() as c_int)) }
 }
 
 /// `*out` = 1 when the planner should stop (converged, or a limit such as `node_cap`
 /// reached) at the last checkpoint, else 0. O(1).
 ///
-/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`.
+/// Errors: as [`rm_monitor_converged`].
 ///
 /// # Safety
 ///
@@ -1072,14 +1221,16 @@ pub unsafe extern "C" fn rm_monitor_should_stop(
     out: *mut c_int,
 ) -> RmStatus {
     // SAFETY: the caller's promise.
-    unsafe { read_into(monitor, out, |m| Ok(m.monitor.should_stop() as c_int)) }
+    unsafe { read_into(monitor, out, |h| Ok(h.should_stop() as c_int)) }
 }
 
 /// The witnesses of the monitor (sampled or given): writes up to `capacity` of them
 /// (`capacity * dimension` values) into `out` and their number into `*count`. With
 /// `out` null or `capacity` 0 it only counts. No callback.
 ///
-/// Errors: `RM_ERR_NULL` (monitor or count), `RM_ERR_POISONED`.
+/// Errors: `RM_ERR_NULL` (monitor or count), `RM_ERR_POISONED`; on a sidecar handle
+/// `RM_ERR_UNSUPPORTED` when asked for the values of the sidecar's own witnesses (only
+/// their number reaches the planner), `RM_ERR_DISCONNECTED`, `RM_ERR_WRONG_THREAD`.
 ///
 /// # Safety
 ///
@@ -1094,20 +1245,30 @@ pub unsafe extern "C" fn rm_monitor_witnesses(
 ) -> RmStatus {
     guarded(|| {
         // SAFETY: the caller's promise.
-        let m = unsafe { live(monitor)? };
-        if count.is_null() {
-            return Err(refuse(RmStatus::Null, "count is null"));
-        }
-        let config = m.monitor.config();
-        let d = config.dimension();
-        if !out.is_null() {
-            for (i, w) in config.witnesses().take(capacity).enumerate() {
-                // SAFETY: the caller's promise: room for `capacity * d` values.
-                unsafe { std::ptr::copy_nonoverlapping(w.as_ptr(), out.add(i * d), d) };
-            }
-        }
+        let total = unsafe {
+            with_handle(monitor, |h| {
+                if count.is_null() {
+                    return Err(refuse(RmStatus::Null, "count is null"));
+                }
+                let d = h.dimension();
+                let (total, values) = h.witnesses();
+                if !out.is_null() && capacity > 0 {
+                    let values = values.ok_or_else(|| {
+                        refuse(
+                            RmStatus::Unsupported,
+                            "the sidecar's own witnesses do not reach the planner (only their number): give witnesses at connect to know them",
+                        )
+                    })?;
+                    for (i, w) in values.into_iter().take(capacity).enumerate() {
+                        // SAFETY: the caller's promise: room for `capacity * d` values.
+                        std::ptr::copy_nonoverlapping(w.as_ptr(), out.add(i * d), d);
+                    }
+                }
+                Ok(total)
+            })?
+        };
         // SAFETY: checked non-null; the caller's promise.
-        unsafe { count.write(config.witness_count()) };
+        unsafe { count.write(total) };
         Ok(())
     })
 }

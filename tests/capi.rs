@@ -1,7 +1,10 @@
 //! The C ABI (`clients/c/roadmap_monitor_capi.h`) against the library: a C program compiled
 //! with the system `cc` and linked to the built `cdylib` drives every call and each bad
 //! input (tests/capi/drive.c); the events it sent, replayed through the Rust monitor, give
-//! the very reports it read; and the header's struct layouts equal the Rust ones.
+//! the very reports it read; and the header's struct layouts equal the Rust ones. A second
+//! C program (tests/capi/sidecar.c) drives the sidecar handle against a real
+//! `roadmap-monitor sidecar` process: the same reports and refusals as in process, and a
+//! stopped, then killed, sidecar.
 
 use roadmap_monitor::ffi::{RmCheckpoint, RmFigures, RmOptions};
 use roadmap_monitor::space::{AlignedBox, BoxesSpace};
@@ -42,6 +45,11 @@ fn library_dir() -> PathBuf {
 
 /// Compiles `source` against the header and the library; returns the program's path.
 fn compile(source: &str, name: &str) -> PathBuf {
+    compile_with(source, name, &[])
+}
+
+/// [`compile`] with extra arguments for the compiler.
+fn compile_with(source: &str, name: &str, extra: &[&str]) -> PathBuf {
     let lib = library_dir();
     assert!(
         lib.join("libroadmap_monitor.so").exists(),
@@ -58,6 +66,7 @@ fn compile(source: &str, name: &str) -> PathBuf {
         .arg(&lib)
         .arg(format!("-Wl,-rpath,{}", lib.display()))
         .args(["-lroadmap_monitor", "-lm"])
+        .args(extra)
         .status()
         .expect("cc runs");
     assert!(status.success(), "cc failed on {source}");
@@ -151,6 +160,91 @@ fn a_c_program_drives_every_call_and_reads_what_rust_computes() {
     assert_eq!(refusals, 17);
 }
 
+/// Kills and reaps the sidecar when the test ends, however it ends.
+#[cfg(all(feature = "cli", feature = "ipc"))]
+struct Reaped(std::process::Child);
+
+#[cfg(all(feature = "cli", feature = "ipc"))]
+impl Drop for Reaped {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+#[cfg(all(feature = "cli", feature = "ipc"))]
+#[test]
+fn a_c_program_drives_a_sidecar_process_through_the_same_calls() {
+    use std::io::{BufRead, BufReader};
+    let program = compile_with(
+        concat!(env!("CARGO_MANIFEST_DIR"), "/tests/capi/sidecar.c"),
+        "rm-capi-sidecar",
+        &["-pthread"],
+    );
+    let service = format!("rm-capi-{}", std::process::id());
+    let mut child = Command::new(env!("CARGO_BIN_EXE_roadmap-monitor"))
+        .args(["sidecar", "--scene", "boxes-2d", "--service", &service])
+        .args(["--witness-count", "25", "--seed", "3"])
+        .args(["--criterion", "spec3b:window=2"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the sidecar starts");
+    let stderr = child.stderr.take().unwrap();
+    let sidecar = Reaped(child);
+    let mut lines = BufReader::new(stderr).lines();
+    let serving = lines.next().expect("a line on stderr").unwrap();
+    assert!(serving.contains("serving"), "{serving}");
+    // The sidecar's session lines, read on while the program runs (a full pipe would
+    // block it).
+    let log = std::thread::spawn(move || lines.map_while(Result::ok).collect::<Vec<_>>());
+
+    let output = Command::new(&program)
+        .arg(&service)
+        .arg(sidecar.0.id().to_string())
+        .output()
+        .expect("the C program runs");
+    let _ = std::fs::remove_file(&program);
+    drop(sidecar);
+    let log = log.join().unwrap().join("\n");
+    let stdout = String::from_utf8(output.stdout).unwrap();
+    assert!(
+        output.status.success() && !stdout.contains("FAIL"),
+        "{stdout}\n{}\nsidecar:\n{log}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    assert!(
+        output.stderr.is_empty(),
+        "nothing on stderr (no panic message): {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let (mut compared, mut refusals, mut stopped_by) = (0, 0, Vec::new());
+    for line in stdout.lines() {
+        let value: serde_json::Value = serde_json::from_str(line).expect(line);
+        if value.get("compared").is_some() {
+            compared += 1;
+            stopped_by.push(value["stopped_by"].as_str().unwrap().to_string());
+        } else if let Some(message) = value.get("refused") {
+            assert!(!message.as_str().unwrap().is_empty());
+            refusals += 1;
+        } else {
+            assert_eq!(value["failures"], 0, "{line}");
+        }
+    }
+    assert_eq!(compared, 8, "{stdout}");
+    assert!(
+        stopped_by.iter().any(|s| !s.is_empty()),
+        "the run stops (spec3b or the node cap): {stopped_by:?}"
+    );
+    // 16 bad connects; 30 bad calls, each on both handles; the rejection, the stall, the
+    // death.
+    assert_eq!(refusals, 16 + 30 + 3, "{stdout}");
+    // The sidecar saw the sessions: the comparison's, the rejection's, the stall's, the
+    // last one's (then it was killed); the bad connects were refused by it.
+    assert!(log.contains("refused session"), "{log}");
+    assert!(log.matches("started").count() >= 4, "{log}");
+}
+
 macro_rules! layout {
     ($out:ident, $c:literal, $t:ty, [$($f:ident),* $(,)?]) => {
         $out.push((format!("{} size", $c), size_of::<$t>()));
@@ -183,6 +277,28 @@ fn the_header_layouts_equal_the_rust_structs() {
             node_cap,
             confidence,
             rollback_on_callback_error
+        ]
+    );
+    #[cfg(feature = "ipc")]
+    layout!(
+        rust,
+        "rm_connect_options",
+        roadmap_monitor::ffi::RmConnectOptions,
+        [
+            dimension,
+            scene_fingerprint,
+            lower,
+            upper,
+            witnesses,
+            witness_count,
+            node_cap,
+            connect_timeout,
+            send_timeout,
+            report_timeout,
+            liveness_interval,
+            report_spin,
+            batch_nodes,
+            batch_edges
         ]
     );
     layout!(

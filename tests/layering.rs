@@ -81,7 +81,7 @@ const MAY_USE: &[(&str, &[&str])] = &[
     ("log", &["io", "space"]),
     ("client", &[]),
     ("ipc", &["client", "space"]),
-    ("ffi", &[]),
+    ("ffi", &["client", "ipc"]),
 ];
 
 fn rust_files_under(dir: &Path, out: &mut Vec<PathBuf>) {
@@ -133,15 +133,17 @@ fn the_core_names_no_outer_module() {
     assert!(offences.is_empty(), "{}", offences.join("\n"));
 }
 
-/// The files of module `name`: `src/name.rs` or everything under `src/name/`.
+/// The files of module `name`: `src/name.rs` and everything under `src/name/`.
 fn module_files(name: &str) -> Vec<PathBuf> {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
     let mut files = Vec::new();
     if src.join(name).is_dir() {
         rust_files_under(&src.join(name), &mut files);
-    } else {
+    }
+    if src.join(format!("{name}.rs")).is_file() {
         files.push(src.join(format!("{name}.rs")));
     }
+    assert!(!files.is_empty(), "module {name} has no files");
     files
 }
 

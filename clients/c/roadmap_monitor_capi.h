@@ -1,6 +1,7 @@
 /*
  * roadmap_monitor_capi.h: the C ABI of the roadmap-monitor crate (feature `capi`, on by
- * default): the in-process monitor for planners written in C and C++.
+ * default): the monitor for planners written in C and C++, in process (rm_monitor_create)
+ * or in a `roadmap-monitor sidecar` process (rm_monitor_connect), through the same calls.
  *
  * Link with libroadmap_monitor.so (cdylib) or libroadmap_monitor.a (staticlib; then also
  * -lpthread -ldl -lm). docs/c-and-cpp.md gives the rules; in short:
@@ -13,8 +14,12 @@
  *    called one call at a time unless options.thread_safe is nonzero, possibly from threads
  *    other than the caller's. Only rm_monitor_checkpoint, rm_monitor_figures and
  *    rm_monitor_create (when sampling witnesses) call it.
- *  - A monitor handle is used by one thread at a time; the library owns it until
+ *  - A monitor handle is used by one thread at a time (a sidecar handle by the thread
+ *    that connected it only: RM_ERR_WRONG_THREAD otherwise); the library owns it until
  *    rm_monitor_free. Pointers passed in are only read during the call.
+ *  - A sidecar handle checks at the call what it can (dimension, NaN, the bounds given at
+ *    connect, duplicate and unknown ids, self-loops, missing edges: the same statuses as in
+ *    process); a dead sidecar gives RM_ERR_DISCONNECTED, a stuck one RM_ERR_TIMEOUT.
  *
  * Checked against the library by tests/capi.rs.
  */
@@ -45,7 +50,15 @@ typedef enum rm_status {
     RM_ERR_CALLBACK = 10,     /* the visibility callback reported an error */
     RM_ERR_POISONED = 11,     /* an earlier failure left the monitor unusable: free it */
     RM_ERR_PANIC = 12,        /* a bug in the library, caught */
-    RM_ERR_FULL = 13          /* the roadmap holds the most nodes it can index */
+    RM_ERR_FULL = 13,         /* the roadmap holds the most nodes it can index */
+    RM_ERR_CONNECT = 14,      /* rm_monitor_connect: no sidecar answered, or it refused */
+    RM_ERR_DISCONNECTED = 15, /* the sidecar is gone (died or ended the session): free it */
+    RM_ERR_TIMEOUT = 16,      /* the sidecar took no events, or sent no report, in time */
+    RM_ERR_REJECTED = 17,     /* rm_monitor_checkpoint: the sidecar refused input only it
+                                 could judge; the report is still filled */
+    RM_ERR_WRONG_THREAD = 18, /* a sidecar handle used off the thread that connected it */
+    RM_ERR_UNSUPPORTED = 19   /* not on this kind of handle (a sidecar's figures between
+                                 checkpoints, the values of its own witnesses) */
 } rm_status;
 
 /* The local planner: 1 visible, 0 not visible, anything else an error. */
@@ -103,7 +116,30 @@ typedef struct rm_checkpoint {
     char stopped_by[RM_STOPPED_BY_LEN]; /* NUL-terminated, "" when not stopped */
 } rm_checkpoint;
 
-typedef struct rm_monitor rm_monitor; /* opaque */
+/* How to open a session with a `roadmap-monitor sidecar` process (rm_monitor_connect).
+ * The criterion, usable fraction, basis and confidence are the sidecar's command line's. */
+typedef struct rm_connect_options {
+    size_t dimension;           /* 1 to 32; the sidecar refuses another than its scene's */
+    uint64_t scene_fingerprint; /* of the sidecar's scene; 0: not checked */
+    const double *lower;        /* bounds checked at each call, dimension values each, or
+                                   both NULL (then a node outside the sidecar's scene comes
+                                   back as RM_ERR_REJECTED at the next checkpoint) */
+    const double *upper;
+    const double *witnesses;    /* witness_count * dimension values, or NULL: the sidecar's */
+    size_t witness_count;
+    uint64_t node_cap;          /* nonzero: also stop at this many nodes */
+    double connect_timeout;     /* seconds to wait for the sidecar's answer, default 10 */
+    double send_timeout;        /* seconds a call waits while the sidecar's buffers are
+                                   full, default 10 */
+    double report_timeout;      /* seconds rm_monitor_checkpoint waits for the report,
+                                   default 60 */
+    double liveness_interval;   /* seconds between looks at whether the sidecar lives, 0.1 */
+    double report_spin;         /* seconds of polling for a report before blocking, 0.0002 */
+    size_t batch_nodes;         /* nodes per batch, default 256 */
+    size_t batch_edges;         /* edges per batch, default 1024 */
+} rm_connect_options;
+
+typedef struct rm_monitor rm_monitor; /* opaque: in process or a sidecar session */
 
 uint32_t rm_abi_version(void);
 /* Never NULL; valid until this thread's next call into the library. */
@@ -112,7 +148,14 @@ const char *rm_last_error(void);
 rm_status rm_options_default(rm_options *options);
 /* *out is NULL on failure. */
 rm_status rm_monitor_create(const rm_options *options, rm_monitor **out);
-/* NULL is a no-op. */
+rm_status rm_connect_options_default(rm_connect_options *options);
+/* A session with the sidecar serving `service` (its --service NAME), *out NULL on failure.
+ * The handle takes every call below, on the thread that connected it only; events are
+ * batched and sent when a batch is full or at rm_monitor_checkpoint, which waits for the
+ * sidecar's report. Needs the library's feature `ipc` (on by default). */
+rm_status rm_monitor_connect(const char *service, const rm_connect_options *options,
+                             rm_monitor **out);
+/* NULL is a no-op. On a sidecar handle: sends what is pending and ends the session. */
 void rm_monitor_free(rm_monitor *monitor);
 
 rm_status rm_monitor_add_node(rm_monitor *monitor, uint64_t id, const double *q, size_t dimension);

@@ -442,6 +442,28 @@ impl SidecarClient {
         result
     }
 
+    /// [`close`](Self::close) without waiting: sends what is pending and the goodbye if
+    /// the sidecar's buffers have room for them, and gives up otherwise (the sidecar then
+    /// sees this planner's node go, as when it dies). Never blocks.
+    ///
+    /// # Errors
+    ///
+    /// [`SendError::Full`] when something could not be sent; [`SendError::Disconnected`]
+    /// when the sidecar is gone.
+    ///
+    /// ```no_run
+    /// # let c = roadmap_monitor::ipc::SidecarClient::connect("demo", roadmap_monitor::ipc::ConnectOptions::new(2))?;
+    /// c.close_now()?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn close_now(mut self) -> Result<(), SendError> {
+        let result = self
+            .batcher
+            .control(&mut self.transport, CONTROL_GOODBYE, false);
+        self.transport.disconnected = true;
+        result
+    }
+
     fn poll(&mut self) {
         let _ = self.transport.ports.verdict.try_wait(|_| {});
         self.receive_reports();
