@@ -7,9 +7,16 @@
 // and after each slice the new vertices and edges of PRM's graph are streamed to the
 // monitor and a checkpoint is taken.
 //
+// With --sidecar SERVICE the same calls go to a `roadmap-monitor sidecar --scene boxes-2d
+// --service SERVICE` process instead (rm_monitor_connect rather than rm_monitor_create).
+// Its visibility is the scene's own BoxesSpace, the very function the MotionValidator below
+// computes, so both modes give the same verdict when the sidecar samples the same
+// witnesses (`--witness-count N --seed S` as this program's --witnesses N --seed S) under
+// the same criterion (its --criterion; this program's --criterion is then unused).
+//
 // Prints one JSON object: OMPL's vertex and edge counts beside the monitor's, the final
 // figures, stopped_by, and the monitor's time against the whole solve's. With --out DIR it
-// writes DIR/roadmap.json (SPEC §5) and DIR/witnesses.json, so that
+// writes DIR/roadmap.json (SPEC §5) and, in process, DIR/witnesses.json, so that
 // `roadmap-monitor eval --scene boxes-2d --roadmap DIR/roadmap.json --witnesses
 // DIR/witnesses.json` can be compared (ci/cpp-e2e.sh does).
 //
@@ -183,6 +190,7 @@ struct Args {
     uint64_t max_nodes = 20000;
     double max_seconds = 60.0;
     std::string out;
+    std::string sidecar;  // empty: the monitor in process
 };
 
 Args parse(int argc, char **argv) {
@@ -202,6 +210,7 @@ Args parse(int argc, char **argv) {
             else if (flag == "--max-nodes") a.max_nodes = std::stoull(v);
             else if (flag == "--max-seconds") a.max_seconds = std::stod(v);
             else if (flag == "--out") a.out = v;
+            else if (flag == "--sidecar") a.sidecar = v;
             else {
                 std::fprintf(stderr, "ompl_prm: unknown flag %s\n", flag.c_str());
                 std::exit(2);
@@ -252,20 +261,34 @@ int main(int argc, char **argv) {
         monitor_time += Clock::now() - t;
     };
 
-    rm_options options;
-    check(rm_options_default(&options), "rm_options_default");
-    options.dimension = 2;
-    options.visible = visible;
-    options.user = si.get();
-    options.thread_safe = 1;  // the validator is a pure function of its two states
-    options.lower = kLower;
-    options.upper = kUpper;
-    options.sample_witnesses = args.witnesses;
-    options.seed = args.seed;
-    options.criterion = args.criterion.c_str();
-    options.node_cap = args.max_nodes;
     rm_monitor *monitor = nullptr;
-    timed([&] { check(rm_monitor_create(&options, &monitor), "rm_monitor_create"); });
+    if (args.sidecar.empty()) {
+        rm_options options;
+        check(rm_options_default(&options), "rm_options_default");
+        options.dimension = 2;
+        options.visible = visible;
+        options.user = si.get();
+        options.thread_safe = 1;  // the validator is a pure function of its two states
+        options.lower = kLower;
+        options.upper = kUpper;
+        options.sample_witnesses = args.witnesses;
+        options.seed = args.seed;
+        options.criterion = args.criterion.c_str();
+        options.node_cap = args.max_nodes;
+        timed([&] { check(rm_monitor_create(&options, &monitor), "rm_monitor_create"); });
+    } else {
+        // The sidecar's scene, witnesses and criterion; the bounds are checked at each call.
+        rm_connect_options options;
+        check(rm_connect_options_default(&options), "rm_connect_options_default");
+        options.dimension = 2;
+        options.lower = kLower;
+        options.upper = kUpper;
+        options.node_cap = args.max_nodes;
+        timed([&] {
+            check(rm_monitor_connect(args.sidecar.c_str(), &options, &monitor),
+                  "rm_monitor_connect");
+        });
+    }
 
     // True once the monitor says stop; PRM runs under it (or the time budget).
     std::atomic<bool> monitor_says_stop{false};
@@ -343,17 +366,23 @@ int main(int argc, char **argv) {
             first = false;
         }
         roadmap << "]}\n";
-        size_t count = 0;
-        check(rm_monitor_witnesses(monitor, nullptr, 0, &count), "rm_monitor_witnesses");
-        std::vector<double> w(count * 2);
-        check(rm_monitor_witnesses(monitor, w.data(), count, &count), "rm_monitor_witnesses");
-        std::ofstream witnesses(args.out + "/witnesses.json");
-        witnesses << "{\"witnesses\": [";
-        for (size_t i = 0; i < count; i++)
-            witnesses << (i ? ", " : "") << "[" << number(w[2 * i]) << ", " << number(w[2 * i + 1])
-                      << "]";
-        witnesses << "]}\n";
-        if (!roadmap || !witnesses) {
+        bool written = bool(roadmap);
+        // A sidecar's own witnesses do not reach the planner (only their number).
+        if (args.sidecar.empty()) {
+            size_t count = 0;
+            check(rm_monitor_witnesses(monitor, nullptr, 0, &count), "rm_monitor_witnesses");
+            std::vector<double> w(count * 2);
+            check(rm_monitor_witnesses(monitor, w.data(), count, &count),
+                  "rm_monitor_witnesses");
+            std::ofstream witnesses(args.out + "/witnesses.json");
+            witnesses << "{\"witnesses\": [";
+            for (size_t i = 0; i < count; i++)
+                witnesses << (i ? ", " : "") << "[" << number(w[2 * i]) << ", "
+                          << number(w[2 * i + 1]) << "]";
+            witnesses << "]}\n";
+            written = written && bool(witnesses);
+        }
+        if (!written) {
             std::fprintf(stderr, "ompl_prm: --out %s: could not write the files\n", args.out.c_str());
             return 1;
         }
@@ -364,7 +393,8 @@ int main(int argc, char **argv) {
         "{\"ompl\": {\"milestones\": %lu, \"edges\": %lu, \"planner_data_vertices\": %u, "
         "\"planner_data_edges\": %u}, \"monitor\": {\"nodes\": %llu, \"edges\": %llu, "
         "\"oracle_calls\": %llu}, \"checkpoints\": %llu, \"figures\": %s, \"revealing\": %llu, "
-        "\"trapped\": %llu, \"converged\": %s, \"stopped_by\": %s, \"criterion\": \"%s\", "
+        "\"trapped\": %llu, \"converged\": %s, \"stopped_by\": %s, \"criterion\": %s, "
+        "\"monitor_in\": \"%s\", "
         "\"monitor_seconds\": %s, \"solve_seconds\": %s, \"monitor_share\": %s}\n",
         prm.milestoneCount(), prm.edgeCount(), data.numVertices(), data.numEdges(),
         (unsigned long long)m_nodes, (unsigned long long)m_edges,
@@ -372,7 +402,9 @@ int main(int argc, char **argv) {
         figures_json(report.figures).c_str(), (unsigned long long)report.revealing,
         (unsigned long long)report.trapped, report.converged ? "true" : "false",
         report.stopped ? ("\"" + std::string(report.stopped_by) + "\"").c_str() : "null",
-        args.criterion.c_str(), number(monitor_seconds).c_str(), number(solve_seconds).c_str(),
+        args.sidecar.empty() ? ("\"" + args.criterion + "\"").c_str() : "null",
+        args.sidecar.empty() ? "process" : "sidecar", number(monitor_seconds).c_str(),
+        number(solve_seconds).c_str(),
         number(solve_seconds > 0 ? monitor_seconds / solve_seconds : 0).c_str());
     rm_monitor_free(monitor);
     return 0;
