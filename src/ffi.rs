@@ -1,5 +1,8 @@
-//! The C ABI over the in-process [`Monitor`] (feature `capi`): the functions declared in
+//! The C ABI over the [`Monitor`] (feature `capi`): the functions declared in
 //! `clients/c/roadmap_monitor_capi.h`, for planners written in C and C++ (OMPL, MoveIt).
+//! A handle holds a monitor in this process ([`rm_monitor_create`]) or, with feature
+//! `ipc`, a session with a `roadmap-monitor sidecar` process (`rm_monitor_connect`,
+//! `src/ffi/sidecar.rs`); the other calls take either.
 //!
 //! Rules every function keeps (docs/c-and-cpp.md):
 //!
@@ -16,6 +19,9 @@
 //!   when it samples witnesses); after such a failure the monitor is restored to its state
 //!   before the call when it was created with `rollback_on_callback_error` (that costs a
 //!   copy of the monitor per asking call), and poisoned otherwise.
+//! - A sidecar handle refuses at the call what the in-process monitor would (it mirrors
+//!   the roadmap it sent), never waits past its timeouts, and turns a dead sidecar into
+//!   [`RmStatus::Disconnected`].
 //!
 //! Everything here is `unsafe extern "C"`: the caller promises that each non-null pointer
 //! points at as many valid values as the call's counts say.
