@@ -528,7 +528,7 @@ impl Handle for Remote {
     }
     fn remove_edge(&mut self, a: u64, b: u64) -> Outcome {
         self.mirror.check_remove_edge(a, b)?;
-        self.sending(|c| c.remove_edge(a, b))?;
+        self.sending(|c| c.try_remove_edge(a, b))?;
         self.mirror.remove_edge(a, b);
         Ok(())
     }
@@ -539,7 +539,7 @@ impl Handle for Remote {
                 RemoveNodeError::UnknownNode(id).to_string(),
             ));
         }
-        self.sending(|c| c.remove_node(id))?;
+        self.sending(|c| c.try_remove_node(id))?;
         self.mirror.remove_node(id);
         Ok(())
     }

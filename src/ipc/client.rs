@@ -464,6 +464,62 @@ impl SidecarClient {
         result
     }
 
+    /// [`remove_edge`](MonitorClient::remove_edge) without waiting: [`SendError::Full`]
+    /// when what was pending before it cannot be sent now, and then the removal is not
+    /// taken (call again). A removal that is taken but finds no room itself stays
+    /// pending and goes first with the next send, as a batched add does.
+    ///
+    /// # Errors
+    ///
+    /// [`SendError::Full`] (not taken), [`SendError::Disconnected`].
+    ///
+    /// ```no_run
+    /// # use roadmap_monitor::client::MonitorClient;
+    /// # let mut c = roadmap_monitor::ipc::SidecarClient::connect("demo", roadmap_monitor::ipc::ConnectOptions::new(1))?;
+    /// c.add_node(0, &[0.1])?;
+    /// c.add_node(1, &[0.2])?;
+    /// c.add_edge(0, 1)?;
+    /// c.try_remove_edge(0, 1)?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn try_remove_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
+        self.batcher.flush(&mut self.transport, false)?;
+        // Nothing is pending now, so a full buffer can only have refused the removal's
+        // own batch, which stays queued.
+        match self
+            .batcher
+            .edge(&mut self.transport, BATCH_REMOVE, a, b, false)
+        {
+            Err(SendError::Full) => Ok(()),
+            other => other,
+        }
+    }
+
+    /// [`remove_node`](MonitorClient::remove_node) without waiting, as
+    /// [`try_remove_edge`](Self::try_remove_edge).
+    ///
+    /// # Errors
+    ///
+    /// [`SendError::Full`] (not taken), [`SendError::Disconnected`].
+    ///
+    /// ```no_run
+    /// # use roadmap_monitor::client::MonitorClient;
+    /// # let mut c = roadmap_monitor::ipc::SidecarClient::connect("demo", roadmap_monitor::ipc::ConnectOptions::new(1))?;
+    /// c.add_node(0, &[0.1])?;
+    /// c.try_remove_node(0)?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn try_remove_node(&mut self, id: u64) -> Result<(), SendError> {
+        self.batcher.flush(&mut self.transport, false)?;
+        match self
+            .batcher
+            .node(&mut self.transport, BATCH_REMOVE, id, &[], false)
+        {
+            Err(SendError::Full) => Ok(()),
+            other => other,
+        }
+    }
+
     fn poll(&mut self) {
         let _ = self.transport.ports.verdict.try_wait(|_| {});
         self.receive_reports();

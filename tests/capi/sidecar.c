@@ -426,6 +426,10 @@ static void stuck_sidecar(const char *service, pid_t pid) {
     rm_monitor *m = NULL;
     EXPECT(rm_monitor_connect(service, &c, &m), RM_OK);
     if (m == NULL) return;
+    double pa[2] = {0.02, 0.02}, pb[2] = {0.03, 0.02};
+    EXPECT(rm_monitor_add_node(m, 900000, pa, 2), RM_OK);
+    EXPECT(rm_monitor_add_node(m, 900001, pb, 2), RM_OK);
+    EXPECT(rm_monitor_add_edge(m, 900000, 900001, NULL), RM_OK);
     CHECK(kill(pid, SIGSTOP) == 0);
     int taken = 0;
     rm_status status = RM_OK;
@@ -439,20 +443,25 @@ static void stuck_sidecar(const char *service, pid_t pid) {
     CHECK(status == RM_ERR_TIMEOUT && strstr(rm_last_error(), "took nothing") != NULL);
     print_refusal(rm_last_error());
     CHECK(now() - t0 < 30.0);
-    uint64_t nodes = 0;
-    EXPECT(rm_monitor_counts(m, &nodes, NULL, NULL), RM_OK);
-    CHECK(nodes == (uint64_t)taken);
-    CHECK(kill(pid, SIGCONT) == 0);
-    EXPECT(rm_monitor_add_node(m, (uint64_t)taken, q, 2), RM_OK);
+    /* Removals wait for what is pending before them: refused alike, nothing taken. */
+    EXPECT(rm_monitor_remove_edge(m, 900000, 900001), RM_ERR_TIMEOUT);
+    EXPECT(rm_monitor_remove_node(m, 900000), RM_ERR_TIMEOUT);
     rm_checkpoint r;
+    EXPECT(rm_monitor_checkpoint(m, &r), RM_ERR_TIMEOUT);
+    uint64_t nodes = 0, edges = 0;
+    EXPECT(rm_monitor_counts(m, &nodes, &edges, NULL), RM_OK);
+    CHECK(nodes == (uint64_t)taken + 2 && edges == 1);
+    CHECK(kill(pid, SIGCONT) == 0);
+    EXPECT(rm_monitor_remove_edge(m, 900000, 900001), RM_OK);
+    EXPECT(rm_monitor_add_node(m, (uint64_t)taken, q, 2), RM_OK);
     EXPECT(rm_monitor_checkpoint(m, &r), RM_OK);
-    CHECK(r.checkpoint == 1 && r.figures.nodes == (uint64_t)taken + 1);
+    CHECK(r.checkpoint == 1 && r.figures.nodes == (uint64_t)taken + 3 && r.figures.edges == 0);
     CHECK(kill(pid, SIGSTOP) == 0);
     EXPECT(rm_monitor_checkpoint(m, &r), RM_ERR_TIMEOUT);
     CHECK(strstr(rm_last_error(), "no report of checkpoint 2") != NULL);
     CHECK(kill(pid, SIGCONT) == 0);
     EXPECT(rm_monitor_checkpoint(m, &r), RM_OK);
-    CHECK(r.checkpoint == 3 && r.figures.nodes == (uint64_t)taken + 1);
+    CHECK(r.checkpoint == 3 && r.figures.nodes == (uint64_t)taken + 3);
     rm_monitor_free(m);
 }
 
