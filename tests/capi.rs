@@ -339,10 +339,63 @@ fn the_header_layouts_equal_the_rust_structs() {
             stopped_by
         ]
     );
+    // The status codes: the header's enumerators against the Rust discriminants.
+    use roadmap_monitor::ffi::RmStatus;
+    for (name, status) in [
+        ("RM_OK", RmStatus::Ok),
+        ("RM_ERR_NULL", RmStatus::Null),
+        ("RM_ERR_CONFIG", RmStatus::Config),
+        ("RM_ERR_DIMENSION", RmStatus::Dimension),
+        ("RM_ERR_NOT_FINITE", RmStatus::NotFinite),
+        ("RM_ERR_OUT_OF_BOUNDS", RmStatus::OutOfBounds),
+        ("RM_ERR_DUPLICATE_ID", RmStatus::DuplicateId),
+        ("RM_ERR_UNKNOWN_NODE", RmStatus::UnknownNode),
+        ("RM_ERR_SELF_LOOP", RmStatus::SelfLoop),
+        ("RM_ERR_NO_SUCH_EDGE", RmStatus::NoSuchEdge),
+        ("RM_ERR_CALLBACK", RmStatus::Callback),
+        ("RM_ERR_POISONED", RmStatus::Poisoned),
+        ("RM_ERR_PANIC", RmStatus::Panic),
+        ("RM_ERR_FULL", RmStatus::Full),
+        ("RM_ERR_CONNECT", RmStatus::Connect),
+        ("RM_ERR_DISCONNECTED", RmStatus::Disconnected),
+        ("RM_ERR_TIMEOUT", RmStatus::Timeout),
+        ("RM_ERR_REJECTED", RmStatus::Rejected),
+        ("RM_ERR_WRONG_THREAD", RmStatus::WrongThread),
+        ("RM_ERR_UNSUPPORTED", RmStatus::Unsupported),
+    ] {
+        rust.push((name.to_string(), status as usize));
+    }
+    // A status added to the Rust enum does not compile here until it is listed above.
+    let _listed = |s: RmStatus| match s {
+        RmStatus::Ok
+        | RmStatus::Null
+        | RmStatus::Config
+        | RmStatus::Dimension
+        | RmStatus::NotFinite
+        | RmStatus::OutOfBounds
+        | RmStatus::DuplicateId
+        | RmStatus::UnknownNode
+        | RmStatus::SelfLoop
+        | RmStatus::NoSuchEdge
+        | RmStatus::Callback
+        | RmStatus::Poisoned
+        | RmStatus::Panic
+        | RmStatus::Full
+        | RmStatus::Connect
+        | RmStatus::Disconnected
+        | RmStatus::Timeout
+        | RmStatus::Rejected
+        | RmStatus::WrongThread
+        | RmStatus::Unsupported => (),
+    };
     let mut source = String::from(
         "#include <stdio.h>\n#include <stddef.h>\n#include \"roadmap_monitor_capi.h\"\nint main(void) {\n",
     );
     for (key, _) in &rust {
+        if key.starts_with("RM_") {
+            source.push_str(&format!("    printf(\"{key} %zu\\n\", (size_t){key});\n"));
+            continue;
+        }
         let expr = match key.split_once(' ') {
             Some((ty, "size")) => format!("sizeof({ty})"),
             Some((ty, _)) => format!("_Alignof({ty})"),
