@@ -47,8 +47,9 @@ mod sidecar;
 pub use sidecar::{RmConnectOptions, rm_connect_options_default, rm_monitor_connect};
 
 /// The version of this ABI: [`rm_abi_version`] returns it; the header defines
-/// `RM_CAPI_VERSION` to the same number.
-pub const RM_CAPI_VERSION: u32 = 1;
+/// `RM_CAPI_VERSION` to the same number. Version 2: the in-process calls and the sidecar
+/// handle (`rm_monitor_connect`, statuses 14 to 19).
+pub const RM_CAPI_VERSION: u32 = 2;
 
 /// The room for `stopped_by` in [`RmCheckpoint`], with its terminating NUL.
 pub const RM_STOPPED_BY_LEN: usize = 128;

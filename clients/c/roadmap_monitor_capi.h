@@ -33,7 +33,7 @@
 extern "C" {
 #endif
 
-#define RM_CAPI_VERSION 1u
+#define RM_CAPI_VERSION 2u /* the in-process calls and the sidecar handle (statuses 14-19) */
 #define RM_STOPPED_BY_LEN 128
 
 typedef enum rm_status {
