@@ -442,6 +442,84 @@ impl SidecarClient {
         result
     }
 
+    /// [`close`](Self::close) without waiting: sends what is pending and the goodbye if
+    /// the sidecar's buffers have room for them, and gives up otherwise (the sidecar then
+    /// sees this planner's node go, as when it dies). Never blocks.
+    ///
+    /// # Errors
+    ///
+    /// [`SendError::Full`] when something could not be sent; [`SendError::Disconnected`]
+    /// when the sidecar is gone.
+    ///
+    /// ```no_run
+    /// # let c = roadmap_monitor::ipc::SidecarClient::connect("demo", roadmap_monitor::ipc::ConnectOptions::new(2))?;
+    /// c.close_now()?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn close_now(mut self) -> Result<(), SendError> {
+        let result = self
+            .batcher
+            .control(&mut self.transport, CONTROL_GOODBYE, false);
+        self.transport.disconnected = true;
+        result
+    }
+
+    /// [`remove_edge`](MonitorClient::remove_edge) without waiting: [`SendError::Full`]
+    /// when what was pending before it cannot be sent now, and then the removal is not
+    /// taken (call again). A removal that is taken but finds no room itself stays
+    /// pending and goes first with the next send, as a batched add does.
+    ///
+    /// # Errors
+    ///
+    /// [`SendError::Full`] (not taken), [`SendError::Disconnected`].
+    ///
+    /// ```no_run
+    /// # use roadmap_monitor::client::MonitorClient;
+    /// # let mut c = roadmap_monitor::ipc::SidecarClient::connect("demo", roadmap_monitor::ipc::ConnectOptions::new(1))?;
+    /// c.add_node(0, &[0.1])?;
+    /// c.add_node(1, &[0.2])?;
+    /// c.add_edge(0, 1)?;
+    /// c.try_remove_edge(0, 1)?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn try_remove_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
+        self.batcher.flush(&mut self.transport, false)?;
+        // Nothing is pending now, so a full buffer can only have refused the removal's
+        // own batch, which stays queued.
+        match self
+            .batcher
+            .edge(&mut self.transport, BATCH_REMOVE, a, b, false)
+        {
+            Err(SendError::Full) => Ok(()),
+            other => other,
+        }
+    }
+
+    /// [`remove_node`](MonitorClient::remove_node) without waiting, as
+    /// [`try_remove_edge`](Self::try_remove_edge).
+    ///
+    /// # Errors
+    ///
+    /// [`SendError::Full`] (not taken), [`SendError::Disconnected`].
+    ///
+    /// ```no_run
+    /// # use roadmap_monitor::client::MonitorClient;
+    /// # let mut c = roadmap_monitor::ipc::SidecarClient::connect("demo", roadmap_monitor::ipc::ConnectOptions::new(1))?;
+    /// c.add_node(0, &[0.1])?;
+    /// c.try_remove_node(0)?;
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn try_remove_node(&mut self, id: u64) -> Result<(), SendError> {
+        self.batcher.flush(&mut self.transport, false)?;
+        match self
+            .batcher
+            .node(&mut self.transport, BATCH_REMOVE, id, &[], false)
+        {
+            Err(SendError::Full) => Ok(()),
+            other => other,
+        }
+    }
+
     fn poll(&mut self) {
         let _ = self.transport.ports.verdict.try_wait(|_| {});
         self.receive_reports();
