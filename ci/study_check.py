@@ -31,7 +31,7 @@ for table in ("table2", "table3"):
     for entry in study[table]["maps"]:
         method = entry["method"]
         for run_ in entry["runs"]:
-            row, seed = run_["row"], run_["seed"]
+            row, seed = run_, run_["seed"]
             path = f"{out}/maps/{method}-{seed}-{table}.json"
             figures = run("eval", "--scene", scene, "--roadmap", path, "--witnesses", witnesses)
             for key in ("nodes", "components", "usable_components", "witness_connectable",
@@ -61,7 +61,7 @@ for table in ("table2", "table3"):
     for entry in study[table]["pairs"]:
         a, b = entry["a"], entry["b"]
         for run_ in entry["runs"]:
-            seed, ours = run_["seed"], run_["figures"]
+            seed, ours = run_["seed"], run_
             theirs = run("compare", "--scene", scene,
                          "--a", f"{out}/maps/{a}-{seed}-{table}.json",
                          "--b", f"{out}/maps/{b}-{seed}-{table}.json")

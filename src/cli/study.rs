@@ -639,21 +639,29 @@ impl<'a> Tables<'a> {
             "witness_pairs": self.witness_pairs,
             "maps": Method::ALL.iter().map(|&m| serde_json::json!({
                 "method": m.name(),
-                "runs": self.study.runs_of(m).map(|r| serde_json::json!({
-                    "seed": r.seed,
-                    "row": match which { Which::Table2 => &r.table2, Which::Table3 => &r.table3 },
-                })).collect::<Vec<_>>(),
+                "runs": self.study.runs_of(m).map(|r| {
+                    let row = match which { Which::Table2 => &r.table2, Which::Table3 => &r.table3 };
+                    with_seed(serde_json::to_value(row).unwrap_or_default(), r.seed)
+                }).collect::<Vec<_>>(),
             })).collect::<Vec<_>>(),
             "pairs": PAIRS.iter().map(|&(a, b)| serde_json::json!({
                 "a": a.name(),
                 "b": b.name(),
                 "runs": self.study.pairs_of(a, b).filter_map(|p| {
                     let figures = match which { Which::Table2 => Some(p.table2), Which::Table3 => p.table3 };
-                    figures.map(|f| serde_json::json!({"seed": p.seed, "figures": f}))
+                    figures.map(|f| with_seed(serde_json::to_value(f).unwrap_or_default(), p.seed))
                 }).collect::<Vec<_>>(),
             })).collect::<Vec<_>>(),
         })
     }
+}
+
+/// A row's JSON object with the seed of its run added.
+fn with_seed(mut value: serde_json::Value, seed: u64) -> serde_json::Value {
+    if let Some(object) = value.as_object_mut() {
+        object.insert("seed".into(), seed.into());
+    }
+    value
 }
 
 fn pair_values(p: &PairFigures) -> [f64; 6] {

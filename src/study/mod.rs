@@ -388,13 +388,14 @@ impl Study {
 /// a comparison that fails. The first error ends the study.
 ///
 /// ```
+/// use roadmap_monitor::catalogue::load_scene;
 /// use roadmap_monitor::sampling::{sample_nodes, Connect, Method, SamplerSettings};
-/// use roadmap_monitor::space::BoxesSpace;
 /// use roadmap_monitor::study::{run_study, StudyConfig};
 /// use roadmap_monitor::{Criterion, UsableBasis};
 ///
-/// let space = BoxesSpace::unit(2);
-/// let settings = SamplerSettings::default();
+/// let scene = load_scene("boxes-2d")?;
+/// let space = &*scene.space;
+/// let settings = SamplerSettings { bounds_as_walls: true, ..SamplerSettings::default() };
 /// let config = StudyConfig {
 ///     runs: 2,
 ///     first_seed: 1,
@@ -409,10 +410,10 @@ impl Study {
 ///     usable_basis: UsableBasis::Largest,
 ///     confidence: 0.95,
 ///     criterion: Criterion::default(),
-///     uniform_witnesses: sample_nodes(&space, Method::Basic, &settings, 20, 7)?,
-///     mixed_witnesses: sample_nodes(&space, Method::Basic, &settings, 25, 8)?,
+///     uniform_witnesses: sample_nodes(space, Method::Basic, &settings, 20, 7)?,
+///     mixed_witnesses: sample_nodes(space, Method::Basic, &settings, 25, 8)?,
 /// };
-/// let study = run_study(&space, &config, &|| {})?;
+/// let study = run_study(space, &config, &|| {})?;
 /// assert_eq!((study.runs.len(), study.pairs.len()), (10, 20));
 /// assert!(study.runs.iter().all(|r| r.section4.len() == 3 && r.table2.nodes == 20));
 /// assert_eq!(study.pairs.iter().filter(|p| p.table3.is_some()).count(), 10);
