@@ -26,14 +26,13 @@
 //! Everything here is `unsafe extern "C"`: the caller promises that each non-null pointer
 //! points at as many valid values as the call's counts say.
 
-use crate::space::StateSpace;
+use crate::space::{AlignedBox, StateSpace};
 use crate::{
-    AddEdgeError, AddNodeError, BuildError, CheckpointReport, ConfigurationError, Criterion,
-    DEFAULT_CONFIDENCE, Figures, Monitor, MonitorConfig, RemoveEdgeError, RemoveNodeError,
-    UsableBasis, Visibility,
+    AddEdgeError, AddNodeError, AddNodesError, BuildError, CheckpointReport, ConfigurationError,
+    Configurations, Criterion, DEFAULT_CONFIDENCE, Figures, Monitor, MonitorConfig,
+    RemoveEdgeError, UsableBasis, Visibility,
 };
 use std::cell::RefCell;
-use std::collections::{HashMap, HashSet};
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind, resume_unwind};
 use std::sync::atomic::{AtomicI32, Ordering};
@@ -274,7 +273,7 @@ struct CVisibility {
     user: *mut c_void,
     /// Serializes the calls of a callback that is not thread-safe.
     serial: Option<Mutex<()>>,
-    bounds: Option<(Vec<f64>, Vec<f64>)>,
+    bounds: Option<AlignedBox>,
     dimension: usize,
     /// The first error code the callback returned (0: none yet).
     failure: AtomicI32,
@@ -320,13 +319,7 @@ impl Visibility for CVisibility {
         self.ask(p, q)
     }
     fn contains(&self, q: &[f64]) -> bool {
-        match &self.bounds {
-            None => true,
-            Some((lower, upper)) => q
-                .iter()
-                .zip(lower.iter().zip(upper))
-                .all(|(&x, (&lo, &hi))| lo <= x && x <= hi),
-        }
+        self.bounds.as_ref().is_none_or(|b| b.contains(q))
     }
     fn dimension(&self) -> Option<usize> {
         Some(self.dimension)
@@ -383,7 +376,7 @@ trait Handle {
     /// The dimension of its configurations.
     fn dimension(&self) -> usize;
     fn add_node(&mut self, id: u64, q: &[f64]) -> Outcome;
-    /// All or none; `qs` holds `ids.len() * dimension` values, `dimension` >= 1.
+    /// All or none; `qs` holds `ids.len() * dimension` values.
     fn add_nodes(&mut self, ids: &[u64], qs: &[f64], dimension: usize) -> Outcome;
     fn add_edge(&mut self, a: u64, b: u64) -> Result<bool, Refusal>;
     fn add_edges(&mut self, a: u64, others: &[u64]) -> Result<u64, Refusal>;
@@ -405,9 +398,6 @@ trait Handle {
 struct Local {
     monitor: Monitor<Arc<CVisibility>>,
     visibility: Arc<CVisibility>,
-    /// Configurations of removed nodes, so that a batch of nodes can be checked whole
-    /// before any is added (a removed id may come back only with its configuration).
-    removed: HashMap<u64, Vec<f64>>,
     rollback: bool,
     poisoned: Option<String>,
 }
@@ -568,6 +558,57 @@ fn add_node_refusal(error: AddNodeError) -> Refusal {
     }
 }
 
+fn add_nodes_refusal(error: AddNodesError) -> Refusal {
+    match error {
+        AddNodesError::Node { error, .. } => add_node_refusal(error),
+        // The boundary hands over `count * dimension` values for `count` ids.
+        AddNodesError::Count { .. } => refuse(RmStatus::Dimension, error.to_string()),
+    }
+}
+
+/// The bounds of `rm_options` or `rm_connect_options`: both null (none), or `dimension`
+/// values each, finite, with lower <= upper and a finite extent (witnesses are drawn in
+/// upper - lower).
+///
+/// # Safety
+///
+/// Each pointer is null or points at `dimension` values.
+unsafe fn bounds(
+    lower: *const f64,
+    upper: *const f64,
+    dimension: usize,
+) -> Result<Option<AlignedBox>, Refusal> {
+    let config_error = |m: String| refuse(RmStatus::Config, m);
+    match (lower.is_null(), upper.is_null()) {
+        (true, true) => Ok(None),
+        (false, false) => {
+            // SAFETY: the caller's promise.
+            let (lower, upper) = unsafe {
+                (
+                    slice(lower, dimension, "lower")?,
+                    slice(upper, dimension, "upper")?,
+                )
+            };
+            for (i, (&lo, &hi)) in lower.iter().zip(upper).enumerate() {
+                if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                    return Err(config_error(format!(
+                        "bounds[{i}]: lower {lo} and upper {hi} must be finite with lower <= upper"
+                    )));
+                }
+                if !(hi - lo).is_finite() {
+                    return Err(config_error(format!(
+                        "bounds[{i}]: upper - lower overflows"
+                    )));
+                }
+            }
+            Ok(Some(AlignedBox::new(lower.to_vec(), upper.to_vec())))
+        }
+        _ => Err(config_error(
+            "give both lower and upper bounds, or neither".into(),
+        )),
+    }
+}
+
 fn add_edge_refusal(error: AddEdgeError) -> Refusal {
     let status = match error {
         AddEdgeError::UnknownNode(_) => RmStatus::UnknownNode,
@@ -683,29 +724,8 @@ unsafe fn create(o: &RmOptions) -> Result<Local, Refusal> {
     let visible = o
         .visible
         .ok_or_else(|| refuse(RmStatus::Null, "options.visible is null"))?;
-    let bounds = match (o.lower.is_null(), o.upper.is_null()) {
-        (true, true) => None,
-        (false, false) => {
-            // SAFETY: the caller's promise: `dimension` values each.
-            let (lower, upper) =
-                unsafe { (slice(o.lower, d, "lower")?, slice(o.upper, d, "upper")?) };
-            for i in 0..d {
-                if !(lower[i].is_finite() && upper[i].is_finite() && lower[i] <= upper[i]) {
-                    return Err(config_error(&format!(
-                        "bounds[{i}]: lower {} and upper {} must be finite with lower <= upper",
-                        lower[i], upper[i]
-                    )));
-                }
-                if !(upper[i] - lower[i]).is_finite() {
-                    return Err(config_error(&format!(
-                        "bounds[{i}]: upper - lower overflows"
-                    )));
-                }
-            }
-            Some((lower.to_vec(), upper.to_vec()))
-        }
-        _ => return Err(config_error("give both lower and upper bounds, or neither")),
-    };
+    // SAFETY: the caller's promise: `dimension` values each, or null.
+    let bounds = unsafe { bounds(o.lower, o.upper, d) }?;
     let usable_basis = match o.usable_basis {
         0 => UsableBasis::Largest,
         1 => UsableBasis::Total,
@@ -752,11 +772,11 @@ unsafe fn create(o: &RmOptions) -> Result<Local, Refusal> {
         let flat = unsafe { slice(o.witnesses, count, "witnesses") }?;
         builder = builder.witnesses(flat.chunks_exact(d).map(<[f64]>::to_vec).collect());
     } else if o.sample_witnesses > 0 {
-        let (lower, upper) = visibility
+        let bounds = visibility
             .bounds
             .as_ref()
             .ok_or_else(|| config_error("sample_witnesses needs lower and upper bounds"))?;
-        let sampler = BoundsSampler(&visibility, lower, upper);
+        let sampler = BoundsSampler(&visibility, &bounds.lower, &bounds.upper);
         builder = builder.sample_witnesses(&sampler, o.sample_witnesses, o.seed);
     }
     let config = builder.build().map_err(build_refusal)?;
@@ -764,7 +784,6 @@ unsafe fn create(o: &RmOptions) -> Result<Local, Refusal> {
     Ok(Local {
         monitor,
         visibility,
-        removed: HashMap::new(),
         rollback: o.rollback_on_callback_error != 0,
         poisoned: None,
     })
@@ -788,41 +807,6 @@ pub unsafe extern "C" fn rm_monitor_free(monitor: *mut RmMonitor) {
 }
 
 impl Local {
-    /// Checks node `id` at `q` as `Monitor::add_node` would, without adding it.
-    fn check_node(&self, id: u64, q: &[f64]) -> Outcome {
-        let d = self.visibility.dimension;
-        let error = if q.len() != d {
-            Some(ConfigurationError::WrongDimension {
-                expected: d,
-                got: q.len(),
-            })
-        } else if let Some(index) = q.iter().position(|x| !x.is_finite()) {
-            Some(ConfigurationError::NotFinite { index })
-        } else if !self.visibility.contains(q) {
-            Some(ConfigurationError::OutOfBounds)
-        } else {
-            None
-        };
-        if let Some(error) = error {
-            return Err(add_node_refusal(AddNodeError::Configuration { id, error }));
-        }
-        if self.monitor.contains_node(id) {
-            return Err(add_node_refusal(AddNodeError::DuplicateId(id)));
-        }
-        if self.removed.get(&id).is_some_and(|old| old.as_slice() != q) {
-            return Err(add_node_refusal(AddNodeError::ChangedConfiguration(id)));
-        }
-        Ok(())
-    }
-
-    fn add_checked_node(&mut self, id: u64, q: &[f64]) -> Outcome {
-        self.monitor.add_node(id, q).map_err(add_node_refusal)?;
-        if !self.removed.is_empty() {
-            self.removed.remove(&id);
-        }
-        Ok(())
-    }
-
     /// Runs a call that asks the callback: on a callback failure, restores the copy taken
     /// before (rollback) or poisons the monitor; on a panic, poisons it.
     fn asking<T>(
@@ -875,24 +859,12 @@ impl Handle for Local {
         self.visibility.dimension
     }
     fn add_node(&mut self, id: u64, q: &[f64]) -> Outcome {
-        self.check_node(id, q)?;
-        self.add_checked_node(id, q)
+        self.monitor.add_node(id, q).map_err(add_node_refusal)
     }
     fn add_nodes(&mut self, ids: &[u64], qs: &[f64], dimension: usize) -> Outcome {
-        let mut seen = HashSet::with_capacity(ids.len());
-        for (i, &id) in ids.iter().enumerate() {
-            self.check_node(id, &qs[i * dimension..(i + 1) * dimension])?;
-            if !seen.insert(id) {
-                return Err(add_node_refusal(AddNodeError::DuplicateId(id)));
-            }
-        }
-        if ids.len() as u64 + self.monitor.nodes() >= u32::MAX as u64 - 1 {
-            return Err(add_node_refusal(AddNodeError::Full));
-        }
-        for (i, &id) in ids.iter().enumerate() {
-            self.add_checked_node(id, &qs[i * dimension..(i + 1) * dimension])?;
-        }
-        Ok(())
+        self.monitor
+            .add_nodes(ids, Configurations::flat(qs, dimension))
+            .map_err(add_nodes_refusal)
     }
     fn add_edge(&mut self, a: u64, b: u64) -> Result<bool, Refusal> {
         self.monitor.add_edge(a, b).map_err(add_edge_refusal)
@@ -904,21 +876,9 @@ impl Handle for Local {
         self.monitor.remove_edge(a, b).map_err(remove_edge_refusal)
     }
     fn remove_node(&mut self, id: u64) -> Outcome {
-        let q = self
-            .monitor
-            .configuration(id)
-            .map(<[f64]>::to_vec)
-            .ok_or_else(|| {
-                refuse(
-                    RmStatus::UnknownNode,
-                    RemoveNodeError::UnknownNode(id).to_string(),
-                )
-            })?;
         self.monitor
             .remove_node(id)
-            .map_err(|e| refuse(RmStatus::UnknownNode, e.to_string()))?;
-        self.removed.insert(id, q);
-        Ok(())
+            .map_err(|e| refuse(RmStatus::UnknownNode, e.to_string()))
     }
     fn checkpoint(&mut self) -> Result<(RmCheckpoint, Option<Refusal>), Refusal> {
         let report = self.asking(|monitor| monitor.checkpoint())?;
@@ -1006,18 +966,6 @@ pub unsafe extern "C" fn rm_monitor_add_nodes(
                     .ok_or_else(|| refuse(RmStatus::Dimension, "count * dimension overflows"))?;
                 // SAFETY: the caller's promises.
                 let (ids, qs) = (slice(ids, count, "ids")?, slice(qs, values, "qs")?);
-                if count == 0 {
-                    return Ok(());
-                }
-                if dimension == 0 {
-                    return Err(add_node_refusal(AddNodeError::Configuration {
-                        id: ids[0],
-                        error: ConfigurationError::WrongDimension {
-                            expected: h.dimension(),
-                            got: 0,
-                        },
-                    }));
-                }
                 h.add_nodes(ids, qs, dimension)
             })
         }

@@ -103,6 +103,7 @@ pub use config::{
 pub use criteria::{CONFIDENT_BOUND, CheckpointStats, Criterion, Verdict, confident_quiet_nodes};
 pub use error::*;
 pub use event::{Event, EventRef, EventSink, NoSink};
+pub use monitor::{AddNodesError, Configurations};
 pub use monitor::{Monitor, Snapshot, SnapshotError};
 pub use report::{CheckpointDetails, CheckpointReport, Figures};
 pub use roadmap::{Roadmap, RoadmapNode};

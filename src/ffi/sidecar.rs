@@ -3,10 +3,11 @@
 //!
 //! The sidecar judges events only when it receives them, long after the call returned;
 //! so that a refused call still changes nothing, the handle keeps a mirror of the roadmap
-//! it sent (ids, configurations, edges) and refuses here, with the in-process monitor's
-//! status and message, everything the mirror can judge: a wrong dimension, NaN, a value
-//! outside the bounds given at connect, a duplicate or unknown id, a self-loop, a missing
-//! edge. What only the sidecar can judge (its scene's bounds when none were given) comes
+//! it sent: a [`Monitor`] without witnesses (it never asks a local planner) over the
+//! bounds given at connect. It refuses here, with the in-process monitor's status and
+//! message since it is that monitor, everything the mirror can judge: a wrong dimension,
+//! NaN, a value outside the bounds given at connect, a duplicate or unknown id, a
+//! self-loop, a missing edge. What only the sidecar can judge (its scene's bounds when none were given) comes
 //! back at the next checkpoint as [`RmStatus::Rejected`].
 //!
 //! Every wait is bounded: sending while the sidecar's buffers are full (`send_timeout`),
@@ -16,12 +17,13 @@
 
 use super::{
     Handle, Outcome, RM_STOPPED_BY_LEN, Refusal, RmCheckpoint, RmFigures, RmMonitor, RmStatus,
-    add_edge_refusal, add_node_refusal, guarded, refuse, remove_edge_refusal, slice,
+    add_edge_refusal, add_node_refusal, add_nodes_refusal, bounds, guarded, refuse,
+    remove_edge_refusal, slice,
 };
 use crate::client::{Batching, MAX_DIMENSION, MonitorClient, SendError, WaitError};
 use crate::ipc::{ConnectError, ConnectOptions, SidecarClient};
-use crate::{AddEdgeError, AddNodeError, ConfigurationError, RemoveEdgeError, RemoveNodeError};
-use std::collections::{HashMap, HashSet};
+use crate::space::AlignedBox;
+use crate::{Configurations, Monitor, MonitorConfig, RemoveNodeError, Visibility};
 use std::ffi::{CStr, c_char};
 use std::thread::ThreadId;
 use std::time::{Duration, Instant};
@@ -172,58 +174,42 @@ unsafe fn connect(service: &str, o: &RmConnectOptions) -> Result<Remote, Refusal
             "dimension {d}: a sidecar session takes 1 to {MAX_DIMENSION}"
         )));
     }
-    let bounds = match (o.lower.is_null(), o.upper.is_null()) {
-        (true, true) => None,
-        (false, false) => {
-            // SAFETY: the caller's promise: `dimension` values each.
-            let (lower, upper) =
-                unsafe { (slice(o.lower, d, "lower")?, slice(o.upper, d, "upper")?) };
-            for i in 0..d {
-                if !(lower[i].is_finite() && upper[i].is_finite() && lower[i] <= upper[i]) {
-                    return Err(config_error(format!(
-                        "bounds[{i}]: lower {} and upper {} must be finite with lower <= upper",
-                        lower[i], upper[i]
-                    )));
-                }
-            }
-            Some((lower.to_vec(), upper.to_vec()))
-        }
-        _ => {
-            return Err(config_error(
-                "give both lower and upper bounds, or neither".into(),
-            ));
-        }
-    };
+    // SAFETY: the caller's promise: `dimension` values each, or null.
+    let bounds = unsafe { bounds(o.lower, o.upper, d) }?;
     if o.batch_nodes == 0 || o.batch_edges == 0 {
         return Err(config_error(format!(
             "batch_nodes {} and batch_edges {} must be at least 1",
             o.batch_nodes, o.batch_edges
         )));
     }
-    let mirror = Mirror {
-        dimension: d,
-        bounds,
-        nodes: HashMap::new(),
-        removed: HashMap::new(),
-        edges: 0,
-    };
     let count = o
         .witness_count
         .checked_mul(d)
         .ok_or_else(|| config_error("witness_count * dimension overflows".into()))?;
     // SAFETY: the caller's promise.
     let flat = unsafe { slice(o.witnesses, count, "witnesses") }?;
-    for (index, w) in flat.chunks_exact(d).enumerate() {
-        if let Some(error) = mirror.configuration_error(w) {
-            return Err(super::configuration_refusal(
-                format!("witness {index}"),
-                &error,
-            ));
-        }
-    }
+    let witnesses: Vec<Vec<f64>> = flat.chunks_exact(d).map(<[f64]>::to_vec).collect();
+    let space = MirrorSpace {
+        dimension: d,
+        bounds,
+    };
+    // The witnesses are refused as `rm_monitor_create` refuses them; the mirror itself has
+    // none, so that it never asks anything.
+    MonitorConfig::builder(d)
+        .witnesses(witnesses.clone())
+        .build()
+        .and_then(|config| Monitor::new(config, &space).map(drop))
+        .map_err(super::build_refusal)?;
+    let mirror = Monitor::new(
+        MonitorConfig::builder(d)
+            .build()
+            .map_err(super::build_refusal)?,
+        space,
+    )
+    .map_err(super::build_refusal)?;
     let mut options = ConnectOptions::new(d);
     options.scene_fingerprint = o.scene_fingerprint;
-    options.witnesses = flat.chunks_exact(d).map(<[f64]>::to_vec).collect();
+    options.witnesses = witnesses;
     options.batching = Batching {
         nodes: o.batch_nodes,
         edges: o.batch_edges,
@@ -262,114 +248,22 @@ unsafe fn connect(service: &str, o: &RmConnectOptions) -> Result<Remote, Refusal
     })
 }
 
-/// The roadmap as sent, to refuse at the call what the sidecar would refuse later.
-struct Mirror {
+/// The space of the mirror: the bounds given at connect, and no local planner (a monitor
+/// without witnesses never asks one).
+struct MirrorSpace {
     dimension: usize,
-    bounds: Option<(Vec<f64>, Vec<f64>)>,
-    /// Live nodes: configuration and neighbours.
-    nodes: HashMap<u64, (Box<[f64]>, HashSet<u64>)>,
-    /// Configurations of removed nodes (a removed id may come back only with its own).
-    removed: HashMap<u64, Box<[f64]>>,
-    edges: u64,
+    bounds: Option<AlignedBox>,
 }
 
-impl Mirror {
-    fn configuration_error(&self, q: &[f64]) -> Option<ConfigurationError> {
-        if q.len() != self.dimension {
-            return Some(ConfigurationError::WrongDimension {
-                expected: self.dimension,
-                got: q.len(),
-            });
-        }
-        if let Some(index) = q.iter().position(|x| !x.is_finite()) {
-            return Some(ConfigurationError::NotFinite { index });
-        }
-        let inside = self.bounds.as_ref().is_none_or(|(lower, upper)| {
-            q.iter()
-                .zip(lower.iter().zip(upper))
-                .all(|(&x, (&lo, &hi))| lo <= x && x <= hi)
-        });
-        (!inside).then_some(ConfigurationError::OutOfBounds)
+impl Visibility for MirrorSpace {
+    fn visible(&self, _p: &[f64], _q: &[f64]) -> bool {
+        false
     }
-
-    /// Checks node `id` at `q` as `Monitor::add_node` would.
-    fn check_node(&self, id: u64, q: &[f64]) -> Outcome {
-        if let Some(error) = self.configuration_error(q) {
-            return Err(add_node_refusal(AddNodeError::Configuration { id, error }));
-        }
-        if self.nodes.contains_key(&id) {
-            return Err(add_node_refusal(AddNodeError::DuplicateId(id)));
-        }
-        if self.removed.get(&id).is_some_and(|old| **old != *q) {
-            return Err(add_node_refusal(AddNodeError::ChangedConfiguration(id)));
-        }
-        Ok(())
+    fn contains(&self, q: &[f64]) -> bool {
+        self.bounds.as_ref().is_none_or(|b| b.contains(q))
     }
-
-    fn add_node(&mut self, id: u64, q: &[f64]) {
-        self.removed.remove(&id);
-        self.nodes.insert(id, (q.into(), HashSet::new()));
-    }
-
-    /// Checks edge `a`-`b` as `Monitor::add_edge` would; `Ok(true)` when it is new.
-    fn check_edge(&self, a: u64, b: u64) -> Result<bool, Refusal> {
-        let (_, neighbours) = self
-            .nodes
-            .get(&a)
-            .ok_or_else(|| add_edge_refusal(AddEdgeError::UnknownNode(a)))?;
-        if !self.nodes.contains_key(&b) {
-            return Err(add_edge_refusal(AddEdgeError::UnknownNode(b)));
-        }
-        if a == b {
-            return Err(add_edge_refusal(AddEdgeError::SelfLoop(a)));
-        }
-        Ok(!neighbours.contains(&b))
-    }
-
-    fn add_edge(&mut self, a: u64, b: u64) {
-        if let Some((_, n)) = self.nodes.get_mut(&a) {
-            n.insert(b);
-        }
-        if let Some((_, n)) = self.nodes.get_mut(&b) {
-            n.insert(a);
-        }
-        self.edges += 1;
-    }
-
-    fn check_remove_edge(&self, a: u64, b: u64) -> Outcome {
-        let (_, neighbours) = self
-            .nodes
-            .get(&a)
-            .ok_or_else(|| remove_edge_refusal(RemoveEdgeError::UnknownNode(a)))?;
-        if !self.nodes.contains_key(&b) {
-            return Err(remove_edge_refusal(RemoveEdgeError::UnknownNode(b)));
-        }
-        if a == b || !neighbours.contains(&b) {
-            return Err(remove_edge_refusal(RemoveEdgeError::NoSuchEdge(a, b)));
-        }
-        Ok(())
-    }
-
-    fn remove_edge(&mut self, a: u64, b: u64) {
-        if let Some((_, n)) = self.nodes.get_mut(&a) {
-            n.remove(&b);
-        }
-        if let Some((_, n)) = self.nodes.get_mut(&b) {
-            n.remove(&a);
-        }
-        self.edges -= 1;
-    }
-
-    fn remove_node(&mut self, id: u64) {
-        if let Some((q, neighbours)) = self.nodes.remove(&id) {
-            for other in &neighbours {
-                if let Some((_, n)) = self.nodes.get_mut(other) {
-                    n.remove(&id);
-                }
-            }
-            self.edges -= neighbours.len() as u64;
-            self.removed.insert(id, q);
-        }
+    fn dimension(&self) -> Option<usize> {
+        Some(self.dimension)
     }
 }
 
@@ -378,7 +272,8 @@ struct Remote {
     /// `None` only while dropping.
     client: Option<SidecarClient>,
     service: String,
-    mirror: Mirror,
+    /// The roadmap as sent, to refuse at the call what the sidecar would refuse later.
+    mirror: Monitor<MirrorSpace>,
     /// The witnesses given at connect (flat), empty when the sidecar uses its own.
     witnesses: Vec<f64>,
     witness_count: usize,
@@ -410,6 +305,16 @@ impl Remote {
                 self.service
             ),
         )
+    }
+
+    /// Sends the edge `a`-`b`, just added to the mirror; when it cannot be sent, the mirror
+    /// drops it again.
+    fn send_edge_or_undo(&mut self, a: u64, b: u64) -> Outcome {
+        let sent = self.sending(|c| c.try_add_edge(a, b));
+        if sent.is_err() {
+            let _ = self.mirror.remove_edge(a, b);
+        }
+        sent
     }
 
     /// Runs `attempt` (a `try_` form of the client, which takes nothing when the sidecar's
@@ -464,25 +369,20 @@ impl Handle for Remote {
         Ok(())
     }
     fn dimension(&self) -> usize {
-        self.mirror.dimension
+        self.mirror.config().dimension()
     }
     fn add_node(&mut self, id: u64, q: &[f64]) -> Outcome {
-        self.mirror.check_node(id, q)?;
+        self.mirror.check_node(id, q).map_err(add_node_refusal)?;
         self.sending(|c| c.try_add_node(id, q))?;
-        self.mirror.add_node(id, q);
-        Ok(())
+        self.mirror.add_node(id, q).map_err(add_node_refusal)
     }
     fn add_nodes(&mut self, ids: &[u64], qs: &[f64], dimension: usize) -> Outcome {
-        let mut seen = HashSet::with_capacity(ids.len());
+        let batch = Configurations::flat(qs, dimension);
+        self.mirror
+            .check_nodes(ids, batch)
+            .map_err(add_nodes_refusal)?;
         for (i, &id) in ids.iter().enumerate() {
-            self.mirror
-                .check_node(id, &qs[i * dimension..(i + 1) * dimension])?;
-            if !seen.insert(id) {
-                return Err(add_node_refusal(AddNodeError::DuplicateId(id)));
-            }
-        }
-        for (i, &id) in ids.iter().enumerate() {
-            let q = &qs[i * dimension..(i + 1) * dimension];
+            let q = batch.get(i).unwrap_or_default();
             self.sending(|c| c.try_add_node(id, q))
                 .map_err(|Refusal(status, message)| {
                     Refusal(
@@ -493,55 +393,57 @@ impl Handle for Remote {
                         ),
                     )
                 })?;
-            self.mirror.add_node(id, q);
+            self.mirror.add_node(id, q).map_err(add_node_refusal)?;
         }
         Ok(())
     }
     fn add_edge(&mut self, a: u64, b: u64) -> Result<bool, Refusal> {
-        if !self.mirror.check_edge(a, b)? {
+        if !self.mirror.add_edge(a, b).map_err(add_edge_refusal)? {
             return Ok(false);
         }
-        self.sending(|c| c.try_add_edge(a, b))?;
-        self.mirror.add_edge(a, b);
+        self.send_edge_or_undo(a, b)?;
         Ok(true)
     }
     fn add_edges(&mut self, a: u64, others: &[u64]) -> Result<u64, Refusal> {
         for &b in others {
-            self.mirror.check_edge(a, b)?;
+            self.mirror.check_edge(a, b).map_err(add_edge_refusal)?;
         }
         let mut added = 0;
         for &b in others {
             // A repeat within the batch is an edge that is there by now.
-            if self.mirror.check_edge(a, b)? {
-                self.sending(|c| c.try_add_edge(a, b))
+            if self.mirror.add_edge(a, b).map_err(add_edge_refusal)? {
+                self.send_edge_or_undo(a, b)
                     .map_err(|Refusal(status, message)| {
                         Refusal(
                             status,
                             format!("{message}; {added} of the batch's edges were sent"),
                         )
                     })?;
-                self.mirror.add_edge(a, b);
                 added += 1;
             }
         }
         Ok(added)
     }
     fn remove_edge(&mut self, a: u64, b: u64) -> Outcome {
-        self.mirror.check_remove_edge(a, b)?;
-        self.sending(|c| c.try_remove_edge(a, b))?;
-        self.mirror.remove_edge(a, b);
+        self.mirror.remove_edge(a, b).map_err(remove_edge_refusal)?;
+        if let Err(refusal) = self.sending(|c| c.try_remove_edge(a, b)) {
+            // Not sent: the mirror takes the edge back (it was there a moment ago).
+            let _ = self.mirror.add_edge(a, b);
+            return Err(refusal);
+        }
         Ok(())
     }
     fn remove_node(&mut self, id: u64) -> Outcome {
-        if !self.mirror.nodes.contains_key(&id) {
+        if !self.mirror.contains_node(id) {
             return Err(refuse(
                 RmStatus::UnknownNode,
                 RemoveNodeError::UnknownNode(id).to_string(),
             ));
         }
         self.sending(|c| c.try_remove_node(id))?;
-        self.mirror.remove_node(id);
-        Ok(())
+        self.mirror
+            .remove_node(id)
+            .map_err(|e| refuse(RmStatus::UnknownNode, e.to_string()))
     }
     fn checkpoint(&mut self) -> Result<(RmCheckpoint, Option<Refusal>), Refusal> {
         let number = self.sending(|c| c.try_checkpoint())?;
@@ -591,11 +493,7 @@ impl Handle for Remote {
         ))
     }
     fn counts(&mut self) -> [u64; 3] {
-        [
-            self.mirror.nodes.len() as u64,
-            self.mirror.edges,
-            self.oracle_calls,
-        ]
+        [self.mirror.nodes(), self.mirror.edges(), self.oracle_calls]
     }
     fn converged(&mut self) -> bool {
         self.last.is_some_and(|r| r.converged != 0)
@@ -607,7 +505,7 @@ impl Handle for Remote {
         if self.witnesses.is_empty() {
             return (self.witness_count, None);
         }
-        let values = self.witnesses.chunks_exact(self.mirror.dimension).collect();
+        let values = self.witnesses.chunks_exact(self.dimension()).collect();
         (self.witness_count, Some(values))
     }
 }

@@ -1,10 +1,12 @@
 //! The online monitor.
 
+mod batch;
 mod components;
 mod edges;
 mod idmap;
 mod knowledge;
 mod snapshot;
+pub use batch::{AddNodesError, Configurations};
 pub use snapshot::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};
 mod split;
 mod witness;
@@ -246,24 +248,145 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn add_node(&mut self, id: u64, q: &[f64]) -> Result<(), AddNodeError> {
-        if let Some(index) = self.check_node(id, q)? {
-            self.dead.remove(&index);
-            let root = self.components.revive(index);
-            self.witnesses.revive(index, root);
-            return Ok(());
-        }
-        let index = self.ids.len() as u32;
-        self.id_map.push(id);
-        self.ids.push(id);
-        self.configurations.extend_from_slice(q);
-        self.components.push();
-        self.edges.push_node();
-        self.witnesses.push_node(index);
+        let revived = self.admit(id, q, 0)?;
+        self.insert_node(id, q, revived);
         Ok(())
     }
 
-    /// Checks a new node; `Some(index)` when it is a removed node coming back.
-    fn check_node(&self, id: u64, q: &[f64]) -> Result<Option<u32>, AddNodeError> {
+    /// Adds a batch of nodes, `ids[i]` at the `i`-th configuration: all of them, or none
+    /// when any would be refused. The same as one [`add_node`](Self::add_node) per node
+    /// in order, except that the whole batch is checked first. O(batch) amortized (one
+    /// hash-set insertion per id to catch ids repeated within the batch); no visibility
+    /// query.
+    ///
+    /// # Errors
+    ///
+    /// [`AddNodesError::Node`] for the first node that `add_node` would refuse after the
+    /// ones before it (an id repeated within the batch is a duplicate, and the batch is
+    /// [`AddNodeError::Full`] at the first node past the capacity);
+    /// [`AddNodesError::Count`] when the configurations are not one per id. A refused
+    /// call changes nothing.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, AddNodeError, AddNodesError, Configurations, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?;
+    /// m.add_nodes(&[1, 2], Configurations::flat(&[0.1, 0.1, 0.2, 0.2], 2))?;
+    /// let refused = m.add_nodes(&[3, 3], &vec![vec![0.3, 0.3], vec![0.4, 0.4]]);
+    /// assert_eq!(refused, Err(AddNodesError::Node { position: 1, error: AddNodeError::DuplicateId(3) }));
+    /// assert_eq!(m.nodes(), 2);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn add_nodes<'q>(
+        &mut self,
+        ids: &[u64],
+        configurations: impl Into<Configurations<'q>>,
+    ) -> Result<(), AddNodesError> {
+        let configurations = configurations.into();
+        let revived = self.admit_batch(ids, configurations)?;
+        for (position, (&id, back)) in ids.iter().zip(revived).enumerate() {
+            let q = configurations.get(position).unwrap_or_default();
+            self.insert_node(id, q, back);
+        }
+        Ok(())
+    }
+
+    /// Whether [`add_nodes`](Self::add_nodes) would accept this batch now, without adding
+    /// it. O(batch).
+    ///
+    /// # Errors
+    ///
+    /// The [`AddNodesError`] that `add_nodes` would return.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, AddNodesError, Configurations, Monitor, MonitorConfig};
+    /// let m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// assert!(m.check_nodes(&[1, 2], Configurations::flat(&[0.1, 0.2], 1)).is_ok());
+    /// assert_eq!(
+    ///     m.check_nodes(&[1, 2], Configurations::flat(&[0.1], 1)),
+    ///     Err(AddNodesError::Count { ids: 2, values: 1 })
+    /// );
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn check_nodes<'q>(
+        &self,
+        ids: &[u64],
+        configurations: impl Into<Configurations<'q>>,
+    ) -> Result<(), AddNodesError> {
+        self.admit_batch(ids, configurations.into()).map(|_| ())
+    }
+
+    /// Checks a batch as one `add_node` per node in order would; for each node, whether it
+    /// is a removed node coming back (its index).
+    fn admit_batch(
+        &self,
+        ids: &[u64],
+        configurations: Configurations<'_>,
+    ) -> Result<Vec<Option<u32>>, AddNodesError> {
+        if let Some(error) = configurations.count_error(ids.len()) {
+            return Err(error);
+        }
+        let mut revived = Vec::with_capacity(ids.len());
+        let mut fresh = 0;
+        let mut batch = HashSet::with_capacity(if ids.len() > 1 { ids.len() } else { 0 });
+        for (position, &id) in ids.iter().enumerate() {
+            let refused = |error| AddNodesError::Node { position, error };
+            let q = configurations.get(position).unwrap_or_default();
+            let back = self.admit(id, q, fresh).map_err(refused)?;
+            if ids.len() > 1 && !batch.insert(id) {
+                return Err(refused(AddNodeError::DuplicateId(id)));
+            }
+            fresh += back.is_none() as usize;
+            revived.push(back);
+        }
+        Ok(revived)
+    }
+
+    /// Whether [`add_node`](Self::add_node) would accept node `id` at `q` now, without
+    /// adding it: the check every boundary (the C ABI, the sidecar handle, the clients)
+    /// makes before it lets a call through. O(dimension).
+    ///
+    /// # Errors
+    ///
+    /// The [`AddNodeError`] that `add_node(id, q)` would return.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, AddNodeError, ConfigurationError, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// m.add_node(0, &[0.5])?;
+    /// assert_eq!(m.check_node(0, &[0.2]), Err(AddNodeError::DuplicateId(0)));
+    /// assert_eq!(
+    ///     m.check_node(1, &[2.0]),
+    ///     Err(AddNodeError::Configuration { id: 1, error: ConfigurationError::OutOfBounds })
+    /// );
+    /// assert_eq!((m.check_node(1, &[0.2]), m.nodes()), (Ok(()), 1));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn check_node(&self, id: u64, q: &[f64]) -> Result<(), AddNodeError> {
+        self.admit(id, q, 0).map(|_| ())
+    }
+
+    /// Whether [`add_edge`](Self::add_edge) would accept the edge `a`-`b` now (both ends
+    /// are nodes, and they differ), without adding it. O(1).
+    ///
+    /// # Errors
+    ///
+    /// The [`AddEdgeError`] that `add_edge(a, b)` would return.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, AddEdgeError, Monitor, MonitorConfig};
+    /// let mut m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// m.add_node(0, &[0.5])?;
+    /// assert_eq!(m.check_edge(0, 0), Err(AddEdgeError::SelfLoop(0)));
+    /// assert_eq!(m.check_edge(0, 4), Err(AddEdgeError::UnknownNode(4)));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn check_edge(&self, a: u64, b: u64) -> Result<(), AddEdgeError> {
+        self.edge_ends(a, b).map(|_| ())
+    }
+
+    /// Checks a new node, with `pending` new indices already promised to the nodes before
+    /// it in a batch; `Some(index)` when it is a removed node coming back.
+    fn admit(&self, id: u64, q: &[f64], pending: usize) -> Result<Option<u32>, AddNodeError> {
         let configuration = |error| AddNodeError::Configuration { id, error };
         check_configuration(q, self.config.dimension()).map_err(configuration)?;
         if !self.visibility.contains(q) {
@@ -278,10 +401,27 @@ impl<V: Visibility> Monitor<V> {
             }
             return Ok(Some(index));
         }
-        if self.ids.len() >= MAX_NODES {
+        if self.ids.len() + pending >= MAX_NODES {
             return Err(AddNodeError::Full);
         }
         Ok(None)
+    }
+
+    /// Adds a node that [`admit`](Self::admit) accepted (`revived` is its answer).
+    fn insert_node(&mut self, id: u64, q: &[f64], revived: Option<u32>) {
+        if let Some(index) = revived {
+            self.dead.remove(&index);
+            let root = self.components.revive(index);
+            self.witnesses.revive(index, root);
+            return;
+        }
+        let index = self.ids.len() as u32;
+        self.id_map.push(id);
+        self.ids.push(id);
+        self.configurations.extend_from_slice(q);
+        self.components.push();
+        self.edges.push_node();
+        self.witnesses.push_node(index);
     }
 
     #[inline]
@@ -341,12 +481,19 @@ impl<V: Visibility> Monitor<V> {
     /// ```
     #[inline]
     pub fn add_edge(&mut self, a: u64, b: u64) -> Result<bool, AddEdgeError> {
+        let (ia, ib) = self.edge_ends(a, b)?;
+        Ok(self.insert_edge(ia, ib))
+    }
+
+    /// The indices of the ends of a new edge `a`-`b`, or why it is refused.
+    #[inline]
+    fn edge_ends(&self, a: u64, b: u64) -> Result<(u32, u32), AddEdgeError> {
         let ia = self.live_index(a).ok_or(AddEdgeError::UnknownNode(a))?;
         let ib = self.live_index(b).ok_or(AddEdgeError::UnknownNode(b))?;
         if ia == ib {
             return Err(AddEdgeError::SelfLoop(a));
         }
-        Ok(self.insert_edge(ia, ib))
+        Ok((ia, ib))
     }
 
     #[inline]
