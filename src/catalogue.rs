@@ -90,6 +90,10 @@ struct BoxesFile {
     obstacles: Vec<AlignedBox>,
 }
 
+/// The largest scene file read: 16 MiB of JSON (a mesh of some 300,000 triangles); the
+/// parser holds the whole document as JSON values, several times the text.
+pub const MAX_SCENE_BYTES: u64 = 16 << 20;
+
 /// FNV-1a, 64 bits: a stable fingerprint across machines and versions.
 pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
@@ -226,10 +230,11 @@ pub fn load_scene(arg: &str) -> Result<LoadedScene, LoadSceneError> {
             ),
         });
     }
-    let text = std::fs::read_to_string(path).map_err(|e| LoadSceneError {
-        source: arg.to_string(),
-        message: format!("cannot read: {e}"),
-    })?;
+    let text =
+        crate::io::read_text_capped(path, MAX_SCENE_BYTES).map_err(|message| LoadSceneError {
+            source: arg.to_string(),
+            message,
+        })?;
     parse_scene(arg, &text)
 }
 
@@ -248,8 +253,7 @@ pub fn parse_scene(source: &str, text: &str) -> Result<LoadedScene, LoadSceneErr
         source: source.to_string(),
         message,
     };
-    let value: serde_json::Value =
-        serde_json::from_str(text).map_err(|e| fail(format!("malformed JSON: {e}")))?;
+    let value = unique_keys_json(text).map_err(fail)?;
     let kind = value
         .get("type")
         .and_then(|t| t.as_str())
@@ -285,6 +289,83 @@ pub fn parse_scene(source: &str, text: &str) -> Result<LoadedScene, LoadSceneErr
             known_types().join(", ")
         ))),
     }
+}
+
+/// The JSON value of `text`, refused when an object names a key twice (which serde_json
+/// would settle silently by the last one): the error names the key's path and line.
+fn unique_keys_json(text: &str) -> Result<serde_json::Value, String> {
+    use serde::de::{Error, MapAccess, SeqAccess, Visitor};
+    use serde_json::Value;
+    struct Unique(Value);
+    struct UniqueVisitor;
+    impl<'de> Visitor<'de> for UniqueVisitor {
+        type Value = Value;
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            f.write_str("a JSON value")
+        }
+        fn visit_bool<E>(self, v: bool) -> Result<Value, E> {
+            Ok(Value::Bool(v))
+        }
+        fn visit_i64<E>(self, v: i64) -> Result<Value, E> {
+            Ok(Value::from(v))
+        }
+        fn visit_u64<E>(self, v: u64) -> Result<Value, E> {
+            Ok(Value::from(v))
+        }
+        fn visit_f64<E>(self, v: f64) -> Result<Value, E> {
+            Ok(Value::from(v))
+        }
+        fn visit_str<E>(self, v: &str) -> Result<Value, E> {
+            Ok(Value::String(v.to_string()))
+        }
+        fn visit_string<E>(self, v: String) -> Result<Value, E> {
+            Ok(Value::String(v))
+        }
+        fn visit_unit<E>(self) -> Result<Value, E> {
+            Ok(Value::Null)
+        }
+        fn visit_none<E>(self) -> Result<Value, E> {
+            Ok(Value::Null)
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Value, A::Error> {
+            let mut items = Vec::new();
+            while let Some(Unique(v)) = seq.next_element()? {
+                items.push(v);
+            }
+            Ok(Value::Array(items))
+        }
+        fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Value, A::Error> {
+            let mut object = serde_json::Map::new();
+            while let Some(key) = map.next_key::<String>()? {
+                if object.contains_key(&key) {
+                    return Err(A::Error::custom(format!("the key {key:?} is given twice")));
+                }
+                let Unique(v) = map.next_value()?;
+                object.insert(key, v);
+            }
+            Ok(Value::Object(object))
+        }
+    }
+    impl<'de> Deserialize<'de> for Unique {
+        fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+            d.deserialize_any(UniqueVisitor).map(Unique)
+        }
+    }
+    let de = &mut serde_json::Deserializer::from_str(text);
+    let value = match serde_path_to_error::deserialize::<_, Unique>(&mut *de) {
+        Ok(Unique(v)) => v,
+        Err(e) => {
+            let path = e.path().to_string();
+            let inner = e.into_inner();
+            return Err(if path.is_empty() || path == "." {
+                format!("malformed JSON: {inner}")
+            } else {
+                format!("{path}: {inner}")
+            });
+        }
+    };
+    de.end().map_err(|e| format!("malformed JSON: {e}"))?;
+    Ok(value)
 }
 
 fn known_types() -> Vec<&'static str> {

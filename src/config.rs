@@ -129,6 +129,14 @@ pub struct MonitorConfig {
 /// The default confidence level of the intervals.
 pub const DEFAULT_CONFIDENCE: f64 = 0.95;
 
+/// The largest confidence level accepted, `1 - 2^-52`: above it `0.5 + level / 2` rounds
+/// to 1 in floating point and the intervals' normal quantile is infinite.
+///
+/// ```
+/// assert!(roadmap_monitor::normal_quantile(roadmap_monitor::MAX_CONFIDENCE).is_finite());
+/// ```
+pub const MAX_CONFIDENCE: f64 = 1.0 - f64::EPSILON;
+
 fn default_confidence() -> f64 {
     DEFAULT_CONFIDENCE
 }
@@ -388,7 +396,11 @@ impl MonitorConfigBuilder {
         if !(0.0..=1.0).contains(&self.usable_fraction) {
             return Err(BuildError::UsableFraction(self.usable_fraction));
         }
-        if !(self.confidence > 0.0 && self.confidence < 1.0) {
+        // The interval needs a finite normal quantile: above 1 - 2^-52 it is infinite.
+        if !(self.confidence > 0.0
+            && self.confidence < 1.0
+            && crate::normal_quantile(self.confidence).is_finite())
+        {
             return Err(BuildError::Confidence(self.confidence));
         }
         self.criterion.validate()?;

@@ -658,6 +658,9 @@ impl std::str::FromStr for Criterion {
                 .trim()
                 .parse()
                 .map_err(|_| bad(format!("{name}: {key}: {value:?} is not a number")))?;
+            if values.iter().any(|(k, _)| k == key.trim()) {
+                return Err(bad(format!("{name}: {} given twice", key.trim())));
+            }
             values.push((key.trim().to_string(), number));
         }
         let take = |keys: &[&str]| -> Result<Vec<Option<f64>>, BuildError> {

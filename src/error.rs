@@ -147,6 +147,11 @@ impl fmt::Display for BuildError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Self::ZeroDimension => write!(f, "the dimension must be at least 1"),
+            Self::Confidence(c) if *c > 0.0 && *c < 1.0 => write!(
+                f,
+                "the confidence {c} is too close to 1: its normal quantile is infinite (at most {})",
+                crate::MAX_CONFIDENCE
+            ),
             Self::Confidence(c) => write!(f, "the confidence {c} is not in (0, 1)"),
             Self::UsableFraction(x) => {
                 write!(f, "the usable fraction must be a number in [0, 1], got {x}")

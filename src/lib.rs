@@ -98,7 +98,8 @@ mod visibility;
 
 pub use confidence::{connectivity_interval, normal_quantile, wilson_interval};
 pub use config::{
-    DEFAULT_CONFIDENCE, MonitorConfig, MonitorConfigBuilder, SplitSearch, UsableBasis,
+    DEFAULT_CONFIDENCE, MAX_CONFIDENCE, MonitorConfig, MonitorConfigBuilder, SplitSearch,
+    UsableBasis,
 };
 pub use criteria::{CONFIDENT_BOUND, CheckpointStats, Criterion, Verdict, confident_quiet_nodes};
 pub use error::*;

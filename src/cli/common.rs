@@ -83,15 +83,29 @@ impl CriterionChoice {
     /// `--confidence`, else `default`, checked to lie in (0, 1).
     pub fn confidence_or(&self, default: f64) -> Result<f64, CliError> {
         let level = self.confidence.unwrap_or(default);
-        if level > 0.0 && level < 1.0 {
-            Ok(level)
-        } else {
-            Err(CliError::bad_input(format!(
-                "--confidence: {level} is not in (0, 1)"
-            )))
-        }
+        check_confidence(level)?;
+        Ok(level)
     }
+}
 
+/// Refuses a `--confidence` outside (0, 1) or so close to 1 that its intervals would be
+/// infinite (above [`crate::MAX_CONFIDENCE`]).
+pub fn check_confidence(level: f64) -> Result<(), CliError> {
+    if !(level > 0.0 && level < 1.0) {
+        return Err(CliError::bad_input(format!(
+            "--confidence: {level} is not in (0, 1)"
+        )));
+    }
+    if level > crate::MAX_CONFIDENCE {
+        return Err(CliError::bad_input(format!(
+            "--confidence: {level} is too close to 1: its normal quantile is infinite (at most {})",
+            crate::MAX_CONFIDENCE
+        )));
+    }
+    Ok(())
+}
+
+impl CriterionChoice {
     /// The criterion these options describe, or `default` when none is given.
     pub fn resolve(&self, default: Criterion) -> Result<Criterion, CliError> {
         let spec_flags = self.window.is_some() || self.eps.is_some() || self.rho.is_some();
@@ -213,5 +227,59 @@ pub fn print_human(value: &serde_json::Value) {
         for (k, v) in map {
             crate::cli::outln!("{k}: {v}");
         }
+    }
+}
+
+/// The most witnesses an option may ask to sample (`--witness-count`): each is a state of
+/// the scene's dimension and one coverage query per node, so a million keep memory near
+/// 100 MB and a checkpoint within seconds; more is refused before anything is allocated.
+pub const MAX_WITNESS_COUNT: u64 = 1_000_000;
+
+/// The most runs per method `study --runs` takes (the paper's study has 10): the run list
+/// and every run's rows are kept for the tables.
+pub const MAX_STUDY_RUNS: u64 = 10_000;
+
+/// The most Section 4 steps `study --steps` takes.
+pub const MAX_STUDY_STEPS: u64 = 100_000;
+
+/// Refuses a count option outside `least..=most` with one line naming it.
+pub fn check_count(option: &str, value: u64, least: u64, most: u64) -> Result<(), CliError> {
+    if value < least {
+        return Err(CliError::bad_input(format!(
+            "{option}: must be at least {least}"
+        )));
+    }
+    if value > most {
+        return Err(CliError::bad_input(format!(
+            "{option}: {value} is more than {most}, the most this tool takes (docs/limits.md)"
+        )));
+    }
+    Ok(())
+}
+
+/// The longest sidecar NAME: the longest service, `roadmap-monitor/NAME/control`, stays
+/// well inside iceoryx2's 255 bytes.
+pub const MAX_SERVICE_NAME: usize = 200;
+
+/// Checks a sidecar service NAME (`--service`): 1 to [`MAX_SERVICE_NAME`] printable ASCII
+/// characters, no `/` or space.
+pub fn check_service_name(option: &str, name: &str) -> Result<(), CliError> {
+    let problem = if name.is_empty() {
+        Some("is empty".to_string())
+    } else if name.len() > MAX_SERVICE_NAME {
+        Some(format!(
+            "is {} bytes long: at most {MAX_SERVICE_NAME}",
+            name.len()
+        ))
+    } else {
+        name.chars()
+            .find(|c| !c.is_ascii_graphic() || *c == '/')
+            .map(|c| {
+                format!("contains {c:?}: a service name is printable ASCII without spaces or '/'")
+            })
+    };
+    match problem {
+        Some(problem) => Err(CliError::bad_input(format!("{option}: {problem}"))),
+        None => Ok(()),
     }
 }

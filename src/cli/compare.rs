@@ -40,8 +40,7 @@ fn read(path: &Path, format: Option<Format>) -> Result<RoadmapFile, ReadError> {
     match format {
         Format::Json => read_roadmap(path),
         Format::Graphml => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| ReadError::new(path, format!("cannot read: {e}")))?;
+            let text = crate::io::read_roadmap_text(path)?;
             parse_graphml(path, &text)
         }
     }

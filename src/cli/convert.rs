@@ -42,6 +42,9 @@ impl RunSettings {
     /// The criterion: the one the criterion options describe, else the header's (the
     /// run's own), else the crate's default; or'ed with `--max-nodes` when given.
     pub fn criterion(&self, header: Option<&LogHeader>) -> Result<Criterion, CliError> {
+        if self.max_nodes == Some(0) {
+            return Err(CliError::bad_input("--max-nodes: must be at least 1 node"));
+        }
         let own = header.map_or_else(Criterion::default, |h| h.config.criterion().clone());
         common::criterion_with_cap(&self.criterion, self.max_nodes, own)
     }
@@ -260,7 +263,43 @@ fn copy_events<R: EventRecorder, V: crate::Visibility>(
     Ok((recorder, count))
 }
 
+/// Whether `a` and `b` name the same existing file (the same device and inode).
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (std::fs::metadata(a), std::fs::metadata(b)) {
+            (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        a.canonicalize()
+            .ok()
+            .is_some_and(|x| b.canonicalize().ok() == Some(x))
+    }
+}
+
+/// A node state that JSON lines cannot hold (NaN or an infinity would be written as
+/// `null` and not read back): the index and value of its first such coordinate.
+fn unwritable_in_json(event: &Event) -> Option<(u64, usize, f64)> {
+    match event {
+        Event::Node { id, q } => q
+            .iter()
+            .position(|x| !x.is_finite())
+            .map(|i| (*id, i, q[i])),
+        _ => None,
+    }
+}
+
 pub fn run(args: Args) -> Result<(), CliError> {
+    if same_file(&args.events, &args.out) {
+        return Err(CliError::bad_input(format!(
+            "--out {}: is the input file itself (it would be overwritten while read)",
+            args.out.display()
+        )));
+    }
     let mut source = open_events(&args.events).map_err(events_error)?;
     let format = OutFormat::of(&args.out)?;
     let to_jsonl = format == OutFormat::Jsonl;
@@ -270,13 +309,28 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if to_jsonl {
         let file = std::fs::File::create(&args.out).map_err(write_error)?;
         let mut out = BufWriter::new(file);
-        for event in source.by_ref() {
-            let event = event.map_err(events_error)?;
-            let line = serde_json::to_string(&event).expect("events serialize");
-            writeln!(out, "{line}").map_err(write_error)?;
-            count += 1;
+        let written = (|| {
+            while let Some(event) = source.next() {
+                let event = event.map_err(events_error)?;
+                if let Some((id, i, x)) = unwritable_in_json(&event) {
+                    return Err(CliError::bad_input(format!(
+                        "{}: {}: node {id}: q[{i}] is {x}, which JSON lines cannot hold (convert to a binary log or MCAP instead)",
+                        args.events.display(),
+                        source.position()
+                    )));
+                }
+                let line = serde_json::to_string(&event).expect("events serialize");
+                writeln!(out, "{line}").map_err(write_error)?;
+                count += 1;
+            }
+            out.flush().map_err(write_error)
+        })();
+        if let Err(e) = written {
+            // No half-written file that reads as a shorter run.
+            drop(out);
+            let _ = std::fs::remove_file(&args.out);
+            return Err(e);
         }
-        out.flush().map_err(write_error)?;
     } else {
         // The header needs the dimension: the scene's, the log's, or the first node's.
         let header = source.header().cloned();
@@ -328,14 +382,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 recorder.finish().map_err(failed)?;
             }
         } else {
-            let recorder = Recorder::create(&args.out, &log_header)
-                .map_err(|e| CliError::failure(e.to_string()))?;
+            // Synced to disk once at the end, not at every checkpoint as a live recording
+            // is: the input still holds every event should the copy be cut.
+            let file = std::fs::File::create(&args.out).map_err(write_error)?;
+            let recorder = Recorder::new(BufWriter::new(file), &log_header)
+                .map_err(|e| CliError::failure(format!("{out_name}: {e}")))?;
             let (recorder, written) = copy_events::<
                 _,
                 std::sync::Arc<dyn crate::space::StateSpace + Send + Sync>,
             >(buffered, &mut source, recorder, None)?;
             count = written;
-            recorder.finish().map_err(failed)?;
+            let file = recorder
+                .finish()
+                .map_err(failed)?
+                .into_inner()
+                .map_err(|e| write_error(e.into_error()))?;
+            file.sync_all().map_err(write_error)?;
         }
     }
     let summary = serde_json::json!({

@@ -53,6 +53,38 @@ const KEYS: &str =
 /// The keys of a grid of confident rules (docs/convergence.md).
 const CONFIDENT_KEYS: [&str; 3] = ["delta", "bound", "tolerance"];
 
+/// The most rules of all `--grid`s together: each costs one evaluation per checkpoint
+/// prefix, and about 300 bytes, so 100,000 keep a run's table in seconds and megabytes.
+pub const MAX_GRID_RULES: u64 = 100_000;
+
+/// The most values of one grid key (a comma list and its ranges together).
+pub const MAX_KEY_VALUES: u64 = 10_000;
+
+/// The number of rules the product of these value lists makes, refused above `budget`
+/// before any rule is built; `before` rules of earlier grids count against the limit.
+fn check_product(lists: &[usize], budget: u64) -> Result<(), String> {
+    let product = lists
+        .iter()
+        .try_fold(1u64, |acc, &n| acc.checked_mul(n as u64))
+        .unwrap_or(u64::MAX);
+    if product > budget {
+        let shown = if product == u64::MAX {
+            "more than 2^64".to_string()
+        } else {
+            product.to_string()
+        };
+        return Err(if budget == MAX_GRID_RULES {
+            format!("{shown} rules: at most {MAX_GRID_RULES}")
+        } else {
+            format!(
+                "{shown} rules, and {} in the grids before it: at most {MAX_GRID_RULES} in all",
+                MAX_GRID_RULES - budget
+            )
+        });
+    }
+    Ok(())
+}
+
 /// The `key=values` parts of a grid, each key once.
 fn grid_parts(grid: &str) -> Result<Vec<(&str, &str)>, String> {
     let mut parts: Vec<(&str, &str)> = Vec::new();
@@ -75,7 +107,7 @@ fn grid_parts(grid: &str) -> Result<Vec<(&str, &str)>, String> {
 
 /// A grid of confident rules: the cartesian product of `delta`, `bound`, `tolerance`
 /// (each defaulting to the rule's default) and `max_nodes`.
-fn parse_confident_grid(parts: &[(&str, &str)]) -> Result<Vec<GridRule>, String> {
+fn parse_confident_grid(parts: &[(&str, &str)], budget: u64) -> Result<Vec<GridRule>, String> {
     let Criterion::Confident {
         delta,
         bound,
@@ -104,6 +136,7 @@ fn parse_confident_grid(parts: &[(&str, &str)]) -> Result<Vec<GridRule>, String>
         };
         values[slot] = parse_values(key, text)?;
     }
+    check_product(&values.each_ref().map(Vec::len), budget)?;
     let mut rules = Vec::new();
     for d in &values[0] {
         for b in &values[1] {
@@ -129,9 +162,6 @@ fn parse_confident_grid(parts: &[(&str, &str)]) -> Result<Vec<GridRule>, String>
             }
         }
     }
-    if rules.len() > 100_000 {
-        return Err(format!("{} rules: at most 100000", rules.len()));
-    }
     Ok(rules)
 }
 
@@ -140,6 +170,9 @@ fn parse_confident_grid(parts: &[(&str, &str)]) -> Result<Vec<GridRule>, String>
 fn parse_values(key: &str, text: &str) -> Result<Vec<Option<f64>>, String> {
     let mut values = Vec::new();
     for item in text.split(',').map(str::trim) {
+        if values.len() as u64 >= MAX_KEY_VALUES {
+            return Err(format!("{key}: more than {MAX_KEY_VALUES} values"));
+        }
         if item.eq_ignore_ascii_case("none") && key == "max_nodes" {
             values.push(None);
             continue;
@@ -161,10 +194,14 @@ fn parse_values(key: &str, text: &str) -> Result<Vec<Option<f64>>, String> {
                         "{key}: range {item:?} needs start <= stop and a positive step"
                     ));
                 }
-                let count = ((stop - start) / step + 1e-9).floor() as u64 + 1;
-                if count > 10_000 {
-                    return Err(format!("{key}: range {item:?} has more than 10000 values"));
+                // Counted in floating point: a count beyond 64 bits must not wrap to none.
+                let span = ((stop - start) / step + 1e-9).floor();
+                if !(span < (MAX_KEY_VALUES - values.len() as u64) as f64) {
+                    return Err(format!(
+                        "{key}: range {item:?} has more than {MAX_KEY_VALUES} values"
+                    ));
                 }
+                let count = span as u64 + 1;
                 // Rounded to 12 significant digits so 0.1 + 0.2 prints as 0.3.
                 values.extend((0..count).map(|i| {
                     Some(
@@ -193,11 +230,29 @@ fn as_window(x: f64) -> Result<usize, String> {
 }
 
 /// The rules of one grid, in the order of the cartesian product (the last key varies
-/// fastest as written: window, then the eps, rho, max_nodes).
+/// fastest as written: window, then the eps, rho, max_nodes). At most [`MAX_GRID_RULES`].
 pub fn parse_grid(grid: &str) -> Result<Vec<GridRule>, String> {
+    parse_grid_within(grid, MAX_GRID_RULES)
+}
+
+/// The rules of every grid, in order, at most [`MAX_GRID_RULES`] in all, counted before
+/// any is built; an error names the grid (`--grid #2: ...`).
+pub fn parse_grids(grids: &[String]) -> Result<Vec<GridRule>, String> {
+    let mut rules = Vec::new();
+    for (i, grid) in grids.iter().enumerate() {
+        let budget = MAX_GRID_RULES - rules.len() as u64;
+        rules.extend(
+            parse_grid_within(grid, budget).map_err(|e| format!("--grid #{}: {e}", i + 1))?,
+        );
+    }
+    Ok(rules)
+}
+
+/// The rules of one grid when at most `budget` are allowed.
+fn parse_grid_within(grid: &str, budget: u64) -> Result<Vec<GridRule>, String> {
     let parts = grid_parts(grid)?;
     if parts.iter().any(|(k, _)| CONFIDENT_KEYS.contains(k)) {
-        return parse_confident_grid(&parts);
+        return parse_confident_grid(&parts, budget);
     }
     let mut window = vec![Some(3.0)];
     let mut eps = vec![Some(0.01)];
@@ -232,6 +287,15 @@ pub fn parse_grid(grid: &str) -> Result<Vec<GridRule>, String> {
     let split = cov_eps.is_some() || conn_eps.is_some();
     let cov = cov_eps.unwrap_or_else(|| eps.clone());
     let conn = conn_eps.unwrap_or_else(|| eps.clone());
+    let eps_count = if split {
+        cov.len() * conn.len()
+    } else {
+        eps.len()
+    };
+    check_product(
+        &[window.len(), eps_count, rho.len(), max_nodes.len()],
+        budget,
+    )?;
     // With separate eps keys, `eps` itself only fills in the missing one.
     let eps_pairs: Vec<(f64, f64)> = if split {
         cov.iter()
@@ -275,9 +339,6 @@ pub fn parse_grid(grid: &str) -> Result<Vec<GridRule>, String> {
                 }
             }
         }
-    }
-    if rules.len() > 100_000 {
-        return Err(format!("{} rules: at most 100000", rules.len()));
     }
     Ok(rules)
 }
@@ -441,12 +502,7 @@ pub fn render(outcomes: &[Outcome], format: Format) -> String {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let mut rules = Vec::new();
-    for (i, grid) in args.grid.iter().enumerate() {
-        rules.extend(
-            parse_grid(grid).map_err(|e| CliError::bad_input(format!("--grid #{}: {e}", i + 1)))?,
-        );
-    }
+    let mut rules = parse_grids(&args.grid).map_err(CliError::bad_input)?;
     let (mut source, scene, config) = args.settings.open(&args.events)?;
     if rules.is_empty() {
         rules.push(GridRule {

@@ -61,9 +61,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
 fn is_recording(path: &std::path::Path) -> bool {
     use std::io::Read;
     let mut first = [0u8; 1];
-    std::fs::File::open(path)
-        .and_then(|mut f| f.read_exact(&mut first))
-        .is_ok_and(|()| first[0] == crate::log::LOG_MAGIC[0])
+    crate::io::open_regular(path)
+        .ok()
+        .and_then(|mut f| f.read_exact(&mut first).ok())
+        .is_some_and(|()| first[0] == crate::log::LOG_MAGIC[0])
 }
 
 fn print<V: crate::Visibility>(monitor: &mut Monitor<V>, json: bool) -> Result<(), CliError> {

@@ -213,3 +213,6 @@ pub fn main() -> i32 {
         }
     }
 }
+
+/// The `criteria --grid` parser, for tests and tools that build grids.
+pub use criteria::{GridRule, MAX_GRID_RULES, MAX_KEY_VALUES, parse_grid, parse_grids};

@@ -36,8 +36,8 @@ struct RoadmapFile {
 
 fn read_roadmap(path: &std::path::Path) -> Result<Roadmap, CliError> {
     let name = path.display();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::bad_input(format!("{name}: cannot read: {e}")))?;
+    let text =
+        crate::io::read_roadmap_text(path).map_err(|e| CliError::bad_input(e.to_string()))?;
     let file: RoadmapFile =
         serde_json::from_str(&text).map_err(|e| CliError::bad_input(format!("{name}: {e}")))?;
     let mut roadmap = Roadmap::default();

@@ -45,12 +45,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
             );
         }
     };
+    let cap = args.settings.max_nodes;
     while let Some(item) = source.next() {
         let event = item.map_err(events_error)?;
         match monitor.apply(&event) {
             Ok(Some(report)) => {
                 print(&report);
                 since_checkpoint = false;
+                if cap.is_some_and(|cap| report.figures.nodes >= cap) {
+                    // --max-nodes stops the replay as it stops a run: at the first
+                    // checkpoint with that many nodes.
+                    return Ok(());
+                }
             }
             Ok(None) => since_checkpoint = true,
             Err(e) => {

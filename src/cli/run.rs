@@ -123,6 +123,7 @@ pub(super) fn witnesses(
     seed: u64,
     option: &str,
 ) -> Result<Vec<Vec<f64>>, CliError> {
+    super::common::check_count(option, count as u64, 0, super::common::MAX_WITNESS_COUNT)?;
     sample_nodes(space, method, settings, count, seed).map_err(|e| match e {
         SampleError::GaveUp { .. } => CliError::bad_input(format!(
             "{option}: cannot sample {count} witnesses with {} ({e})",

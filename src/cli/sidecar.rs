@@ -228,6 +228,15 @@ impl SidecarObserver for Printer {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
+    super::common::check_service_name("--service", &args.service)?;
+    if let Some(count) = args.witness_count {
+        super::common::check_count(
+            "--witness-count",
+            count as u64,
+            0,
+            super::common::MAX_WITNESS_COUNT,
+        )?;
+    }
     let scene = super::common::scene(&args.scene)?;
     let mut config = SidecarConfig::new(&args.service, scene.clone());
     config.usable_fraction = args.usable.usable_fraction;

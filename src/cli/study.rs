@@ -127,20 +127,29 @@ pub fn run(mut args: Args) -> Result<(), CliError> {
         // all pairs within the time budget.
         setup.connect = Connect::Nearest(10);
     }
-    for (value, name) in [
-        (args.runs, "--runs"),
-        (args.steps, "--steps"),
-        (args.table2_nodes, "--table2-nodes"),
-        (args.max_nodes, "--max-nodes"),
+    use super::common::{MAX_STUDY_RUNS, MAX_STUDY_STEPS, MAX_WITNESS_COUNT, check_count};
+    for (value, name, most) in [
+        (args.runs, "--runs", MAX_STUDY_RUNS),
+        (args.steps, "--steps", MAX_STUDY_STEPS),
+        (args.table2_nodes, "--table2-nodes", u64::MAX),
+        (args.max_nodes, "--max-nodes", u64::MAX),
+        (
+            args.witness_count as u64,
+            "--witness-count",
+            MAX_WITNESS_COUNT,
+        ),
+        (
+            args.witnesses_per_method as u64,
+            "--witnesses-per-method",
+            MAX_WITNESS_COUNT / Method::ALL.len() as u64,
+        ),
+        (
+            args.table3_pair_runs.unwrap_or(1),
+            "--table3-pair-runs",
+            u64::MAX,
+        ),
     ] {
-        if value == 0 {
-            return Err(CliError::bad_input(format!("{name}: must be at least 1")));
-        }
-    }
-    if args.witnesses_per_method == 0 {
-        return Err(CliError::bad_input(
-            "--witnesses-per-method: must be at least 1",
-        ));
+        check_count(name, value, 1, most)?;
     }
     let sizes = step_sizes(builtin_key(&setup.scene.name), &args.step_sizes)?;
     let space = &*setup.scene.space;

@@ -2,7 +2,7 @@ use crate::event::Event;
 use crate::roadmap::Roadmap;
 use serde::Deserialize;
 use std::fmt;
-use std::io::BufRead;
+use std::io::{BufRead, Read};
 use std::path::{Path, PathBuf};
 
 /// A file that could not be read: its path, where in it, and what is wrong.
@@ -117,8 +117,92 @@ fn parse_json<T: for<'de> Deserialize<'de>>(path: &Path, text: &str) -> Result<T
     Ok(value)
 }
 
+/// The largest roadmap, witness or GraphML file read: 256 MiB of text (about ten million
+/// nodes of a 6-D roadmap); parsing holds the text and the values at once.
+pub const MAX_TEXT_FILE_BYTES: u64 = 256 << 20;
+
+/// The longest line of a JSON-lines event file: 16 MiB, as the largest binary record
+/// (one event of a state of two million values).
+pub const MAX_EVENT_LINE_BYTES: u64 = 16 << 20;
+
+/// Opens `path` for reading if it is a regular file: a device (`/dev/zero`), a FIFO, a
+/// socket or a directory is refused, never read (a FIFO is opened without blocking to
+/// tell). The error is the message alone, without the path.
+pub(crate) fn open_regular(path: &Path) -> Result<std::fs::File, String> {
+    let mut options = std::fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        options.custom_flags(libc::O_NONBLOCK);
+    }
+    let file = options
+        .open(path)
+        .map_err(|e| format!("cannot open: {e}"))?;
+    let kind = file
+        .metadata()
+        .map_err(|e| format!("cannot open: {e}"))?
+        .file_type();
+    if kind.is_file() {
+        return Ok(file);
+    }
+    let what = if kind.is_dir() {
+        "a directory"
+    } else {
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::FileTypeExt;
+            if kind.is_fifo() {
+                "a FIFO"
+            } else if kind.is_char_device() || kind.is_block_device() {
+                "a device"
+            } else if kind.is_socket() {
+                "a socket"
+            } else {
+                "not a regular file"
+            }
+        }
+        #[cfg(not(unix))]
+        "not a regular file"
+    };
+    Err(format!("{what}, not a regular file: refused"))
+}
+
+/// The text of the regular file at `path`, refused when it holds more than `cap` bytes
+/// (said in the message as `what`'s limit) or is not UTF-8. The error is the message
+/// alone, without the path.
+pub(crate) fn read_text_capped(path: &Path, cap: u64) -> Result<String, String> {
+    use std::io::Read;
+    let file = open_regular(path)?;
+    let mut text = String::new();
+    file.take(cap + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| format!("cannot read: {e}"))?;
+    if text.len() as u64 > cap {
+        return Err(format!(
+            "larger than {} MiB, the most this reader takes (docs/limits.md)",
+            cap >> 20
+        ));
+    }
+    Ok(text)
+}
+
 fn read_text(path: &Path) -> Result<String, ReadError> {
-    std::fs::read_to_string(path).map_err(|e| ReadError::new(path, format!("cannot read: {e}")))
+    read_text_capped(path, MAX_TEXT_FILE_BYTES).map_err(|e| ReadError::new(path, e))
+}
+
+/// The text of a GraphML (or any roadmap) file at `path`, with the limits of the other
+/// readers.
+///
+/// # Errors
+///
+/// [`ReadError`] naming the file: not a regular file, too large, unreadable.
+///
+/// ```
+/// assert!(roadmap_monitor::io::read_roadmap_text("/dev/zero").is_err());
+/// ```
+pub fn read_roadmap_text(path: impl AsRef<Path>) -> Result<String, ReadError> {
+    read_text(path.as_ref())
 }
 
 /// Parses the text of a roadmap file; `path` names it in errors.
@@ -299,8 +383,7 @@ impl EventLines<std::io::BufReader<std::fs::File>> {
     /// ```
     pub fn open(path: impl AsRef<Path>) -> Result<Self, ReadError> {
         let path = path.as_ref();
-        let file = std::fs::File::open(path)
-            .map_err(|e| ReadError::new(path, format!("cannot open: {e}")))?;
+        let file = open_regular(path).map_err(|e| ReadError::new(path, e))?;
         Ok(Self::new(path, std::io::BufReader::new(file)))
     }
 }
@@ -333,8 +416,22 @@ impl<R: BufRead> Iterator for EventLines<R> {
         loop {
             self.buffer.clear();
             self.line += 1;
-            match self.reader.read_line(&mut self.buffer) {
+            match (&mut self.reader)
+                .take(MAX_EVENT_LINE_BYTES + 1)
+                .read_line(&mut self.buffer)
+            {
                 Ok(0) => return None,
+                Ok(n) if n as u64 > MAX_EVENT_LINE_BYTES => {
+                    self.failed = true;
+                    return Some(Err(ReadError::new(
+                        &self.path,
+                        format!(
+                            "longer than {} MiB, the longest event line this reader takes (docs/limits.md)",
+                            MAX_EVENT_LINE_BYTES >> 20
+                        ),
+                    )
+                    .at_line(self.line)));
+                }
                 Ok(_) => {}
                 Err(e) => {
                     self.failed = true;

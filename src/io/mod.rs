@@ -9,7 +9,9 @@ mod graphml;
 
 pub use crate::roadmap::RoadmapNode;
 pub use files::{
-    EventLines, ReadError, RoadmapFile, parse_event_line, parse_roadmap, parse_witnesses,
-    read_roadmap, read_witnesses,
+    EventLines, MAX_EVENT_LINE_BYTES, MAX_TEXT_FILE_BYTES, ReadError, RoadmapFile,
+    parse_event_line, parse_roadmap, parse_witnesses, read_roadmap, read_roadmap_text,
+    read_witnesses,
 };
+pub(crate) use files::{open_regular, read_text_capped};
 pub use graphml::parse_graphml;

@@ -96,6 +96,8 @@ pub(crate) struct HeaderBody {
 
 /// One event as the payload holds it: bincode's serde encoding of this enum. The writer
 /// encodes by hand ([`encode_event`]) to the same bytes; a test holds the two equal.
+// The reference that the hand encoder and decoder are tested against.
+#[cfg_attr(not(test), allow(dead_code))]
 #[derive(Serialize, Deserialize, Debug, PartialEq)]
 pub(crate) enum WireEvent {
     Node {
@@ -190,26 +192,187 @@ pub(crate) fn encode_event(out: &mut Vec<u8>, event: EventRef<'_>) {
     }
 }
 
-/// Decodes every event of one record payload, or says at which byte of it decoding failed.
-pub(crate) fn decode_events(payload: &[u8], out: &mut Vec<Event>) -> Result<(), (usize, String)> {
-    let mut at = 0;
-    while at < payload.len() {
-        match bincode::serde::decode_from_slice::<WireEvent, _>(&payload[at..], bincode_config()) {
-            Ok((event, used)) => {
-                match event {
-                    WireEvent::Node { id, q } => out.push(Event::Node { id, q }),
-                    WireEvent::Edge { a, b } => out.push(Event::Edge { a, b }),
-                    WireEvent::RemoveEdge { a, b } => out.push(Event::RemoveEdge { a, b }),
-                    WireEvent::RemoveNode { id } => out.push(Event::RemoveNode { id }),
-                    WireEvent::Checkpoint => out.push(Event::Checkpoint),
-                    WireEvent::EdgesFrom { a, b } => {
-                        out.extend(b.into_iter().map(|b| Event::Edge { a, b }))
-                    }
-                }
-                at += used;
-            }
-            Err(e) => return Err((at, e.to_string())),
+/// One encoded event's fields, read without allocating; the states and edge lists stay in
+/// the payload until an event is built.
+#[derive(Clone, Copy)]
+enum Wire {
+    Node { id: u64, values: u64, at: usize },
+    Pair { tag: u8, a: u64, b: u64 },
+    RemoveNode { id: u64 },
+    Checkpoint,
+    EdgesFrom { a: u64, count: u64, at: usize },
+}
+
+/// A failed decode: the byte of the payload where the bad event starts, and what is wrong.
+pub(crate) type DecodeFailure = (usize, String);
+
+/// bincode 2's varint as [`put_varint`] writes it (and as bincode reads it: a longer form
+/// than needed is accepted; 254 and 255 are no `u64`). `what` names the field.
+fn varint(payload: &[u8], at: &mut usize, what: &str, wide: bool) -> Result<u64, String> {
+    let Some(&marker) = payload.get(*at) else {
+        return Err(format!("is cut short before its {what}"));
+    };
+    let width = match marker {
+        0..=250 => {
+            *at += 1;
+            return Ok(marker as u64);
         }
+        251 => 2,
+        252 => 4,
+        253 if wide => 8,
+        other => {
+            return Err(format!(
+                "has a {what} starting with byte {other}, which starts no integer of that width"
+            ));
+        }
+    };
+    let bytes = payload
+        .get(*at + 1..*at + 1 + width)
+        .ok_or_else(|| format!("is cut short inside its {what}"))?;
+    let mut full = [0u8; 8];
+    full[..width].copy_from_slice(bytes);
+    *at += 1 + width;
+    Ok(u64::from_le_bytes(full))
+}
+
+/// Reads the event at `start`: its fields and where it ends. A state or an edge list is
+/// checked whole (each edge's varint too), so that an event either decodes or fails
+/// before any of it is used.
+fn wire_at(payload: &[u8], start: usize) -> Result<(Wire, usize), String> {
+    let mut at = start;
+    let tag = varint(payload, &mut at, "kind", false)?;
+    let wire = match tag {
+        t if t == TAG_NODE as u64 => {
+            let id = varint(payload, &mut at, "node id", true)?;
+            let values = varint(payload, &mut at, "state length", true)?;
+            let bytes = values
+                .checked_mul(8)
+                .filter(|&b| b <= (payload.len() - at) as u64)
+                .ok_or_else(|| {
+                    format!(
+                        "has a state of {values} values, more than the {} bytes left hold",
+                        payload.len() - at
+                    )
+                })?;
+            let wire = Wire::Node { id, values, at };
+            at += bytes as usize;
+            wire
+        }
+        t if t == TAG_EDGE as u64 || t == TAG_REMOVE_EDGE as u64 => {
+            let a = varint(payload, &mut at, "first node id", true)?;
+            let b = varint(payload, &mut at, "second node id", true)?;
+            Wire::Pair { tag: t as u8, a, b }
+        }
+        t if t == TAG_REMOVE_NODE as u64 => Wire::RemoveNode {
+            id: varint(payload, &mut at, "node id", true)?,
+        },
+        t if t == TAG_CHECKPOINT as u64 => Wire::Checkpoint,
+        t if t == TAG_EDGES_FROM as u64 => {
+            let a = varint(payload, &mut at, "node id", true)?;
+            let count = varint(payload, &mut at, "edge count", true)?;
+            let first = at;
+            for i in 0..count {
+                varint(payload, &mut at, &format!("edge {i} of {count}"), true)?;
+            }
+            Wire::EdgesFrom {
+                a,
+                count,
+                at: first,
+            }
+        }
+        other => {
+            return Err(format!(
+                "is of unknown kind {other} (known: 0 node, 1 edge, 2 remove edge, 3 remove node, 4 checkpoint, 5 edges from one node)"
+            ));
+        }
+    };
+    Ok((wire, at))
+}
+
+/// The events of one payload, decoded one at a time as they are asked for, so that a
+/// payload of millions of small events never lives in memory as events all at once.
+/// The payload is passed to each call (it is owned by the reader's buffer).
+#[derive(Debug, Default)]
+pub(crate) struct EventCursor {
+    at: usize,
+    /// The edges of an `EdgesFrom` still to yield: from node `a`, `left` of them, the next
+    /// at byte `next`.
+    edges: Option<(u64, u64, usize)>,
+}
+
+impl EventCursor {
+    /// A cursor at the start of a payload.
+    pub(crate) fn new() -> Self {
+        Self::default()
+    }
+
+    /// The next event of `payload`, `None` at its end. After an error the cursor stays at
+    /// the bad event.
+    pub(crate) fn next(&mut self, payload: &[u8]) -> Option<Result<Event, DecodeFailure>> {
+        if let Some((a, left, next)) = &mut self.edges {
+            let mut at = *next;
+            // Checked when the event was read: it cannot fail now.
+            let b = varint(payload, &mut at, "edge", true).unwrap_or_default();
+            let a = *a;
+            *left -= 1;
+            *next = at;
+            if *left == 0 {
+                self.edges = None;
+            }
+            return Some(Ok(Event::Edge { a, b }));
+        }
+        loop {
+            if self.at >= payload.len() {
+                return None;
+            }
+            let (wire, end) = match wire_at(payload, self.at) {
+                Ok(read) => read,
+                Err(message) => return Some(Err((self.at, message))),
+            };
+            self.at = end;
+            return Some(Ok(match wire {
+                Wire::Node { id, values, at } => Event::Node {
+                    id,
+                    q: payload[at..at + values as usize * 8]
+                        .chunks_exact(8)
+                        .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
+                        .collect(),
+                },
+                Wire::Pair { tag, a, b } if tag == TAG_EDGE => Event::Edge { a, b },
+                Wire::Pair { a, b, .. } => Event::RemoveEdge { a, b },
+                Wire::RemoveNode { id } => Event::RemoveNode { id },
+                Wire::Checkpoint => Event::Checkpoint,
+                Wire::EdgesFrom { count: 0, .. } => continue,
+                Wire::EdgesFrom { a, count, at } => {
+                    self.edges = Some((a, count, at));
+                    return self.next(payload);
+                }
+            }));
+        }
+    }
+}
+
+/// Checks that every event of `payload` decodes, without building any; returns how many
+/// events it holds (each edge of an `EdgesFrom` counted).
+pub(crate) fn check_events(payload: &[u8]) -> Result<u64, DecodeFailure> {
+    let mut at = 0;
+    let mut events = 0u64;
+    while at < payload.len() {
+        let (wire, end) = wire_at(payload, at).map_err(|message| (at, message))?;
+        events += match wire {
+            Wire::EdgesFrom { count, .. } => count,
+            _ => 1,
+        };
+        at = end;
+    }
+    Ok(events)
+}
+
+/// Decodes every event of one record payload, or says at which byte of it decoding failed.
+pub(crate) fn decode_events(payload: &[u8], out: &mut Vec<Event>) -> Result<(), DecodeFailure> {
+    let mut cursor = EventCursor::new();
+    while let Some(event) = cursor.next(payload) {
+        out.push(event?);
     }
     Ok(())
 }
@@ -283,6 +446,84 @@ mod tests {
                 .map(|&b| Event::Edge { a: 1 << 40, b })
                 .collect();
             assert_eq!(back, expected);
+        }
+    }
+
+    /// The hand decoder accepts and rejects exactly what bincode's serde decoding of
+    /// [`WireEvent`] does, and yields the same events, on random and mutated payloads.
+    #[test]
+    fn hand_decoding_is_bincode() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(26);
+        let mut valid = Vec::new();
+        encode_node(&mut valid, 300, &[0.5, f64::NAN]);
+        encode_edges_from(&mut valid, 70_000, &[1, 251, 1 << 33]);
+        encode_pair(&mut valid, TAG_REMOVE_EDGE, 2, 3);
+        valid.push(TAG_CHECKPOINT);
+        for case in 0..30_000 {
+            let mut bytes = if case % 3 == 0 {
+                (0..rng.random_range(0..24)).map(|_| rng.random()).collect()
+            } else {
+                valid.clone()
+            };
+            for _ in 0..rng.random_range(0..4) {
+                if bytes.is_empty() {
+                    break;
+                }
+                let at = rng.random_range(0..bytes.len());
+                match rng.random_range(0..3) {
+                    0 => {
+                        bytes[at] = *[0u8, 4, 5, 250, 251, 252, 253, 254, 255]
+                            .get(rng.random_range(0..9))
+                            .unwrap()
+                    }
+                    1 => bytes.truncate(at),
+                    _ => bytes[at] ^= 1 << rng.random_range(0..8),
+                }
+            }
+            let mut theirs = Vec::new();
+            let mut at = 0;
+            let their_result = loop {
+                if at >= bytes.len() {
+                    break Ok(());
+                }
+                match bincode::serde::decode_from_slice::<WireEvent, _>(
+                    &bytes[at..],
+                    bincode_config(),
+                ) {
+                    Ok((WireEvent::Node { id, q }, used)) => {
+                        theirs.push(Event::Node { id, q });
+                        at += used;
+                    }
+                    Ok((WireEvent::Edge { a, b }, used)) => {
+                        theirs.push(Event::Edge { a, b });
+                        at += used;
+                    }
+                    Ok((WireEvent::RemoveEdge { a, b }, used)) => {
+                        theirs.push(Event::RemoveEdge { a, b });
+                        at += used;
+                    }
+                    Ok((WireEvent::RemoveNode { id }, used)) => {
+                        theirs.push(Event::RemoveNode { id });
+                        at += used;
+                    }
+                    Ok((WireEvent::Checkpoint, used)) => {
+                        theirs.push(Event::Checkpoint);
+                        at += used;
+                    }
+                    Ok((WireEvent::EdgesFrom { a, b }, used)) => {
+                        theirs.extend(b.into_iter().map(|b| Event::Edge { a, b }));
+                        at += used;
+                    }
+                    Err(_) => break Err(at),
+                }
+            };
+            let mut mine = Vec::new();
+            let my_result = decode_events(&bytes, &mut mine).map_err(|(at, _)| at);
+            assert_eq!(my_result, their_result, "{bytes:?}");
+            // NaN != NaN: compare the bits.
+            assert_eq!(format!("{mine:?}"), format!("{theirs:?}"), "{bytes:?}");
+            assert_eq!(check_events(&bytes).is_ok(), my_result.is_ok());
         }
     }
 }

@@ -2,7 +2,7 @@
 //! streaming (linear) reader: a file whose recorder was killed has no summary section,
 //! and every whole chunk before the cut still reads.
 
-use super::format::{LogHeader, MAX_HEADER_BYTES, decode_events};
+use super::format::{EventCursor, LogHeader, MAX_HEADER_BYTES};
 use super::mcap_writer::{
     CHECKPOINTS_TOPIC, EVENTS_ENCODING, EVENTS_SCHEMA, EVENTS_TOPIC, HEADER_METADATA,
 };
@@ -10,7 +10,7 @@ use crate::config::PortableConfig;
 use crate::event::Event;
 use mcap::records::{Channel, ChunkHeader, MessageHeader, Record, op};
 use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOptions};
-use std::collections::{HashMap, VecDeque};
+use std::collections::HashMap;
 use std::fmt;
 use std::io::{self, Read};
 
@@ -106,9 +106,17 @@ impl fmt::Display for McapReadError {
                 offset,
                 channel,
                 found,
-            } => write!(
+            } if channel == EVENTS_TOPIC => write!(
                 f,
                 "channel {channel}: byte {offset}: wrong schema: {found} (this build reads schema {EVENTS_SCHEMA}, encoding {EVENTS_ENCODING})"
+            ),
+            Self::WrongSchema {
+                offset,
+                channel,
+                found,
+            } => write!(
+                f,
+                "channel {channel}: byte {offset}: wrong schema: {found} (this build reads the checkpoint reports as json)"
             ),
             Self::Decode {
                 offset,
@@ -150,6 +158,40 @@ struct ChannelInfo {
     topic: String,
 }
 
+/// An event message being decoded: where its data lies in [`Open::bytes`], how far the
+/// decoding is, and where it is in the file.
+struct OpenMessage {
+    data: std::ops::Range<usize>,
+    cursor: EventCursor,
+    position: MessagePosition,
+    /// File offset of the message's data.
+    data_at: u64,
+    topic: String,
+}
+
+/// Bytes being read: a chunk's records, walked one at a time, or one top-level event
+/// message. Owned (copied out of the linear reader), so that events can be yielded one
+/// at a time: memory stays near twice the largest record, however many events it holds.
+struct Open {
+    bytes: Vec<u8>,
+    /// File offset of `bytes[0]`.
+    base: u64,
+    /// Offset of the chunk record, when `bytes` are a chunk's records.
+    chunk: Option<u64>,
+    /// The next record of the chunk.
+    at: usize,
+    message: Option<OpenMessage>,
+}
+
+/// A message of the event channel whose events are to be read: its data within the
+/// record body, and where it is.
+struct StartMessage {
+    data: std::ops::Range<usize>,
+    position: MessagePosition,
+    data_at: u64,
+    topic: String,
+}
+
 /// Everything but the byte source: what records have said so far.
 #[derive(Default)]
 struct State {
@@ -157,9 +199,7 @@ struct State {
     channels: HashMap<u16, ChannelInfo>,
     events_channel: Option<u16>,
     header: Option<LogHeader>,
-    pending: VecDeque<Event>,
-    /// For the pending events, how many came from which message, in order.
-    positions: VecDeque<(usize, MessagePosition)>,
+    open: Option<Open>,
     /// Events decoded from the event channel so far: in a file this crate wrote, each
     /// event message's log time must equal it, so that no damaged record hides a chunk.
     events_decoded: u64,
@@ -168,11 +208,40 @@ struct State {
     data_end: bool,
 }
 
+/// The name of a record kind, for errors.
+fn record_name(opcode: u8) -> String {
+    match opcode {
+        op::HEADER => "header".into(),
+        op::FOOTER => "footer".into(),
+        op::SCHEMA => "schema".into(),
+        op::CHANNEL => "channel".into(),
+        op::MESSAGE => "message".into(),
+        op::CHUNK => "chunk".into(),
+        op::MESSAGE_INDEX => "message index".into(),
+        op::CHUNK_INDEX => "chunk index".into(),
+        op::ATTACHMENT => "attachment".into(),
+        op::ATTACHMENT_INDEX => "attachment index".into(),
+        op::STATISTICS => "statistics".into(),
+        op::METADATA => "metadata".into(),
+        op::METADATA_INDEX => "metadata index".into(),
+        op::SUMMARY_OFFSET => "summary offset".into(),
+        op::DATA_END => "data end".into(),
+        other => format!("{other:#04x}"),
+    }
+}
+
 impl State {
-    fn record(&mut self, offset: u64, opcode: u8, body: &[u8]) -> Result<(), McapReadError> {
+    /// Takes in one record at `offset`; a chunk becomes [`State::open`], and a message
+    /// of the event channel is returned to be read event by event.
+    fn record(
+        &mut self,
+        offset: u64,
+        opcode: u8,
+        body: &[u8],
+    ) -> Result<Option<StartMessage>, McapReadError> {
         let record = mcap::parse_record(opcode, body).map_err(|e| McapReadError::Corrupt {
             offset,
-            message: format!("record {opcode:#04x} does not parse: {e}"),
+            message: format!("{} record does not parse: {e}", record_name(opcode)),
         })?;
         match record {
             Record::Schema { header, .. } => {
@@ -180,7 +249,10 @@ impl State {
                     .insert(header.id, (header.name, header.encoding));
             }
             Record::Channel(channel) => self.channel(offset, channel)?,
-            Record::Message { header, data } => self.message(offset, &header, &data)?,
+            Record::Message { header, data } => {
+                let start = body.len() - data.len();
+                return self.message(offset, &header, &data, start..body.len());
+            }
             Record::Chunk { header, data } => {
                 let records_at = offset + RECORD_PREFIX + (body.len() - data.len()) as u64;
                 self.chunk(offset, records_at, &header, &data)?;
@@ -193,7 +265,7 @@ impl State {
             Record::DataEnd(_) => self.data_end = true,
             _ => {}
         }
-        Ok(())
+        Ok(None)
     }
 
     fn channel(&mut self, offset: u64, channel: Channel) -> Result<(), McapReadError> {
@@ -237,10 +309,11 @@ impl State {
         offset: u64,
         header: &MessageHeader,
         data: &[u8],
-    ) -> Result<(), McapReadError> {
+        within: std::ops::Range<usize>,
+    ) -> Result<Option<StartMessage>, McapReadError> {
         let Some(channel) = self.channels.get(&header.channel_id) else {
             // A message of a channel never announced cannot be a roadmap one.
-            return Ok(());
+            return Ok(None);
         };
         let topic = channel.topic.clone();
         let data_at = offset + RECORD_PREFIX + MESSAGE_HEADER_BYTES;
@@ -260,40 +333,33 @@ impl State {
                     ),
                 ));
             }
-            let mut events = Vec::new();
-            let result = decode_events(data, &mut events);
-            self.events_decoded += events.len() as u64;
-            // The events before a bad one stand, as a binary log's records before a bad
-            // one do.
-            self.push(
-                events,
-                MessagePosition {
+            return Ok(Some(StartMessage {
+                data: within,
+                position: MessagePosition {
                     offset,
                     log_time: header.log_time,
                 },
-            );
-            if let Err((at, message)) = result {
-                return Err(decode_error(at, message));
-            }
+                data_at,
+                topic,
+            }));
         } else if topic == CHECKPOINTS_TOPIC {
-            match serde_json::from_slice::<serde_json::Value>(data) {
-                Ok(serde_json::Value::Object(_)) => {}
+            // Checked without building the JSON values: a report of any size costs no
+            // memory beyond its bytes.
+            let object = data
+                .iter()
+                .find(|b| !b.is_ascii_whitespace())
+                .is_some_and(|&b| b == b'{');
+            match serde_json::from_slice::<serde::de::IgnoredAny>(data) {
+                Ok(_) if object => {}
                 Ok(_) => return Err(decode_error(0, "not a JSON object".into())),
                 Err(e) => return Err(decode_error(0, e.to_string())),
             }
         }
-        Ok(())
+        Ok(None)
     }
 
-    fn push(&mut self, events: Vec<Event>, position: MessagePosition) {
-        if events.is_empty() {
-            return;
-        }
-        self.positions.push_back((events.len(), position));
-        self.pending.extend(events);
-    }
-
-    /// A chunk is checked whole (length, CRC) before any of its records is read.
+    /// A chunk is checked whole (length, CRC) before any of its records is read; its
+    /// records are then read one at a time ([`State::chunk_record`]).
     fn chunk(
         &mut self,
         offset: u64,
@@ -324,30 +390,56 @@ impl State {
                 )));
             }
         }
-        let mut at = 0usize;
-        while at < data.len() {
-            let record_offset = records_at + at as u64;
-            let rest = &data[at..];
-            if rest.len() < RECORD_PREFIX as usize {
-                return Err(corrupt(format!(
-                    "a record cut at byte {record_offset} inside the chunk"
-                )));
-            }
-            let opcode = rest[0];
-            let length = u64::from_le_bytes(rest[1..9].try_into().expect("8 bytes"));
-            if length > (rest.len() - RECORD_PREFIX as usize) as u64 {
-                return Err(corrupt(format!(
-                    "a record at byte {record_offset} of {length} bytes overruns the chunk"
-                )));
-            }
-            let end = RECORD_PREFIX as usize + length as usize;
-            if opcode == op::CHUNK {
-                return Err(corrupt(format!(
-                    "a chunk inside the chunk at byte {record_offset}"
-                )));
-            }
-            self.record(record_offset, opcode, &rest[RECORD_PREFIX as usize..end])?;
-            at += end;
+        self.open = Some(Open {
+            bytes: data.to_vec(),
+            base: records_at,
+            chunk: Some(offset),
+            at: 0,
+            message: None,
+        });
+        Ok(())
+    }
+
+    /// Reads the next record of the open chunk `open`. A chunk holds only schemas,
+    /// channels and messages (the MCAP specification): any other record in one is an
+    /// error, so that no data end or chunk inside a chunk ends or hides the reading.
+    fn chunk_record(&mut self, open: &mut Open) -> Result<(), McapReadError> {
+        let chunk_offset = open.chunk.expect("a chunk");
+        let corrupt = |message: String| McapReadError::Corrupt {
+            offset: chunk_offset,
+            message,
+        };
+        let record_offset = open.base + open.at as u64;
+        let rest = &open.bytes[open.at..];
+        if rest.len() < RECORD_PREFIX as usize {
+            return Err(corrupt(format!(
+                "a record cut at byte {record_offset} inside the chunk"
+            )));
+        }
+        let opcode = rest[0];
+        let length = u64::from_le_bytes(rest[1..9].try_into().expect("8 bytes"));
+        if length > (rest.len() - RECORD_PREFIX as usize) as u64 {
+            return Err(corrupt(format!(
+                "a record at byte {record_offset} of {length} bytes overruns the chunk"
+            )));
+        }
+        if ![op::SCHEMA, op::CHANNEL, op::MESSAGE].contains(&opcode) {
+            return Err(corrupt(format!(
+                "a {} record inside the chunk at byte {record_offset} (a chunk holds only schemas, channels and messages)",
+                record_name(opcode)
+            )));
+        }
+        let body_at = open.at + RECORD_PREFIX as usize;
+        let end = body_at + length as usize;
+        open.at = end;
+        if let Some(start) = self.record(record_offset, opcode, &open.bytes[body_at..end])? {
+            open.message = Some(OpenMessage {
+                data: body_at + start.data.start..body_at + start.data.end,
+                cursor: EventCursor::new(),
+                position: start.position,
+                data_at: start.data_at,
+                topic: start.topic,
+            });
         }
         Ok(())
     }
@@ -378,7 +470,9 @@ fn parse_header(map: &std::collections::BTreeMap<String, String>) -> Result<LogH
 /// short (no data end record) yields every event of every whole chunk, then
 /// [`McapReadError::Truncated`]; a corrupt chunk, a wrong schema or an undecodable message
 /// yields what came before, then the error naming the byte offset (and the channel and
-/// log time). No length field makes it allocate more than the input holds. O(file size).
+/// log time). No length field makes it allocate more than the input holds, and events are
+/// built one at a time: memory stays near twice the largest record, however many events
+/// it holds. O(file size).
 ///
 /// ```
 /// use roadmap_monitor::log::{EventRecorder, LogHeader, McapReader, McapRecorder};
@@ -396,7 +490,6 @@ pub struct McapReader<R> {
     linear: LinearReader,
     state: State,
     current: MessagePosition,
-    error: Option<McapReadError>,
     done: bool,
 }
 
@@ -437,7 +530,6 @@ impl<R: Read> McapReader<R> {
                 ..State::default()
             },
             current: MessagePosition::default(),
-            error: None,
             done: false,
         };
         while reader.state.header.is_none() && reader.state.events_channel.is_none() {
@@ -469,8 +561,42 @@ impl<R: Read> McapReader<R> {
         self.current
     }
 
-    /// Reads one top-level record; `false` at the end of the data section.
+    /// The next event of the open event message, if one is open and has one left.
+    fn message_event(&mut self) -> Option<Result<Event, McapReadError>> {
+        let open = self.state.open.as_mut()?;
+        let message = open.message.as_mut()?;
+        match message.cursor.next(&open.bytes[message.data.clone()]) {
+            Some(Ok(event)) => {
+                self.state.events_decoded += 1;
+                self.current = message.position;
+                Some(Ok(event))
+            }
+            Some(Err((at, text))) => Some(Err(McapReadError::Decode {
+                offset: message.data_at + at as u64,
+                channel: message.topic.clone(),
+                log_time: message.position.log_time,
+                message: format!("the event at this byte {text}"),
+            })),
+            None => {
+                open.message = None;
+                None
+            }
+        }
+    }
+
+    /// Reads one record: the next of the open chunk, else the next top-level one;
+    /// `false` at the end of the data section. Never called while an event message is
+    /// open.
     fn step(&mut self) -> Result<bool, McapReadError> {
+        if let Some(mut open) = self.state.open.take() {
+            if open.chunk.is_some() && open.at < open.bytes.len() {
+                let read = self.state.chunk_record(&mut open);
+                self.state.open = Some(open);
+                read?;
+                return Ok(true);
+            }
+            // Done with: its memory goes now.
+        }
         if self.state.data_end {
             return Ok(false);
         }
@@ -491,7 +617,22 @@ impl<R: Read> McapReader<R> {
                 }
                 Some(Ok(LinearReadEvent::Record { opcode, data })) => {
                     self.state.offset += RECORD_PREFIX + data.len() as u64;
-                    self.state.record(offset, opcode, data)?;
+                    if let Some(start) = self.state.record(offset, opcode, data)? {
+                        let bytes = data[start.data].to_vec();
+                        self.state.open = Some(Open {
+                            base: start.data_at,
+                            chunk: None,
+                            at: bytes.len(),
+                            message: Some(OpenMessage {
+                                data: 0..bytes.len(),
+                                cursor: EventCursor::new(),
+                                position: start.position,
+                                data_at: start.data_at,
+                                topic: start.topic,
+                            }),
+                            bytes,
+                        });
+                    }
                     return Ok(!self.state.data_end);
                 }
                 Some(Err(mcap::McapError::UnexpectedEof)) => {
@@ -513,22 +654,14 @@ impl<R: Read> Iterator for McapReader<R> {
 
     fn next(&mut self) -> Option<Self::Item> {
         loop {
-            if let Some(event) = self.state.pending.pop_front() {
-                if let Some((count, position)) = self.state.positions.front_mut() {
-                    self.current = *position;
-                    *count -= 1;
-                    if *count == 0 {
-                        self.state.positions.pop_front();
-                    }
-                }
-                return Some(Ok(event));
-            }
-            if let Some(error) = self.error.take() {
-                self.done = true;
-                return Some(Err(error));
-            }
             if self.done {
                 return None;
+            }
+            if let Some(event) = self.message_event() {
+                if event.is_err() {
+                    self.done = true;
+                }
+                return Some(event);
             }
             match self.step() {
                 Ok(true) => {}
@@ -538,7 +671,10 @@ impl<R: Read> Iterator for McapReader<R> {
                         return Some(Err(McapReadError::NoRoadmapChannel));
                     }
                 }
-                Err(error) => self.error = Some(error),
+                Err(error) => {
+                    self.done = true;
+                    return Some(Err(error));
+                }
             }
         }
     }

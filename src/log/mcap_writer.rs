@@ -231,7 +231,11 @@ impl McapRecorder<Cursor<Vec<u8>>> {
 fn mcap_error(log_time: u64) -> impl Fn(mcap::McapError) -> RecordError {
     move |e| RecordError::Mcap {
         log_time,
-        message: e.to_string(),
+        // The crate's own wording of an I/O error drops its cause (a full disk).
+        message: match &e {
+            mcap::McapError::Io(io) => io.to_string(),
+            other => other.to_string(),
+        },
     }
 }
 

@@ -1,8 +1,8 @@
 //! Reading the binary event log, whole or cut short.
 
 use super::format::{
-    self, FRAME_BYTES, HeaderBody, LOG_MAGIC, LOG_VERSION, LogHeader, MAX_HEADER_BYTES,
-    MAX_RECORD_BYTES, PREAMBLE_BYTES, decode_events,
+    self, EventCursor, FRAME_BYTES, HeaderBody, LOG_MAGIC, LOG_VERSION, LogHeader,
+    MAX_HEADER_BYTES, MAX_RECORD_BYTES, PREAMBLE_BYTES, check_events, decode_events,
 };
 use crate::event::Event;
 use std::fmt;
@@ -209,7 +209,9 @@ pub struct LogReader<R> {
     offset: u64,
     records: u64,
     payload: Vec<u8>,
-    pending: std::vec::IntoIter<Event>,
+    /// The record the iterator is yielding events of (checked whole), and where it is.
+    record: Vec<u8>,
+    cursor: EventCursor,
     /// Offset of the record the iterator's last event came from.
     current: u64,
     done: bool,
@@ -325,7 +327,8 @@ impl<R: Read> LogReader<R> {
             offset: (PREAMBLE_BYTES + payload.len()) as u64,
             records: 0,
             payload: Vec::new(),
-            pending: Vec::new().into_iter(),
+            record: Vec::new(),
+            cursor: EventCursor::new(),
             current: (PREAMBLE_BYTES + payload.len()) as u64,
             done: false,
         })
@@ -401,22 +404,33 @@ impl<R: Read> LogReader<R> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn next_record(&mut self) -> Result<Option<Vec<Event>>, LogError> {
-        if self.done {
+        if !self.next_payload()? {
             return Ok(None);
         }
+        let mut events = Vec::new();
+        decode_events(&self.payload, &mut events).expect("checked by next_payload");
+        Ok(Some(events))
+    }
+
+    /// Reads the next record into `payload`, checked whole (CRC, every event decodes);
+    /// `false` at the clean end. After an error, always `false`.
+    fn next_payload(&mut self) -> Result<bool, LogError> {
+        if self.done {
+            return Ok(false);
+        }
         let result = self.read_record();
-        if !matches!(result, Ok(Some(_))) {
+        if !matches!(result, Ok(true)) {
             self.done = true;
         }
         result
     }
 
-    fn read_record(&mut self) -> Result<Option<Vec<Event>>, LogError> {
+    fn read_record(&mut self) -> Result<bool, LogError> {
         let offset = self.offset;
         let io = |source| LogError::Io { offset, source };
         read_up_to(&mut self.reader, FRAME_BYTES as u64, &mut self.payload).map_err(io)?;
         if self.payload.is_empty() {
-            return Ok(None);
+            return Ok(false);
         }
         let truncated = |needed: usize, available: usize| LogError::Truncated {
             offset,
@@ -458,14 +472,13 @@ impl<R: Read> LogReader<R> {
                 computed,
             });
         }
-        let mut events = Vec::new();
-        decode_events(&self.payload, &mut events).map_err(|(at, message)| LogError::Decode {
+        check_events(&self.payload).map_err(|(at, message)| LogError::Decode {
             offset: offset + (FRAME_BYTES + at) as u64,
-            message,
+            message: format!("the event here {message}"),
         })?;
         self.offset += (FRAME_BYTES + length as usize) as u64;
         self.records += 1;
-        Ok(Some(events))
+        Ok(true)
     }
 
     /// Reads every whole record to the end, or to the first error, which is kept in
@@ -484,7 +497,10 @@ impl<R: Read> LogReader<R> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn read_all(mut self) -> ReadLog {
-        let mut events: Vec<Event> = self.pending.by_ref().collect();
+        let mut events: Vec<Event> = Vec::new();
+        while let Some(Ok(event)) = self.cursor.next(&self.record) {
+            events.push(event);
+        }
         let stop = loop {
             match self.next_record() {
                 Ok(Some(record)) => events.extend(record),
@@ -511,23 +527,26 @@ fn check_version(preamble: &[u8]) -> Result<(), LogError> {
     Ok(())
 }
 
-/// Event by event; a record is decoded whole before its first event is yielded, so a
-/// corrupted record yields none of its events. After an error, `None`.
+/// Event by event; a record is checked whole before its first event is yielded, so a
+/// corrupted record yields none of its events, and its events are then built one at a
+/// time (memory stays near the record's size, however many small events it holds).
+/// After an error, `None`.
 impl<R: Read> Iterator for LogReader<R> {
     type Item = Result<Event, LogError>;
 
     fn next(&mut self) -> Option<Self::Item> {
         loop {
-            if let Some(event) = self.pending.next() {
-                return Some(Ok(event));
+            if let Some(event) = self.cursor.next(&self.record) {
+                return Some(Ok(event.expect("checked by next_payload")));
             }
             let offset = self.offset;
-            match self.next_record() {
-                Ok(Some(record)) => {
+            match self.next_payload() {
+                Ok(true) => {
                     self.current = offset;
-                    self.pending = record.into_iter();
+                    std::mem::swap(&mut self.record, &mut self.payload);
+                    self.cursor = EventCursor::new();
                 }
-                Ok(None) => return None,
+                Ok(false) => return None,
                 Err(e) => return Some(Err(e)),
             }
         }

@@ -297,11 +297,26 @@ pub fn open_events(path: impl AsRef<Path>) -> Result<EventSource, EventsError> {
         path: path.clone(),
         source,
     };
-    let file = File::open(&path).map_err(open_error)?;
+    let file = crate::io::open_regular(&path).map_err(|message| EventsError::Open {
+        path: path.clone(),
+        source: io::Error::other(message),
+    })?;
     let mut reader = BufReader::with_capacity(1 << 16, file);
     let start = reader.fill_buf().map_err(open_error)?;
     let first = start.first().copied();
-    if first == Some(LOG_MAGIC[0]) && start.get(1) == Some(&b'M') {
+    let is_mcap = first == Some(LOG_MAGIC[0]) && start.get(1) == Some(&b'M');
+    if !is_mcap && path.extension().is_some_and(|e| e == "mcap") {
+        // A name that promises MCAP is not read as (empty) JSON lines.
+        return Err(open_error(io::Error::new(
+            io::ErrorKind::InvalidData,
+            if start.is_empty() {
+                "an empty file, not an MCAP recording (it has no MCAP magic)"
+            } else {
+                "not an MCAP recording (it does not start with the MCAP magic)"
+            },
+        )));
+    }
+    if is_mcap {
         #[cfg(feature = "mcap")]
         {
             let mcap = McapReader::new(reader).map_err(|error| EventsError::Mcap {

@@ -404,7 +404,8 @@ pub fn sample_nodes<S: StateSpace + ?Sized>(
     use rand::SeedableRng;
     let mut sampler = method.sampler(space, settings)?;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let mut out = Vec::with_capacity(count);
+    // Grown as states arrive: a count the space cannot fill must not reserve memory first.
+    let mut out = Vec::with_capacity(count.min(1 << 12));
     for _ in 0..count {
         let mut q = vec![0.0; space.state_dimension()];
         sampler.generate(&mut rng, &mut q)?;

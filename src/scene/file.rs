@@ -417,6 +417,57 @@ fn obstacle(
     }
 }
 
+/// The most steps (distance or collision queries) the local planner may need for one
+/// motion across the scene: about ten seconds of queries. The safe planner needs
+/// `sum over parts (2 m / tolerance + 1)` for parts that move at most `m`, the discrete one
+/// `max m / resolution`; wide joint ranges or bounds make `m` large.
+pub const MAX_MOTION_STEPS: f64 = 1e7;
+
+/// Refuses bounds, joint ranges and planner settings under which one motion across the
+/// scene (corner to corner, a half turn, every joint across its range) could need more
+/// than [`MAX_MOTION_STEPS`] steps, naming the term that contributes most.
+fn check_motion_steps(
+    robot: &Robot,
+    lower: &[f64],
+    upper: &[f64],
+    planner: &LocalPlanner,
+    fail: &Fail,
+) -> Result<(), LoadSceneError> {
+    if lower.len() != upper.len() || lower.iter().chain(upper).any(|x| !x.is_finite()) {
+        // SceneSpace::new says what is wrong with the bounds.
+        return Ok(());
+    }
+    let (parts, terms) = robot.largest_sweeps(lower, upper);
+    let (steps, setting, name) = match *planner {
+        LocalPlanner::Safe { tolerance } => (
+            parts.iter().map(|m| 2.0 * m / tolerance + 1.0).sum::<f64>(),
+            tolerance,
+            "tolerance",
+        ),
+        LocalPlanner::Discrete { resolution } => (
+            parts.iter().fold(0.0, |a: f64, m| a.max(m / resolution)),
+            resolution,
+            "resolution",
+        ),
+    };
+    // NaN (from infinite ranges) is refused too.
+    if steps <= MAX_MOTION_STEPS {
+        return Ok(());
+    }
+    let largest = (0..terms.len())
+        .max_by(|&a, &b| terms[a].total_cmp(&terms[b]))
+        .unwrap_or(0);
+    let field = match largest {
+        0 => "lower/upper".to_string(),
+        1 => name.to_string(),
+        j => format!("robot.joints[{}].lower/upper", j - 2),
+    };
+    Err(fail(format!(
+        "{field}: a motion across the scene could need {steps:.3e} steps of the {} planner ({name} {setting}), more than {MAX_MOTION_STEPS:e} (docs/limits.md): narrow the range or coarsen the {name}",
+        planner.name()
+    )))
+}
+
 /// Parses a robot scene (`type` one of [`TYPES`]) from its JSON value.
 pub(crate) fn parse_value(source: &str, value: Value) -> Result<Scene, LoadSceneError> {
     let src = source.to_string();
@@ -492,6 +543,7 @@ pub(crate) fn parse_value(source: &str, value: Value) -> Result<Scene, LoadScene
     let scale = super::space::scene_scale(&robot, &file.lower, &file.upper);
     super::space::check_step("resolution", resolution, scale).map_err(|e| fail(e.to_string()))?;
     super::space::check_step("tolerance", tolerance, scale).map_err(|e| fail(e.to_string()))?;
+    check_motion_steps(&robot, &file.lower, &file.upper, &planner, &fail)?;
     let space = SceneSpace::new(robot, obstacles, file.lower, file.upper, planner)
         .map_err(|e| fail(e.to_string()))?;
     let dim = space.state_dimension();

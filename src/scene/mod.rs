@@ -57,6 +57,7 @@ pub mod render;
 mod robot;
 mod space;
 
+pub use file::MAX_MOTION_STEPS;
 pub use geometry::Obstacle;
 pub use robot::{Joint, PLANAR_HALF_THICKNESS, Part, PartShape, Robot, RobotKind};
 pub use space::{Counts, LocalPlanner, SceneSpace};

@@ -657,6 +657,36 @@ impl Robot {
         (0..n).map(|i| (q[i] - p[i]).powi(2)).sum::<f64>().sqrt()
     }
 
+    /// For each part, the largest [`sweep_bounds`](Self::sweep_bounds) of any motion
+    /// between configurations whose translation lies in `lower..=upper` (the diagonal, a
+    /// half turn of the base, every joint across its range); and the same summed over the
+    /// parts for each term: translation, base rotation, then each joint.
+    pub(crate) fn largest_sweeps(&self, lower: &[f64], upper: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let dt = lower
+            .iter()
+            .zip(upper)
+            .map(|(lo, hi)| (hi - lo).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let th = std::f64::consts::PI;
+        let mut terms = vec![0.0; 2 + self.joints.len()];
+        let mut parts = Vec::with_capacity(self.compiled.len());
+        for c in &self.compiled {
+            let mut m = dt + th * c.reach[0];
+            terms[0] += dt;
+            terms[1] += th * c.reach[0];
+            for (j, joint) in self.joints.iter().enumerate() {
+                if c.reach[j + 1] > 0.0 {
+                    let t = (joint.upper - joint.lower).abs() * c.reach[j + 1];
+                    m += t;
+                    terms[2 + j] += t;
+                }
+            }
+            parts.push(m);
+        }
+        (parts, terms)
+    }
+
     /// For each part, a bound on the distance any of its points travels along the local
     /// planner's path from `p` to `q` (the path is parametrised so that this bound is also
     /// a bound on the point speed per unit of the path parameter).
