@@ -433,7 +433,12 @@ fn check_motion_steps(
     planner: &LocalPlanner,
     fail: &Fail,
 ) -> Result<(), LoadSceneError> {
-    if lower.len() != upper.len() || lower.iter().chain(upper).any(|x| !x.is_finite()) {
+    let overflows = robot
+        .joints()
+        .iter()
+        .any(|j| !(j.upper - j.lower).is_finite());
+    if lower.len() != upper.len() || lower.iter().chain(upper).any(|x| !x.is_finite()) || overflows
+    {
         // SceneSpace::new says what is wrong with the bounds.
         return Ok(());
     }
