@@ -62,6 +62,8 @@
 //! - `cli` (default): the `roadmap-monitor` command.
 //! - `capi` (default): the C ABI of [`ffi`] (`clients/c/roadmap_monitor_capi.h`), built
 //!   into the `cdylib` and `staticlib`.
+//! - `sqlite` (default): [`sweep::write_database`], a merged sweep in OMPL's benchmark
+//!   database (rusqlite with its bundled SQLite).
 //!
 //! # Choices the definitions (docs/metrics.md) leave open
 //!
@@ -94,6 +96,7 @@ pub mod sampling;
 pub mod scene;
 pub mod space;
 pub mod study;
+pub mod sweep;
 mod visibility;
 
 pub use confidence::{connectivity_interval, normal_quantile, wilson_interval};

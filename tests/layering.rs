@@ -30,6 +30,7 @@ const OUTER_MODULES: &[&str] = &[
     "catalogue",
     "ffi",
     "study",
+    "sweep",
 ];
 
 /// The crate-level modules `text` names: the first segment after each `crate::`, and
@@ -89,6 +90,7 @@ const MAY_USE: &[(&str, &[&str])] = &[
     ("compare", &[]),
     ("sampling", &["space"]),
     ("study", &["sampling", "space", "compare"]),
+    ("sweep", &["sampling", "space", "catalogue"]),
     ("io", &[]),
     ("log", &["io", "space", "catalogue"]),
     ("client", &[]),

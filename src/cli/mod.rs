@@ -5,6 +5,7 @@
 
 mod run;
 mod study;
+mod sweep;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
@@ -116,6 +117,9 @@ enum Command {
     Run(run::Args),
     /// Reproduce the paper's study (Sections 4 and 5) on a scene.
     Study(study::Args),
+    /// Sweeps of scenes x samplers x seeds on any number of machines (a Slurm array):
+    /// record a shard, merge into OMPL's benchmark database.
+    Sweep(sweep::Args),
     /// The docs/metrics.md §2 figures of one roadmap.
     Eval(eval::Args),
     /// The docs/metrics.md §3 figures of two roadmaps over the same scene.
@@ -204,6 +208,7 @@ pub fn main() -> i32 {
         Command::Criteria(args) => criteria::run(args),
         Command::Run(args) => run::run(args),
         Command::Study(args) => study::run(args),
+        Command::Sweep(args) => sweep::run(args),
     };
     match result {
         Ok(()) => 0,

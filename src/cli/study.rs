@@ -8,8 +8,8 @@ use super::run::{
 };
 use crate::sampling::{Connect, Method};
 use crate::study::{
-    MapRow, MethodRun, PAIRS, PairFigures, StepPoint, Study, StudyConfig, mean_sd, run_study,
-    table1_step,
+    MapRow, MethodRun, PAIRS, PairFigures, StepPoint, Study, StudyConfig, mean_sd, run_study_seeds,
+    shard_seeds, table1_step,
 };
 use crate::{Criterion, UsableBasis};
 use std::collections::BTreeMap;
@@ -79,6 +79,119 @@ pub struct Args {
     /// Print everything as one JSON object instead of Markdown.
     #[arg(long)]
     pub json: bool,
+    /// Run only this share of the seeds, I/N, and write it into --parts (in a Slurm array
+    /// job it is read from SLURM_ARRAY_TASK_ID and SLURM_ARRAY_TASK_COUNT when not given).
+    #[arg(long, requires = "parts")]
+    pub shard: Option<String>,
+    /// A directory for the parts of a sharded study (study-part-I-of-N.json): written by a
+    /// shard, read by --merge.
+    #[arg(long)]
+    pub parts: Option<PathBuf>,
+    /// Make the tables from the parts in --parts (the same options as the shards), instead
+    /// of running.
+    #[arg(long, requires = "parts", conflicts_with_all = ["shard", "maps"])]
+    pub merge: bool,
+}
+
+/// A part of a sharded study as written to its file.
+#[derive(serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StudyPart {
+    /// The study's options and witnesses, hashed: a merge refuses parts of another study.
+    study: String,
+    /// `I/N`.
+    shard: String,
+    /// The part's seeds.
+    seeds: Vec<u64>,
+    /// What the shard found.
+    part: Study,
+}
+
+/// FNV-1a of everything that makes the study's figures, and of the scene.
+fn study_fingerprint(config: &StudyConfig, scene: u64) -> String {
+    format!(
+        "{:016x}",
+        crate::catalogue::fnv1a(format!("{config:?} scene {scene:016x}").as_bytes())
+    )
+}
+
+fn write_part(
+    dir: &std::path::Path,
+    shard: crate::sweep::Shard,
+    fingerprint: String,
+    seeds: Vec<u64>,
+    part: Study,
+) -> Result<(), CliError> {
+    create_dir(dir)?;
+    let path = dir.join(format!(
+        "study-part-{}-of-{}.json",
+        shard.index(),
+        shard.count()
+    ));
+    let summary = serde_json::json!({
+        "shard": shard.to_string(),
+        "seeds": seeds,
+        "seconds": part.seconds,
+        "part": path.display().to_string(),
+    });
+    let record = StudyPart {
+        study: fingerprint,
+        shard: shard.to_string(),
+        seeds,
+        part,
+    };
+    let text = serde_json::to_string(&record).expect("a study serialises");
+    crate::sweep::write_atomically(&path, text.as_bytes())
+        .map_err(|e| CliError::failure(e.to_string()))?;
+    crate::cli::outln!("{summary}");
+    Ok(())
+}
+
+/// The parts in `dir`, checked against the study, merged.
+fn merge_parts(
+    dir: &std::path::Path,
+    config: &StudyConfig,
+    fingerprint: &str,
+) -> Result<Study, CliError> {
+    let entries = std::fs::read_dir(dir)
+        .map_err(|e| CliError::bad_input(format!("--parts {}: {e}", dir.display())))?;
+    let mut paths: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("study-part-") && n.ends_with(".json"))
+        })
+        .collect();
+    paths.sort();
+    if paths.is_empty() {
+        return Err(CliError::bad_input(format!(
+            "--parts {}: no study-part-*.json here",
+            dir.display()
+        )));
+    }
+    let mut parts = Vec::new();
+    for path in &paths {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CliError::bad_input(format!("{}: {e}", path.display())))?;
+        let part: StudyPart = serde_json::from_str(&text).map_err(|e| {
+            CliError::bad_input(format!(
+                "{}: {e} (line {}, column {})",
+                path.display(),
+                e.line(),
+                e.column()
+            ))
+        })?;
+        if part.study != fingerprint {
+            return Err(CliError::bad_input(format!(
+                "{}: a part of another study (other options, scene or witnesses): give the shards' options",
+                path.display()
+            )));
+        }
+        parts.push(part.part);
+    }
+    Study::merge(config, parts)
+        .map_err(|e| CliError::bad_input(format!("--parts {}: {e}", dir.display())))
 }
 
 fn step_sizes(scene: &str, text: &Option<String>) -> Result<BTreeMap<Method, u64>, CliError> {
@@ -191,13 +304,36 @@ pub fn run(mut args: Args) -> Result<(), CliError> {
         uniform_witnesses: uniform,
         mixed_witnesses: mix,
     };
-    let bar = progress(args.runs * (Method::ALL.len() + PAIRS.len()) as u64);
-    let done = AtomicU64::new(0);
-    let study = run_study(space, &config, &|| {
-        bar.set_position(done.fetch_add(1, Ordering::Relaxed) + 1);
-    })
-    .map_err(|e| CliError::failure(e.to_string()))?;
-    bar.finish_and_clear();
+    let fingerprint = study_fingerprint(&config, setup.scene.fingerprint);
+    let sharded = match (&args.parts, args.merge) {
+        (Some(_), false) => Some(super::sweep::shard_of(args.shard.as_deref())?),
+        _ => None,
+    };
+    let seeds: Vec<u64> = match sharded {
+        Some(shard) => shard_seeds(
+            args.seed,
+            args.runs,
+            shard.index().into(),
+            shard.count().into(),
+        ),
+        None => (0..args.runs).map(|r| args.seed + r).collect(),
+    };
+    let study = match (&args.parts, args.merge) {
+        (Some(dir), true) => merge_parts(dir, &config, &fingerprint)?,
+        _ => {
+            let bar = progress(seeds.len() as u64 * (Method::ALL.len() + PAIRS.len()) as u64);
+            let done = AtomicU64::new(0);
+            let study = run_study_seeds(space, &config, &seeds, &|| {
+                bar.set_position(done.fetch_add(1, Ordering::Relaxed) + 1);
+            })
+            .map_err(|e| CliError::failure(e.to_string()))?;
+            bar.finish_and_clear();
+            study
+        }
+    };
+    if let (Some(shard), Some(dir)) = (sharded, &args.parts) {
+        return write_part(dir, shard, fingerprint, seeds, study);
+    }
 
     let header = format!(
         "Scene: {} ({}-D). Runs: {} per method (seeds {}..={}). Connection: {}. Usable: at least {} of the {} component. Witnesses: {} per method ({} in all) for Tables 2 and 3; {} uniform for Section 4. Convergence: {}. Step sizes: {}. Figures are means over the runs (sd in the CSV/JSON). {:.1} s.",

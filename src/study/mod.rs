@@ -178,6 +178,12 @@ pub enum StudyError {
         /// Why.
         error: PrmError,
     },
+    /// Parts of a sharded study do not make the whole: a seed missing, run twice, or off
+    /// the study's seeds.
+    Parts {
+        /// What is wrong, naming the method and seed.
+        message: String,
+    },
     /// A pairwise comparison failed.
     Compare {
         /// The pair.
@@ -205,6 +211,7 @@ impl fmt::Display for StudyError {
                 seed,
                 error,
             } => write!(f, "compare {a} with {b}, seed {seed}: {error}"),
+            Self::Parts { message } => f.write_str(message),
         }
     }
 }
@@ -215,13 +222,13 @@ impl std::error::Error for StudyError {
             Self::Monitor(error) => Some(error),
             Self::Run { error, .. } => Some(error),
             Self::Compare { error, .. } => Some(error),
-            Self::Zero { .. } | Self::ZeroStep { .. } => None,
+            Self::Zero { .. } | Self::ZeroStep { .. } | Self::Parts { .. } => None,
         }
     }
 }
 
 /// One Section 4 checkpoint of one run.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepPoint {
     /// Nodes of the roadmap.
     pub nodes: u64,
@@ -254,7 +261,7 @@ impl StepPoint {
 }
 
 /// The single-map figures of a Table 2 or Table 3 row, for one run.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MapRow {
     /// Nodes.
     pub nodes: u64,
@@ -279,7 +286,7 @@ pub struct MapRow {
 }
 
 /// The docs/metrics.md §3 figures of a pair, both ways.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct PairFigures {
     /// Spanning components of `a` in `b`'s terms.
     pub spanning_a_to_b: u64,
@@ -296,7 +303,7 @@ pub struct PairFigures {
 }
 
 /// One method's run for one seed.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct MethodRun {
     /// The method.
     pub method: Method,
@@ -320,7 +327,7 @@ pub struct MethodRun {
 }
 
 /// One pair's comparison for one seed.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PairRun {
     /// Map `a`'s method.
     pub a: Method,
@@ -335,7 +342,7 @@ pub struct PairRun {
 }
 
 /// What a study found: every run, every pair, and the wall-clock time.
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Study {
     /// The runs, method by method in [`Method::ALL`]'s order, seeds in order.
     pub runs: Vec<MethodRun>,
@@ -346,6 +353,70 @@ pub struct Study {
 }
 
 impl Study {
+    /// The study of `config` from its parts ([`run_study_seeds`] over shards of its
+    /// seeds): runs method by method and pairs in [`PAIRS`]' order, seeds in order, as
+    /// [`run_study`] returns them; `seconds` is the parts' sum. O(runs log runs).
+    ///
+    /// # Errors
+    ///
+    /// [`StudyError::Parts`] naming the method (or pair) and seed that is missing, given
+    /// twice, or off the study's seeds.
+    pub fn merge(config: &StudyConfig, parts: Vec<Study>) -> Result<Study, StudyError> {
+        let mut runs = Vec::new();
+        let mut pairs = Vec::new();
+        let mut seconds = 0.0;
+        for part in parts {
+            runs.extend(part.runs);
+            pairs.extend(part.pairs);
+            seconds += part.seconds;
+        }
+        let order = |m: Method| Method::ALL.iter().position(|&x| x == m).unwrap_or(0);
+        runs.sort_by_key(|r: &MethodRun| (order(r.method), r.seed));
+        pairs.sort_by_key(|p: &PairRun| {
+            (
+                PAIRS
+                    .iter()
+                    .position(|&x| x == (p.a, p.b))
+                    .unwrap_or(PAIRS.len()),
+                p.seed,
+            )
+        });
+        let fail = |message: String| Err(StudyError::Parts { message });
+        let seeds: Vec<u64> = (0..config.runs).map(|r| config.first_seed + r).collect();
+        let want_runs: Vec<(Method, u64)> = Method::ALL
+            .iter()
+            .flat_map(|&m| seeds.iter().map(move |&s| (m, s)))
+            .collect();
+        let got_runs: Vec<(Method, u64)> = runs.iter().map(|r| (r.method, r.seed)).collect();
+        if let Some(w) = got_runs.windows(2).find(|w| w[0] == w[1]) {
+            return fail(format!("{} seed {} is in two parts", w[0].0, w[0].1));
+        }
+        if let Some((m, s)) = got_runs.iter().find(|r| !want_runs.contains(r)) {
+            return fail(format!("{m} seed {s} is not one of the study's seeds"));
+        }
+        if let Some((m, s)) = want_runs.iter().find(|r| !got_runs.contains(r)) {
+            return fail(format!("{m} seed {s} is in no part"));
+        }
+        let want_pairs: Vec<((Method, Method), u64)> = PAIRS
+            .iter()
+            .flat_map(|&p| seeds.iter().map(move |&s| (p, s)))
+            .collect();
+        let got_pairs: Vec<((Method, Method), u64)> =
+            pairs.iter().map(|p| ((p.a, p.b), p.seed)).collect();
+        if want_pairs != got_pairs {
+            return fail(format!(
+                "the parts hold {} pair comparisons, the study {}",
+                got_pairs.len(),
+                want_pairs.len()
+            ));
+        }
+        Ok(Study {
+            runs,
+            pairs,
+            seconds,
+        })
+    }
+
     /// The runs of `method`, seeds in order.
     pub fn runs_of(&self, method: Method) -> impl Iterator<Item = &MethodRun> {
         self.runs.iter().filter(move |r| r.method == method)
@@ -427,11 +498,63 @@ pub fn run_study<S>(
 where
     S: StateSpace + Sync + ?Sized,
 {
+    let seeds: Vec<u64> = (0..config.runs).map(|r| config.first_seed + r).collect();
+    run_study_seeds(space, config, &seeds, progress)
+}
+
+/// The seeds of shard `index` of `count` of a study: its `i`-th seed (from
+/// [`StudyConfig::first_seed`]) when `i` is `index` modulo `count`. Every method and
+/// every pair of a seed stay in one shard, so the shard compares its own maps.
+///
+/// ```
+/// # use roadmap_monitor::study::shard_seeds;
+/// assert_eq!(shard_seeds(1, 10, 1, 4), [2, 6, 10]);
+/// ```
+pub fn shard_seeds(first_seed: u64, runs: u64, index: u64, count: u64) -> Vec<u64> {
+    (0..runs)
+        .filter(|r| count > 0 && r % count == index)
+        .map(|r| first_seed + r)
+        .collect()
+}
+
+/// [`run_study`] for some of the study's seeds only (a shard, [`shard_seeds`]): every
+/// method and every pair of those seeds. [`Study::merge`] puts the parts back together
+/// into what [`run_study`] returns.
+///
+/// # Errors
+///
+/// As [`run_study`], and [`StudyError::Parts`] for a seed off the study's seeds or given
+/// twice.
+pub fn run_study_seeds<S>(
+    space: &S,
+    config: &StudyConfig,
+    seeds: &[u64],
+    progress: &(dyn Fn() + Sync),
+) -> Result<Study, StudyError>
+where
+    S: StateSpace + Sync + ?Sized,
+{
     config.check()?;
+    for (i, &seed) in seeds.iter().enumerate() {
+        if seed < config.first_seed || seed - config.first_seed >= config.runs {
+            return Err(StudyError::Parts {
+                message: format!(
+                    "seed {seed} is not one of the study's (seeds {}..={})",
+                    config.first_seed,
+                    config.first_seed + config.runs - 1
+                ),
+            });
+        }
+        if seeds[..i].contains(&seed) {
+            return Err(StudyError::Parts {
+                message: format!("seed {seed} is given twice"),
+            });
+        }
+    }
     let started = Instant::now();
     let jobs: Vec<(Method, u64)> = Method::ALL
         .iter()
-        .flat_map(|&m| (0..config.runs).map(move |r| (m, config.first_seed + r)))
+        .flat_map(|&m| seeds.iter().map(move |&seed| (m, seed)))
         .collect();
     let runs: Vec<MethodRun> = jobs
         .par_iter()
@@ -448,7 +571,7 @@ where
     };
     let pair_jobs: Vec<((Method, Method), u64)> = PAIRS
         .iter()
-        .flat_map(|&p| (0..config.runs).map(move |r| (p, config.first_seed + r)))
+        .flat_map(|&p| seeds.iter().map(move |&seed| (p, seed)))
         .collect();
     let pairs: Vec<PairRun> = pair_jobs
         .par_iter()
