@@ -115,7 +115,9 @@ RUNS=$(( 2 * 4 * 4 ))
 TASKS=4
 mkdir -p "$WORK/tasks"
 
-# Submits the array into $1 and waits; prints the wall time in seconds.
+# Submits the array into $1 and waits (sbatch --wait); prints the seconds from the
+# submission to the last run file written, then to sbatch's return (it polls the
+# controller at growing intervals, so it returns some seconds after the last task).
 array() {
   local out=$1 started ended
   started=$(date +%s.%N)
@@ -124,7 +126,12 @@ array() {
     --export=ALL,SWEEP_GRID="$GRID",SWEEP_OUT="$out",ROADMAP_MONITOR="$BIN" \
     examples/slurm/sweep.sbatch >/dev/null
   ended=$(date +%s.%N)
-  python3 -c "print($ended - $started)"
+  python3 - "$out" "$started" "$ended" <<'PY'
+import glob, os, sys
+out, started, ended = sys.argv[1], float(sys.argv[2]), float(sys.argv[3])
+last = max(os.path.getmtime(p) for p in glob.glob(f"{out}/shard-*/run-*.json"))
+print(f"{last - started} {ended - started}")
+PY
 }
 single() {
   local out=$1 started ended
@@ -142,11 +149,11 @@ tasks_ran() {
 }
 
 say "array and single process, interleaved (array, single, single, array)"
-A1=$(array "$WORK/array1"); tasks_ran array1
+read -r A1 W1 < <(array "$WORK/array1"); tasks_ran array1
 S1=$(single "$WORK/single1")
 S2=$(single "$WORK/single2")
-A2=$(array "$WORK/array2"); tasks_ran array2
-say "array $A1 s, $A2 s; single process ($CPUS threads) $S1 s, $S2 s"
+read -r A2 W2 < <(array "$WORK/array2"); tasks_ran array2
+say "array $A1 s, $A2 s (sbatch --wait returned at $W1 s, $W2 s); single process ($CPUS threads) $S1 s, $S2 s"
 
 say "merge"
 merge() { "$BIN" sweep merge "$1" --db "$1.db" --logs "$1-logs"; }
@@ -157,9 +164,15 @@ merge "$WORK/array2" >/dev/null
 # Equal run by run and figure by figure; only the clocks (time columns, dates) differ.
 same_db() {
   python3 - "$1" "$2" "${3:-timings}" <<'PY'
-import sqlite3, sys
+import math, sqlite3, sys
 a, b, mode = sys.argv[1], sys.argv[2], sys.argv[3]
 skip = {"time", "horizon_time", "totaltime", "date"} if mode == "timings" else set()
+def same(u, v):
+    # ompl_benchmark_statistics inserts the logs' text, which Debian's SQLite turns into a
+    # double that can differ from the shortest exact text's in the last bit or two.
+    if mode == "text" and isinstance(u, float) and isinstance(v, float):
+        return math.isclose(u, v, rel_tol=4 * 2.0**-52, abs_tol=0.0)
+    return u == v
 def rows(path, table, order):
     c = sqlite3.connect(path)
     cols = [r[1] for r in c.execute(f"PRAGMA table_info({table})") if r[1] not in skip]
@@ -174,8 +187,8 @@ for table, order in tables.items():
     if len(ra) != len(rb):
         sys.exit(f"{table}: {len(ra)} rows in {a}, {len(rb)} in {b}")
     for i, (x, y) in enumerate(zip(ra, rb)):
-        if x != y:
-            diff = [(c, u, v) for c, u, v in zip(ca, x, y) if u != v]
+        diff = [(c, u, v) for c, u, v in zip(ca, x, y) if not same(u, v)]
+        if diff:
             sys.exit(f"{table} row {i + 1}: {diff[:4]}")
 print(f"equal: {a} and {b}")
 PY
@@ -191,7 +204,7 @@ ompl_benchmark_statistics -d "$WORK/ompl.db" "$WORK"/array1-logs/*.log >"$WORK/l
 if grep -qiE 'error|exception|traceback' "$WORK/logs/ompl.out"; then
   cat "$WORK/logs/ompl.out"; fail "ompl_benchmark_statistics reported an error"
 fi
-same_db "$WORK/ompl.db" "$WORK/array1.db" exact
+same_db "$WORK/ompl.db" "$WORK/array1.db" text
 
 say "a missing and a duplicated shard are refused"
 cp -r "$WORK/array1" "$WORK/broken"
@@ -239,10 +252,10 @@ REDONE=$(cat "$WORK"/tasks/rerun-*.out | python3 -c "import json,sys; print(sum(
 merge "$KILL" >/dev/null
 same_db "$KILL.db" "$WORK/single1.db"
 
-python3 - "$A1" "$A2" "$S1" "$S2" "$RUNS" "$TASKS" "$CPUS" "$WORK" "$MERGE_ARRAY" <<'PY'
+python3 - "$A1" "$A2" "$S1" "$S2" "$RUNS" "$TASKS" "$CPUS" "$WORK" "$MERGE_ARRAY" "$W1" "$W2" <<'PY'
 import glob, json, sys
-a1, a2, s1, s2, runs, tasks, cpus, work, merge = sys.argv[1:]
-a1, a2, s1, s2, runs = float(a1), float(a2), float(s1), float(s2), int(runs)
+a1, a2, s1, s2, runs, tasks, cpus, work, merge, w1, w2 = sys.argv[1:]
+a1, a2, s1, s2, runs, w1, w2 = float(a1), float(a2), float(s1), float(s2), int(runs), float(w1), float(w2)
 merge = json.loads(merge)
 # Sharding's own cost per run: a task's wall time less the seconds of its runs.
 task_s, run_s = 0.0, 0.0
@@ -254,6 +267,7 @@ print(json.dumps({
     "grid_runs": runs, "array_tasks": int(tasks), "node_cpus": int(cpus),
     "array_s": [a1, a2], "single_process_s": [s1, s2],
     "array_over_single": (a1 + a2) / (s1 + s2), "target": 1.25,
+    "sbatch_wait_s": [w1, w2], "sbatch_wait_over_single": (w1 + w2) / (s1 + s2),
     "shard_overhead_s_per_run": (task_s - run_s) / runs,
     "merge_s": merge["seconds"], "merge_s_per_run": merge["seconds"] / runs,
 }))

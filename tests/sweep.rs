@@ -338,18 +338,20 @@ fn bad_input_is_refused_with_one_line() {
         "--witnesses",
         "10",
     ];
-    let with = |more: &[&str]| [&base[..], more].concat();
-    let err = one_line_refusal(&run(&with(&["--shard", "2/2"]), &[]));
+    fn with<'a>(base: &[&'a str], more: &[&'a str]) -> Vec<&'a str> {
+        [base, more].concat()
+    }
+    let err = one_line_refusal(&run(&with(&base, &["--shard", "2/2"]), &[]));
     assert!(err.contains("shard 2/2"), "{err}");
-    let err = one_line_refusal(&run(&with(&["--criterion", "fastest"]), &[]));
+    let err = one_line_refusal(&run(&with(&base, &["--criterion", "fastest"]), &[]));
     assert!(err.contains("criteria"), "{err}");
     let err = one_line_refusal(&run(&["--scenes", "boxes-2d", "--seeds", "3-1"], &[]));
     assert!(err.contains("seeds"), "{err}");
-    let err = one_line_refusal(&run(&with(&[]), &[("SLURM_ARRAY_TASK_ID", "5")]));
+    let err = one_line_refusal(&run(&with(&base, &[]), &[("SLURM_ARRAY_TASK_ID", "5")]));
     assert!(err.contains("SLURM_ARRAY_TASK_COUNT"), "{err}");
     // Inside an array task the shard comes from Slurm's variables.
     let ok = run(
-        &with(&[]),
+        &with(&base, &[]),
         &[
             ("SLURM_ARRAY_TASK_ID", "4"),
             ("SLURM_ARRAY_TASK_COUNT", "2"),
@@ -359,7 +361,7 @@ fn bad_input_is_refused_with_one_line() {
     assert!(ok.status.success(), "{ok:?}");
     assert!(dir.join("shard-1-of-2/run-000001.json").exists());
     // Another grid into the same directory.
-    let err = one_line_refusal(&run(&with(&["--step", "25"]), &[]));
+    let err = one_line_refusal(&run(&with(&base, &["--step", "25"]), &[]));
     assert!(err.contains("grid.json: holds another grid"), "{err}");
     // A grid file with a bad field: its path, line and field.
     let file = dir.join("bad-grid.json");
