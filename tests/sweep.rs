@@ -95,18 +95,18 @@ fn shards_merge_into_what_one_process_records() {
     let grid = small_grid();
     let (whole, parts) = (scratch("whole"), scratch("parts"));
     let summary = run_shard(&grid, Shard::WHOLE, &whole, 2, &|_| {}).unwrap();
-    assert_eq!((summary.runs, summary.recorded), (24, 24));
+    assert_eq!((summary.runs, summary.recorded), (12, 12));
     for i in 0..3 {
         let s = run_shard(&grid, Shard::new(i, 3).unwrap(), &parts, 1, &|_| {}).unwrap();
-        assert_eq!((s.runs, s.already_done, s.recorded), (8, 0, 8));
+        assert_eq!((s.runs, s.already_done, s.recorded), (4, 0, 4));
     }
     let (a, b) = (collect(&whole).unwrap(), collect(&parts).unwrap());
-    assert_eq!(a.runs.len(), 24);
+    assert_eq!(a.runs.len(), 12);
     for (x, y) in a.runs.iter().zip(&b.runs) {
         assert_eq!(figures_only(x.clone()), figures_only(y.clone()));
     }
     // The files hold what the library computes for the run.
-    let run = &b.runs[13];
+    let run = &b.runs[10];
     let scene = load_scene(&run.scene).unwrap();
     let settings = RecordSettings {
         step: 50,
@@ -151,7 +151,7 @@ fn shards_merge_into_what_one_process_records() {
     // One experiment per scene, a planner per sampler x connection x criterion, a run per
     // seed, a progress row per checkpoint.
     let counts: Vec<usize> = ta.iter().map(|(_, rows)| rows.len()).collect();
-    assert_eq!(counts, [2, 2 * 3, 2, 2 * 2 * 3 * 3, 2 * 2 * 3 * 3 * 6]);
+    assert_eq!(counts, [2, 2 * 3, 2, 2 * 6 * 3, 2 * 6 * 3 * 6]);
     let logs = write_logs(&experiments(&b), &parts.join("logs")).unwrap();
     assert_eq!(logs.len(), 2);
     let text = std::fs::read_to_string(&logs[1]).unwrap();
@@ -321,10 +321,11 @@ fn bad_input_is_refused_with_one_line() {
     let run = |extra: &[&str], envs: &[(&str, &str)]| {
         let mut cmd = Command::new(bin());
         cmd.args(["sweep", "run", "--out"]).arg(&dir).args(extra);
+        cmd.env_remove("SLURM_ARRAY_TASK_ID");
         for (k, v) in envs {
             cmd.env(k, v);
         }
-        cmd.env_remove("SLURM_ARRAY_TASK_ID").output().unwrap()
+        cmd.output().unwrap()
     };
     let base = [
         "--scenes",
@@ -465,7 +466,13 @@ fn a_sharded_study_merges_into_the_tables_of_one_process() {
             "--witness-count",
             "30",
         ])
-        .args(["--witnesses-per-method", "6", "--merge", "--parts"])
+        .args([
+            "--witnesses-per-method",
+            "6",
+            "--json",
+            "--merge",
+            "--parts",
+        ])
         .arg(&parts)
         .output()
         .unwrap();
@@ -475,7 +482,7 @@ fn a_sharded_study_merges_into_the_tables_of_one_process() {
         .args([
             "study", "--scene", "boxes-2d", "--runs", "3", "--steps", "4",
         ])
-        .args(["--merge", "--parts"])
+        .args(["--json", "--merge", "--parts"])
         .arg(&parts)
         .output()
         .unwrap();
