@@ -136,12 +136,15 @@ pub enum Criterion {
     /// `1 - delta`, the chance that one more node makes progress
     /// ([`CheckpointStats::progress_since`]) is below `bound`.
     ///
-    /// The second test reads the nodes added since the last checkpoint that made
-    /// progress: `n` such quiet nodes at checkpoint `i` pass when
-    /// `(1 - bound)^n <= delta / (i (i + 1))`. If every node had a chance of at least
-    /// `bound` to make progress, the chance of so long a quiet run at checkpoint `i` is at
-    /// most `delta / (i (i + 1))`, and summed over all checkpoints at most `delta`: the rule
-    /// stays valid although it is checked at every checkpoint.
+    /// The second test reads the quiet run: the `n` nodes added since the last
+    /// checkpoint that made progress, which came after `P` node insertions in all. It
+    /// passes when [`QuietMixture`] (a mixture over start points of the likelihood ratios
+    /// `1 / (1 - bound)^(nodes quiet since the start)`, weights fixed in advance) reaches
+    /// `1 / delta`. If every node had a chance of at least `bound` to make progress, that
+    /// mixture is a nonnegative supermartingale from 1, and by Ville's inequality it ever
+    /// reaches `1 / delta` with probability at most `delta`: the rule stays valid although
+    /// it is checked at every checkpoint. It needs about
+    /// `(ln(1 / delta) + ln 3) / bound + P / 2` quiet nodes ([`confident_quiet_nodes`]).
     ///
     /// ```
     /// use roadmap_monitor::{CheckpointStats, Criterion};
@@ -154,8 +157,9 @@ pub enum Criterion {
     /// while !rule.evaluate(&history).converged {
     ///     history.push(quiet);
     /// }
-    /// // 50 quiet nodes a checkpoint; (0.99)^n <= 0.05 / (i (i + 1)) first at i = 19.
-    /// assert_eq!(history.len(), 19);
+    /// // 50 quiet nodes a checkpoint after progress at 50 nodes: 412 quiet nodes needed.
+    /// assert_eq!(roadmap_monitor::confident_quiet_nodes(50, 0.05, 0.01), 412);
+    /// assert_eq!(history.len(), 10);
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
     Confident {
@@ -551,20 +555,202 @@ impl Criterion {
 /// that one more node still makes progress when the rule stops.
 pub const CONFIDENT_BOUND: f64 = 0.002;
 
-/// Quiet nodes the confident rule needs at checkpoint `i` (1-based): the least `n` with
-/// `(1 - bound)^n <= delta / (i (i + 1))`.
+/// The shape `alpha` of the confident rule's prior over start points: the start at the
+/// `k`-th node insertion weighs `(1 - r) r^k` with `r = (1 - bound)^alpha`. A start
+/// `P` nodes in costs about `alpha P` quiet nodes; the mixture's constant is
+/// `ln((1 + alpha) / alpha) / bound` (docs/convergence.md).
+pub const MIXTURE_SHAPE: f64 = 0.5;
+
+/// The confident rule's test supermartingale on a quiet run (docs/convergence.md): a
+/// mixture, over every start point `s` (counted in node insertions), of the likelihood
+/// ratios `1[nodes s+1..t quiet] / (1 - chance)^(t - s)`, with the weights fixed by
+/// `bound`. Under "every node makes progress with chance at least `chance`" it is a
+/// nonnegative supermartingale from 1, so by Ville's inequality it ever reaches `1 / delta`
+/// with probability at most `delta`.
+///
+/// Its value depends only on `last_progress` (the insertions up to the end of the last
+/// checkpoint that made progress) and `quiet` (the nodes since): every start before
+/// `last_progress` is worth nothing, every start after it counts in full.
 ///
 /// ```
-/// // 95% confidence, at most 1% per node, at the first checkpoint: ln(40) / -ln(0.99).
-/// assert_eq!(roadmap_monitor::confident_quiet_nodes(1, 0.05, 0.01), 368);
+/// use roadmap_monitor::QuietMixture;
+/// let m = QuietMixture::new(0.002);
+/// // Before any quiet node the wealth is the prior's mass not yet spent: at most 1.
+/// assert!(m.log_wealth(50, 0, 0.002) <= 0.0);
+/// // It grows with the quiet run and with the chance tested.
+/// assert!(m.log_wealth(50, 2000, 0.002) > m.log_wealth(50, 1000, 0.002));
+/// assert!(m.log_wealth(50, 1000, 0.004) > m.log_wealth(50, 1000, 0.002));
 /// ```
-pub fn confident_quiet_nodes(checkpoint: usize, delta: f64, bound: f64) -> u64 {
-    let i = checkpoint.max(1) as f64;
-    let level = delta / (i * (i + 1.0));
-    if bound >= 1.0 {
-        return 1;
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QuietMixture {
+    /// `ln r`, r the ratio of the geometric prior over start points.
+    log_ratio: f64,
+}
+
+impl QuietMixture {
+    /// The mixture whose prior is fitted to `bound` (in (0, 1]): `r = (1 - bound)^alpha`,
+    /// `alpha = MIXTURE_SHAPE`. For `bound = 1` the prior is all on the first start.
+    pub fn new(bound: f64) -> Self {
+        let log_ratio = if bound >= 1.0 {
+            f64::NEG_INFINITY
+        } else {
+            MIXTURE_SHAPE * (-bound).ln_1p()
+        };
+        Self { log_ratio }
     }
-    (level.ln() / (-bound).ln_1p()).ceil().max(1.0) as u64
+
+    /// `ln M`: the log of the test supermartingale for the hypothesis "every node makes
+    /// progress with chance at least `chance`", after `quiet` quiet nodes that follow
+    /// `last_progress` insertions. O(1).
+    ///
+    /// With `r` the prior's ratio, `q = 1 / (1 - chance)` and `rho = r / q`:
+    /// `M = r^P ((1 - r) / (1 - rho) q^n (1 - rho^n) + r^n)`.
+    pub fn log_wealth(&self, last_progress: u64, quiet: u64, chance: f64) -> f64 {
+        let ln_r = self.log_ratio;
+        // The prior's mass on the starts at or after `last_progress`, as a log.
+        let before = if last_progress == 0 {
+            0.0
+        } else {
+            last_progress as f64 * ln_r
+        };
+        if quiet == 0 {
+            return before;
+        }
+        let n = quiet as f64;
+        if chance <= 0.0 {
+            return before; // q = 1: M = r^P (1 - r^n) + r^P r^n
+        }
+        let ln_q = -(-chance.min(1.0)).ln_1p();
+        let ln_rho = ln_r - ln_q;
+        if ln_r == f64::NEG_INFINITY {
+            // All the prior on the start at 0.
+            return if last_progress == 0 {
+                n * ln_q
+            } else {
+                f64::NEG_INFINITY
+            };
+        }
+        let ln_mass = (-ln_r.exp_m1()).ln() - (-ln_rho.exp_m1()).ln();
+        let started = ln_mass + n * ln_q + (-(n * ln_rho).exp_m1()).ln();
+        let unstarted = n * ln_r;
+        before + log_add(started, unstarted)
+    }
+
+    /// Whether `quiet` nodes after `last_progress` rule out, at confidence `1 - delta`, a
+    /// chance of progress of at least `chance` per node: `M >= 1 / delta`. O(1).
+    pub fn rules_out(&self, last_progress: u64, quiet: u64, chance: f64, delta: f64) -> bool {
+        self.log_wealth(last_progress, quiet, chance) >= -delta.ln()
+    }
+
+    /// The smallest chance per node that `quiet` nodes after `last_progress` rule out at
+    /// confidence `1 - delta` (1 when the run rules out nothing, as before any quiet
+    /// node). Bisection on a value that grows with the chance; the answer is rounded up,
+    /// so it is itself ruled out. O(64).
+    pub fn ruled_out_chance(&self, last_progress: u64, quiet: u64, delta: f64) -> f64 {
+        if quiet == 0 || !self.rules_out(last_progress, quiet, 1.0, delta) {
+            return 1.0;
+        }
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        for _ in 0..64 {
+            let mid = 0.5 * (lo + hi);
+            if self.rules_out(last_progress, quiet, mid, delta) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+            if hi - lo <= 1e-12 * hi {
+                break;
+            }
+        }
+        hi
+    }
+
+    /// The least number of quiet nodes after `last_progress` that rules out `chance` at
+    /// confidence `1 - delta`. O(log of the answer).
+    pub fn quiet_nodes_needed(&self, last_progress: u64, chance: f64, delta: f64) -> u64 {
+        if chance <= 0.0 || !self.rules_out(last_progress, u64::MAX / 4, chance, delta) {
+            return u64::MAX;
+        }
+        let mut hi = 1u64;
+        while !self.rules_out(last_progress, hi, chance, delta) {
+            hi *= 2;
+        }
+        let mut lo = hi / 2; // does not rule out (or 0)
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            if self.rules_out(last_progress, mid, chance, delta) {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        hi
+    }
+}
+
+/// `ln(e^a + e^b)`.
+fn log_add(a: f64, b: f64) -> f64 {
+    let (hi, lo) = if a >= b { (a, b) } else { (b, a) };
+    if lo == f64::NEG_INFINITY {
+        return hi;
+    }
+    hi + (lo - hi).exp().ln_1p()
+}
+
+/// Quiet nodes the confident rule needs after a last progress at `last_progress` node
+/// insertions: the least `n` with which [`QuietMixture`] reaches `1 / delta` for `bound`.
+/// About `(ln(1 / delta) + ln(3)) / bound + P / 2` for small bounds.
+///
+/// ```
+/// // 95% confidence, at most 1% per node, progress last at the first 50 nodes.
+/// let n = roadmap_monitor::confident_quiet_nodes(50, 0.05, 0.01);
+/// assert!((400..430).contains(&n), "{n}");
+/// ```
+pub fn confident_quiet_nodes(last_progress: u64, delta: f64, bound: f64) -> u64 {
+    QuietMixture::new(bound).quiet_nodes_needed(last_progress, bound, delta)
+}
+
+/// What the quiet run at the end of a checkpoint history has shown: the figures of the
+/// confident rule, a pure function of the history.
+///
+/// ```
+/// use roadmap_monitor::{CheckpointStats, quiet_evidence};
+/// let quiet = CheckpointStats { new_nodes: 50, ..Default::default() };
+/// let history = vec![CheckpointStats { revealing: 50, ..quiet }, quiet, quiet];
+/// let e = quiet_evidence(&history, 0.05, 0.002);
+/// assert_eq!((e.last_progress, e.quiet_nodes), (50, 100));
+/// assert!(e.ruled_out_chance > 0.02 && e.ruled_out_chance < 0.1);
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QuietEvidence {
+    /// Node insertions (the sum of `new_nodes`) up to the end of the last checkpoint that
+    /// made progress; the first checkpoint always does.
+    pub last_progress: u64,
+    /// Nodes added since the last checkpoint that made progress.
+    pub quiet_nodes: u64,
+    /// The smallest chance per node of progress that the run rules out at confidence
+    /// `1 - delta`, anytime-valid (1 when it rules out nothing yet): with probability at
+    /// least `1 - delta`, at no checkpoint of the whole run is this figure at or below a
+    /// chance that every node had.
+    pub ruled_out_chance: f64,
+}
+
+/// The quiet run of `history` judged by the confident rule's mixture at `delta` and
+/// `bound` (the bound fixes the prior over start points): [`QuietEvidence`].
+/// O(checkpoints).
+pub fn quiet_evidence(history: &[CheckpointStats], delta: f64, bound: f64) -> QuietEvidence {
+    let inserted: u64 = history.iter().map(|s| s.new_nodes).sum();
+    let quiet = if history.len() < 2 {
+        0
+    } else {
+        quiet_nodes(history)
+    };
+    let last_progress = inserted - quiet;
+    QuietEvidence {
+        last_progress,
+        quiet_nodes: quiet,
+        ruled_out_chance: QuietMixture::new(bound).ruled_out_chance(last_progress, quiet, delta),
+    }
 }
 
 fn confident(history: &[CheckpointStats], delta: f64, bound: f64, tolerance: f64) -> bool {
@@ -578,7 +764,9 @@ fn confident(history: &[CheckpointStats], delta: f64, bound: f64, tolerance: f64
     if last.witnesses >= 2 && gain_left <= tolerance {
         return true;
     }
-    quiet_nodes(history) >= confident_quiet_nodes(history.len(), delta, bound)
+    let inserted: u64 = history.iter().map(|s| s.new_nodes).sum();
+    let quiet = quiet_nodes(history);
+    QuietMixture::new(bound).rules_out(inserted - quiet, quiet, bound, delta)
 }
 
 /// Nodes added since the last checkpoint that made progress (the first always does:
@@ -718,5 +906,63 @@ impl std::str::FromStr for Criterion {
         };
         rule.validate()?;
         Ok(rule)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The mixture by its definition: the sum over start points of weight times
+    /// likelihood ratio, with the starts before the last progress worth nothing.
+    fn brute_force_wealth(bound: f64, last_progress: u64, quiet: u64, chance: f64) -> f64 {
+        let r = (1.0 - bound).powf(MIXTURE_SHAPE);
+        let t = last_progress + quiet;
+        let started: f64 = (last_progress..t)
+            .map(|s| (1.0 - r) * r.powi(s as i32) / (1.0 - chance).powi((t - s) as i32))
+            .sum();
+        started + r.powi(t as i32)
+    }
+
+    #[test]
+    fn mixture_closed_form_equals_its_definition() {
+        for bound in [0.002, 0.01, 0.1] {
+            let m = QuietMixture::new(bound);
+            for (p, n) in [(0, 0), (0, 1), (50, 0), (50, 7), (50, 400), (333, 1000)] {
+                for chance in [0.0005, bound, 0.03, 0.2] {
+                    let exact = brute_force_wealth(bound, p, n, chance).ln();
+                    let fast = m.log_wealth(p, n, chance);
+                    assert!(
+                        (exact - fast).abs() <= 1e-9 * exact.abs().max(1.0),
+                        "bound {bound} P {p} n {n} chance {chance}: {exact} vs {fast}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn ruled_out_chance_is_the_boundary_of_the_test() {
+        let (delta, bound) = (0.05, 0.002);
+        let m = QuietMixture::new(bound);
+        assert_eq!(m.ruled_out_chance(50, 0, delta), 1.0);
+        let mut last = 1.0;
+        for n in [1, 10, 100, 1000, 3000, 10_000] {
+            let b = m.ruled_out_chance(50, n, delta);
+            assert!(b < last, "falls as the quiet run grows");
+            assert!(m.rules_out(50, n, b, delta));
+            assert!(!m.rules_out(50, n, b * (1.0 - 1e-9), delta));
+            last = b;
+        }
+        // The rule holds exactly when the bound is ruled out.
+        let needed = confident_quiet_nodes(50, delta, bound);
+        assert!(m.ruled_out_chance(50, needed, delta) <= bound);
+        assert!(m.ruled_out_chance(50, needed - 1, delta) > bound);
+        // About (ln 20 + ln 3) / bound + P / 2.
+        let approx = ((20f64).ln() + 3f64.ln()) / bound + 25.0;
+        assert!(
+            (needed as f64 - approx).abs() < 0.02 * approx,
+            "{needed} vs {approx}"
+        );
     }
 }

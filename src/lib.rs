@@ -100,7 +100,10 @@ pub use confidence::{connectivity_interval, normal_quantile, wilson_interval};
 pub use config::{
     DEFAULT_CONFIDENCE, MonitorConfig, MonitorConfigBuilder, SplitSearch, UsableBasis,
 };
-pub use criteria::{CONFIDENT_BOUND, CheckpointStats, Criterion, Verdict, confident_quiet_nodes};
+pub use criteria::{
+    CONFIDENT_BOUND, CheckpointStats, Criterion, MIXTURE_SHAPE, QuietEvidence, QuietMixture,
+    Verdict, confident_quiet_nodes, quiet_evidence,
+};
 pub use error::*;
 pub use event::{Event, EventRef, EventSink, NoSink};
 pub use monitor::{Monitor, Snapshot, SnapshotError};

@@ -172,8 +172,13 @@ fn intervals_hold_their_confidence() {
     }
 }
 
-/// Checkpoints of 50 nodes where each node makes progress with chance `p`.
-fn simulated_history(p: f64, checkpoints: usize, rng: &mut ChaCha8Rng) -> Vec<CheckpointStats> {
+/// Checkpoints of 50 nodes where node `k` (counted from 0) makes progress with chance
+/// `chance(k)`.
+fn simulated_history(
+    chance: impl Fn(u64) -> f64,
+    checkpoints: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<CheckpointStats> {
     let quiet = CheckpointStats {
         witnesses: 100,
         witness_connectable: 80,
@@ -184,52 +189,126 @@ fn simulated_history(p: f64, checkpoints: usize, rng: &mut ChaCha8Rng) -> Vec<Ch
         new_nodes: 50,
         ..Default::default()
     };
-    (0..checkpoints)
+    (0..checkpoints as u64)
         .map(|i| {
-            let events = (0..50).filter(|_| rng.random::<f64>() < p).count() as u64;
+            let events = (50 * i..50 * (i + 1))
+                .filter(|&k| rng.random::<f64>() < chance(k))
+                .count() as u64;
             CheckpointStats {
                 revealing: if i == 0 { 50 } else { events },
-                nodes: 50 * (i as u64 + 1),
+                nodes: 50 * (i + 1),
                 ..quiet
             }
         })
         .collect()
 }
 
+/// How many of `trials` simulated runs the rule stops in, checked at every checkpoint.
+fn false_stops(
+    rule: &Criterion,
+    chance: impl Fn(u64) -> f64 + Copy,
+    checkpoints: usize,
+    trials: usize,
+    seed: u64,
+) -> usize {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..trials)
+        .filter(|_| {
+            let history = simulated_history(chance, checkpoints, &mut rng);
+            (1..=history.len()).any(|i| rule.evaluate(&history[..i]).holds)
+        })
+        .count()
+}
+
 /// The confident rule's claim: if every node still had a chance of at least `bound` to
 /// make progress, it stops (anywhere in the run, checked at every checkpoint) at most
-/// `delta` of the time.
+/// `delta` of the time. Simulated with the chance exactly `bound`, and with a chance that
+/// falls over the run from 0.3 towards `bound`, at the default bound and at 0.01, over
+/// runs 100 times longer than `1 / bound`.
 #[test]
 fn confident_rule_stops_wrongly_at_most_delta_of_the_time() {
-    let (delta, bound) = (0.05, 0.01);
-    let rule = Criterion::confident(delta, bound, 0.05).unwrap();
+    let delta = 0.05;
     let trials = 2000;
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let mut wrong = 0;
-    for _ in 0..trials {
-        let history = simulated_history(bound, 200, &mut rng);
-        if (1..=history.len()).any(|i| rule.evaluate(&history[..i]).holds) {
-            wrong += 1;
+    for (bound, checkpoints) in [(0.01, 200), (0.002, 1000)] {
+        let rule = Criterion::confident(delta, bound, 0.05).unwrap();
+        let exact = false_stops(&rule, |_| bound, checkpoints, trials, 7);
+        let falling = false_stops(
+            &rule,
+            |k| bound + (0.3 - bound) * (-(k as f64) * bound / 2.0).exp(),
+            checkpoints,
+            trials,
+            8,
+        );
+        eprintln!(
+            "bound {bound}: stopped wrongly in {exact} of {trials} runs at the bound, {falling} with a falling chance"
+        );
+        // delta plus three standard errors of the simulation.
+        let ceiling = delta + 3.0 * (delta * (1.0 - delta) / trials as f64).sqrt();
+        for (what, wrong) in [("exact", exact), ("falling", falling)] {
+            let rate = wrong as f64 / trials as f64;
+            assert!(
+                rate <= ceiling,
+                "bound {bound}, {what}: stopped wrongly in {rate} of the runs"
+            );
         }
     }
-    let rate = wrong as f64 / trials as f64;
-    eprintln!("stopped wrongly in {wrong} of {trials} runs");
-    // delta plus three standard errors of the simulation.
-    let slack = 3.0 * (delta * (1.0 - delta) / trials as f64).sqrt();
-    assert!(
-        rate <= delta + slack,
-        "stopped wrongly in {rate} of the runs"
-    );
 
-    // And it does stop once progress has ended: within the quiet run the bound needs.
-    let mut history = simulated_history(0.2, 10, &mut rng);
-    history.extend(simulated_history(0.0, 60, &mut rng).into_iter().skip(1));
+    // And it does stop once progress has ended: exactly when the quiet run reaches what
+    // the bound needs after the last progress (at most one checkpoint later).
+    let (delta, bound) = (0.05, 0.01);
+    let rule = Criterion::confident(delta, bound, 0.05).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut history = simulated_history(|_| 0.2, 10, &mut rng);
+    history.extend(simulated_history(|_| 0.0, 60, &mut rng).into_iter().skip(1));
     let stop = (1..=history.len())
         .find(|&i| rule.evaluate(&history[..i]).converged)
         .expect("the rule stops after a long quiet run");
     let quiet = 50 * (stop as u64 - 10);
-    assert!(quiet >= roadmap_monitor::confident_quiet_nodes(stop, delta, bound));
-    assert!(quiet < roadmap_monitor::confident_quiet_nodes(stop, delta, bound) + 50);
+    let needed = roadmap_monitor::confident_quiet_nodes(500, delta, bound);
+    assert!(
+        quiet >= needed && quiet < needed + 50,
+        "{quiet} vs {needed}"
+    );
+}
+
+/// The smallest chance the quiet run rules out is anytime-valid: over runs whose every
+/// node makes progress with chance `p`, it falls to `p` or below (at some checkpoint of
+/// the run) at most `delta` of the time; and once progress ends it falls like
+/// `(ln(1 / delta) + ln 3) / quiet nodes`.
+#[test]
+fn ruled_out_chance_is_anytime_valid() {
+    let (delta, bound) = (0.05, 0.002);
+    let trials = 2000;
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    for p in [0.002, 0.01] {
+        let mut wrong = 0;
+        for _ in 0..trials {
+            let history = simulated_history(|_| p, 400, &mut rng);
+            if (2..=history.len()).any(|i| {
+                roadmap_monitor::quiet_evidence(&history[..i], delta, bound).ruled_out_chance <= p
+            }) {
+                wrong += 1;
+            }
+        }
+        let rate = wrong as f64 / trials as f64;
+        eprintln!("chance {p}: ruled out wrongly in {wrong} of {trials} runs");
+        let ceiling = delta + 3.0 * (delta * (1.0 - delta) / trials as f64).sqrt();
+        assert!(rate <= ceiling, "chance {p}: ruled out wrongly in {rate}");
+    }
+    let mut history = simulated_history(|_| 0.3, 2, &mut rng);
+    history.extend(
+        simulated_history(|_| 0.0, 101, &mut rng)
+            .into_iter()
+            .skip(1),
+    );
+    let e = roadmap_monitor::quiet_evidence(&history, delta, bound);
+    assert_eq!((e.last_progress, e.quiet_nodes), (100, 5000));
+    let approx = ((1.0 / delta).ln() + 3f64.ln()) / 5000.0;
+    assert!(
+        e.ruled_out_chance < approx && e.ruled_out_chance > 0.5 * approx,
+        "{} vs {approx}",
+        e.ruled_out_chance
+    );
 }
 
 /// Nothing is left to gain: coverage and connectivity within the tolerance of 1.
