@@ -1,16 +1,21 @@
-//! Is the verdict right? Every built-in scene x the five samplers x seeds, each run
-//! recorded once to a horizon with no criterion, then every criterion judged offline on
-//! the recording (as `roadmap-monitor criteria` does), against the truth:
+//! Is the verdict right? Every built-in scene and every scene of the corpus of free
+//! spaces in pieces (`benches/scenes/`) x the five samplers x seeds, each run recorded
+//! once to a horizon with no criterion, then every criterion judged offline on the
+//! recording (as `roadmap-monitor criteria` does), against the truth:
 //!
 //! - `boxes` scenes: the exact connectivity of the free space for the run's witnesses
 //!   (`BoxesSpace::free_space_components`);
-//! - robot scenes: the same run's future up to the horizon.
+//! - robot scenes whose pieces are known by construction (`cage-2d`): the connectivity of
+//!   the witnesses by the piece each is in;
+//! - the other robot scenes: the same run's future up to the horizon.
 //!
-//! A stop is *false* when, for `boxes`, the true connectivity is above the stop's by more
-//! than 0.05, and for a robot scene when the run later gains more than 0.05 of coverage
-//! or connectivity. `nodes_over_oracle` is the stop's nodes over those of the first
-//! checkpoint within 0.05 of the run's final figures (a rule that never holds stops at the
-//! horizon).
+//! A stop is *false* when the true connectivity is above the stop's by more than 0.05, or,
+//! without a truth, when the run later gains more than 0.05 of coverage or connectivity.
+//! `nodes_over_oracle` is the stop's nodes over those of the first checkpoint within 0.05
+//! of the run's final figures (a rule that never holds stops at the horizon). On scenes
+//! whose true connectivity is below 0.95 (*apart*), `nodes_over_limit` is the stop's
+//! nodes over the single-test limit `P + ln(1 / delta) / bound`, `P` the nodes at the
+//! last checkpoint that made progress before the stop.
 //!
 //! `cargo bench --bench verdict -- --json [--quick] [--seeds N] [--horizon N]
 //! [--scenes a,b] [--svg FILE]`
@@ -27,6 +32,60 @@ const WITNESSES: usize = 100;
 const WITNESS_SEED: u64 = 20_050_012;
 const STEP: u64 = 50;
 const MATERIAL: f64 = 0.05;
+/// True connectivity below this: the free space is apart.
+const APART: f64 = 0.95;
+
+/// The corpus of free spaces in pieces, as scene files under `benches/scenes/`, with the
+/// piece of a configuration for robot scenes whose pieces are known by construction.
+const CORPUS: [(&str, Option<fn(&[f64]) -> usize>); 5] = [
+    ("sealed-2d", None),
+    ("sealed-4d", None),
+    ("hole-and-sealed-4d", None),
+    ("slit-2d", None),
+    ("cage-2d", Some(cage_piece)),
+];
+
+/// `cage-2d`: the bar's centre is left of the wall (the cage) or right of it; it is never
+/// in the wall, whose door is narrower than the bar.
+fn cage_piece(q: &[f64]) -> usize {
+    usize::from(q[0] > 2.0)
+}
+
+/// A scene to record: built-in or from the corpus, and how its truth is known.
+struct CorpusScene {
+    loaded: LoadedScene,
+    pieces: Option<fn(&[f64]) -> usize>,
+}
+
+fn corpus_scene(name: &str) -> CorpusScene {
+    match CORPUS.iter().find(|(n, _)| *n == name) {
+        Some((_, pieces)) => {
+            let path = format!("{}/benches/scenes/{name}.json", env!("CARGO_MANIFEST_DIR"));
+            let mut loaded = load_scene(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+            loaded.name = name.to_string();
+            CorpusScene {
+                loaded,
+                pieces: *pieces,
+            }
+        }
+        None => CorpusScene {
+            loaded: load_scene(name).unwrap_or_else(|e| panic!("--scenes: {e}")),
+            pieces: None,
+        },
+    }
+}
+
+/// The connectivity of `witnesses` when two are connectable exactly when they are in
+/// one piece.
+fn connectivity_by_piece(witnesses: &[Vec<f64>], piece: impl Fn(&[f64]) -> usize) -> f64 {
+    let mut counts = std::collections::BTreeMap::new();
+    for w in witnesses {
+        *counts.entry(piece(w)).or_insert(0u64) += 1;
+    }
+    let pairs = |k: u64| (k * k.saturating_sub(1) / 2) as f64;
+    let all = pairs(witnesses.len() as u64);
+    counts.values().map(|&k| pairs(k)).sum::<f64>() / all.max(1.0)
+}
 
 struct Options {
     json: bool,
@@ -54,10 +113,13 @@ fn options() -> Options {
     let scenes = value("--scenes").map_or_else(
         || {
             if quick {
-                vec!["boxes-2d".into(), "hook-2d".into(), "maze-2d".into()]
+                ["boxes-2d", "hook-2d", "maze-2d", "sealed-2d", "cage-2d"]
+                    .map(String::from)
+                    .to_vec()
             } else {
                 builtin_scene_names()
                     .into_iter()
+                    .chain(CORPUS.iter().map(|(name, _)| *name))
                     .map(String::from)
                     .collect()
             }
@@ -67,7 +129,7 @@ fn options() -> Options {
     Options {
         json: args.iter().any(|a| a == "--json"),
         seeds: number("--seeds", if quick { 2 } else { 5 }),
-        horizon: number("--horizon", if quick { 1500 } else { 5000 }),
+        horizon: number("--horizon", if quick { 2500 } else { 5000 }),
         scenes,
         svg: value("--svg"),
         quick,
@@ -81,12 +143,13 @@ struct Run {
     seed: u64,
     reports: Vec<CheckpointReport>,
     history: Vec<CheckpointStats>,
-    /// The true connectivity for `boxes` scenes.
+    /// The true connectivity, when it is known.
     truth: Option<f64>,
     seconds: f64,
 }
 
-fn record(scene: &LoadedScene, method: Method, seed: u64, horizon: u64) -> Run {
+fn record(corpus: &CorpusScene, method: Method, seed: u64, horizon: u64) -> Run {
+    let scene = &corpus.loaded;
     let space = &*scene.space;
     let settings = SamplerSettings {
         bounds_as_walls: scene.as_boxes().is_some(),
@@ -95,11 +158,15 @@ fn record(scene: &LoadedScene, method: Method, seed: u64, horizon: u64) -> Run {
     };
     let witnesses = sample_nodes(space, Method::Basic, &settings, WITNESSES, WITNESS_SEED)
         .expect("witnesses of a built-in scene");
-    let truth = scene.as_boxes().map(|b| {
-        b.free_space_components()
-            .expect("a built-in boxes scene decomposes")
-            .connectivity(&witnesses)
-    });
+    let truth = match (scene.as_boxes(), corpus.pieces) {
+        (Some(b), _) => Some(
+            b.free_space_components()
+                .expect("a corpus boxes scene decomposes")
+                .connectivity(&witnesses),
+        ),
+        (None, Some(pieces)) => Some(connectivity_by_piece(&witnesses, pieces)),
+        (None, None) => None,
+    };
     let config = MonitorConfig::builder(space.state_dimension())
         .witnesses(witnesses)
         .criterion(Criterion::Never)
@@ -124,11 +191,16 @@ fn record(scene: &LoadedScene, method: Method, seed: u64, horizon: u64) -> Run {
 }
 
 /// Where one rule stopped one run, and whether wrongly.
+#[derive(Clone, Copy)]
 struct Judged {
     stop_nodes: u64,
     stopped: bool,
     false_stop: bool,
     over_oracle: f64,
+    /// Nodes since the last checkpoint that made progress, at the stop.
+    quiet_at_stop: u64,
+    /// The stop's nodes over `P + ln(1 / delta) / bound`.
+    over_limit: f64,
 }
 
 fn oracle_nodes(run: &Run) -> u64 {
@@ -143,11 +215,17 @@ fn oracle_nodes(run: &Run) -> u64 {
         .max(1)
 }
 
-fn judge(rule: &Criterion, run: &Run) -> Judged {
+/// Judges `rule` on `run`; the limit is taken at `delta` and `bound`.
+fn judge(rule: &Criterion, run: &Run, (delta, bound): (f64, f64)) -> Judged {
     let stop = (1..=run.history.len()).find(|&i| rule.evaluate(&run.history[..i]).holds);
     let end = run.reports.len();
     let at = stop.unwrap_or(end) - 1;
     let figures = &run.reports[at].figures;
+    let last_progress = (1..=at)
+        .rev()
+        .find(|&i| run.history[i].progress_since(&run.history[i - 1]))
+        .unwrap_or(0);
+    let progress_nodes = run.reports[last_progress].figures.nodes;
     let false_stop = stop.is_some()
         && match run.truth {
             Some(truth) => truth - figures.connectivity > MATERIAL,
@@ -161,6 +239,51 @@ fn judge(rule: &Criterion, run: &Run) -> Judged {
         stopped: stop.is_some(),
         false_stop,
         over_oracle: figures.nodes as f64 / oracle_nodes(run) as f64,
+        quiet_at_stop: figures.nodes - progress_nodes,
+        over_limit: figures.nodes as f64 / (progress_nodes as f64 + (1.0 / delta).ln() / bound),
+    }
+}
+
+/// The figures of one rule over some runs.
+fn summarize(judged: &[Judged], apart: bool) -> Value {
+    let false_stops = judged.iter().filter(|j| j.false_stop).count();
+    let mut stops: Vec<f64> = judged.iter().map(|j| j.stop_nodes as f64).collect();
+    let mut ratios: Vec<f64> = judged.iter().map(|j| j.over_oracle).collect();
+    let mut quiet: Vec<f64> = judged
+        .iter()
+        .filter(|j| j.stopped)
+        .map(|j| j.quiet_at_stop as f64)
+        .collect();
+    let mut row = json!({
+        "runs": judged.len(),
+        "stopped_runs": judged.iter().filter(|j| j.stopped).count(),
+        "false_stops": false_stops,
+        "false_stop_rate": false_stops as f64 / judged.len().max(1) as f64,
+        "median_stop_nodes": finite(median(&mut stops)),
+        "median_nodes_over_oracle": finite(median(&mut ratios)),
+        "median_quiet_nodes_at_stop": finite(median(&mut quiet)),
+    });
+    if apart {
+        let mut limits: Vec<f64> = judged.iter().map(|j| j.over_limit).collect();
+        row["median_nodes_over_limit"] = finite(median(&mut limits));
+    }
+    row
+}
+
+/// A number, or `null` for NaN (JSON has no NaN).
+fn finite(x: f64) -> Value {
+    if x.is_finite() { json!(x) } else { Value::Null }
+}
+
+/// The `(delta, bound)` a rule's limit is measured at: its own for a confident rule, the
+/// default's for the others.
+fn limit_parameters(rule: &Criterion) -> (f64, f64) {
+    match rule {
+        Criterion::Confident { delta, bound, .. } => (*delta, *bound),
+        _ => match Criterion::default() {
+            Criterion::Confident { delta, bound, .. } => (delta, bound),
+            _ => (0.05, roadmap_monitor::CONFIDENT_BOUND),
+        },
     }
 }
 
@@ -207,10 +330,10 @@ fn rules() -> Vec<(String, Criterion, bool)> {
 
 fn main() {
     let options = options();
-    let scenes: Vec<LoadedScene> = options
+    let scenes: Vec<CorpusScene> = options
         .scenes
         .iter()
-        .map(|name| load_scene(name).unwrap_or_else(|e| panic!("--scenes: {e}")))
+        .map(|name| corpus_scene(name))
         .collect();
     let jobs: Vec<(usize, Method, u64)> = (0..scenes.len())
         .flat_map(|s| Method::ALL.into_iter().map(move |m| (s, m)))
@@ -240,67 +363,104 @@ fn main() {
     let record_s = started.elapsed().as_secs_f64();
 
     let judging = Instant::now();
+    let rules = rules();
+    // judged[rule][run]
+    let judged: Vec<Vec<Judged>> = rules
+        .iter()
+        .map(|(_, rule, _)| {
+            let at = limit_parameters(rule);
+            runs.iter().map(|r| judge(rule, r, at)).collect()
+        })
+        .collect();
+    let apart_scene = |scene: &str| {
+        let mut truths: Vec<f64> = runs
+            .iter()
+            .filter(|r| r.scene == scene)
+            .filter_map(|r| r.truth)
+            .collect();
+        !truths.is_empty() && median(&mut truths) < APART
+    };
+    let apart: Vec<bool> = runs.iter().map(|r| apart_scene(&r.scene)).collect();
     let mut table = Vec::new();
     let mut summary = std::collections::BTreeMap::new();
-    for (label, rule, baseline) in rules() {
-        let judged: Vec<Judged> = runs.iter().map(|r| judge(&rule, r)).collect();
-        let false_stops = judged.iter().filter(|j| j.false_stop).count();
-        let stopped = judged.iter().filter(|j| j.stopped).count();
-        let false_stop_rate = false_stops as f64 / runs.len().max(1) as f64;
-        let mut stops: Vec<f64> = judged.iter().map(|j| j.stop_nodes as f64).collect();
-        let mut ratios: Vec<f64> = judged.iter().map(|j| j.over_oracle).collect();
-        let row = json!({
-            "criterion": label,
-            "rule": rule.name(),
-            "baseline": baseline,
-            "runs": runs.len(),
-            "stopped_runs": stopped,
-            "false_stops": false_stops,
-            "false_stop_rate": false_stop_rate,
-            "median_stop_nodes": median(&mut stops),
-            "median_nodes_over_oracle": median(&mut ratios),
-        });
+    for ((label, rule, baseline), judged) in rules.iter().zip(&judged) {
+        let mut row = summarize(judged, false);
+        let apart_runs: Vec<&Judged> = judged
+            .iter()
+            .zip(&apart)
+            .filter(|(_, a)| **a)
+            .map(|(j, _)| j)
+            .collect();
+        let mut limits: Vec<f64> = apart_runs.iter().map(|j| j.over_limit).collect();
+        let mut apart_quiet: Vec<f64> = apart_runs
+            .iter()
+            .filter(|j| j.stopped)
+            .map(|j| j.quiet_at_stop as f64)
+            .collect();
+        row["criterion"] = json!(label);
+        row["rule"] = json!(rule.name());
+        row["baseline"] = json!(baseline);
+        row["apart_runs"] = json!(apart_runs.len());
+        row["apart_stopped_runs"] = json!(apart_runs.iter().filter(|j| j.stopped).count());
+        row["apart_median_nodes_over_limit"] = finite(median(&mut limits));
+        row["apart_median_quiet_nodes_at_stop"] = finite(median(&mut apart_quiet));
         summary.insert(
             label.clone(),
             (
-                false_stop_rate,
+                row["false_stop_rate"].as_f64().unwrap_or(f64::NAN),
                 row["median_nodes_over_oracle"].as_f64().unwrap_or(f64::NAN),
-                baseline,
+                *baseline,
+                row["apart_median_nodes_over_limit"]
+                    .as_f64()
+                    .unwrap_or(f64::NAN),
             ),
         );
         table.push(row);
     }
-    let (default_false, default_ratio, _) = summary["default"];
+    let (default_false, default_ratio, _, apart_over_limit) = summary["default"];
     let dominated_by: Vec<&String> = summary
         .iter()
-        .filter(|(_, (f, r, baseline))| *baseline && *f <= default_false && *r <= default_ratio)
+        .filter(|(_, (f, r, baseline, _))| *baseline && *f <= default_false && *r <= default_ratio)
         .map(|(label, _)| label)
         .collect();
-    let per_scene: Vec<Value> = options
-        .scenes
-        .iter()
-        .map(|scene| {
-            let mine: Vec<&Run> = runs.iter().filter(|r| &r.scene == scene).collect();
-            let judged: Vec<Judged> = mine
-                .iter()
-                .map(|r| judge(&Criterion::default(), r))
-                .collect();
-            let spec: Vec<Judged> = mine
-                .iter()
-                .map(|r| judge(&Criterion::spec_default(), r))
-                .collect();
-            let mut ratios: Vec<f64> = judged.iter().map(|j| j.over_oracle).collect();
+    let mut per_scene = serde_json::Map::new();
+    let mut per_scene_default = Vec::new();
+    let mut worst_scene_false_stop_rate = 0.0f64;
+    for scene in &options.scenes {
+        let mine: Vec<usize> = (0..runs.len())
+            .filter(|&i| &runs[i].scene == scene)
+            .collect();
+        let is_apart = apart_scene(scene);
+        let mut criteria = serde_json::Map::new();
+        for ((label, _, _), judged) in rules.iter().zip(&judged) {
+            let picked: Vec<Judged> = mine.iter().map(|&i| judged[i]).collect();
+            criteria.insert(label.clone(), summarize(&picked, is_apart));
+        }
+        let default = &criteria["default"];
+        let rate = default["false_stop_rate"].as_f64().unwrap_or(0.0);
+        worst_scene_false_stop_rate = worst_scene_false_stop_rate.max(rate);
+        let mut truths: Vec<f64> = mine.iter().filter_map(|&i| runs[i].truth).collect();
+        let record_s: f64 = mine.iter().map(|&i| runs[i].seconds).sum();
+        per_scene_default.push(json!({
+            "scene": scene,
+            "runs": mine.len(),
+            "default_false_stops": default["false_stops"],
+            "default_stopped": default["stopped_runs"],
+            "default_median_nodes_over_oracle": default["median_nodes_over_oracle"],
+            "spec3b_false_stops": criteria["spec3b"]["false_stops"],
+            "record_s": record_s,
+        }));
+        per_scene.insert(
+            scene.clone(),
             json!({
-                "scene": scene,
                 "runs": mine.len(),
-                "default_false_stops": judged.iter().filter(|j| j.false_stop).count(),
-                "default_stopped": judged.iter().filter(|j| j.stopped).count(),
-                "default_median_nodes_over_oracle": median(&mut ratios),
-                "spec3b_false_stops": spec.iter().filter(|j| j.false_stop).count(),
-                "record_s": mine.iter().map(|r| r.seconds).sum::<f64>(),
-            })
-        })
-        .collect();
+                "true_connectivity_median": finite(median(&mut truths)),
+                "apart": is_apart,
+                "record_s": record_s,
+                "criteria": criteria,
+            }),
+        );
+    }
     if let Some(path) = &options.svg {
         plot(path, &runs).unwrap_or_else(|e| panic!("--svg {path}: {e}"));
     }
@@ -311,8 +471,20 @@ fn main() {
         "spec3b_false_stop_rate": spec3b_false,
         "default_median_nodes_over_oracle": default_ratio,
         "dominated_by": dominated_by,
-        "targets": {"default_false_stop_rate": 0.10, "default_median_nodes_over_oracle": 4.0, "dominated_by": "empty"},
-        "meets_targets": default_false <= 0.10 && default_ratio <= 4.0 && dominated_by.is_empty(),
+        "apart_median_nodes_over_limit": finite(apart_over_limit),
+        "worst_scene_false_stop_rate": worst_scene_false_stop_rate,
+        "targets": {
+            "default_false_stop_rate": 0.05,
+            "worst_scene_false_stop_rate": 0.05,
+            "default_median_nodes_over_oracle": 4.0,
+            "apart_median_nodes_over_limit": 2.0,
+            "dominated_by": "empty",
+        },
+        "meets_targets": default_false <= 0.05
+            && worst_scene_false_stop_rate <= 0.05
+            && default_ratio <= 4.0
+            && !(apart_over_limit > 2.0)
+            && dominated_by.is_empty(),
         "corpus": {
             "scenes": options.scenes,
             "samplers": Method::ALL.iter().map(|m| m.name()).collect::<Vec<_>>(),
@@ -325,7 +497,8 @@ fn main() {
             "quick": options.quick,
         },
         "criteria": table,
-        "per_scene_default": per_scene,
+        "per_scene": per_scene,
+        "per_scene_default": per_scene_default,
         "record_s": record_s,
         "judge_s": judging.elapsed().as_secs_f64(),
     });
