@@ -1,0 +1,185 @@
+"""Batched inserts from Python against the Rust in-process path and the sidecar client, on
+the same events, side by side in one run (rounds in rotating order, medians):
+
+- `rust`: the core's `add_node` and `add_edge` called from Rust in this process
+  (`_rust_inserts`), each node followed by its edges;
+- `python_batch_1`: `Monitor.add_node` and `Monitor.add_edge`, one Python call per event;
+- `python_batch_1000`: `Monitor.add_nodes` and `Monitor.add_edges` with numpy arrays of
+  1,000 nodes (and their edges) per call;
+- `sidecar_batch_1` / `sidecar_batch_1000`: the sidecar client
+  (clients/python/roadmap_monitor_client.py) to a `roadmap-monitor sidecar` process,
+  flushed after every event or every 1,000 events: `planner` is the time in the client's
+  calls, `end_to_end` until the sidecar's report counts every event.
+
+ns per event = time / (nodes + edges); no checkpoint is timed (inserts ask nothing).
+
+    python clients/python/benches/bench_inserts.py --json [--quick] [--rounds N] [--no-sidecar]
+
+Prints one JSON object.
+"""
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+import roadmap_monitor as rm
+from roadmap_monitor import roadmap_monitor as native
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.abspath(os.path.join(HERE, "..", "..", ".."))
+BATCH = 1000
+
+
+def workload(nodes, degree, seed):
+    """`nodes` valid 4-D configurations of boxes-4d, each joined to `degree` earlier nodes
+    drawn at random (the monitor trusts the planner's edges: inserts never ask)."""
+    scene = rm.Scene("boxes-4d")
+    qs = scene.sample_witnesses(nodes, seed=seed)
+    rng = np.random.default_rng(seed)
+    pairs = []
+    for j in range(1, nodes):
+        for i in sorted(set(rng.integers(0, j, size=min(degree, j)).tolist())):
+            pairs.append((i, j))
+    return scene, np.arange(nodes, dtype=np.uint64), qs, np.array(pairs, dtype=np.uint64)
+
+
+def python_batch_1(scene, witnesses, ids, qs, pairs):
+    monitor = rm.Monitor(rm.MonitorConfig(4, witnesses), scene)
+    ends = np.searchsorted(pairs[:, 1], ids, side="right").tolist()
+    pair_list = pairs.tolist()
+    rows = list(qs)
+    start, k = time.perf_counter_ns(), 0
+    for i, q in zip(ids.tolist(), rows):
+        monitor.add_node(i, q)
+        while k < ends[i]:
+            monitor.add_edge(pair_list[k][0], i)
+            k += 1
+    elapsed = time.perf_counter_ns() - start
+    assert monitor.nodes == len(ids) and monitor.edges == len(pairs)
+    return elapsed
+
+
+def python_batch_1000(scene, witnesses, ids, qs, pairs):
+    monitor = rm.Monitor(rm.MonitorConfig(4, witnesses), scene)
+    cuts = np.searchsorted(pairs[:, 1], np.arange(0, len(ids) + BATCH, BATCH), side="left")
+    blocks = [(ids[s:s + BATCH], qs[s:s + BATCH], pairs[cuts[b]:cuts[b + 1]])
+              for b, s in enumerate(range(0, len(ids), BATCH))]
+    start = time.perf_counter_ns()
+    for block_ids, block_qs, block_pairs in blocks:
+        monitor.add_nodes(block_ids, block_qs)
+        monitor.add_edges(block_pairs)
+    elapsed = time.perf_counter_ns() - start
+    assert monitor.nodes == len(ids) and monitor.edges == len(pairs)
+    return elapsed
+
+
+def rust(scene, witnesses, ids, qs, pairs):
+    return native._rust_inserts(scene, witnesses, ids, qs, pairs)
+
+
+def sidecar(binary, scene, witnesses, ids, qs, pairs, flush_every, round_index):
+    sys.path.insert(0, os.path.join(ROOT, "clients", "python"))
+    import roadmap_monitor_client as rmc
+
+    service = "bench-inserts-%d-%d-%d" % (os.getpid(), flush_every, round_index)
+    process = subprocess.Popen([binary, "sidecar", "--scene", "boxes-4d", "--witness-count",
+                                str(len(witnesses)), "--service", service, "--once"],
+                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        client = None
+        for _ in range(200):
+            try:
+                client = rmc.SidecarClient(service, 4, scene_fingerprint=scene.fingerprint)
+                break
+            except (rmc.Refused, rmc.Disconnected, Exception):
+                time.sleep(0.05)
+        if client is None:
+            raise RuntimeError("the sidecar did not answer: %s" % process.stderr.read())
+        ends = np.searchsorted(pairs[:, 1], ids, side="right").tolist()
+        pair_list, rows = pairs.tolist(), qs.tolist()
+        start, k, pending = time.perf_counter_ns(), 0, 0
+        for i in ids.tolist():
+            client.add_node(i, rows[i])
+            pending += 1
+            if pending >= flush_every:
+                client.flush()
+                pending = 0
+            while k < ends[i]:
+                client.add_edge(pair_list[k][0], i)
+                k += 1
+                pending += 1
+                if pending >= flush_every:
+                    client.flush()
+                    pending = 0
+        planner = time.perf_counter_ns() - start
+        report = client.wait_for_report(client.checkpoint(), timeout=120.0)
+        end_to_end = time.perf_counter_ns() - start
+        if (report["nodes"], report["edges"]) != (len(ids), len(pairs)):
+            raise RuntimeError("the sidecar counted %s nodes, %s edges" % (report["nodes"], report["edges"]))
+        client.close()
+        return planner, end_to_end
+    finally:
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+def main():
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--json", action="store_true", help="print one JSON object (the default output)")
+    parser.add_argument("--quick", action="store_true", help="a short smoke run (smaller sizes)")
+    parser.add_argument("--nodes", type=int, default=None)
+    parser.add_argument("--degree", type=int, default=5)
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--no-sidecar", action="store_true")
+    parser.add_argument("--binary", default=None, help="the roadmap-monitor binary (default: the release build)")
+    args = parser.parse_args()
+    nodes = args.nodes or (5000 if args.quick else 50000)
+    rounds = 2 if args.quick else args.rounds
+    scene, ids, qs, pairs = workload(nodes, args.degree, seed=7)
+    witnesses = scene.sample_witnesses(100, seed=1)
+    events = len(ids) + len(pairs)
+    binary = args.binary or os.path.join(os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target")),
+                                         "release", "roadmap-monitor")
+    paths = {
+        "rust": lambda r: rust(scene, witnesses, ids, qs, pairs),
+        "python_batch_1": lambda r: python_batch_1(scene, witnesses, ids, qs, pairs),
+        "python_batch_1000": lambda r: python_batch_1000(scene, witnesses, ids, qs, pairs),
+    }
+    if not args.no_sidecar:
+        paths["sidecar_batch_1"] = lambda r: sidecar(binary, scene, witnesses, ids, qs, pairs, 1, r)
+        paths["sidecar_batch_1000"] = lambda r: sidecar(binary, scene, witnesses, ids, qs, pairs, BATCH, r)
+    times = {name: [] for name in paths}
+    order = list(paths)
+    for r in range(rounds):
+        for name in order[r % len(order):] + order[:r % len(order)]:
+            times[name].append(paths[name](r))
+    out = {"nodes": len(ids), "edges": len(pairs), "events": events, "dimension": 4,
+           "witnesses": len(witnesses), "rounds": rounds, "batch": BATCH}
+    per_event = lambda values: round(statistics.median(values) / events, 1)
+    for name in ("rust", "python_batch_1", "python_batch_1000"):
+        out[name + "_ns_per_event"] = per_event(times[name])
+    for name in ("sidecar_batch_1", "sidecar_batch_1000"):
+        if name in times:
+            out[name + "_planner_ns_per_event"] = per_event([t[0] for t in times[name]])
+            out[name + "_end_to_end_ns_per_event"] = per_event([t[1] for t in times[name]])
+    # The ratio within each round, then the median: both sides of a round ran back to back.
+    for batch in ("1", "1000"):
+        ratios = [p / r for p, r in zip(times["python_batch_" + batch], times["rust"])]
+        out["python_over_rust_batch_" + batch] = round(statistics.median(ratios), 2)
+    out["target_python_over_rust_batch_1000"] = 2.0
+    out["meets_target"] = out["python_over_rust_batch_1000"] <= 2.0
+    print(json.dumps(out))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,201 @@
+"""Online roadmap-quality metrics and convergence verdicts for sampling-based motion
+planners, in the planner's own process (docs/python.md)."""
+
+from typing import Callable, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+DEFAULT_CONFIDENCE: float
+
+FloatArray = npt.NDArray[np.float64]
+Configuration = Union[FloatArray, Sequence[float]]
+Configurations = Union[FloatArray, Sequence[Sequence[float]]]
+Ids = Union[npt.NDArray[np.integer], Sequence[int]]
+Pairs = Union[npt.NDArray[np.integer], Sequence[Tuple[int, int]]]
+Visible = Callable[[FloatArray, FloatArray], bool]
+
+class MonitorError(Exception):
+    """The monitor's state refuses the call; the monitor is unchanged."""
+
+class DuplicateIdError(MonitorError):
+    """A node id exists already, or a removed node came back with another configuration."""
+
+class UnknownNodeError(MonitorError):
+    """A node id is not a node of the roadmap."""
+
+class NoSuchEdgeError(MonitorError):
+    """Both nodes exist but no edge joins them."""
+
+class RoadmapFullError(MonitorError):
+    """The roadmap holds the most nodes the monitor can index (2^32 - 2)."""
+
+class PoisonedError(MonitorError):
+    """An earlier failure left this monitor unusable."""
+
+class Scene:
+    """A built-in scene or a scene file, asked in Rust without the GIL."""
+
+    def __init__(self, scene: str, /) -> None: ...
+    @staticmethod
+    def from_json(text: str, name: str = "inline") -> Scene: ...
+    @staticmethod
+    def builtin_names() -> list[str]: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def dimension(self) -> int: ...
+    @property
+    def lower(self) -> FloatArray: ...
+    @property
+    def upper(self) -> FloatArray: ...
+    @property
+    def fingerprint(self) -> int: ...
+    def is_valid(self, q: Configuration) -> bool: ...
+    def visible(self, p: Configuration, q: Configuration) -> bool: ...
+    def sample_witnesses(self, count: int, seed: int = 0) -> FloatArray: ...
+
+class MonitorConfig:
+    """How to build a monitor; immutable, checked when made (ValueError)."""
+
+    def __init__(
+        self,
+        dimension: int,
+        witnesses: Optional[Configurations] = None,
+        *,
+        witness_count: Optional[int] = None,
+        seed: int = 0,
+        usable_fraction: float = 0.01,
+        usable_basis: str = "largest",
+        criterion: str = "confident",
+        node_cap: Optional[int] = None,
+        confidence: float = 0.95,
+    ) -> None: ...
+    @property
+    def dimension(self) -> int: ...
+    @property
+    def witnesses(self) -> FloatArray: ...
+    @property
+    def witness_count(self) -> Optional[int]: ...
+    @property
+    def usable_fraction(self) -> float: ...
+    @property
+    def usable_basis(self) -> str: ...
+    @property
+    def criterion(self) -> str: ...
+    @property
+    def confidence(self) -> float: ...
+
+class Figures:
+    """The docs/metrics.md §2 figures of the roadmap now."""
+
+    nodes: int
+    edges: int
+    components: int
+    usable_components: int
+    largest_component: int
+    witnesses: int
+    witness_connectable: int
+    coverage: float
+    witness_queries: int
+    connectivity: float
+    efficiency: float
+    coverage_low: float
+    coverage_high: float
+    connectivity_low: float
+    connectivity_high: float
+    @property
+    def coverage_interval(self) -> Tuple[float, float]: ...
+    @property
+    def connectivity_interval(self) -> Tuple[float, float]: ...
+    def to_dict(self) -> dict[str, object]: ...
+
+class Report:
+    """One checkpoint's report: the docs/metrics.md §6 replay figures and the verdict."""
+
+    checkpoint: int
+    nodes: int
+    edges: int
+    components: int
+    usable_components: int
+    largest_component: int
+    witnesses: int
+    witness_connectable: int
+    coverage: float
+    witness_queries: int
+    connectivity: float
+    efficiency: float
+    coverage_low: float
+    coverage_high: float
+    connectivity_low: float
+    connectivity_high: float
+    revealing: int
+    trapped: int
+    new_nodes: int
+    oracle_calls: int
+    converged: bool
+    stopped_by: Optional[str]
+    @property
+    def figures(self) -> Figures: ...
+    @property
+    def coverage_interval(self) -> Tuple[float, float]: ...
+    @property
+    def connectivity_interval(self) -> Tuple[float, float]: ...
+    def to_dict(self) -> dict[str, object]: ...
+
+class Monitor:
+    """The roadmap monitor in this process."""
+
+    def __init__(
+        self,
+        config: MonitorConfig,
+        scene: Union[str, Scene, None] = None,
+        *,
+        visible: Optional[Visible] = None,
+        lower: Optional[Configuration] = None,
+        upper: Optional[Configuration] = None,
+        rollback: bool = True,
+    ) -> None: ...
+    @staticmethod
+    def restore(
+        snapshot: bytes,
+        scene: Union[str, Scene, None] = None,
+        *,
+        visible: Optional[Visible] = None,
+        lower: Optional[Configuration] = None,
+        upper: Optional[Configuration] = None,
+        rollback: bool = True,
+    ) -> Monitor: ...
+    def add_node(self, id: int, q: Configuration) -> None: ...
+    def add_nodes(self, ids: Ids, qs: Configurations) -> None: ...
+    def add_edge(self, a: int, b: int) -> bool: ...
+    def add_edges(self, pairs: Pairs) -> int: ...
+    def remove_edge(self, a: int, b: int) -> None: ...
+    def remove_node(self, id: int) -> None: ...
+    def checkpoint(self) -> Report: ...
+    def figures(self) -> Figures: ...
+    def converged(self) -> bool: ...
+    def should_stop(self) -> bool: ...
+    def snapshot(self) -> bytes: ...
+    def contains_node(self, id: int) -> bool: ...
+    def configuration(self, id: int) -> Optional[FloatArray]: ...
+    @property
+    def last_report(self) -> Optional[Report]: ...
+    @property
+    def config(self) -> MonitorConfig: ...
+    @property
+    def witnesses(self) -> FloatArray: ...
+    @property
+    def dimension(self) -> int: ...
+    @property
+    def nodes(self) -> int: ...
+    @property
+    def edges(self) -> int: ...
+    @property
+    def components(self) -> int: ...
+    @property
+    def oracle_calls(self) -> int: ...
+    @property
+    def poisoned(self) -> bool: ...
+    def __len__(self) -> int: ...
