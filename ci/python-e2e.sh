@@ -44,14 +44,14 @@ cat > "$WORK/scene.json" <<'JSON'
 ]}
 JSON
 EXAMPLE="$ROOT/examples/python/ompl_prm_inprocess.py"
-timeout 300 "$PY" "$EXAMPLE" --scene "$WORK/scene.json" --witness-count 200 --witness-seed 1 --seed 7 \
+timeout 300 "$PY" "$EXAMPLE" --scene "$WORK/scene.json" --witness-count 200 --witness-seed 1 --seed 7 --slice 10 \
     --reports "$WORK/inprocess.jsonl" > "$WORK/inprocess.json" 2> "$WORK/inprocess.err" \
     || { tail -n 5 "$WORK/inprocess.err"; fail "the in-process example did not stop on the monitor's word"; }
 SERVICE="ci-python-e2e-$$"
 "$BIN" sidecar --scene "$WORK/scene.json" --witness-count 200 --seed 1 --service "$SERVICE" --once \
     > /dev/null 2> "$WORK/sidecar.err" &
 SIDECAR_PID=$!
-timeout 300 "$PY" "$EXAMPLE" --scene "$WORK/scene.json" --witness-count 200 --witness-seed 1 --seed 7 \
+timeout 300 "$PY" "$EXAMPLE" --scene "$WORK/scene.json" --witness-count 200 --witness-seed 1 --seed 7 --slice 10 \
     --sidecar "$SERVICE" --reports "$WORK/sidecar.jsonl" > "$WORK/sidecar.json" 2> "$WORK/sidecar-planner.err" \
     || { tail -n 5 "$WORK/sidecar-planner.err"; cat "$WORK/sidecar.err"; fail "the sidecar route did not stop on the monitor's word"; }
 for _ in $(seq 1 100); do kill -0 "$SIDECAR_PID" 2>/dev/null || break; sleep 0.1; done

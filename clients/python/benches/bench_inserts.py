@@ -1,8 +1,9 @@
 """Batched inserts from Python against the Rust in-process path and the sidecar client, on
 the same events, side by side in one run (rounds in rotating order, medians):
 
-- `rust`: the core's `add_node` and `add_edge` called from Rust in this process
-  (`_rust_inserts`), each node followed by its edges;
+- `rust_batch_1` / `rust_batch_1000`: the core's `add_node` and `add_edge` called from
+  Rust in this process (`_rust_inserts`), in the order of the Python path beside it: each
+  node followed by its edges, or 1,000 nodes followed by their edges;
 - `python_batch_1`: `Monitor.add_node` and `Monitor.add_edge`, one Python call per event;
 - `python_batch_1000`: `Monitor.add_nodes` and `Monitor.add_edges` with numpy arrays of
   1,000 nodes (and their edges) per call;
@@ -11,7 +12,9 @@ the same events, side by side in one run (rounds in rotating order, medians):
   flushed after every event or every 1,000 events: `planner` is the time in the client's
   calls, `end_to_end` until the sidecar's report counts every event.
 
-ns per event = time / (nodes + edges); no checkpoint is timed (inserts ask nothing).
+ns per event = time / (nodes + edges); no checkpoint is timed (inserts ask nothing). Each
+Python path runs right beside its Rust path; the ratios are taken within each round, then
+the median.
 
     python clients/python/benches/bench_inserts.py --json [--quick] [--rounds N] [--no-sidecar]
 
@@ -79,8 +82,8 @@ def python_batch_1000(scene, witnesses, ids, qs, pairs):
     return elapsed
 
 
-def rust(scene, witnesses, ids, qs, pairs):
-    return native._rust_inserts(scene, witnesses, ids, qs, pairs)
+def rust(scene, witnesses, ids, qs, pairs, block):
+    return native._rust_inserts(scene, witnesses, ids, qs, pairs, block)
 
 
 def sidecar(binary, scene, witnesses, ids, qs, pairs, flush_every, round_index):
@@ -150,22 +153,27 @@ def main():
     binary = args.binary or os.path.join(os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target")),
                                          "release", "roadmap-monitor")
     paths = {
-        "rust": lambda r: rust(scene, witnesses, ids, qs, pairs),
+        "rust_batch_1": lambda r: rust(scene, witnesses, ids, qs, pairs, 1),
+        "rust_batch_1000": lambda r: rust(scene, witnesses, ids, qs, pairs, BATCH),
         "python_batch_1": lambda r: python_batch_1(scene, witnesses, ids, qs, pairs),
         "python_batch_1000": lambda r: python_batch_1000(scene, witnesses, ids, qs, pairs),
     }
     if not args.no_sidecar:
         paths["sidecar_batch_1"] = lambda r: sidecar(binary, scene, witnesses, ids, qs, pairs, 1, r)
         paths["sidecar_batch_1000"] = lambda r: sidecar(binary, scene, witnesses, ids, qs, pairs, BATCH, r)
+    # Each Python path runs right beside its Rust path (alternating which goes first); the
+    # groups rotate from round to round.
+    groups = [["rust_batch_1", "python_batch_1"], ["rust_batch_1000", "python_batch_1000"]]
+    groups += [[name] for name in paths if name.startswith("sidecar")]
     times = {name: [] for name in paths}
-    order = list(paths)
     for r in range(rounds):
-        for name in order[r % len(order):] + order[:r % len(order)]:
-            times[name].append(paths[name](r))
+        for group in groups[r % len(groups):] + groups[:r % len(groups)]:
+            for name in (group if r % 2 == 0 else group[::-1]):
+                times[name].append(paths[name](r))
     out = {"nodes": len(ids), "edges": len(pairs), "events": events, "dimension": 4,
            "witnesses": len(witnesses), "rounds": rounds, "batch": BATCH}
     per_event = lambda values: round(statistics.median(values) / events, 1)
-    for name in ("rust", "python_batch_1", "python_batch_1000"):
+    for name in ("rust_batch_1", "rust_batch_1000", "python_batch_1", "python_batch_1000"):
         out[name + "_ns_per_event"] = per_event(times[name])
     for name in ("sidecar_batch_1", "sidecar_batch_1000"):
         if name in times:
@@ -173,7 +181,7 @@ def main():
             out[name + "_end_to_end_ns_per_event"] = per_event([t[1] for t in times[name]])
     # The ratio within each round, then the median: both sides of a round ran back to back.
     for batch in ("1", "1000"):
-        ratios = [p / r for p, r in zip(times["python_batch_" + batch], times["rust"])]
+        ratios = [p / r for p, r in zip(times["python_batch_" + batch], times["rust_batch_" + batch])]
         out["python_over_rust_batch_" + batch] = round(statistics.median(ratios), 2)
     out["target_python_over_rust_batch_1000"] = 2.0
     out["meets_target"] = out["python_over_rust_batch_1000"] <= 2.0

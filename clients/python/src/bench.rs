@@ -8,9 +8,11 @@ use pyo3::prelude::*;
 use std::time::Instant;
 
 /// Nanoseconds that a fresh monitor on `scene` with `witnesses` takes to add the nodes
-/// `ids`/`qs` one `add_node` each, each followed by its edges (the `pairs`, sorted by their
-/// second end, whose second end it is; one `add_edge` each), as a planner adds a node and
-/// its connections. Timed without the GIL. For benchmarks only.
+/// `ids`/`qs` (one `add_node` each) and the edges `pairs` (sorted by their second end; one
+/// `add_edge` each) in blocks of `block` nodes, each block's nodes followed by the edges
+/// whose second end is one of them (ids ascending): with `block` 1 as a planner adds a node and its
+/// connections, with 1,000 in the order of `add_nodes`/`add_edges` batches of 1,000.
+/// Timed without the GIL. For benchmarks only.
 #[pyfunction]
 pub fn _rust_inserts(
     py: Python<'_>,
@@ -19,7 +21,9 @@ pub fn _rust_inserts(
     ids: PyReadonlyArray1<'_, u64>,
     qs: PyReadonlyArray2<'_, f64>,
     pairs: PyReadonlyArray2<'_, u64>,
+    block: usize,
 ) -> PyResult<u64> {
+    let block = block.max(1);
     let d = qs.shape()[1];
     let witnesses: Vec<Vec<f64>> = witnesses
         .as_array()
@@ -45,14 +49,17 @@ pub fn _rust_inserts(
     let elapsed = py.detach(|| -> Result<u64, String> {
         let start = Instant::now();
         let mut next = 0;
-        for (i, &id) in ids.iter().enumerate() {
-            monitor
-                .add_node(id, &qs[i * d..(i + 1) * d])
-                .map_err(|e| e.to_string())?;
-            while next < pairs.len() && pairs[next].1 == id {
+        for (b, chunk) in ids.chunks(block).enumerate() {
+            for (k, &id) in chunk.iter().enumerate() {
+                let i = b * block + k;
                 monitor
-                    .add_edge(pairs[next].0, id)
+                    .add_node(id, &qs[i * d..(i + 1) * d])
                     .map_err(|e| e.to_string())?;
+            }
+            let last = *chunk.last().expect("chunks are not empty");
+            while next < pairs.len() && pairs[next].1 <= last {
+                let (a, b) = pairs[next];
+                monitor.add_edge(a, b).map_err(|e| e.to_string())?;
                 next += 1;
             }
         }
