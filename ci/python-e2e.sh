@@ -4,10 +4,14 @@
 # `replay`, every bad input, a callable local planner, snapshots, the GIL); then OMPL 2.0.1's
 # PRM with the monitor in process against the same planner streaming to a real sidecar on
 # the same seeds: every checkpoint's report equal, figure for figure; then a quick run of
-# the insert benchmark. Shares the release target directory with the rest of CI.
+# the insert benchmark.
 set -euo pipefail
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
+# The module builds in a target directory of its own: as a dependency the main crate is
+# built with other features, and its cdylib has no hash in its name (deps/libroadmap_monitor.so
+# would be overwritten under the C ABI's build).
+MODULE_TARGET="$CARGO_TARGET_DIR/python-module"
 WORK="$(mktemp -d)"
 VENV="$WORK/venv"
 SIDECAR_PID=""
@@ -25,7 +29,8 @@ if ! python3 -m venv "$VENV" 2>/dev/null; then
 fi
 PY="$VENV/bin/python"
 "$PY" -m pip install --quiet --disable-pip-version-check --upgrade pip
-"$PY" -m pip install --quiet --disable-pip-version-check "$ROOT/clients/python[test]" ompl==2.0.1 iceoryx2==0.10.0
+CARGO_TARGET_DIR="$MODULE_TARGET" "$PY" -m pip install --quiet --disable-pip-version-check \
+    "$ROOT/clients/python[test]" ompl==2.0.1 iceoryx2==0.10.0
 "$PY" -c "import roadmap_monitor as rm; print('python-e2e: roadmap_monitor', rm.__version__, 'from', rm.__file__)"
 
 (cd "$ROOT" && cargo build --release --quiet --bin roadmap-monitor)
