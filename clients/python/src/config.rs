@@ -10,10 +10,6 @@ use roadmap_monitor::{Criterion, DEFAULT_CONFIDENCE, UsableBasis};
 /// How to build a monitor; immutable once made, checked at once (``ValueError`` naming the
 /// setting).
 ///
-/// ``MonitorConfig(dimension, witnesses=None, *, witness_count=None, seed=0,
-/// usable_fraction=0.01, usable_basis="largest", criterion="confident", node_cap=None,
-/// confidence=0.95)``
-///
 /// - ``witnesses``: a ``(W, dimension)`` float64 array or a list of configurations; or
 ///   ``witness_count`` witnesses drawn with ``seed`` from the monitor's scene (or uniformly
 ///   within a callable's bounds, kept where ``visible(q, q)``), the draws of

@@ -21,8 +21,6 @@ type Core = roadmap_monitor::Monitor<Space>;
 /// The roadmap monitor: keeps the docs/metrics.md figures of a growing (or shrinking)
 /// roadmap up to date as the planner adds nodes and edges, and says when it has converged.
 ///
-/// ``Monitor(config, scene=None, *, visible=None, lower=None, upper=None, rollback=True)``
-///
 /// The local planner is either ``scene`` (a built-in name such as ``"boxes-2d"`` or
 /// ``"hook"``, a scene file, or a ``Scene``), asked in Rust without the GIL, or
 /// ``visible``, a callable ``visible(p, q) -> bool`` taking two 1-D float64 arrays, asked

@@ -98,7 +98,62 @@ impl Fields {
     }
 }
 
-const FIGURES_METHODS: &[&str] = &["to_dict", "coverage_interval", "connectivity_interval"];
+/// The methods `Figures` and `Report` share: fields as attributes, `to_dict()`, the
+/// intervals, equality, `dir()` and `repr()`.
+macro_rules! field_methods {
+    ($class:ident, $name:literal, [$($extra:literal),*], { $($more:tt)* }) => {
+        #[pymethods]
+        impl $class {
+            fn __getattr__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
+                self.fields.get(py, name, $name)
+            }
+
+            /// Every field, as a dict with the names of docs/metrics.md (§2 for the
+            /// figures, §6 for a report: one line of ``roadmap-monitor replay --json``).
+            fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+                self.fields.to_dict(py)
+            }
+
+            /// ``(coverage_low, coverage_high)``.
+            #[getter]
+            fn coverage_interval<'py>(
+                &self,
+                py: Python<'py>,
+            ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+                self.fields.interval(py, "coverage_low", "coverage_high", $name)
+            }
+
+            /// ``(connectivity_low, connectivity_high)``.
+            #[getter]
+            fn connectivity_interval<'py>(
+                &self,
+                py: Python<'py>,
+            ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
+                self.fields.interval(py, "connectivity_low", "connectivity_high", $name)
+            }
+
+            fn __eq__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<bool> {
+                match other.cast::<$class>() {
+                    Ok(o) => self.fields.dict.bind(py).eq(o.get().fields.dict.bind(py)),
+                    Err(_) => Ok(false),
+                }
+            }
+
+            fn __dir__(&self, py: Python<'_>) -> Vec<String> {
+                self.fields.dir(
+                    py,
+                    &["to_dict", "coverage_interval", "connectivity_interval" $(, $extra)*],
+                )
+            }
+
+            fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
+                self.fields.repr(py, $name)
+            }
+
+            $($more)*
+        }
+    };
+}
 
 /// The docs/metrics.md §2 figures of the roadmap now, as ``Monitor.figures()`` gives them.
 ///
@@ -106,7 +161,7 @@ const FIGURES_METHODS: &[&str] = &["to_dict", "coverage_interval", "connectivity
 /// ``largest_component``, ``witnesses``, ``witness_connectable``, ``coverage``,
 /// ``witness_queries``, ``connectivity``, ``efficiency``, ``coverage_low``,
 /// ``coverage_high``, ``connectivity_low``, ``connectivity_high`` (the intervals at the
-/// config's confidence); ``to_dict()`` gives them all, in that order.
+/// config's confidence); ``to_dict()`` gives them all.
 #[pyclass(frozen, module = "roadmap_monitor")]
 pub struct Figures {
     fields: Fields,
@@ -120,52 +175,7 @@ impl Figures {
     }
 }
 
-#[pymethods]
-impl Figures {
-    fn __getattr__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
-        self.fields.get(py, name, "Figures")
-    }
-
-    /// Every figure, as a dict with the docs/metrics.md §2 names.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        self.fields.to_dict(py)
-    }
-
-    /// ``(coverage_low, coverage_high)``.
-    #[getter]
-    fn coverage_interval<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        self.fields
-            .interval(py, "coverage_low", "coverage_high", "Figures")
-    }
-
-    /// ``(connectivity_low, connectivity_high)``.
-    #[getter]
-    fn connectivity_interval<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        self.fields
-            .interval(py, "connectivity_low", "connectivity_high", "Figures")
-    }
-
-    fn __eq__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<bool> {
-        match other.cast::<Figures>() {
-            Ok(o) => self.fields.dict.bind(py).eq(o.get().fields.dict.bind(py)),
-            Err(_) => Ok(false),
-        }
-    }
-
-    fn __dir__(&self, py: Python<'_>) -> Vec<String> {
-        self.fields.dir(py, FIGURES_METHODS)
-    }
-
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        self.fields.repr(py, "Figures")
-    }
-}
+field_methods!(Figures, "Figures", [], {});
 
 /// What ``Monitor.checkpoint()`` reports: the docs/metrics.md §6 ``replay`` figures.
 ///
@@ -192,62 +202,10 @@ impl Report {
     }
 }
 
-const REPORT_METHODS: &[&str] = &[
-    "to_dict",
-    "figures",
-    "coverage_interval",
-    "connectivity_interval",
-];
-
-#[pymethods]
-impl Report {
-    fn __getattr__<'py>(&self, py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
-        self.fields.get(py, name, "Report")
-    }
-
-    /// Every field, as a dict: one line of ``roadmap-monitor replay --json``.
-    fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        self.fields.to_dict(py)
-    }
-
+field_methods!(Report, "Report", ["figures"], {
     /// The figures of the roadmap at this checkpoint.
     #[getter]
     fn figures(&self, py: Python<'_>) -> Py<Figures> {
         self.figures.clone_ref(py)
     }
-
-    /// ``(coverage_low, coverage_high)``.
-    #[getter]
-    fn coverage_interval<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        self.fields
-            .interval(py, "coverage_low", "coverage_high", "Report")
-    }
-
-    /// ``(connectivity_low, connectivity_high)``.
-    #[getter]
-    fn connectivity_interval<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        self.fields
-            .interval(py, "connectivity_low", "connectivity_high", "Report")
-    }
-
-    fn __eq__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<bool> {
-        match other.cast::<Report>() {
-            Ok(o) => self.fields.dict.bind(py).eq(o.get().fields.dict.bind(py)),
-            Err(_) => Ok(false),
-        }
-    }
-
-    fn __dir__(&self, py: Python<'_>) -> Vec<String> {
-        self.fields.dir(py, REPORT_METHODS)
-    }
-
-    fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        self.fields.repr(py, "Report")
-    }
-}
+});

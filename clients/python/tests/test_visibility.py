@@ -90,11 +90,16 @@ def test_the_gil_is_free_while_a_built_in_scene_is_asked():
     monitor = rm.Monitor(rm.MonitorConfig(4, witness_count=400, seed=1), scene)
     qs = scene.sample_witnesses(20000, seed=2)
     monitor.add_nodes(np.arange(20000), qs)
-    counter = {"n": 0, "stop": False}
+    counter = {"n": 0, "stop": False, "refused": None}
 
     def spin():
         while not counter["stop"]:
             counter["n"] += 1
+            if counter["refused"] is None and counter["n"] % 64 == 0:
+                try:
+                    monitor.nodes  # a second thread while the checkpoint runs: refused, no race
+                except RuntimeError as e:
+                    counter["refused"] = str(e)
 
     thread = threading.Thread(target=spin)
     thread.start()
@@ -109,3 +114,5 @@ def test_the_gil_is_free_while_a_built_in_scene_is_asked():
     assert report.oracle_calls > 1_000_000 and seconds > 0.05
     # With the GIL held for the whole call the other thread could not count at all.
     assert during > 1000, (during, seconds)
+    assert "borrow" in counter["refused"], counter["refused"]
+    assert monitor.nodes == 20000
