@@ -5,10 +5,11 @@
 use crate::space::{Scene, Space};
 use numpy::{PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use roadmap_monitor::Configurations;
 use std::time::Instant;
 
 /// Nanoseconds that a fresh monitor on `scene` with `witnesses` takes to add the nodes
-/// `ids`/`qs` (one `add_node` each) and the edges `pairs` (sorted by their second end; one
+/// `ids`/`qs` (one `add_node` each, or one `add_nodes` per block) and the edges `pairs` (sorted by their second end; one
 /// `add_edge` each) in blocks of `block` nodes, each block's nodes followed by the edges
 /// whose second end is one of them (ids ascending): with `block` 1 as a planner adds a node and its
 /// connections, with 1,000 in the order of `add_nodes`/`add_edges` batches of 1,000.
@@ -50,10 +51,14 @@ pub fn _rust_inserts(
         let start = Instant::now();
         let mut next = 0;
         for (b, chunk) in ids.chunks(block).enumerate() {
-            for (k, &id) in chunk.iter().enumerate() {
-                let i = b * block + k;
+            let values = &qs[b * block * d..(b * block + chunk.len()) * d];
+            if block == 1 {
                 monitor
-                    .add_node(id, &qs[i * d..(i + 1) * d])
+                    .add_node(chunk[0], values)
+                    .map_err(|e| e.to_string())?;
+            } else {
+                monitor
+                    .add_nodes(chunk, Configurations::flat(values, d))
                     .map_err(|e| e.to_string())?;
             }
             let last = *chunk.last().expect("chunks are not empty");

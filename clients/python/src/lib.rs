@@ -9,7 +9,6 @@ mod config;
 mod errors;
 mod input;
 mod monitor;
-mod pending;
 mod report;
 mod space;
 

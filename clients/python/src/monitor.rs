@@ -6,7 +6,6 @@ use crate::errors::{
     remove_node_error, snapshot_error, value_error,
 };
 use crate::input;
-use crate::pending;
 use crate::report::{Figures, Report};
 use crate::space::{CallbackFailed, Space, space_of, witness_array};
 use numpy::{PyArray1, PyArray2};
@@ -14,6 +13,7 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use roadmap_monitor::log::Snapshot;
+use roadmap_monitor::{AddNodesError, Configurations};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 type Core = roadmap_monitor::Monitor<Space>;
@@ -229,8 +229,13 @@ impl Monitor {
         let stride = qs.columns();
         let values = qs.flat();
         self.edit(|core| {
-            pending::add_nodes(core, &ids, values, stride)
-                .map_err(|refusal| add_node_error(refusal.error).tap_position(refusal.position))
+            core.add_nodes(&ids, Configurations::flat(values, stride))
+                .map_err(|error| match &error {
+                    AddNodesError::Node { error: node, .. } => {
+                        add_node_error(node.clone()).with_message(error.to_string())
+                    }
+                    AddNodesError::Count { .. } => value_error(error.to_string()),
+                })
         })
     }
 
@@ -248,8 +253,8 @@ impl Monitor {
         let pairs = input::pairs(pairs, "pairs")?;
         self.edit(|core| {
             for (i, &(a, b)) in pairs.iter().enumerate() {
-                pending::check_edge(core, a, b)
-                    .map_err(|e| add_edge_error(e).tap_prefix(&format!("pairs[{i}]")))?;
+                core.check_edge(a, b)
+                    .map_err(|e| add_edge_error(e).with_prefix(&format!("pairs[{i}]")))?;
             }
             let mut added = 0;
             for &(a, b) in &pairs {
@@ -418,24 +423,21 @@ impl Monitor {
     }
 }
 
-/// Prefixes an exception's message with where in a batch it happened.
-trait Locate {
-    fn tap_position(self, position: usize) -> PyErr;
-    fn tap_prefix(self, prefix: &str) -> PyErr;
+/// The same exception type with another message.
+trait Reword {
+    fn with_message(self, message: String) -> PyErr;
+    fn with_prefix(self, prefix: &str) -> PyErr;
 }
 
-impl Locate for PyErr {
-    fn tap_position(self, position: usize) -> PyErr {
-        self.tap_prefix(&format!("ids[{position}]"))
-    }
-    fn tap_prefix(self, prefix: &str) -> PyErr {
-        Python::attach(|py| {
-            let message = self.value(py).to_string();
-            let kind = self.get_type(py);
-            match kind.call1((format!("{prefix}: {message}"),)) {
-                Ok(value) => PyErr::from_value(value),
-                Err(_) => self,
-            }
+impl Reword for PyErr {
+    fn with_message(self, message: String) -> PyErr {
+        Python::attach(|py| match self.get_type(py).call1((message,)) {
+            Ok(value) => PyErr::from_value(value),
+            Err(_) => self,
         })
+    }
+    fn with_prefix(self, prefix: &str) -> PyErr {
+        let message = Python::attach(|py| format!("{prefix}: {}", self.value(py)));
+        self.with_message(message)
     }
 }

@@ -80,11 +80,11 @@ def test_duplicate_and_unknown_ids_are_state_errors(monitor):
 
 def test_batches_are_all_or_none(monitor):
     good = [[0.3, 0.05], [0.4, 0.05]]
-    refused(monitor, rm.DuplicateIdError, r"ids\[1\]: node 1 already exists",
+    refused(monitor, rm.DuplicateIdError, "node 1 of the batch: node 1 already exists",
             lambda: monitor.add_nodes([10, 1], good))
-    refused(monitor, rm.DuplicateIdError, r"ids\[1\]: node 10 already exists",
+    refused(monitor, rm.DuplicateIdError, "node 1 of the batch: node 10 already exists",
             lambda: monitor.add_nodes([10, 10], good))
-    refused(monitor, ValueError, r"ids\[1\]: node 11: configuration value 0 is not finite",
+    refused(monitor, ValueError, "node 1 of the batch: node 11: configuration value 0 is not finite",
             lambda: monitor.add_nodes([10, 11], [[0.3, 0.05], [NAN, 0.05]]))
     refused(monitor, ValueError, "has 3 values, expected 2",
             lambda: monitor.add_nodes([10, 11], np.zeros((2, 3))))
