@@ -26,6 +26,7 @@
 //! Everything here is `unsafe extern "C"`: the caller promises that each non-null pointer
 //! points at as many valid values as the call's counts say.
 
+use crate::report::{CheckpointNumbers, fit_text};
 use crate::space::{AlignedBox, StateSpace};
 use crate::{
     AddEdgeError, AddNodeError, AddNodesError, BuildError, CheckpointReport, ConfigurationError,
@@ -156,110 +157,50 @@ pub struct RmOptions {
     pub rollback_on_callback_error: c_int,
 }
 
-/// The docs/metrics.md §2 figures and their intervals, as [`Figures`].
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct RmFigures {
-    /// Live nodes.
-    pub nodes: u64,
-    /// Edges.
-    pub edges: u64,
-    /// Connected components.
-    pub components: u64,
-    /// Usable components.
-    pub usable_components: u64,
-    /// Nodes in the largest component.
-    pub largest_component: u64,
-    /// Witnesses.
-    pub witnesses: u64,
-    /// Witnesses that see a usable component.
-    pub witness_connectable: u64,
-    /// Coverage.
-    pub coverage: f64,
-    /// Witness pairs connected through a usable component.
-    pub witness_queries: u64,
-    /// Connectivity.
-    pub connectivity: f64,
-    /// Efficiency.
-    pub efficiency: f64,
-    /// Lower end of the coverage interval.
-    pub coverage_low: f64,
-    /// Upper end of the coverage interval.
-    pub coverage_high: f64,
-    /// Lower end of the connectivity interval.
-    pub connectivity_low: f64,
-    /// Upper end of the connectivity interval.
-    pub connectivity_high: f64,
-}
+/// The figures and their intervals: the core's [`Figures`] itself (`rm_figures` in C).
+pub type RmFigures = Figures;
 
-impl From<&Figures> for RmFigures {
-    fn from(f: &Figures) -> Self {
-        Self {
-            nodes: f.nodes,
-            edges: f.edges,
-            components: f.components,
-            usable_components: f.usable_components,
-            largest_component: f.largest_component,
-            witnesses: f.witnesses,
-            witness_connectable: f.witness_connectable,
-            coverage: f.coverage,
-            witness_queries: f.witness_queries,
-            connectivity: f.connectivity,
-            efficiency: f.efficiency,
-            coverage_low: f.coverage_low,
-            coverage_high: f.coverage_high,
-            connectivity_low: f.connectivity_low,
-            connectivity_high: f.connectivity_high,
-        }
-    }
-}
-
-/// One checkpoint's report, as [`CheckpointReport`].
+/// One checkpoint's report, as [`CheckpointReport`]: its numbers as the core lays them
+/// out, embedded by value, and the verdict.
 #[repr(C)]
 #[derive(Clone, Copy, Debug)]
 pub struct RmCheckpoint {
-    /// 1-based checkpoint number.
-    pub checkpoint: u64,
-    /// The figures now.
-    pub figures: RmFigures,
-    /// Revealing nodes against the previous checkpoint.
-    pub revealing: u64,
-    /// Trapped nodes against the previous checkpoint.
-    pub trapped: u64,
-    /// Nodes that were not nodes at the previous checkpoint.
-    pub new_nodes: u64,
-    /// Visibility queries so far.
-    pub oracle_calls: u64,
+    /// Every number of the report: the checkpoint's number, the figures, revealing and
+    /// trapped nodes, new nodes, visibility queries.
+    pub numbers: CheckpointNumbers,
     /// 1 when the convergence criterion holds.
     pub converged: c_int,
     /// 1 when a criterion (convergence or a limit) says stop; then `stopped_by` names it.
     pub stopped: c_int,
-    /// The name of the criterion that holds, NUL-terminated (cut at 127 bytes), or "".
+    /// The name of the criterion that holds, NUL-terminated (cut at a character boundary
+    /// to at most 127 bytes), or "".
     pub stopped_by: [c_char; RM_STOPPED_BY_LEN],
+}
+
+impl RmCheckpoint {
+    /// Names the criterion that says stop.
+    fn stop_by(&mut self, name: &str) {
+        self.stopped = 1;
+        self.stopped_by = [0; RM_STOPPED_BY_LEN];
+        let name = fit_text(name, RM_STOPPED_BY_LEN - 1);
+        for (slot, &byte) in self.stopped_by.iter_mut().zip(name.as_bytes()) {
+            *slot = byte as c_char;
+        }
+    }
 }
 
 impl From<&CheckpointReport> for RmCheckpoint {
     fn from(r: &CheckpointReport) -> Self {
-        let mut stopped_by = [0 as c_char; RM_STOPPED_BY_LEN];
-        if let Some(name) = &r.stopped_by {
-            for (slot, &byte) in stopped_by
-                .iter_mut()
-                .zip(name.as_bytes().iter().take(RM_STOPPED_BY_LEN - 1))
-            {
-                *slot = byte as c_char;
-            }
-        }
-        Self {
-            checkpoint: r.checkpoint,
-            figures: RmFigures::from(&r.figures),
-            revealing: r.revealing,
-            trapped: r.trapped,
-            new_nodes: r.new_nodes,
-            oracle_calls: r.oracle_calls,
+        let mut out = Self {
+            numbers: r.numbers,
             converged: r.converged as c_int,
-            stopped: r.stopped_by.is_some() as c_int,
-            stopped_by,
+            stopped: 0,
+            stopped_by: [0; RM_STOPPED_BY_LEN],
+        };
+        if let Some(name) = &r.stopped_by {
+            out.stop_by(name);
         }
+        out
     }
 }
 
@@ -885,7 +826,7 @@ impl Handle for Local {
         Ok((RmCheckpoint::from(&report), None))
     }
     fn figures(&mut self) -> Result<RmFigures, Refusal> {
-        Ok(RmFigures::from(&self.asking(|monitor| monitor.figures())?))
+        self.asking(|monitor| monitor.figures())
     }
     fn counts(&mut self) -> [u64; 3] {
         [
@@ -1233,4 +1174,36 @@ pub unsafe extern "C" fn rm_monitor_witnesses(
         unsafe { count.write(total) };
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{offset_of, size_of};
+
+    /// The ABI's layout is its version's: a struct that changes (a field added to the
+    /// report's numbers) needs `RM_CAPI_VERSION` bumped, in the header too, and then this
+    /// pin updated.
+    #[test]
+    fn the_layout_is_pinned_to_the_abi_version() {
+        let layout = (
+            size_of::<RmCheckpoint>(),
+            offset_of!(RmCheckpoint, converged),
+            size_of::<RmFigures>(),
+        );
+        assert_eq!((RM_CAPI_VERSION, layout), (2, (296, 160, 120)));
+    }
+
+    #[test]
+    fn stopped_by_is_cut_at_a_character_boundary_and_terminated() {
+        let name = "é".repeat(100); // 200 bytes
+        let report = CheckpointReport {
+            stopped_by: Some(name),
+            ..CheckpointReport::default()
+        };
+        let c = RmCheckpoint::from(&report);
+        let text = unsafe { CStr::from_ptr(c.stopped_by.as_ptr()) };
+        assert_eq!(text.to_str().unwrap(), "é".repeat(63));
+        assert_eq!(c.stopped, 1);
+    }
 }

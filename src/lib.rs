@@ -106,6 +106,7 @@ pub use event::{Event, EventRef, EventSink, NoSink};
 pub use monitor::{AddNodesError, Configurations};
 pub use monitor::{Monitor, Snapshot, SnapshotError};
 pub use report::{CheckpointDetails, CheckpointReport, Figures};
+pub use report::{CheckpointNumbers, FieldKind, ReportField, report_fields};
 pub use roadmap::{Roadmap, RoadmapNode};
 pub use visibility::Visibility;
 

@@ -8,6 +8,7 @@
 
 use roadmap_monitor::ffi::{RmCheckpoint, RmFigures, RmOptions};
 use roadmap_monitor::space::{AlignedBox, BoxesSpace};
+use roadmap_monitor::{CheckpointNumbers, report_fields};
 use roadmap_monitor::{Criterion, Event, Monitor, MonitorConfig};
 use std::mem::{align_of, offset_of, size_of};
 use std::path::PathBuf;
@@ -325,20 +326,29 @@ fn the_header_layouts_equal_the_rust_structs() {
     );
     layout!(
         rust,
-        "rm_checkpoint",
-        RmCheckpoint,
+        "rm_checkpoint_numbers",
+        CheckpointNumbers,
         [
             checkpoint,
             figures,
             revealing,
             trapped,
             new_nodes,
-            oracle_calls,
-            converged,
-            stopped,
-            stopped_by
+            oracle_calls
         ]
     );
+    layout!(
+        rust,
+        "rm_checkpoint",
+        RmCheckpoint,
+        [numbers, converged, stopped, stopped_by]
+    );
+    // Every number of the report, read off the core's type: a field the header lacks
+    // does not compile.
+    let numbers = offset_of!(RmCheckpoint, numbers);
+    for (i, field) in report_fields().iter().filter(|f| f.is_number()).enumerate() {
+        rust.push((format!("rm_checkpoint.{}", field.path), numbers + 8 * i));
+    }
     // The status codes: the header's enumerators against the Rust discriminants.
     use roadmap_monitor::ffi::RmStatus;
     for (name, status) in [

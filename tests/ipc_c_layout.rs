@@ -60,26 +60,7 @@ fn rust_layouts() -> BTreeMap<String, usize> {
         ReportRecord,
         [
             session,
-            checkpoint,
-            nodes,
-            edges,
-            components,
-            usable_components,
-            largest_component,
-            witnesses,
-            witness_connectable,
-            coverage,
-            witness_queries,
-            connectivity,
-            efficiency,
-            coverage_low,
-            coverage_high,
-            connectivity_low,
-            connectivity_high,
-            revealing,
-            trapped,
-            new_nodes,
-            oracle_calls,
+            numbers,
             accepted_events,
             rejected_nodes,
             rejected_edges,
@@ -95,7 +76,58 @@ fn rust_layouts() -> BTreeMap<String, usize> {
             message,
         ]
     );
+    layout!(
+        m,
+        "rm_figures",
+        roadmap_monitor::Figures,
+        [
+            nodes,
+            edges,
+            components,
+            usable_components,
+            largest_component,
+            witnesses,
+            witness_connectable,
+            coverage,
+            witness_queries,
+            connectivity,
+            efficiency,
+            coverage_low,
+            coverage_high,
+            connectivity_low,
+            connectivity_high
+        ]
+    );
+    layout!(
+        m,
+        "rm_checkpoint_numbers",
+        roadmap_monitor::CheckpointNumbers,
+        [
+            checkpoint,
+            figures,
+            revealing,
+            trapped,
+            new_nodes,
+            oracle_calls
+        ]
+    );
+    // Every number of the report, read off the core's type: a field the header lacks
+    // does not compile.
+    for (path, offset) in report_numbers() {
+        m.insert(format!("rm_report_record.{path}"), offset);
+    }
     m
+}
+
+/// The report's numbers as the wire record holds them: path and offset.
+fn report_numbers() -> Vec<(String, usize)> {
+    let numbers = offset_of!(ReportRecord, numbers);
+    roadmap_monitor::report_fields()
+        .into_iter()
+        .filter(|f| f.is_number())
+        .enumerate()
+        .map(|(i, f)| (f.path, numbers + 8 * i))
+        .collect()
 }
 
 /// The C program: the same list, printed by the C compiler's view of the header.
@@ -174,6 +206,105 @@ fn c_header_layouts_equal_the_rust_records() {
         ))
     );
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The Python client's ctypes records are the Rust ones: every field (the report's
+/// numbers read off the core's type) at the same offset, the same sizes.
+#[test]
+fn python_client_records_equal_the_rust_records() {
+    let client = concat!(env!("CARGO_MANIFEST_DIR"), "/clients/python");
+    // Only the ctypes definitions are read: without iceoryx2's Python package installed,
+    // an empty module stands in for the import.
+    let script = r#"
+import ctypes, importlib.util, sys, types
+if importlib.util.find_spec("iceoryx2") is None:
+    sys.modules["iceoryx2"] = types.ModuleType("iceoryx2")
+sys.path.insert(0, sys.argv[1])
+import roadmap_monitor_client as c
+def walk(t, prefix, base):
+    for name, kind in t._fields_:
+        offset = base + getattr(t, name).offset
+        print("%s%s %d" % (prefix, name, offset))
+        if isinstance(kind, type) and issubclass(kind, ctypes.Structure):
+            walk(kind, prefix + name + ".", offset)
+for name in ["NodeWord", "EdgeRecord", "BatchHeader", "ControlRecord", "WitnessRecord", "Hello", "ReportRecord"]:
+    t = getattr(c, name)
+    print("%s size %d" % (name, ctypes.sizeof(t)))
+    walk(t, name + ".", 0)
+print("version %d" % c.PROTOCOL_VERSION)
+print("dict " + ",".join(sorted(c.ReportRecord().to_dict())))
+"#;
+    let run = Command::new("python3")
+        .args(["-c", script, client])
+        .output()
+        .expect("python3 runs");
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = String::from_utf8(run.stdout).unwrap();
+    let mut got = BTreeMap::new();
+    let mut version = None;
+    let mut dict = None;
+    for line in text.lines() {
+        if let Some(v) = line.strip_prefix("version ") {
+            version = Some(v.parse::<u32>().unwrap());
+        } else if let Some(keys) = line.strip_prefix("dict ") {
+            dict = Some(keys.to_string());
+        } else {
+            let (key, value) = line.rsplit_once(' ').unwrap();
+            got.insert(key.to_string(), value.parse::<usize>().unwrap());
+        }
+    }
+    assert_eq!(version, Some(PROTOCOL_VERSION));
+    // The C names are the Python ones with `rm_` and snake case; sizes and offsets alike.
+    let c_name = |python: &str| match python {
+        "NodeWord" => "rm_node_word",
+        "EdgeRecord" => "rm_edge_record",
+        "BatchHeader" => "rm_batch_header",
+        "ControlRecord" => "rm_control_record",
+        "WitnessRecord" => "rm_witness_record",
+        "Hello" => "rm_hello",
+        _ => "rm_report_record",
+    };
+    let mut expected = BTreeMap::new();
+    for (key, value) in rust_layouts() {
+        for python in [
+            "NodeWord",
+            "EdgeRecord",
+            "BatchHeader",
+            "ControlRecord",
+            "WitnessRecord",
+            "Hello",
+            "ReportRecord",
+        ] {
+            let c = c_name(python);
+            if key == format!("{c} size") {
+                expected.insert(format!("{python} size"), value);
+            } else if let Some(field) = key.strip_prefix(&format!("{c}.")) {
+                expected.insert(format!("{python}.{field}"), value);
+            }
+        }
+    }
+    // The nested records' own fields, below `numbers`.
+    for (path, offset) in report_numbers() {
+        expected.insert(format!("ReportRecord.{path}"), offset);
+    }
+    expected.insert(
+        "ReportRecord.numbers.figures".into(),
+        offset_of!(ReportRecord, numbers) + offset_of!(roadmap_monitor::CheckpointNumbers, figures),
+    );
+    assert_eq!(got, expected);
+    // Its report dict has every field of the report.
+    let dict = dict.unwrap();
+    for field in roadmap_monitor::report_fields() {
+        assert!(
+            dict.split(',').any(|k| k == field.name),
+            "the Python client's report lacks {}: {dict}",
+            field.name
+        );
+    }
 }
 
 #[test]

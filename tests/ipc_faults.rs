@@ -329,7 +329,7 @@ fn malformed_messages_are_counted_never_fatal() {
         })
         .unwrap();
     let r = wait_report(REPORT_CHECKPOINT);
-    assert_eq!(r.nodes, 1);
+    assert_eq!(r.numbers.figures.nodes, 1);
     assert_eq!(
         (r.rejected_nodes, r.rejected_removals, r.rejected_messages),
         (1, 1, 5),
@@ -356,7 +356,7 @@ fn malformed_messages_are_counted_never_fatal() {
         })
         .unwrap();
     let r = wait_report(REPORT_CHECKPOINT);
-    assert_eq!(r.checkpoint, 2);
+    assert_eq!(r.numbers.checkpoint, 2);
     assert_eq!(r.rejected_messages, 7, "{}", r.message_text());
 }
 

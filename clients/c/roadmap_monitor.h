@@ -141,12 +141,11 @@ typedef struct rm_hello {
     uint32_t flags;
 } rm_hello;
 
-/* The sidecar's answer: docs/metrics.md §6 replay figures, converged, rejected counts.
- * Text fields are UTF-8, NUL-padded. 560 bytes. */
-typedef struct rm_report_record {
-    RM_TYPE_NAME(RM_REPORT_RECORD_TYPE_NAME)
-    uint64_t session;
-    uint64_t checkpoint;
+#ifndef RM_REPORT_NUMBERS_DEFINED
+#define RM_REPORT_NUMBERS_DEFINED
+/* The figures of one roadmap and their intervals (shared with roadmap_monitor.h /
+ * roadmap_monitor_capi.h: either header defines them once). */
+typedef struct rm_figures {
     uint64_t nodes;
     uint64_t edges;
     uint64_t components;
@@ -162,10 +161,26 @@ typedef struct rm_report_record {
     double coverage_high;
     double connectivity_low;
     double connectivity_high;
+} rm_figures;
+
+/* Every number of a checkpoint's report, as the core lays them out: embedded by the C
+ * ABI's rm_checkpoint and the wire's rm_report_record. */
+typedef struct rm_checkpoint_numbers {
+    uint64_t checkpoint;        /* 1-based (0 for the sidecar's answer to a hello) */
+    rm_figures figures;
     uint64_t revealing;
     uint64_t trapped;
     uint64_t new_nodes;
     uint64_t oracle_calls;
+} rm_checkpoint_numbers;
+#endif /* RM_REPORT_NUMBERS_DEFINED */
+
+/* The sidecar's answer: docs/metrics.md §6 replay figures, converged, rejected counts.
+ * Text fields are UTF-8, NUL-padded. 560 bytes. */
+typedef struct rm_report_record {
+    RM_TYPE_NAME(RM_REPORT_RECORD_TYPE_NAME)
+    uint64_t session;
+    rm_checkpoint_numbers numbers;
     uint64_t accepted_events;
     uint64_t rejected_nodes;
     uint64_t rejected_edges;

@@ -86,6 +86,10 @@ typedef struct rm_options {
                                        was (one copy of it per checkpoint); zero: poisons it */
 } rm_options;
 
+#ifndef RM_REPORT_NUMBERS_DEFINED
+#define RM_REPORT_NUMBERS_DEFINED
+/* The figures of one roadmap and their intervals (shared with roadmap_monitor.h /
+ * roadmap_monitor_capi.h: either header defines them once). */
 typedef struct rm_figures {
     uint64_t nodes;
     uint64_t edges;
@@ -104,13 +108,20 @@ typedef struct rm_figures {
     double connectivity_high;
 } rm_figures;
 
-typedef struct rm_checkpoint {
-    uint64_t checkpoint;        /* 1-based */
+/* Every number of a checkpoint's report, as the core lays them out: embedded by the C
+ * ABI's rm_checkpoint and the wire's rm_report_record. */
+typedef struct rm_checkpoint_numbers {
+    uint64_t checkpoint;        /* 1-based (0 for the sidecar's answer to a hello) */
     rm_figures figures;
     uint64_t revealing;
     uint64_t trapped;
     uint64_t new_nodes;
     uint64_t oracle_calls;
+} rm_checkpoint_numbers;
+#endif /* RM_REPORT_NUMBERS_DEFINED */
+
+typedef struct rm_checkpoint {
+    rm_checkpoint_numbers numbers;
     int converged;              /* 1 when the convergence criterion holds */
     int stopped;                /* 1 when a criterion says stop; stopped_by names it */
     char stopped_by[RM_STOPPED_BY_LEN]; /* NUL-terminated, "" when not stopped */

@@ -127,32 +127,61 @@ class Hello(ctypes.Structure):
     ]
 
 
-_REPORT_U64 = [
-    "session", "checkpoint", "nodes", "edges", "components", "usable_components",
-    "largest_component", "witnesses", "witness_connectable",
-]
+class Figures(ctypes.Structure):
+    """The figures of one roadmap: the Rust ``roadmap_monitor::Figures``."""
+
+    _fields_ = [
+        ("nodes", ctypes.c_uint64),
+        ("edges", ctypes.c_uint64),
+        ("components", ctypes.c_uint64),
+        ("usable_components", ctypes.c_uint64),
+        ("largest_component", ctypes.c_uint64),
+        ("witnesses", ctypes.c_uint64),
+        ("witness_connectable", ctypes.c_uint64),
+        ("coverage", ctypes.c_double),
+        ("witness_queries", ctypes.c_uint64),
+        ("connectivity", ctypes.c_double),
+        ("efficiency", ctypes.c_double),
+        ("coverage_low", ctypes.c_double),
+        ("coverage_high", ctypes.c_double),
+        ("connectivity_low", ctypes.c_double),
+        ("connectivity_high", ctypes.c_double),
+    ]
+
+
+class CheckpointNumbers(ctypes.Structure):
+    """Every number of a checkpoint's report: the Rust ``roadmap_monitor::CheckpointNumbers``."""
+
+    _fields_ = [
+        ("checkpoint", ctypes.c_uint64),
+        ("figures", Figures),
+        ("revealing", ctypes.c_uint64),
+        ("trapped", ctypes.c_uint64),
+        ("new_nodes", ctypes.c_uint64),
+        ("oracle_calls", ctypes.c_uint64),
+    ]
+
+
+def _leaves(record, out):
+    """The fields of a (nested) ctypes record into ``out``, each under its own name."""
+    for name, kind in record._fields_:
+        value = getattr(record, name)
+        if isinstance(kind, type) and issubclass(kind, ctypes.Structure):
+            _leaves(value, out)
+        else:
+            out[name] = value
+    return out
 
 
 @_named("roadmap_monitor::ReportRecord")
 class ReportRecord(ctypes.Structure):
     _fields_ = (
-        [(n, ctypes.c_uint64) for n in _REPORT_U64]
-        + [
-            ("coverage", ctypes.c_double),
-            ("witness_queries", ctypes.c_uint64),
-            ("connectivity", ctypes.c_double),
-            ("efficiency", ctypes.c_double),
-            ("coverage_low", ctypes.c_double),
-            ("coverage_high", ctypes.c_double),
-            ("connectivity_low", ctypes.c_double),
-            ("connectivity_high", ctypes.c_double),
-        ]
+        [("session", ctypes.c_uint64), ("numbers", CheckpointNumbers)]
         + [
             (n, ctypes.c_uint64)
             for n in [
-                "revealing", "trapped", "new_nodes", "oracle_calls", "accepted_events",
-                "rejected_nodes", "rejected_edges", "rejected_removals", "rejected_messages",
-                "sidecar_node_high", "sidecar_node_low",
+                "accepted_events", "rejected_nodes", "rejected_edges", "rejected_removals",
+                "rejected_messages", "sidecar_node_high", "sidecar_node_low",
             ]
         ]
         + [
@@ -166,13 +195,10 @@ class ReportRecord(ctypes.Structure):
     )
 
     def to_dict(self):
-        """The report as a dict with the docs/metrics.md §6 names (text fields decoded)."""
-        out = {}
-        for name, _ in self._fields_:
-            value = getattr(self, name)
-            if name in ("stopped_by", "message"):
-                value = bytes(value).split(b"\0", 1)[0].decode("utf-8", "replace") or None
-            out[name] = value
+        """The report as a flat dict with the docs/metrics.md §6 names (text fields decoded)."""
+        out = _leaves(self, {})
+        for name in ("stopped_by", "message"):
+            out[name] = bytes(out[name]).split(b"\0", 1)[0].decode("utf-8", "replace") or None
         out["converged"] = bool(self.converged)
         return out
 

@@ -341,6 +341,31 @@ fn print_summary(s: &serde_json::Value) {
         s["seconds"].as_f64().unwrap_or(0.0),
         100.0 * s["monitor_share"].as_f64().unwrap_or(0.0)
     );
+    let rest = unprinted_report_fields(s);
+    if !rest.is_empty() {
+        crate::cli::outln!("  {rest}");
+    }
+}
+
+/// The report's fields that the lines above do not print (with their `checkpoint` and
+/// `stopped_by`, shown as the checkpoint count and the stop), as `name value` pairs: a
+/// field added to the report shows in the summary without more code.
+fn unprinted_report_fields(s: &serde_json::Value) -> String {
+    crate::report_fields()
+        .into_iter()
+        .filter(|f| !summary_printed().contains(&f.name.as_str()) && f.name != "stopped_by")
+        .map(|f| format!("{} {}", f.name, s[&f.name]))
+        .collect::<Vec<_>>()
+        .join("  ")
+}
+
+/// The report's fields that the summary's own lines print.
+fn summary_printed() -> Vec<&'static str> {
+    "checkpoint nodes edges components usable_components largest_component coverage \
+     coverage_low coverage_high witness_connectable witnesses connectivity connectivity_low \
+     connectivity_high witness_queries revealing trapped new_nodes converged oracle_calls"
+        .split_whitespace()
+        .collect()
 }
 
 const CSV_COLUMNS: [&str; 25] = [
@@ -674,4 +699,40 @@ pub(super) fn plot_panels(
         root.present().map_err(|e| fail(&e))?;
     }
     Ok(svg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every field of the report is a column of metrics.csv.
+    #[test]
+    fn the_csv_has_every_report_field() {
+        for field in crate::report_fields() {
+            assert!(
+                CSV_COLUMNS.contains(&field.name.as_str()),
+                "metrics.csv lacks the report's {}",
+                field.name
+            );
+        }
+    }
+
+    /// The summary prints every field of the report: the lines name real fields, and the
+    /// last line takes the others.
+    #[test]
+    fn the_summary_shows_every_report_field() {
+        let report = crate::CheckpointReport::default().to_json();
+        let rest = unprinted_report_fields(&report);
+        assert!(rest.starts_with("efficiency 0.0"), "{rest}");
+        let names: Vec<String> = crate::report_fields().into_iter().map(|f| f.name).collect();
+        let shown = |name: &str| {
+            summary_printed().contains(&name) || name == "stopped_by" || rest.contains(name)
+        };
+        assert!(names.iter().all(|n| shown(n)));
+        assert!(
+            summary_printed()
+                .iter()
+                .all(|p| names.iter().any(|n| n == p))
+        );
+    }
 }

@@ -2,8 +2,14 @@
 //! the `ipc` feature, the iceoryx2 wire (where they carry `ZeroCopySend` and a stable type
 //! name so that C, C++ and Python can match them).
 
+use crate::report::{CheckpointNumbers, fit_text};
 #[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
+
+// SAFETY: `#[repr(C)]` of `u64` and `f64` fields only: no pointers, no padding, and any
+// bytes are a valid value.
+#[cfg(feature = "ipc")]
+unsafe impl ZeroCopySend for CheckpointNumbers {}
 
 /// The most values a configuration can have on the shared-memory path (docs/metrics.md §1).
 ///
@@ -399,46 +405,9 @@ pub const MESSAGE_LEN: usize = 256;
 pub struct ReportRecord {
     /// The session of the hello this answers.
     pub session: u64,
-    /// The checkpoint's number, 1-based (0 for the hello's answer).
-    pub checkpoint: u64,
-    /// Nodes.
-    pub nodes: u64,
-    /// Distinct edges.
-    pub edges: u64,
-    /// Connected components.
-    pub components: u64,
-    /// Usable components.
-    pub usable_components: u64,
-    /// Size of the largest component.
-    pub largest_component: u64,
-    /// Witnesses `W`.
-    pub witnesses: u64,
-    /// Witnesses that see a usable component.
-    pub witness_connectable: u64,
-    /// `witness_connectable / W`.
-    pub coverage: f64,
-    /// Witness pairs that see one same usable component.
-    pub witness_queries: u64,
-    /// `witness_queries / (W (W - 1) / 2)`.
-    pub connectivity: f64,
-    /// Nodes in usable components over nodes.
-    pub efficiency: f64,
-    /// Lower end of the coverage interval.
-    pub coverage_low: f64,
-    /// Upper end of the coverage interval.
-    pub coverage_high: f64,
-    /// Lower end of the connectivity interval.
-    pub connectivity_low: f64,
-    /// Upper end of the connectivity interval.
-    pub connectivity_high: f64,
-    /// Revealing nodes against the previous checkpoint.
-    pub revealing: u64,
-    /// Trapped nodes against the previous checkpoint.
-    pub trapped: u64,
-    /// Nodes added since the previous checkpoint.
-    pub new_nodes: u64,
-    /// Visibility queries so far.
-    pub oracle_calls: u64,
+    /// Every number of the report, laid out as the core lays them out (its `checkpoint`
+    /// is 0 for the hello's answer).
+    pub numbers: CheckpointNumbers,
     /// Events applied so far in this session.
     pub accepted_events: u64,
     /// Node records refused (duplicate id, bad dimension, NaN, out of bounds).
@@ -471,26 +440,7 @@ impl Default for ReportRecord {
     fn default() -> Self {
         Self {
             session: 0,
-            checkpoint: 0,
-            nodes: 0,
-            edges: 0,
-            components: 0,
-            usable_components: 0,
-            largest_component: 0,
-            witnesses: 0,
-            witness_connectable: 0,
-            coverage: 0.0,
-            witness_queries: 0,
-            connectivity: 0.0,
-            efficiency: 0.0,
-            coverage_low: 0.0,
-            coverage_high: 1.0,
-            connectivity_low: 0.0,
-            connectivity_high: 1.0,
-            revealing: 0,
-            trapped: 0,
-            new_nodes: 0,
-            oracle_calls: 0,
+            numbers: CheckpointNumbers::default(),
             accepted_events: 0,
             rejected_nodes: 0,
             rejected_edges: 0,
@@ -508,14 +458,11 @@ impl Default for ReportRecord {
     }
 }
 
-/// Copies `text` into a NUL-padded field, cut at a character boundary when too long.
+/// Copies `text` into a NUL-padded field, cut by [`fit_text`] when too long.
 pub(crate) fn write_text(field: &mut [u8], text: &str) {
     field.fill(0);
-    let mut end = text.len().min(field.len());
-    while !text.is_char_boundary(end) {
-        end -= 1;
-    }
-    field[..end].copy_from_slice(&text.as_bytes()[..end]);
+    let text = fit_text(text, field.len());
+    field[..text.len()].copy_from_slice(text.as_bytes());
 }
 
 /// The text of a NUL-padded field (invalid UTF-8 is replaced).
@@ -543,5 +490,35 @@ impl ReportRecord {
     /// ```
     pub fn message_text(&self) -> String {
         read_text(&self.message)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::mem::{offset_of, size_of};
+
+    /// The wire's layout is its protocol version's: a record that changes (a field added to
+    /// the report's numbers) needs `PROTOCOL_VERSION` bumped, with the Python client's and
+    /// docs/ipc.md, and then this pin updated.
+    #[test]
+    fn the_record_layout_is_pinned_to_the_protocol_version() {
+        let layout = (
+            size_of::<ReportRecord>(),
+            offset_of!(ReportRecord, numbers),
+            offset_of!(ReportRecord, accepted_events),
+            offset_of!(ReportRecord, stopped_by),
+        );
+        assert_eq!((PROTOCOL_VERSION, layout), (3, (560, 8, 168, 240)));
+    }
+
+    #[test]
+    fn text_fields_are_cut_at_a_character_boundary() {
+        let mut field = [0xffu8; 4];
+        write_text(&mut field, "abcé");
+        assert_eq!(field, *b"abc\0");
+        assert_eq!(read_text(&field), "abc");
+        write_text(&mut field, "abcd");
+        assert_eq!(read_text(&field), "abcd");
     }
 }

@@ -7,7 +7,7 @@ use super::records::{
     node_batch_words, write_text,
 };
 use crate::event::{EventRef, EventSink, NoSink};
-use crate::{CheckpointReport, EventError, Figures, Monitor, Visibility};
+use crate::{CheckpointNumbers, CheckpointReport, EventError, Monitor, Visibility};
 
 /// How much input a stream's receiver refused, by kind.
 ///
@@ -89,29 +89,9 @@ impl StreamReport {
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
     pub fn to_record(&self, session: u64, dimension: usize) -> ReportRecord {
-        let f = &self.report.figures;
         let mut record = ReportRecord {
             session,
-            checkpoint: self.report.checkpoint,
-            nodes: f.nodes,
-            edges: f.edges,
-            components: f.components,
-            usable_components: f.usable_components,
-            largest_component: f.largest_component,
-            witnesses: f.witnesses,
-            witness_connectable: f.witness_connectable,
-            coverage: f.coverage,
-            witness_queries: f.witness_queries,
-            connectivity: f.connectivity,
-            efficiency: f.efficiency,
-            coverage_low: f.coverage_low,
-            coverage_high: f.coverage_high,
-            connectivity_low: f.connectivity_low,
-            connectivity_high: f.connectivity_high,
-            revealing: self.report.revealing,
-            trapped: self.report.trapped,
-            new_nodes: self.report.new_nodes,
-            oracle_calls: self.report.oracle_calls,
+            numbers: self.report.numbers,
             accepted_events: self.accepted_events,
             rejected_nodes: self.rejected.nodes,
             rejected_edges: self.rejected.edges,
@@ -144,28 +124,7 @@ impl StreamReport {
         let message = record.message_text();
         Self {
             report: CheckpointReport {
-                checkpoint: record.checkpoint,
-                figures: Figures {
-                    nodes: record.nodes,
-                    edges: record.edges,
-                    components: record.components,
-                    usable_components: record.usable_components,
-                    largest_component: record.largest_component,
-                    witnesses: record.witnesses,
-                    witness_connectable: record.witness_connectable,
-                    coverage: record.coverage,
-                    witness_queries: record.witness_queries,
-                    connectivity: record.connectivity,
-                    efficiency: record.efficiency,
-                    coverage_low: record.coverage_low,
-                    coverage_high: record.coverage_high,
-                    connectivity_low: record.connectivity_low,
-                    connectivity_high: record.connectivity_high,
-                },
-                revealing: record.revealing,
-                trapped: record.trapped,
-                new_nodes: record.new_nodes,
-                oracle_calls: record.oracle_calls,
+                numbers: record.numbers,
                 converged: record.converged != 0,
                 stopped_by: record.stopped_by_name(),
             },
@@ -513,12 +472,12 @@ impl<V: Visibility> StreamMonitor<V> {
         let figures = self.monitor.figures();
         let last = self.monitor.last_report().cloned();
         let report = CheckpointReport {
-            checkpoint: last.as_ref().map_or(0, |r| r.checkpoint),
-            figures,
-            revealing: 0,
-            trapped: 0,
-            new_nodes: 0,
-            oracle_calls: self.monitor.oracle_calls(),
+            numbers: CheckpointNumbers {
+                checkpoint: last.as_ref().map_or(0, |r| r.checkpoint),
+                figures,
+                oracle_calls: self.monitor.oracle_calls(),
+                ..CheckpointNumbers::default()
+            },
             converged: self.monitor.converged(),
             stopped_by: last.and_then(|r| r.stopped_by),
         };

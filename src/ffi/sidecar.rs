@@ -16,9 +16,8 @@
 //! and a stuck one [`RmStatus::Timeout`]; neither hangs nor crashes the planner.
 
 use super::{
-    Handle, Outcome, RM_STOPPED_BY_LEN, Refusal, RmCheckpoint, RmFigures, RmMonitor, RmStatus,
-    add_edge_refusal, add_node_refusal, add_nodes_refusal, bounds, guarded, refuse,
-    remove_edge_refusal, slice,
+    Handle, Outcome, Refusal, RmCheckpoint, RmFigures, RmMonitor, RmStatus, add_edge_refusal,
+    add_node_refusal, add_nodes_refusal, bounds, guarded, refuse, remove_edge_refusal, slice,
 };
 use crate::client::{Batching, MAX_DIMENSION, MonitorClient, SendError, WaitError};
 use crate::ipc::{ConnectError, ConnectOptions, SidecarClient};
@@ -463,12 +462,8 @@ impl Handle for Remote {
         };
         let mut out = RmCheckpoint::from(&report.report);
         // `criterion | node_cap` in process: the criterion's name when both hold.
-        if out.stopped == 0 && self.node_cap > 0 && out.figures.nodes >= self.node_cap {
-            out.stopped = 1;
-            out.stopped_by = [0; RM_STOPPED_BY_LEN];
-            for (slot, &byte) in out.stopped_by.iter_mut().zip(b"node_cap") {
-                *slot = byte as c_char;
-            }
+        if out.stopped == 0 && self.node_cap > 0 && out.numbers.figures.nodes >= self.node_cap {
+            out.stop_by("node_cap");
         }
         self.oracle_calls = report.report.oracle_calls;
         self.last = Some(out);

@@ -9,7 +9,7 @@ use super::format::{
 use super::writer::{DEFAULT_BATCH_BYTES, EventRecorder, RecordError, SyncFile};
 use crate::config::PortableConfig;
 use crate::event::EventRef;
-use crate::report::CheckpointReport;
+use crate::report::{CheckpointReport, FieldKind};
 use mcap::records::{MessageHeader, Metadata};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -52,42 +52,16 @@ See docs/log-format.md of roadmap-monitor.
 
 /// The JSON Schema of a checkpoint message: [`CheckpointReport::to_json`].
 pub(crate) fn checkpoint_schema() -> serde_json::Value {
-    let integer = serde_json::json!({ "type": "integer", "minimum": 0 });
-    let number = serde_json::json!({ "type": "number" });
     let mut properties = serde_json::Map::new();
-    for name in [
-        "checkpoint",
-        "nodes",
-        "edges",
-        "components",
-        "usable_components",
-        "largest_component",
-        "witnesses",
-        "witness_connectable",
-        "witness_queries",
-        "revealing",
-        "trapped",
-        "new_nodes",
-        "oracle_calls",
-    ] {
-        properties.insert(name.into(), integer.clone());
+    for field in crate::report::report_fields() {
+        let schema = match field.kind {
+            FieldKind::Count => serde_json::json!({ "type": "integer", "minimum": 0 }),
+            FieldKind::Real => serde_json::json!({ "type": "number" }),
+            FieldKind::Flag => serde_json::json!({ "type": "boolean" }),
+            FieldKind::Text => serde_json::json!({ "type": ["string", "null"] }),
+        };
+        properties.insert(field.name, schema);
     }
-    for name in [
-        "coverage",
-        "connectivity",
-        "efficiency",
-        "coverage_low",
-        "coverage_high",
-        "connectivity_low",
-        "connectivity_high",
-    ] {
-        properties.insert(name.into(), number.clone());
-    }
-    properties.insert("converged".into(), serde_json::json!({ "type": "boolean" }));
-    properties.insert(
-        "stopped_by".into(),
-        serde_json::json!({ "type": ["string", "null"] }),
-    );
     let required: Vec<String> = properties.keys().cloned().collect();
     serde_json::json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",

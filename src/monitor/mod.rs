@@ -18,7 +18,7 @@ use crate::error::{
     RemoveNodeError,
 };
 use crate::event::{Event, EventRef};
-use crate::report::{CheckpointDetails, CheckpointReport, Figures};
+use crate::report::{CheckpointDetails, CheckpointNumbers, CheckpointReport, Figures};
 use crate::visibility::Visibility;
 use components::{ComponentLayer, Components};
 use edges::EdgeStore;
@@ -1209,12 +1209,14 @@ impl<V: Visibility> Monitor<V> {
         });
         let verdict = self.config.criterion().evaluate(&self.history);
         let report = CheckpointReport {
-            checkpoint: self.history.len() as u64,
-            figures,
-            revealing: revealing.len() as u64,
-            trapped: trapped.len() as u64,
-            new_nodes,
-            oracle_calls: self.oracle_calls,
+            numbers: CheckpointNumbers {
+                checkpoint: self.history.len() as u64,
+                figures,
+                revealing: revealing.len() as u64,
+                trapped: trapped.len() as u64,
+                new_nodes,
+                oracle_calls: self.oracle_calls,
+            },
             converged: verdict.converged,
             stopped_by: verdict.stopped_by,
         };

@@ -88,7 +88,7 @@ static void base_options(rm_options *o, planner *pl) {
 }
 
 static void print_report(const rm_checkpoint *c) {
-    const rm_figures *f = &c->figures;
+    const rm_figures *f = &c->numbers.figures;
     printf("{\"report\": {\"checkpoint\": %llu, \"nodes\": %llu, \"edges\": %llu, "
            "\"components\": %llu, \"usable_components\": %llu, \"largest_component\": %llu, "
            "\"witnesses\": %llu, \"witness_connectable\": %llu, \"coverage\": %.17g, "
@@ -96,14 +96,14 @@ static void print_report(const rm_checkpoint *c) {
            "\"coverage_low\": %.17g, \"coverage_high\": %.17g, \"connectivity_low\": %.17g, "
            "\"connectivity_high\": %.17g, \"revealing\": %llu, \"trapped\": %llu, "
            "\"new_nodes\": %llu, \"oracle_calls\": %llu, \"converged\": %s, \"stopped_by\": ",
-           (unsigned long long)c->checkpoint, (unsigned long long)f->nodes,
+           (unsigned long long)c->numbers.checkpoint, (unsigned long long)f->nodes,
            (unsigned long long)f->edges, (unsigned long long)f->components,
            (unsigned long long)f->usable_components, (unsigned long long)f->largest_component,
            (unsigned long long)f->witnesses, (unsigned long long)f->witness_connectable,
            f->coverage, (unsigned long long)f->witness_queries, f->connectivity, f->efficiency,
            f->coverage_low, f->coverage_high, f->connectivity_low, f->connectivity_high,
-           (unsigned long long)c->revealing, (unsigned long long)c->trapped,
-           (unsigned long long)c->new_nodes, (unsigned long long)c->oracle_calls,
+           (unsigned long long)c->numbers.revealing, (unsigned long long)c->numbers.trapped,
+           (unsigned long long)c->numbers.new_nodes, (unsigned long long)c->numbers.oracle_calls,
            c->converged ? "true" : "false");
     if (c->stopped) printf("\"%s\"}}\n", c->stopped_by); else printf("null}}\n");
 }
@@ -303,7 +303,7 @@ static void stream(rm_monitor *m, int rounds, int print, rm_checkpoint *last) {
         rm_figures before;
         EXPECT(rm_monitor_figures(m, &before), RM_OK);
         EXPECT(rm_monitor_checkpoint(m, last), RM_OK);
-        CHECK(before.nodes == last->figures.nodes && before.coverage == last->figures.coverage);
+        CHECK(before.nodes == last->numbers.figures.nodes && before.coverage == last->numbers.figures.coverage);
         if (print) {
             printf("{\"op\": \"checkpoint\"}\n");
             print_report(last);
@@ -316,9 +316,9 @@ static void stream(rm_monitor *m, int rounds, int print, rm_checkpoint *last) {
 }
 
 static int same(const rm_checkpoint *a, const rm_checkpoint *b) {
-    return memcmp(&a->figures, &b->figures, sizeof a->figures) == 0 &&
-           a->revealing == b->revealing && a->trapped == b->trapped &&
-           a->new_nodes == b->new_nodes && a->checkpoint == b->checkpoint &&
+    return memcmp(&a->numbers.figures, &b->numbers.figures, sizeof a->numbers.figures) == 0 &&
+           a->numbers.revealing == b->numbers.revealing && a->numbers.trapped == b->numbers.trapped &&
+           a->numbers.new_nodes == b->numbers.new_nodes && a->numbers.checkpoint == b->numbers.checkpoint &&
            a->converged == b->converged && strcmp(a->stopped_by, b->stopped_by) == 0;
 }
 
@@ -372,7 +372,7 @@ int main(void) {
     flaky.fail_after = -1;
     EXPECT(rm_monitor_checkpoint(reference, &a), RM_OK);
     EXPECT(rm_monitor_checkpoint(rolled, &b), RM_OK);
-    CHECK(same(&a, &b) && a.oracle_calls == b.oracle_calls);
+    CHECK(same(&a, &b) && a.numbers.oracle_calls == b.numbers.oracle_calls);
     rm_monitor_free(reference);
     rm_monitor_free(rolled);
 

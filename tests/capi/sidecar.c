@@ -167,10 +167,10 @@ static void point(int i, double *q) {
 }
 
 static int same(const rm_checkpoint *a, const rm_checkpoint *b) {
-    return memcmp(&a->figures, &b->figures, sizeof a->figures) == 0 &&
-           a->revealing == b->revealing && a->trapped == b->trapped &&
-           a->new_nodes == b->new_nodes && a->checkpoint == b->checkpoint &&
-           a->oracle_calls == b->oracle_calls && a->converged == b->converged &&
+    return memcmp(&a->numbers.figures, &b->numbers.figures, sizeof a->numbers.figures) == 0 &&
+           a->numbers.revealing == b->numbers.revealing && a->numbers.trapped == b->numbers.trapped &&
+           a->numbers.new_nodes == b->numbers.new_nodes && a->numbers.checkpoint == b->numbers.checkpoint &&
+           a->numbers.oracle_calls == b->numbers.oracle_calls && a->converged == b->converged &&
            a->stopped == b->stopped && strcmp(a->stopped_by, b->stopped_by) == 0;
 }
 
@@ -360,14 +360,14 @@ static void same_as_in_process(const char *service) {
         if (!same(&a, &b))
             printf("FAIL checkpoint %d: in process %llu nodes, coverage %.17g, oracle %llu, "
                    "stopped_by '%s'; sidecar %llu nodes, coverage %.17g, oracle %llu, '%s'\n",
-                   round, (unsigned long long)a.figures.nodes, a.figures.coverage,
-                   (unsigned long long)a.oracle_calls, a.stopped_by,
-                   (unsigned long long)b.figures.nodes, b.figures.coverage,
-                   (unsigned long long)b.oracle_calls, b.stopped_by),
+                   round, (unsigned long long)a.numbers.figures.nodes, a.numbers.figures.coverage,
+                   (unsigned long long)a.numbers.oracle_calls, a.stopped_by,
+                   (unsigned long long)b.numbers.figures.nodes, b.numbers.figures.coverage,
+                   (unsigned long long)b.numbers.oracle_calls, b.stopped_by),
                 failures++;
         else
             printf("{\"compared\": %llu, \"nodes\": %llu, \"stopped_by\": \"%s\"}\n",
-                   (unsigned long long)a.checkpoint, (unsigned long long)a.figures.nodes,
+                   (unsigned long long)a.numbers.checkpoint, (unsigned long long)a.numbers.figures.nodes,
                    a.stopped_by);
         int flags[4] = {-1, -1, -1, -1};
         EXPECT(rm_monitor_converged(local, &flags[0]), RM_OK);
@@ -408,9 +408,9 @@ static void only_the_sidecar_judges(const char *service) {
     EXPECT(rm_monitor_checkpoint(m, &r), RM_ERR_REJECTED);
     CHECK(strstr(rm_last_error(), "refused 1 record") != NULL);
     print_refusal(rm_last_error());
-    CHECK(r.checkpoint == 1 && r.figures.nodes == 1 && r.figures.witnesses == 25);
+    CHECK(r.numbers.checkpoint == 1 && r.numbers.figures.nodes == 1 && r.numbers.figures.witnesses == 25);
     EXPECT(rm_monitor_checkpoint(m, &r), RM_OK); /* each refusal is told once */
-    CHECK(r.checkpoint == 2);
+    CHECK(r.numbers.checkpoint == 2);
     rm_monitor_free(m);
 }
 
@@ -455,13 +455,13 @@ static void stuck_sidecar(const char *service, pid_t pid) {
     EXPECT(rm_monitor_remove_edge(m, 900000, 900001), RM_OK);
     EXPECT(rm_monitor_add_node(m, (uint64_t)taken, q, 2), RM_OK);
     EXPECT(rm_monitor_checkpoint(m, &r), RM_OK);
-    CHECK(r.checkpoint == 1 && r.figures.nodes == (uint64_t)taken + 3 && r.figures.edges == 0);
+    CHECK(r.numbers.checkpoint == 1 && r.numbers.figures.nodes == (uint64_t)taken + 3 && r.numbers.figures.edges == 0);
     CHECK(kill(pid, SIGSTOP) == 0);
     EXPECT(rm_monitor_checkpoint(m, &r), RM_ERR_TIMEOUT);
     CHECK(strstr(rm_last_error(), "no report of checkpoint 2") != NULL);
     CHECK(kill(pid, SIGCONT) == 0);
     EXPECT(rm_monitor_checkpoint(m, &r), RM_OK);
-    CHECK(r.checkpoint == 3 && r.figures.nodes == (uint64_t)taken + 3);
+    CHECK(r.numbers.checkpoint == 3 && r.numbers.figures.nodes == (uint64_t)taken + 3);
     rm_monitor_free(m);
 }
 
@@ -478,7 +478,7 @@ static void killed_sidecar(const char *service, pid_t pid) {
     EXPECT(rm_monitor_add_edge(m, 1, 2, NULL), RM_OK);
     rm_checkpoint r;
     EXPECT(rm_monitor_checkpoint(m, &r), RM_OK);
-    CHECK(r.figures.nodes == 2 && r.figures.edges == 1);
+    CHECK(r.numbers.figures.nodes == 2 && r.numbers.figures.edges == 1);
     CHECK(kill(pid, SIGKILL) == 0);
     double t0 = now();
     double q[2] = {0.15, 0.15};
