@@ -65,8 +65,8 @@ for _ in $(seq 100); do [ -S /run/munge/munge.socket.2 ] && break; sleep 0.1; do
 [ -S /run/munge/munge.socket.2 ] || fail "munged did not start"
 
 say "slurm"
-HOST=$(hostname -s)
 NODE=$(slurmd -C | head -1 | sed 's/ RealMemory=[0-9]*//')
+HOST=$(echo "$NODE" | sed -n 's/^NodeName=\([^ ]*\).*/\1/p')
 CPUS=$(echo "$NODE" | sed -n 's/.*CPUs=\([0-9]*\).*/\1/p')
 export SLURM_CONF=$WORK/slurm.conf
 cat >"$SLURM_CONF" <<EOF

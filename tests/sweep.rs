@@ -6,8 +6,8 @@ use roadmap_monitor::Criterion;
 use roadmap_monitor::catalogue::load_scene;
 use roadmap_monitor::sampling::{Connect, Method};
 use roadmap_monitor::sweep::{
-    Grid, GridSpec, RecordSettings, RunRecord, Shard, collect, experiments, record_run, run_shard,
-    write_database, write_logs,
+    Grid, GridSpec, RecordSettings, RunRecord, Shard, collect, experiments, record_grid,
+    record_run, run_shard, write_database, write_logs,
 };
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -105,7 +105,30 @@ fn shards_merge_into_what_one_process_records() {
     for (x, y) in a.runs.iter().zip(&b.runs) {
         assert_eq!(figures_only(x.clone()), figures_only(y.clone()));
     }
-    // The files hold what the library computes for the run.
+    // The files hold what the library computes in memory for each run.
+    let in_memory = record_grid(&grid, 2).unwrap();
+    assert_eq!(in_memory.len(), b.runs.len());
+    for ((run, recording), file) in in_memory.iter().zip(&b.runs) {
+        assert_eq!((run.index, run.seed), (file.run, file.seed));
+        assert_eq!(recording.checkpoints.len(), file.checkpoints.len());
+        for (named, verdict) in grid.criteria().iter().zip(&file.verdicts) {
+            let j = recording.judge(&named.criterion);
+            assert_eq!(
+                (j.stop, j.at, j.converged, j.false_stop, j.nodes_over_oracle),
+                (
+                    verdict.stop,
+                    verdict.at,
+                    verdict.converged,
+                    verdict.false_stop,
+                    verdict.nodes_over_oracle
+                ),
+                "{} {}",
+                file.run,
+                named.label
+            );
+        }
+    }
+    // And record_run alone, as benches/verdict.rs would call it.
     let run = &b.runs[10];
     let scene = load_scene(&run.scene).unwrap();
     let settings = RecordSettings {
@@ -116,20 +139,7 @@ fn shards_merge_into_what_one_process_records() {
     };
     let method: Method = run.sampler.parse().unwrap();
     let again = record_run(&scene, method, Connect::Nearest(10), run.seed, &settings).unwrap();
-    for (named, verdict) in grid.criteria().iter().zip(&run.verdicts) {
-        let j = again.judge(&named.criterion);
-        assert_eq!(
-            (j.stop, j.at, j.converged, j.false_stop),
-            (
-                verdict.stop,
-                verdict.at,
-                verdict.converged,
-                verdict.false_stop
-            ),
-            "{}",
-            named.label
-        );
-    }
+    assert_eq!(again.oracle_nodes(), run.oracle_nodes);
     let never = again.judge(&Criterion::Never);
     assert_eq!(never.stop_nodes, 300);
     // A node cap of 200 stops every run at 200 nodes, and SPEC's rule on a boxes scene

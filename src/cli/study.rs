@@ -174,14 +174,8 @@ fn merge_parts(
     for path in &paths {
         let text = std::fs::read_to_string(path)
             .map_err(|e| CliError::bad_input(format!("{}: {e}", path.display())))?;
-        let part: StudyPart = serde_json::from_str(&text).map_err(|e| {
-            CliError::bad_input(format!(
-                "{}: {e} (line {}, column {})",
-                path.display(),
-                e.line(),
-                e.column()
-            ))
-        })?;
+        let part: StudyPart = serde_json::from_str(&text)
+            .map_err(|e| CliError::bad_input(format!("{}: {e}", path.display())))?;
         if part.study != fingerprint {
             return Err(CliError::bad_input(format!(
                 "{}: a part of another study (other options, scene or witnesses): give the shards' options",

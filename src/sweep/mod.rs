@@ -5,7 +5,8 @@
 //!
 //! - [`record_run`] and [`Recording::judge`]: one run and the verdict of one criterion on
 //!   it, the loop of `benches/verdict.rs` as library code.
-//! - [`Grid`] (from a [`GridSpec`]) and [`Shard`]: which runs, and a deterministic share.
+//! - [`Grid`] (from a [`GridSpec`]) and [`Shard`]: which runs, and a deterministic share;
+//!   [`record_grid`]: every run of a grid in memory, on some threads.
 //! - [`run_shard`]: a shard's runs into an output directory, each run file written whole,
 //!   so that a killed task's rerun redoes only what it had not finished.
 //! - [`collect`], [`experiments`], [`write_logs`] and (feature `sqlite`)
@@ -52,5 +53,5 @@ pub use record::{
 };
 pub use store::{
     CheckpointRow, Collected, RUN_FORMAT, RunRecord, ShardSummary, SweepError, VerdictRow, collect,
-    read_grid, run_file_name, run_shard, write_atomically,
+    read_grid, record_grid, run_file_name, run_shard, write_atomically,
 };

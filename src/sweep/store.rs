@@ -271,16 +271,11 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, SweepErro
     let mut de = serde_json::Deserializer::from_str(&text);
     serde_path_to_error::deserialize(&mut de).map_err(|e| SweepError::Invalid {
         path: path.to_path_buf(),
-        message: format!(
-            "{} (line {}, column {}{})",
-            e.inner(),
-            e.inner().line(),
-            e.inner().column(),
-            match e.path().to_string().as_str() {
-                "." => String::new(),
-                p => format!(", field {p}"),
-            }
-        ),
+        // serde_json's message ends with the line and column.
+        message: match e.path().to_string().as_str() {
+            "." => e.inner().to_string(),
+            field => format!("{field}: {}", e.inner()),
+        },
     })
 }
 
@@ -435,51 +430,21 @@ pub fn run_shard(
             todo.push(*run);
         }
     }
-    let mut scenes: BTreeMap<usize, LoadedScene> = BTreeMap::new();
-    for run in &todo {
-        if let std::collections::btree_map::Entry::Vacant(e) = scenes.entry(run.scene) {
-            e.insert(load_scene(&grid.scenes()[run.scene]).map_err(SweepError::Scene)?);
-        }
-    }
-    let settings = RecordSettings {
-        step: grid.step(),
-        horizon: grid.horizon(),
-        witnesses: grid.witnesses(),
-        witness_seed: grid.witness_seed(),
-    };
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let first_error: Mutex<Option<SweepError>> = Mutex::new(None);
-    std::thread::scope(|scope| {
-        for _ in 0..threads.max(1).min(todo.len().max(1)) {
-            scope.spawn(|| {
-                loop {
-                    if first_error.lock().map_or(true, |e| e.is_some()) {
-                        break;
-                    }
-                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    let Some(run) = todo.get(i) else { break };
-                    let outcome = record_one(grid, run, shard, &scenes[&run.scene], &settings)
-                        .and_then(|record| {
-                            let path = shard_dir.join(run_file_name(run.index));
-                            let text = serde_json::to_string(&record).expect("a run serialises");
-                            write_atomically(&path, text.as_bytes())
-                        });
-                    match outcome {
-                        Ok(()) => progress(&grid.describe(run)),
-                        Err(e) => {
-                            if let Ok(mut slot) = first_error.lock() {
-                                slot.get_or_insert(e);
-                            }
-                            break;
-                        }
-                    }
-                }
-            });
-        }
-    });
-    if let Some(e) = first_error.into_inner().ok().flatten() {
-        return Err(e);
-    }
+    let scenes = load_scenes(grid, &todo)?;
+    let settings = record_settings(grid);
+    in_parallel(&todo, threads, |run| {
+        let started_unix = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        let scene = &scenes[&run.scene];
+        let recording = record(grid, run, scene, &settings)?;
+        let record = RunRecord::new(grid, run, shard, scene, &recording, started_unix);
+        let path = shard_dir.join(run_file_name(run.index));
+        let text = serde_json::to_string(&record).expect("a run serialises");
+        write_atomically(&path, text.as_bytes())?;
+        progress(&grid.describe(run));
+        Ok(())
+    })?;
     Ok(ShardSummary {
         shard: shard.to_string(),
         runs: mine.len(),
@@ -489,31 +454,121 @@ pub fn run_shard(
     })
 }
 
-fn record_one(
+/// The scenes the runs need, each loaded once.
+fn load_scenes(grid: &Grid, runs: &[GridRun]) -> Result<BTreeMap<usize, LoadedScene>, SweepError> {
+    let mut scenes = BTreeMap::new();
+    for run in runs {
+        if let std::collections::btree_map::Entry::Vacant(e) = scenes.entry(run.scene) {
+            e.insert(load_scene(&grid.scenes()[run.scene]).map_err(SweepError::Scene)?);
+        }
+    }
+    Ok(scenes)
+}
+
+fn record_settings(grid: &Grid) -> RecordSettings {
+    RecordSettings {
+        step: grid.step(),
+        horizon: grid.horizon(),
+        witnesses: grid.witnesses(),
+        witness_seed: grid.witness_seed(),
+    }
+}
+
+fn record(
     grid: &Grid,
     run: &GridRun,
-    shard: Shard,
     scene: &LoadedScene,
     settings: &RecordSettings,
-) -> Result<RunRecord, SweepError> {
-    let started_unix = SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0, |d| d.as_secs());
-    let recording =
-        record_run(scene, run.sampler, run.connect, run.seed, settings).map_err(|error| {
-            SweepError::Record {
-                run: grid.describe(run),
-                error,
-            }
-        })?;
-    Ok(RunRecord::new(
-        grid,
-        run,
-        shard,
-        scene,
-        &recording,
-        started_unix,
-    ))
+) -> Result<Recording, SweepError> {
+    record_run(scene, run.sampler, run.connect, run.seed, settings).map_err(|error| {
+        SweepError::Record {
+            run: grid.describe(run),
+            error,
+        }
+    })
+}
+
+/// `job` on every item, on `threads` threads taking the next item as they finish; the
+/// first error stops the others from starting new items and is returned.
+fn in_parallel<T: Sync>(
+    items: &[T],
+    threads: usize,
+    job: impl Fn(&T) -> Result<(), SweepError> + Sync,
+) -> Result<(), SweepError> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let first_error: Mutex<Option<SweepError>> = Mutex::new(None);
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1).min(items.len().max(1)) {
+            scope.spawn(|| {
+                while first_error.lock().is_ok_and(|e| e.is_none()) {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    let Some(item) = items.get(i) else { break };
+                    if let Err(e) = job(item) {
+                        if let Ok(mut slot) = first_error.lock() {
+                            slot.get_or_insert(e);
+                        }
+                        break;
+                    }
+                }
+            });
+        }
+    });
+    match first_error.into_inner().ok().flatten() {
+        Some(e) => Err(e),
+        None => Ok(()),
+    }
+}
+
+/// Every run of `grid` recorded in memory on `threads` threads, in the grid's order, with
+/// no files: what `benches/verdict.rs` judges its rules on.
+///
+/// Cost: the grid's runs ([`record_run`]), `threads` at once.
+///
+/// # Errors
+///
+/// [`SweepError::Scene`] for a scene that does not load, [`SweepError::Record`] for a run
+/// that fails.
+///
+/// ```
+/// use roadmap_monitor::sweep::{Grid, GridSpec, record_grid};
+/// let grid = Grid::new(GridSpec {
+///     scenes: vec!["boxes-2d".into()],
+///     samplers: vec!["basic".into(), "gauss".into()],
+///     seeds: "1-2".into(),
+///     horizon: 100,
+///     witnesses: 20,
+///     ..serde_json::from_str(r#"{"scenes": [], "seeds": ""}"#).unwrap()
+/// })?;
+/// let runs = record_grid(&grid, 2)?;
+/// assert_eq!(runs.len(), 4);
+/// assert_eq!((runs[3].0.sampler.name(), runs[3].0.seed), ("gauss", 2));
+/// assert_eq!(runs[3].1.checkpoints.len(), 2);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+pub fn record_grid(grid: &Grid, threads: usize) -> Result<Vec<(GridRun, Recording)>, SweepError> {
+    let runs = grid.runs();
+    let scenes = load_scenes(grid, &runs)?;
+    let settings = record_settings(grid);
+    let slots: Vec<Mutex<Option<Recording>>> = runs.iter().map(|_| Mutex::new(None)).collect();
+    in_parallel(&runs, threads, |run| {
+        let recording = record(grid, run, &scenes[&run.scene], &settings)?;
+        if let Ok(mut slot) = slots[run.index].lock() {
+            *slot = Some(recording);
+        }
+        Ok(())
+    })?;
+    Ok(runs
+        .into_iter()
+        .zip(slots)
+        .map(|(run, slot)| {
+            let recording = slot
+                .into_inner()
+                .ok()
+                .flatten()
+                .expect("every run recorded or an error returned");
+            (run, recording)
+        })
+        .collect())
 }
 
 /// Every run of a sweep's output directory, read and checked, in the grid's order.
