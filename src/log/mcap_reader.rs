@@ -490,6 +490,8 @@ pub struct McapReader<R> {
     linear: LinearReader,
     state: State,
     current: MessagePosition,
+    /// The first event of a file without settings, read when it was opened.
+    peeked: Option<Event>,
     done: bool,
 }
 
@@ -530,12 +532,22 @@ impl<R: Read> McapReader<R> {
                 ..State::default()
             },
             current: MessagePosition::default(),
+            peeked: None,
             done: false,
         };
-        while reader.state.header.is_none() && reader.state.events_channel.is_none() {
+        // A file of another writer has no settings: read on to its first event, so that
+        // a file that cannot be replayed says so when opened.
+        while reader.state.header.is_none() {
+            if let Some(event) = reader.message_event() {
+                reader.peeked = Some(event?);
+                break;
+            }
             match reader.step() {
                 Ok(true) => {}
-                Ok(false) => return Err(McapReadError::NoRoadmapChannel),
+                Ok(false) if reader.state.events_channel.is_none() => {
+                    return Err(McapReadError::NoRoadmapChannel);
+                }
+                Ok(false) => break,
                 Err(error) => return Err(error),
             }
         }
@@ -653,6 +665,9 @@ impl<R: Read> Iterator for McapReader<R> {
     type Item = Result<Event, McapReadError>;
 
     fn next(&mut self) -> Option<Self::Item> {
+        if let Some(event) = self.peeked.take() {
+            return Some(Ok(event));
+        }
         loop {
             if self.done {
                 return None;
