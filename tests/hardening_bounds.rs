@@ -867,3 +867,45 @@ fn events_yielded_by_the_streaming_readers_match_the_recorder() {
     assert_eq!(from_mcap, events);
     assert_eq!(from_log, events);
 }
+
+#[test]
+fn a_polygon_the_geometry_cannot_build_is_named_as_a_polygon() {
+    let dir = scratch("polygon");
+    let circle = |n: usize, r: f64, c: f64| -> String {
+        let points: Vec<String> = (0..n)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / n as f64;
+                format!("[{}, {}]", c + r * a.cos(), c + r * a.sin())
+            })
+            .collect();
+        points.join(", ")
+    };
+    let scene = |obstacle: &str| {
+        format!(
+            "{{\"type\": \"planar\", \"lower\": [0, 0], \"upper\": [5, 5], \"robot\": {{\"parts\": [{{\"shape\": \"ball\", \"radius\": 0.1}}]}}, \"obstacles\": [{{\"shape\": \"polygon\", \"points\": [{obstacle}]}}]}}"
+        )
+    };
+    let many = dir.join("many.json");
+    std::fs::write(&many, scene(&circle(1000, 1.0, 2.0))).unwrap();
+    let out = binary(&["run", "--scene", text(&many), "--max-nodes", "10"]);
+    assert_refused(
+        &out,
+        &[
+            text(&many),
+            "obstacles[0].points",
+            "convex polygon",
+            "1000 points",
+        ],
+    );
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("plane"));
+    let few = dir.join("few.json");
+    std::fs::write(&few, scene(&circle(24, 1.0, 2.0))).unwrap();
+    assert_success(&binary(&[
+        "run",
+        "--scene",
+        text(&few),
+        "--max-nodes",
+        "10",
+        "--json",
+    ]));
+}

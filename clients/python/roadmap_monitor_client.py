@@ -247,6 +247,7 @@ class SidecarClient:
         self._unreported = False
         self._closed = False
         self._disconnected = False
+        self._lost = False
         self._last_check = time.monotonic()
         iox2.set_log_level_from_env_or(iox2.LogLevel.Error)
         self.node = (
@@ -560,8 +561,13 @@ class SidecarClient:
         """Flushes, ends the session, releases every iceoryx2 port, and returns the last
         report (a dict, or None before any): the sidecar's final report when events came
         after the last checkpoint (waited for at most `timeout` seconds), else the report
-        of the last checkpoint. Calling it again returns the same report."""
+        of the last checkpoint. Calling it again returns the same report.
+
+        Raises ``Disconnected`` (after releasing the ports) when the sidecar died with
+        events after the last report: the last report is then not the run's."""
         if self._closed:
+            if self._lost:
+                raise Disconnected("the sidecar is gone: the events after the last report were never reported")
             return self._latest
         self._closed = True
         try:
@@ -582,9 +588,15 @@ class SidecarClient:
             pass
         finally:
             self._release()
+        if self._disconnected and self._unreported and self._final is None:
+            self._lost = True
+            raise Disconnected("the sidecar is gone: the events after the last report were never reported")
         return self._latest
 
     def close(self):
         """Ends the session as ``finish()`` does (call one of them always) and returns the
-        same last report."""
-        return self.finish()
+        same last report, or None when ``finish()`` would raise ``Disconnected``."""
+        try:
+            return self.finish()
+        except Disconnected:
+            return None

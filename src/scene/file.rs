@@ -236,6 +236,30 @@ fn check_polygon(points: &[[f64; 2]], path: &str, fail: &Fail) -> Result<(), Loa
     Ok(())
 }
 
+/// Refuses a convex polygon whose extrusion (between `-half` and `half`) the collision
+/// geometry cannot build, as happens with many nearly collinear points, with a message
+/// about the polygon rather than about 3-D hulls.
+fn check_extrusion(
+    polygon: &[[f64; 2]],
+    half: f64,
+    path: &str,
+    fail: &Fail,
+) -> Result<(), LoadSceneError> {
+    let points: Vec<parry3d::math::Vector> = polygon
+        .iter()
+        .flat_map(|p| {
+            [-half, half].map(|z| parry3d::math::Vector::new(p[0] as f32, p[1] as f32, z as f32))
+        })
+        .collect();
+    if parry3d::shape::SharedShape::convex_hull(&points).is_none() {
+        return Err(fail(format!(
+            "{path}: a convex polygon the collision geometry cannot build from its {} points (in single precision, neighbouring points are too nearly in line): give fewer points",
+            polygon.len()
+        )));
+    }
+    Ok(())
+}
+
 fn lift(p: [f64; 2]) -> [f64; 3] {
     [p[0], p[1], 0.0]
 }
@@ -289,6 +313,12 @@ fn part(value: Value, path: &str, planar: bool, fail: &Fail) -> Result<Part, Loa
             let polygon = pts("points")?;
             let flat: Vec<[f64; 2]> = polygon.iter().map(|p| [p[0], p[1]]).collect();
             check_polygon(&flat, &format!("{path}.points"), fail)?;
+            check_extrusion(
+                &flat,
+                PLANAR_HALF_THICKNESS,
+                &format!("{path}.points"),
+                fail,
+            )?;
             let mut points = Vec::new();
             for p in polygon {
                 points.push([p[0], p[1], -PLANAR_HALF_THICKNESS]);
@@ -389,6 +419,7 @@ fn obstacle(
                 .map(|(i, p)| fixed::<2>(p, &format!("{path}.points[{i}]"), fail))
                 .collect::<Result<_, _>>()?;
             check_polygon(&polygon, &format!("{path}.points"), fail)?;
+            check_extrusion(&polygon, PLANAR_SLAB, &format!("{path}.points"), fail)?;
             Ok(Obstacle::extruded(&polygon, -PLANAR_SLAB, PLANAR_SLAB))
         }
         ("mesh", false) => {
