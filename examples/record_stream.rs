@@ -8,7 +8,7 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use roadmap_monitor::log::{LogHeader, Recorder, RecordingMonitor};
+use roadmap_monitor::log::{LogHeader, Recorder, RecorderSink};
 use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{Event, Monitor, MonitorConfig};
 use std::io::Write;
@@ -61,19 +61,22 @@ pub fn record(
 ) -> Result<(), Box<dyn std::error::Error>> {
     let space = BoxesSpace::unit(3);
     let recorder = Recorder::create(out, &LogHeader::new(config()))?.with_batch_bytes(512);
-    let mut run = RecordingMonitor::new(Monitor::new(config(), &space)?, recorder);
+    let mut run = Monitor::new(config(), &space)?.with_sink(RecorderSink::new(recorder, |_| {}));
     let stdout = std::io::stdout();
     for event in stream(nodes, every) {
         if let Some(report) = run.apply(&event)? {
-            // `apply` has written and synced the checkpoint's record.
+            if let Some(error) = run.sink().failure() {
+                return Err(error.to_string().into());
+            }
+            // The sink has written and synced the checkpoint's record.
             let mut lock = stdout.lock();
             writeln!(lock, "checkpoint {} flushed", report.checkpoint)?;
             lock.flush()?;
             std::thread::sleep(pause);
         }
     }
-    let (_, recorder) = run.into_parts();
-    recorder.finish()?;
+    let (_, sink) = run.into_parts();
+    sink.finish()?.finish()?;
     println!("done");
     Ok(())
 }

@@ -3,8 +3,8 @@
 use crate::report::CheckpointReport;
 use serde::{Deserialize, Serialize};
 
-/// One roadmap change, as a planner makes it; the JSON-lines event stream of docs/metrics.md §5 is
-/// one of these per line.
+/// One roadmap change, as a planner makes it; a JSON-lines event stream holds one a line
+/// (`{"op": "node", "id": 0, "q": [..]}`, `{"op": "edge", "a": 0, "b": 7}`, ...).
 ///
 /// # Example
 ///
@@ -123,30 +123,61 @@ impl EventRef<'_> {
     }
 }
 
-/// Where accepted events and checkpoint reports go after the monitor took them: a recorder,
-/// a logger. The sidecar and the in-process client call it for every event the monitor
-/// accepted, in order, and for every report right after its checkpoint event.
+/// Where accepted changes and checkpoint reports go after the monitor took them: a
+/// recorder, a logger. A [`Monitor`](crate::Monitor) built
+/// [`with_sink`](crate::Monitor::with_sink) calls it for every change it accepted, in
+/// order, and for every report right after its checkpoint event; a refused change never
+/// reaches it. The sidecar and the in-process client hand their sinks the same calls.
 ///
 /// ```
-/// use roadmap_monitor::{client::{EventRef, EventSink}, CheckpointReport, Event};
+/// use roadmap_monitor::{client::{EventRef, EventSink}, space::BoxesSpace, CheckpointReport, Event, Monitor, MonitorConfig};
 /// #[derive(Default)]
-/// struct Recorder(Vec<Event>);
-/// impl EventSink for Recorder {
+/// struct Kept(Vec<Event>);
+/// impl EventSink for Kept {
 ///     fn on_event(&mut self, event: EventRef<'_>) { self.0.push(event.to_event()); }
 ///     fn on_checkpoint(&mut self, _report: &CheckpointReport) {}
 /// }
-/// let mut r = Recorder::default();
-/// r.on_event(EventRef::Checkpoint);
-/// assert_eq!(r.0, vec![Event::Checkpoint]);
+/// let mut monitor = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?
+///     .with_sink(Kept::default());
+/// monitor.add_node(0, &[0.5])?;
+/// assert!(monitor.add_node(0, &[0.5]).is_err()); // refused: not passed on
+/// monitor.checkpoint();
+/// assert_eq!(monitor.sink().0, vec![Event::Node { id: 0, q: vec![0.5] }, Event::Checkpoint]);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub trait EventSink: Send {
     /// An event the monitor accepted.
     fn on_event(&mut self, event: EventRef<'_>);
+
     /// The report of the checkpoint event just passed to [`on_event`](Self::on_event).
     fn on_checkpoint(&mut self, report: &CheckpointReport);
+
+    /// One accepted edge from `a` to each of `others`, in order: what
+    /// [`Monitor::add_edges`](crate::Monitor::add_edges) took. By default one
+    /// [`on_event`](Self::on_event) per edge; a recorder stores them together.
+    fn on_edges(&mut self, a: u64, others: &[u64]) {
+        for &b in others {
+            self.on_event(EventRef::Edge { a, b });
+        }
+    }
 }
 
-/// The sink that keeps nothing.
+/// A boxed sink is a sink: one chosen at run time (the sidecar's recorder of either kind).
+impl<S: EventSink + ?Sized> EventSink for Box<S> {
+    #[inline]
+    fn on_event(&mut self, event: EventRef<'_>) {
+        (**self).on_event(event);
+    }
+    fn on_checkpoint(&mut self, report: &CheckpointReport) {
+        (**self).on_checkpoint(report);
+    }
+    #[inline]
+    fn on_edges(&mut self, a: u64, others: &[u64]) {
+        (**self).on_edges(a, others);
+    }
+}
+
+/// The sink that keeps nothing: a monitor's sink until one is given, at no cost.
 ///
 /// ```
 /// use roadmap_monitor::client::{EventRef, EventSink, NoSink};
@@ -156,6 +187,10 @@ pub trait EventSink: Send {
 pub struct NoSink;
 
 impl EventSink for NoSink {
+    #[inline]
     fn on_event(&mut self, _event: EventRef<'_>) {}
+    #[inline]
     fn on_checkpoint(&mut self, _report: &CheckpointReport) {}
+    #[inline]
+    fn on_edges(&mut self, _a: u64, _others: &[u64]) {}
 }

@@ -1,7 +1,8 @@
 //! The binary event log: round trips, cuts at every byte, corruption.
 
 use roadmap_monitor::log::{
-    EventFormat, LOG_MAGIC, LogError, LogHeader, LogReader, Recorder, RecordingMonitor, open_events,
+    EventFormat, EventRecorder, LOG_MAGIC, LogError, LogHeader, LogReader, Recorder, RecorderSink,
+    open_events,
 };
 use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{Criterion, Event, Monitor, MonitorConfig, UsableBasis};
@@ -272,7 +273,9 @@ fn open_events_tells_jsonl_from_binary() {
 fn a_recorded_run_replays_to_the_same_reports() {
     let space = BoxesSpace::unit(2);
     let recorder = Recorder::new(Vec::new(), &LogHeader::new(config())).unwrap();
-    let mut live = RecordingMonitor::new(Monitor::new(config(), &space).unwrap(), recorder);
+    let mut live = Monitor::new(config(), &space)
+        .unwrap()
+        .with_sink(RecorderSink::new(recorder, |e| panic!("{e}")));
     let mut reports = Vec::new();
     for i in 0..40u64 {
         let q = [(i * 37 % 100) as f64 / 100.0, (i * 59 % 100) as f64 / 100.0];
@@ -282,11 +285,11 @@ fn a_recorded_run_replays_to_the_same_reports() {
         }
         assert!(live.add_edge(i, i).is_err());
         if i % 7 == 6 {
-            reports.push(live.checkpoint().unwrap());
+            reports.push(live.checkpoint());
         }
     }
-    let (_, recorder) = live.into_parts();
-    let log = LogReader::new(&recorder.finish().unwrap()[..])
+    let (_, sink) = live.into_parts();
+    let log = LogReader::new(&sink.finish().unwrap().finish().unwrap()[..])
         .unwrap()
         .read_all();
     assert!(log.stop.is_none());

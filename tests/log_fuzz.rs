@@ -4,7 +4,7 @@
 
 use proptest::prelude::*;
 use roadmap_monitor::io::EventLines;
-use roadmap_monitor::log::{LOG_MAGIC, LogHeader, LogReader, Recorder, open_events};
+use roadmap_monitor::log::{EventRecorder, LOG_MAGIC, LogHeader, LogReader, Recorder, open_events};
 use roadmap_monitor::{Criterion, Event, MonitorConfig};
 use std::path::Path;
 

@@ -11,7 +11,7 @@ use roadmap_monitor::client::MonitorClient;
 use roadmap_monitor::ipc::{ConnectOptions, SidecarClient};
 use roadmap_monitor::log::{
     CHECKPOINTS_TOPIC, EVENTS_ENCODING, EVENTS_SCHEMA, EVENTS_TOPIC, EventFormat, EventRecorder,
-    LogHeader, McapReadError, McapReader, McapRecorder, RecordingMonitor, open_events,
+    LogHeader, McapReadError, McapReader, McapRecorder, RecorderSink, open_events,
 };
 use roadmap_monitor::{Event, Monitor, MonitorConfig};
 use std::collections::BTreeMap;
@@ -285,7 +285,7 @@ fn run_out_writes_a_run_mcap_that_replays_to_the_run_s_own_reports() {
     assert_eq!(channel, replayed);
 }
 
-/// A recorded stream with removals, through a `RecordingMonitor` in memory, with small
+/// A recorded stream with removals, through a monitor's `RecorderSink` in memory, with small
 /// event messages: the bytes, the events, and the live reports.
 fn recorded(batch: usize) -> (Vec<u8>, Vec<Event>, Vec<serde_json::Value>) {
     let mut events = prm_stream(400, 40, 0.2, 3);
@@ -301,7 +301,7 @@ fn recorded(batch: usize) -> (Vec<u8>, Vec<Event>, Vec<serde_json::Value>) {
     .unwrap()
     .with_batch_bytes(batch);
     let monitor = Monitor::new(config, ipc_common::scene_space()).unwrap();
-    let mut run = RecordingMonitor::new(monitor, recorder);
+    let mut run = monitor.with_sink(RecorderSink::new(recorder, |e| panic!("{e}")));
     let mut accepted = Vec::new();
     let mut reports = Vec::new();
     for event in &events {
@@ -312,7 +312,8 @@ fn recorded(batch: usize) -> (Vec<u8>, Vec<Event>, Vec<serde_json::Value>) {
             }
         }
     }
-    let (_, recorder) = run.into_parts();
+    let (_, sink) = run.into_parts();
+    let recorder = sink.finish().unwrap();
     assert_eq!(recorder.events(), accepted.len() as u64);
     (recorder.finish().unwrap().into_inner(), accepted, reports)
 }

@@ -15,7 +15,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 #[cfg(feature = "mcap")]
 use roadmap_monitor::log::McapRecorder;
-use roadmap_monitor::log::{EventRecorder, LogHeader, Recorder, RecordingMonitor};
+use roadmap_monitor::log::{EventRecorder, LogHeader, Recorder, RecorderSink};
 use roadmap_monitor::space::BoxesSpace;
 use roadmap_monitor::{Monitor, MonitorConfig};
 use std::io::Write;
@@ -70,7 +70,7 @@ fn without(space: &BoxesSpace, config: &MonitorConfig, nodes: u64) -> f64 {
 
 /// The run recorded into `recorder`; `finish` closes the recording (inside the timing)
 /// and says how many bytes it holds.
-fn with<R: EventRecorder>(
+fn with<R: EventRecorder + Send>(
     space: &BoxesSpace,
     config: &MonitorConfig,
     nodes: u64,
@@ -78,10 +78,11 @@ fn with<R: EventRecorder>(
     finish: impl FnOnce(R) -> u64,
 ) -> (f64, u64) {
     let start = Instant::now();
-    let run = std::cell::RefCell::new(RecordingMonitor::new(
-        Monitor::new(config.clone(), space).unwrap(),
-        recorder,
-    ));
+    let run = std::cell::RefCell::new(
+        Monitor::new(config.clone(), space)
+            .unwrap()
+            .with_sink(RecorderSink::new(recorder, |e| panic!("{e}"))),
+    );
     drive(
         nodes,
         |id, q, edges| {
@@ -92,12 +93,12 @@ fn with<R: EventRecorder>(
             }
         },
         || {
-            run.borrow_mut().checkpoint().unwrap();
+            run.borrow_mut().checkpoint();
         },
     );
-    let (monitor, recorder) = run.into_inner().into_parts();
+    let (monitor, sink) = run.into_inner().into_parts();
     std::hint::black_box(monitor.components());
-    let bytes = finish(recorder);
+    let bytes = finish(sink.finish().unwrap());
     (start.elapsed().as_secs_f64(), bytes)
 }
 

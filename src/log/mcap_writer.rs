@@ -2,18 +2,16 @@
 //! stream in the binary log's payload encoding, one JSON message per checkpoint, and the
 //! run's settings as a metadata record.
 
-use super::format::{
-    LogHeader, MAX_RECORD_BYTES, TAG_EDGE, encode_edges_from, encode_event, encode_node,
-    encode_pair,
-};
-use super::writer::{DEFAULT_BATCH_BYTES, EventRecorder, RecordError, SyncFile};
+use super::batch::EventBatch;
+use super::event_recorder::{EventRecorder, RecordError};
+use super::format::LogHeader;
+use super::sync_file::{self, SyncFile};
 use crate::config::PortableConfig;
 use crate::event::EventRef;
 use crate::report::CheckpointReport;
 use mcap::records::{MessageHeader, Metadata};
 use std::collections::BTreeMap;
 use std::fmt;
-use std::fs::File;
 use std::io::{Cursor, Seek, Write};
 use std::path::Path;
 
@@ -165,11 +163,7 @@ pub struct McapRecorder<W: Write + Seek> {
     events_channel: u16,
     checkpoints_channel: u16,
     /// The events message being filled.
-    buffer: Vec<u8>,
-    batch_bytes: usize,
-    /// Index of the first event in `buffer`.
-    batch_first: u64,
-    events: u64,
+    batch: EventBatch,
     event_messages: u32,
     checkpoint_messages: u32,
 }
@@ -177,7 +171,7 @@ pub struct McapRecorder<W: Write + Seek> {
 impl<W: Write + Seek> fmt::Debug for McapRecorder<W> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("McapRecorder")
-            .field("events", &self.events)
+            .field("events", &self.batch.events())
             .field("event_messages", &self.event_messages)
             .field("checkpoint_messages", &self.checkpoint_messages)
             .finish()
@@ -201,12 +195,7 @@ impl McapRecorder<SyncFile> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn create(path: impl AsRef<Path>, header: &LogHeader) -> Result<Self, RecordError> {
-        let path = path.as_ref();
-        let file = File::create(path).map_err(|source| RecordError::Create {
-            path: path.to_path_buf(),
-            source,
-        })?;
-        Self::new(SyncFile::new(file), header)
+        Self::new(sync_file::create(path.as_ref())?, header)
     }
 }
 
@@ -299,17 +288,14 @@ impl<W: Write + Seek> McapRecorder<W> {
             writer: Some(writer),
             events_channel,
             checkpoints_channel,
-            buffer: Vec::with_capacity(DEFAULT_BATCH_BYTES + 1024),
-            batch_bytes: DEFAULT_BATCH_BYTES,
-            batch_first: 0,
-            events: 0,
+            batch: EventBatch::new(0, 0),
             event_messages: 0,
             checkpoint_messages: 0,
         })
     }
 
     /// The same recorder gathering event messages of about `bytes` bytes (at least 1, at
-    /// most [`MAX_RECORD_BYTES`] less one event).
+    /// most [`MAX_RECORD_BYTES`](super::MAX_RECORD_BYTES) less one event).
     ///
     /// ```
     /// use roadmap_monitor::{log::{EventRecorder, LogHeader, McapRecorder}, MonitorConfig};
@@ -321,7 +307,7 @@ impl<W: Write + Seek> McapRecorder<W> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn with_batch_bytes(mut self, bytes: usize) -> Self {
-        self.batch_bytes = bytes.clamp(1, MAX_RECORD_BYTES as usize / 2);
+        self.batch.set_batch_bytes(bytes);
         self
     }
 
@@ -349,51 +335,44 @@ impl<W: Write + Seek> McapRecorder<W> {
         self.checkpoint_messages
     }
 
-    /// Books the event(s) encoded at `start` as `count` events, as the binary recorder
-    /// does: refuses one too large for any message, starts a new message when it would
-    /// make this one too large, and writes the message once it reaches the batch size.
+    /// The batch and the writer of its messages (one message of the event channel, at
+    /// the log time of its first event).
     #[inline]
-    fn after_append(&mut self, start: usize, count: u64) -> Result<(), RecordError> {
-        let bytes = self.buffer.len() - start;
-        if bytes > MAX_RECORD_BYTES as usize {
-            self.buffer.truncate(start);
-            return Err(RecordError::TooLarge { bytes });
-        }
-        if self.buffer.len() > MAX_RECORD_BYTES as usize {
-            let tail = self.buffer.split_off(start);
-            self.write_batch()?;
-            self.buffer.extend_from_slice(&tail);
-        }
-        self.events += count;
-        if self.buffer.len() >= self.batch_bytes {
-            self.write_batch()?;
-        }
-        Ok(())
+    fn batch_and_writer(
+        &mut self,
+    ) -> (
+        &mut EventBatch,
+        impl FnMut(&mut [u8], u64) -> Result<(), RecordError> + '_,
+    ) {
+        let Self {
+            writer,
+            events_channel,
+            batch,
+            event_messages,
+            ..
+        } = self;
+        let write = move |message: &mut [u8], first: u64| {
+            let header = MessageHeader {
+                channel_id: *events_channel,
+                sequence: *event_messages,
+                log_time: first,
+                publish_time: first,
+            };
+            if let Some(writer) = writer.as_mut() {
+                writer
+                    .write_to_known_channel(&header, message)
+                    .map_err(mcap_error(first))?;
+            }
+            *event_messages += 1;
+            Ok(())
+        };
+        (batch, write)
     }
 
     /// Writes the pending events as one message of the event channel.
     fn write_batch(&mut self) -> Result<(), RecordError> {
-        if self.buffer.is_empty() {
-            return Ok(());
-        }
-        let log_time = self.batch_first;
-        let header = MessageHeader {
-            channel_id: self.events_channel,
-            sequence: self.event_messages,
-            log_time,
-            publish_time: log_time,
-        };
-        let result = match self.writer.as_mut() {
-            Some(writer) => writer.write_to_known_channel(&header, &self.buffer),
-            None => Ok(()),
-        };
-        // The events of a failed message are dropped, as the binary recorder drops a
-        // failed record's.
-        self.buffer.clear();
-        self.batch_first = self.events;
-        result.map_err(mcap_error(log_time))?;
-        self.event_messages += 1;
-        Ok(())
+        let (batch, write) = self.batch_and_writer();
+        batch.write(write)
     }
 
     /// Writes the summary section and the closing magic, and gives the sink back.
@@ -415,10 +394,10 @@ impl<W: Write + Seek> McapRecorder<W> {
             .writer
             .take()
             .expect("the writer is there until finish");
-        writer.finish().map_err(mcap_error(self.events))?;
+        let events = self.batch.events();
+        writer.finish().map_err(mcap_error(events))?;
         let mut sink = writer.into_inner();
-        sink.flush()
-            .map_err(|e| mcap_error(self.events)(e.into()))?;
+        sink.flush().map_err(|e| mcap_error(events)(e.into()))?;
         Ok(sink)
     }
 }
@@ -426,10 +405,9 @@ impl<W: Write + Seek> McapRecorder<W> {
 impl<W: Write + Seek> EventRecorder for McapRecorder<W> {
     #[inline]
     fn record_ref(&mut self, event: EventRef<'_>) -> Result<(), RecordError> {
-        let start = self.buffer.len();
-        encode_event(&mut self.buffer, event);
-        self.after_append(start, 1)?;
-        if matches!(event, EventRef::Checkpoint) {
+        let (batch, write) = self.batch_and_writer();
+        batch.event(event, write)?;
+        if event == EventRef::Checkpoint {
             return self.flush();
         }
         Ok(())
@@ -437,34 +415,22 @@ impl<W: Write + Seek> EventRecorder for McapRecorder<W> {
 
     #[inline]
     fn record_node(&mut self, id: u64, q: &[f64]) -> Result<(), RecordError> {
-        let start = self.buffer.len();
-        encode_node(&mut self.buffer, id, q);
-        self.after_append(start, 1)
+        let (batch, write) = self.batch_and_writer();
+        batch.node(id, q, write)
     }
 
     #[inline]
     fn record_edges(&mut self, a: u64, others: &[u64]) -> Result<(), RecordError> {
-        if let [b] = others {
-            let start = self.buffer.len();
-            encode_pair(&mut self.buffer, TAG_EDGE, a, *b);
-            return self.after_append(start, 1);
-        }
-        // Pieces of at most 4.5 MB, so that any number of edges fits in messages.
-        for piece in others.chunks(500_000) {
-            let start = self.buffer.len();
-            encode_edges_from(&mut self.buffer, a, piece);
-            self.after_append(start, piece.len() as u64)?;
-        }
-        Ok(())
+        let (batch, write) = self.batch_and_writer();
+        batch.edges(a, others, write)
     }
 
     /// The checkpoint event, then its report on the checkpoint channel at the event's
     /// index, then a flush.
     fn record_checkpoint(&mut self, report: &CheckpointReport) -> Result<(), RecordError> {
-        let log_time = self.events;
-        let start = self.buffer.len();
-        encode_event(&mut self.buffer, EventRef::Checkpoint);
-        self.after_append(start, 1)?;
+        let log_time = self.batch.events();
+        let (batch, write) = self.batch_and_writer();
+        batch.event(EventRef::Checkpoint, write)?;
         self.write_batch()?;
         let json = report.to_json().to_string();
         let header = MessageHeader {
@@ -486,13 +452,13 @@ impl<W: Write + Seek> EventRecorder for McapRecorder<W> {
     fn flush(&mut self) -> Result<(), RecordError> {
         self.write_batch()?;
         match self.writer.as_mut() {
-            Some(writer) => writer.flush().map_err(mcap_error(self.events)),
+            Some(writer) => writer.flush().map_err(mcap_error(self.batch.events())),
             None => Ok(()),
         }
     }
 
     fn events(&self) -> u64 {
-        self.events
+        self.batch.events()
     }
 }
 

@@ -15,7 +15,7 @@ use crate::error::{
     AddEdgeError, AddNodeError, BuildError, ConfigurationError, EventError, RemoveEdgeError,
     RemoveNodeError,
 };
-use crate::event::{Event, EventRef};
+use crate::event::{Event, EventRef, EventSink, NoSink};
 use crate::report::{CheckpointDetails, CheckpointReport, Figures};
 use crate::visibility::Visibility;
 use components::{ComponentLayer, Components};
@@ -97,6 +97,10 @@ struct LastCheckpoint {
 ///
 /// Rejected calls return a typed error and leave the monitor exactly as before.
 ///
+/// A monitor built [`with_sink`](Self::with_sink) passes every change it accepted, and
+/// every checkpoint's report, to that [`EventSink`] (a recorder: see
+/// [`log::RecorderSink`](crate::log::RecorderSink)); without one it pays nothing for it.
+///
 /// # Example
 ///
 /// ```
@@ -117,7 +121,7 @@ struct LastCheckpoint {
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Clone, Debug)]
-pub struct Monitor<V> {
+pub struct Monitor<V, S = NoSink> {
     config: MonitorConfig,
     visibility: V,
     ids: Vec<u64>,
@@ -146,6 +150,8 @@ pub struct Monitor<V> {
     history: Vec<CheckpointStats>,
     oracle_calls: u64,
     last: LastCheckpoint,
+    /// Hears every accepted change and every report.
+    sink: S,
 }
 
 impl<V: Visibility> Monitor<V> {
@@ -200,7 +206,81 @@ impl<V: Visibility> Monitor<V> {
             oracle_calls: 0,
             last: LastCheckpoint::default(),
             config,
+            sink: NoSink,
         })
+    }
+}
+
+impl<V: Visibility, S: EventSink> Monitor<V, S> {
+    /// The same monitor, passing every change it accepts from now on, and every
+    /// checkpoint's report, to `sink`. O(1).
+    ///
+    /// ```
+    /// use roadmap_monitor::{log::{LogHeader, LogReader, Recorder, RecorderSink}, space::BoxesSpace, Event, Monitor, MonitorConfig};
+    /// let config = MonitorConfig::builder(1).build()?;
+    /// let recorder = Recorder::new(Vec::new(), &LogHeader::new(config.clone()))?;
+    /// let mut m = Monitor::new(config, BoxesSpace::unit(1))?.with_sink(RecorderSink::new(recorder, |_| {}));
+    /// m.add_node(0, &[0.5])?;
+    /// m.checkpoint();
+    /// let (_, sink) = m.into_parts();
+    /// let log = LogReader::new(&sink.finish()?.finish()?[..])?.read_all();
+    /// assert_eq!(log.events, vec![Event::Node { id: 0, q: vec![0.5] }, Event::Checkpoint]);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn with_sink<T: EventSink>(self, sink: T) -> Monitor<V, T> {
+        self.replace_sink(sink).0
+    }
+
+    /// The monitor without its sink, and the sink. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig, NoSink};
+    /// let m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?.with_sink(NoSink);
+    /// let (monitor, NoSink) = m.into_parts();
+    /// assert_eq!(monitor.nodes(), 0);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn into_parts(self) -> (Monitor<V>, S) {
+        self.replace_sink(NoSink)
+    }
+
+    /// The sink. O(1).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig, NoSink};
+    /// let m = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?;
+    /// let NoSink = m.sink();
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn sink(&self) -> &S {
+        &self.sink
+    }
+
+    fn replace_sink<T>(self, sink: T) -> (Monitor<V, T>, S) {
+        let monitor = Monitor {
+            config: self.config,
+            visibility: self.visibility,
+            ids: self.ids,
+            id_map: self.id_map,
+            configurations: self.configurations,
+            components: self.components,
+            finder: self.finder,
+            edges: self.edges,
+            witnesses: self.witnesses,
+            knowledge: self.knowledge,
+            dead: self.dead,
+            dead_at_previous: self.dead_at_previous,
+            previous_usable: self.previous_usable,
+            previous_nodes: self.previous_nodes,
+            previous_unusable: self.previous_unusable,
+            previous_representatives: self.previous_representatives,
+            previous_lists_exact: self.previous_lists_exact,
+            history: self.history,
+            oracle_calls: self.oracle_calls,
+            last: self.last,
+            sink,
+        };
+        (monitor, self.sink)
     }
 
     /// The configuration the monitor was built from.
@@ -250,15 +330,16 @@ impl<V: Visibility> Monitor<V> {
             self.dead.remove(&index);
             let root = self.components.revive(index);
             self.witnesses.revive(index, root);
-            return Ok(());
+        } else {
+            let index = self.ids.len() as u32;
+            self.id_map.push(id);
+            self.ids.push(id);
+            self.configurations.extend_from_slice(q);
+            self.components.push();
+            self.edges.push_node();
+            self.witnesses.push_node(index);
         }
-        let index = self.ids.len() as u32;
-        self.id_map.push(id);
-        self.ids.push(id);
-        self.configurations.extend_from_slice(q);
-        self.components.push();
-        self.edges.push_node();
-        self.witnesses.push_node(index);
+        self.sink.on_event(EventRef::Node { id, q });
         Ok(())
     }
 
@@ -346,6 +427,7 @@ impl<V: Visibility> Monitor<V> {
         if ia == ib {
             return Err(AddEdgeError::SelfLoop(a));
         }
+        self.sink.on_event(EventRef::Edge { a, b });
         Ok(self.insert_edge(ia, ib))
     }
 
@@ -414,6 +496,7 @@ impl<V: Visibility> Monitor<V> {
                 added += self.insert_edge(ia, ib) as u64;
             }
         }
+        self.sink.on_edges(a, others);
         Ok(added)
     }
 
@@ -482,6 +565,9 @@ impl<V: Visibility> Monitor<V> {
             resolved.push((ia, ib));
         }
         self.remove_present_edges(&resolved);
+        for &(a, b) in pairs {
+            self.sink.on_event(EventRef::RemoveEdge { a, b });
+        }
         Ok(resolved.len())
     }
 
@@ -528,6 +614,7 @@ impl<V: Visibility> Monitor<V> {
             self.witnesses.retire(root);
             self.components.retire(index);
         }
+        self.sink.on_event(EventRef::RemoveNode { id });
         Ok(())
     }
 
@@ -1077,6 +1164,8 @@ impl<V: Visibility> Monitor<V> {
             trapped,
             covered,
         };
+        self.sink.on_event(EventRef::Checkpoint);
+        self.sink.on_checkpoint(&report);
         report
     }
 

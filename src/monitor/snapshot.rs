@@ -9,6 +9,7 @@ use super::{LastCheckpoint, MAX_NODES, Monitor};
 use crate::config::SplitSearch;
 use crate::config::{PortableConfig, PortableConfigError};
 use crate::criteria::CheckpointStats;
+use crate::event::{EventSink, NoSink};
 use crate::visibility::Visibility;
 use serde::{Deserialize, Serialize};
 use std::collections::HashSet;
@@ -261,7 +262,7 @@ fn decode_state(bytes: &[u8]) -> Result<(State, usize), bincode::error::DecodeEr
     bincode::serde::decode_from_slice(bytes, config)
 }
 
-impl<V: Visibility> Monitor<V> {
+impl<V: Visibility, S: EventSink> Monitor<V, S> {
     /// The whole state of the monitor but its local planner, encoded (bincode 2, the
     /// config in a portable form). O(state size): the roadmap, the witness bitsets and the
     /// node-pair knowledge.
@@ -300,7 +301,9 @@ impl<V: Visibility> Monitor<V> {
             .expect("the monitor's state encodes");
         Snapshot::from_payload(payload)
     }
+}
 
+impl<V: Visibility> Monitor<V> {
     /// A monitor in the state of `snapshot`, asking `visibility` (which is not part of a
     /// snapshot: pass the same local planner again). It goes on exactly as the monitor
     /// that was snapshotted would. O(state size), including checks that every index in
@@ -457,6 +460,7 @@ impl<V: Visibility> Monitor<V> {
             history: state.history,
             oracle_calls: state.oracle_calls,
             last: state.last,
+            sink: NoSink,
         })
     }
 }
