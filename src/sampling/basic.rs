@@ -1,9 +1,8 @@
 //! BasicPRM: uniform sampling.
 
-use super::method::{
-    Method, NodeSampler, SampleCounts, SampleError, SamplerSettings, attempt_loop,
-};
+use super::method::{Method, SamplerSettings};
 use super::probe::Probe;
+use super::skeleton::{Attempt, Sampler};
 use crate::space::StateSpace;
 use rand_chacha::ChaCha8Rng;
 
@@ -26,10 +25,10 @@ use rand_chacha::ChaCha8Rng;
 /// assert!(space.is_valid(&q));
 /// # Ok::<(), roadmap_monitor::sampling::SampleError>(())
 /// ```
-pub struct BasicSampler<'a, S: ?Sized> {
-    probe: Probe<'a, S>,
-    max_attempts: u64,
-}
+pub type BasicSampler<'a, S> = Sampler<'a, S, Uniform>;
+
+/// Uniform sampling: nothing to keep between attempts.
+pub struct Uniform;
 
 impl<'a, S: StateSpace + ?Sized> BasicSampler<'a, S> {
     /// A uniform sampler over `space`. O(d).
@@ -41,32 +40,20 @@ impl<'a, S: StateSpace + ?Sized> BasicSampler<'a, S> {
     /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Basic, 0));
     /// ```
     pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        Self {
-            probe: Probe::new(space, settings),
-            max_attempts: settings.max_attempts,
-        }
+        Sampler::build(space, settings, |_| Uniform)
     }
 }
 
-impl<S: StateSpace + ?Sized> NodeSampler for BasicSampler<'_, S> {
-    fn method(&self) -> Method {
-        Method::Basic
-    }
+impl Attempt for Uniform {
+    const METHOD: Method = Method::Basic;
 
-    fn generate(&mut self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> Result<(), SampleError> {
-        attempt_loop(
-            Method::Basic,
-            self.max_attempts,
-            &mut self.probe,
-            out,
-            |p, q| {
-                p.uniform(rng, q);
-                p.is_valid(q)
-            },
-        )
-    }
-
-    fn counts(&self) -> SampleCounts {
-        self.probe.counts
+    fn attempt<S: StateSpace + ?Sized>(
+        &mut self,
+        p: &mut Probe<'_, S>,
+        rng: &mut ChaCha8Rng,
+        q: &mut [f64],
+    ) -> bool {
+        p.uniform(rng, q);
+        p.is_valid(q)
     }
 }

@@ -1,9 +1,8 @@
 //! Bridge-Test sampling.
 
-use super::method::{
-    Method, NodeSampler, SampleCounts, SampleError, SamplerSettings, attempt_loop,
-};
+use super::method::{Method, SamplerSettings};
 use super::probe::Probe;
+use super::skeleton::{Attempt, Sampler};
 use crate::space::StateSpace;
 use rand_chacha::ChaCha8Rng;
 
@@ -36,9 +35,10 @@ use rand_chacha::ChaCha8Rng;
 /// assert!(space.is_valid(&q) && q[1] > 0.48 && q[1] < 0.52);
 /// # Ok::<(), roadmap_monitor::sampling::SampleError>(())
 /// ```
-pub struct BridgeSampler<'a, S: ?Sized> {
-    probe: Probe<'a, S>,
-    max_attempts: u64,
+pub type BridgeSampler<'a, S> = Sampler<'a, S, BridgeTest>;
+
+/// The bridge test's spread and its two ends.
+pub struct BridgeTest {
     sigma: f64,
     first: Vec<f64>,
     far: Vec<f64>,
@@ -54,43 +54,30 @@ impl<'a, S: StateSpace + ?Sized> BridgeSampler<'a, S> {
     /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Bridge, 0));
     /// ```
     pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        let probe = Probe::new(space, settings);
-        let d = probe.dimension();
-        Self {
-            probe,
-            max_attempts: settings.max_attempts,
+        Sampler::build(space, settings, |d| BridgeTest {
             sigma: settings.bridge_sigma,
             first: vec![0.0; d],
             far: vec![0.0; d],
-        }
+        })
     }
 }
 
-impl<S: StateSpace + ?Sized> NodeSampler for BridgeSampler<'_, S> {
-    fn method(&self) -> Method {
-        Method::Bridge
-    }
+impl Attempt for BridgeTest {
+    const METHOD: Method = Method::Bridge;
 
-    fn generate(&mut self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> Result<(), SampleError> {
-        let Self {
-            probe,
-            max_attempts,
-            sigma,
-            first,
-            far,
-        } = self;
-        attempt_loop(Method::Bridge, *max_attempts, probe, out, |p, q| {
-            p.uniform(rng, first);
-            p.gaussian_offset(rng, first, *sigma, far);
-            if !p.in_bounds(far) || p.is_valid(first) || p.is_valid(far) {
-                return false;
-            }
-            p.space.interpolate(first, far, 0.5, q);
-            p.in_bounds(q) && p.is_valid(q)
-        })
-    }
-
-    fn counts(&self) -> SampleCounts {
-        self.probe.counts
+    fn attempt<S: StateSpace + ?Sized>(
+        &mut self,
+        p: &mut Probe<'_, S>,
+        rng: &mut ChaCha8Rng,
+        q: &mut [f64],
+    ) -> bool {
+        let Self { sigma, first, far } = self;
+        p.uniform(rng, first);
+        p.gaussian_offset(rng, first, *sigma, far);
+        if !p.in_bounds(far) || p.is_valid(first) || p.is_valid(far) {
+            return false;
+        }
+        p.space.interpolate(first, far, 0.5, q);
+        p.in_bounds(q) && p.is_valid(q)
     }
 }

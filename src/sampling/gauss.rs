@@ -1,9 +1,8 @@
 //! GaussPRM: Gaussian sampling.
 
-use super::method::{
-    Method, NodeSampler, SampleCounts, SampleError, SamplerSettings, attempt_loop,
-};
+use super::method::{Method, SamplerSettings};
 use super::probe::Probe;
+use super::skeleton::{Attempt, Sampler};
 use crate::space::StateSpace;
 use rand_chacha::ChaCha8Rng;
 
@@ -34,9 +33,10 @@ use rand_chacha::ChaCha8Rng;
 /// assert_eq!(s.counts().validity_checks % 2, 0);
 /// # Ok::<(), roadmap_monitor::sampling::SampleError>(())
 /// ```
-pub struct GaussianSampler<'a, S: ?Sized> {
-    probe: Probe<'a, S>,
-    max_attempts: u64,
+pub type GaussianSampler<'a, S> = Sampler<'a, S, Gaussian>;
+
+/// Gaussian sampling's spread, a configuration and its partner.
+pub struct Gaussian {
     sigma: f64,
     first: Vec<f64>,
     partner: Vec<f64>,
@@ -52,47 +52,38 @@ impl<'a, S: StateSpace + ?Sized> GaussianSampler<'a, S> {
     /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Gauss, 0));
     /// ```
     pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        let probe = Probe::new(space, settings);
-        let d = probe.dimension();
-        Self {
-            probe,
-            max_attempts: settings.max_attempts,
+        Sampler::build(space, settings, |d| Gaussian {
             sigma: settings.gauss_sigma,
             first: vec![0.0; d],
             partner: vec![0.0; d],
-        }
+        })
     }
 }
 
-impl<S: StateSpace + ?Sized> NodeSampler for GaussianSampler<'_, S> {
-    fn method(&self) -> Method {
-        Method::Gauss
-    }
+impl Attempt for Gaussian {
+    const METHOD: Method = Method::Gauss;
 
-    fn generate(&mut self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> Result<(), SampleError> {
+    fn attempt<S: StateSpace + ?Sized>(
+        &mut self,
+        p: &mut Probe<'_, S>,
+        rng: &mut ChaCha8Rng,
+        q: &mut [f64],
+    ) -> bool {
         let Self {
-            probe,
-            max_attempts,
             sigma,
             first,
             partner,
         } = self;
-        attempt_loop(Method::Gauss, *max_attempts, probe, out, |p, q| {
-            p.uniform(rng, first);
-            p.gaussian_offset(rng, first, *sigma, partner);
-            if !p.in_bounds(partner) {
-                return false;
-            }
-            match (p.is_valid(first), p.is_valid(partner)) {
-                (true, false) => q.copy_from_slice(first),
-                (false, true) => q.copy_from_slice(partner),
-                _ => return false,
-            }
-            true
-        })
-    }
-
-    fn counts(&self) -> SampleCounts {
-        self.probe.counts
+        p.uniform(rng, first);
+        p.gaussian_offset(rng, first, *sigma, partner);
+        if !p.in_bounds(partner) {
+            return false;
+        }
+        match (p.is_valid(first), p.is_valid(partner)) {
+            (true, false) => q.copy_from_slice(first),
+            (false, true) => q.copy_from_slice(partner),
+            _ => return false,
+        }
+        true
     }
 }

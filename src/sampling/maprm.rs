@@ -1,10 +1,9 @@
 //! MAPRM: medial-axis sampling by clearance hill climbing.
 
-use super::method::{
-    Method, NodeSampler, SampleCounts, SampleError, SamplerSettings, attempt_loop,
-};
+use super::method::{Method, SampleError, SamplerSettings};
 use super::obprm::step_out;
 use super::probe::Probe;
+use super::skeleton::{Attempt, Sampler};
 use crate::space::StateSpace;
 use rand_chacha::ChaCha8Rng;
 
@@ -43,9 +42,10 @@ use rand_chacha::ChaCha8Rng;
 /// assert!(s.counts().clearance_queries > 0);
 /// # Ok::<(), roadmap_monitor::sampling::SampleError>(())
 /// ```
-pub struct MedialAxisSampler<'a, S: ?Sized> {
-    probe: Probe<'a, S>,
-    max_attempts: u64,
+pub type MedialAxisSampler<'a, S> = Sampler<'a, S, MedialAxis>;
+
+/// Medial-axis sampling's step, push and climb lengths, walls, and its scratch.
+pub struct MedialAxis {
     step: f64,
     push_steps: u32,
     max_climb: u32,
@@ -81,11 +81,7 @@ impl<'a, S: StateSpace + ?Sized> MedialAxisSampler<'a, S> {
         if space.clearance(&centre).is_none() {
             return Err(SampleError::NoClearance);
         }
-        let probe = Probe::new(space, settings);
-        let d = probe.dimension();
-        Ok(Self {
-            probe,
-            max_attempts: settings.max_attempts,
+        Ok(Sampler::build(space, settings, |d| MedialAxis {
             step: settings.maprm_step,
             push_steps: ((d as f64).sqrt() / settings.maprm_step).ceil() as u32 + 1,
             max_climb: settings.maprm_max_steps,
@@ -94,7 +90,7 @@ impl<'a, S: StateSpace + ?Sized> MedialAxisSampler<'a, S> {
             direction: vec![0.0; d],
             scratch: vec![0.0; d],
             gradient: vec![0.0; d],
-        })
+        }))
     }
 }
 
@@ -109,15 +105,16 @@ fn clearance<S: StateSpace + ?Sized>(p: &mut Probe<'_, S>, q: &[f64], walls: boo
     }
 }
 
-impl<S: StateSpace + ?Sized> NodeSampler for MedialAxisSampler<'_, S> {
-    fn method(&self) -> Method {
-        Method::Maprm
-    }
+impl Attempt for MedialAxis {
+    const METHOD: Method = Method::Maprm;
 
-    fn generate(&mut self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> Result<(), SampleError> {
+    fn attempt<S: StateSpace + ?Sized>(
+        &mut self,
+        p: &mut Probe<'_, S>,
+        rng: &mut ChaCha8Rng,
+        q: &mut [f64],
+    ) -> bool {
         let Self {
-            probe,
-            max_attempts,
             step,
             push_steps,
             max_climb,
@@ -128,51 +125,45 @@ impl<S: StateSpace + ?Sized> NodeSampler for MedialAxisSampler<'_, S> {
             gradient,
         } = self;
         let (h, walls) = (*step, *walls);
-        attempt_loop(Method::Maprm, *max_attempts, probe, out, |p, q| {
-            p.uniform(rng, q);
-            if !p.is_valid(q) {
-                start.copy_from_slice(q);
-                p.direction(rng, direction);
-                if !step_out(p, start, direction, h, *push_steps, scratch, q) {
-                    return false;
-                }
+        p.uniform(rng, q);
+        if !p.is_valid(q) {
+            start.copy_from_slice(q);
+            p.direction(rng, direction);
+            if !step_out(p, start, direction, h, *push_steps, scratch, q) {
+                return false;
             }
-            let mut here = clearance(p, q, walls);
-            for _ in 0..*max_climb {
-                // Central differences, in extent units so that every axis weighs alike.
-                let mut norm = 0.0;
-                for i in 0..q.len() {
-                    let e = h * p.extent(i);
-                    scratch.copy_from_slice(q);
-                    scratch[i] = q[i] + e;
-                    let up = clearance(p, scratch, walls);
-                    scratch[i] = q[i] - e;
-                    let down = clearance(p, scratch, walls);
-                    gradient[i] = (up - down) / (2.0 * h);
-                    norm += gradient[i] * gradient[i];
-                }
-                let norm = norm.sqrt();
-                if !(norm > 1e-12) {
-                    break;
-                }
-                for i in 0..q.len() {
-                    scratch[i] = q[i] + h * p.extent(i) * gradient[i] / norm;
-                }
-                if !p.in_bounds(scratch) {
-                    break;
-                }
-                let next = clearance(p, scratch, walls);
-                if !(next > here) {
-                    break;
-                }
-                q.copy_from_slice(scratch);
-                here = next;
+        }
+        let mut here = clearance(p, q, walls);
+        for _ in 0..*max_climb {
+            // Central differences, in extent units so that every axis weighs alike.
+            let mut norm = 0.0;
+            for i in 0..q.len() {
+                let e = h * p.extent(i);
+                scratch.copy_from_slice(q);
+                scratch[i] = q[i] + e;
+                let up = clearance(p, scratch, walls);
+                scratch[i] = q[i] - e;
+                let down = clearance(p, scratch, walls);
+                gradient[i] = (up - down) / (2.0 * h);
+                norm += gradient[i] * gradient[i];
             }
-            p.is_valid(q)
-        })
-    }
-
-    fn counts(&self) -> SampleCounts {
-        self.probe.counts
+            let norm = norm.sqrt();
+            if !(norm > 1e-12) {
+                break;
+            }
+            for i in 0..q.len() {
+                scratch[i] = q[i] + h * p.extent(i) * gradient[i] / norm;
+            }
+            if !p.in_bounds(scratch) {
+                break;
+            }
+            let next = clearance(p, scratch, walls);
+            if !(next > here) {
+                break;
+            }
+            q.copy_from_slice(scratch);
+            here = next;
+        }
+        p.is_valid(q)
     }
 }

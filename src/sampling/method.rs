@@ -350,33 +350,6 @@ pub trait NodeSampler {
     fn counts(&self) -> SampleCounts;
 }
 
-/// The attempt loop every method shares: bounded, and counted.
-pub(crate) fn attempt_loop<S: StateSpace + ?Sized>(
-    method: Method,
-    max_attempts: u64,
-    probe: &mut super::probe::Probe<'_, S>,
-    out: &mut [f64],
-    mut attempt: impl FnMut(&mut super::probe::Probe<'_, S>, &mut [f64]) -> bool,
-) -> Result<(), SampleError> {
-    if out.len() != probe.dimension() {
-        return Err(SampleError::WrongLength {
-            expected: probe.dimension(),
-            got: out.len(),
-        });
-    }
-    for _ in 0..max_attempts {
-        probe.counts.attempts += 1;
-        if attempt(probe, out) && probe.accepts(out) {
-            probe.counts.nodes += 1;
-            return Ok(());
-        }
-    }
-    Err(SampleError::GaveUp {
-        method,
-        attempts: max_attempts,
-    })
-}
-
 /// Draws `count` nodes with `method` and a generator seeded with `seed`: witnesses (with
 /// [`Method::Basic`], uniform in C-free) or the paper's Section 5 witness mix.
 ///

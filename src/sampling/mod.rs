@@ -23,6 +23,7 @@ mod maprm;
 mod method;
 mod obprm;
 mod probe;
+mod skeleton;
 
 pub use basic::BasicSampler;
 pub use bridge::BridgeSampler;
@@ -34,6 +35,7 @@ pub use method::{
 };
 pub use obprm::ObstacleSampler;
 pub use prm::{Connect, ParseConnectError, Prm, PrmError, StepRecord, Stop};
+pub use skeleton::Sampler;
 
 mod neighbours;
 mod prm;

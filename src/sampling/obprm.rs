@@ -1,9 +1,8 @@
 //! OBPRM: obstacle-based sampling.
 
-use super::method::{
-    Method, NodeSampler, SampleCounts, SampleError, SamplerSettings, attempt_loop,
-};
+use super::method::{Method, SamplerSettings};
 use super::probe::Probe;
+use super::skeleton::{Attempt, Sampler};
 use crate::space::StateSpace;
 use rand_chacha::ChaCha8Rng;
 
@@ -34,15 +33,17 @@ use rand_chacha::ChaCha8Rng;
 /// assert!(space.is_valid(&q) && space.signed_clearance(&q) <= 0.01 * 2f64.sqrt());
 /// # Ok::<(), roadmap_monitor::sampling::SampleError>(())
 /// ```
-pub struct ObstacleSampler<'a, S: ?Sized> {
-    probe: Probe<'a, S>,
-    max_attempts: u64,
+pub type ObstacleSampler<'a, S> = Sampler<'a, S, ObstacleBased>;
+
+/// Obstacle-based sampling's step, bisections and ray length, and its scratch.
+pub struct ObstacleBased {
     step: f64,
     bisections: u32,
     max_steps: u32,
     seed: Vec<f64>,
     direction: Vec<f64>,
     last_colliding: Vec<f64>,
+    middle: Vec<f64>,
 }
 
 impl<'a, S: StateSpace + ?Sized> ObstacleSampler<'a, S> {
@@ -55,20 +56,16 @@ impl<'a, S: StateSpace + ?Sized> ObstacleSampler<'a, S> {
     /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Obprm, 0));
     /// ```
     pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        let probe = Probe::new(space, settings);
-        let d = probe.dimension();
-        // A ray of unit length in extent units leaves the bounds within sqrt(d) of them.
-        let max_steps = ((d as f64).sqrt() / settings.obprm_step).ceil() as u32 + 1;
-        Self {
-            probe,
-            max_attempts: settings.max_attempts,
+        Sampler::build(space, settings, |d| ObstacleBased {
             step: settings.obprm_step,
             bisections: settings.obprm_bisections,
-            max_steps,
+            // A ray of unit length in extent units leaves the bounds within sqrt(d) of them.
+            max_steps: ((d as f64).sqrt() / settings.obprm_step).ceil() as u32 + 1,
             seed: vec![0.0; d],
             direction: vec![0.0; d],
             last_colliding: vec![0.0; d],
-        }
+            middle: vec![0.0; d],
+        })
     }
 }
 
@@ -101,48 +98,43 @@ pub(crate) fn step_out<S: StateSpace + ?Sized>(
     false
 }
 
-impl<S: StateSpace + ?Sized> NodeSampler for ObstacleSampler<'_, S> {
-    fn method(&self) -> Method {
-        Method::Obprm
-    }
+impl Attempt for ObstacleBased {
+    const METHOD: Method = Method::Obprm;
 
-    fn generate(&mut self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> Result<(), SampleError> {
+    fn attempt<S: StateSpace + ?Sized>(
+        &mut self,
+        p: &mut Probe<'_, S>,
+        rng: &mut ChaCha8Rng,
+        q: &mut [f64],
+    ) -> bool {
         let Self {
-            probe,
-            max_attempts,
             step,
             bisections,
             max_steps,
             seed,
             direction,
             last_colliding,
+            middle,
         } = self;
-        let mut middle = vec![0.0; probe.dimension()];
-        attempt_loop(Method::Obprm, *max_attempts, probe, out, |p, q| {
-            p.uniform(rng, seed);
-            if p.is_valid(seed) {
-                return false;
+        p.uniform(rng, seed);
+        if p.is_valid(seed) {
+            return false;
+        }
+        p.direction(rng, direction);
+        if !step_out(p, seed, direction, *step, *max_steps, last_colliding, q) {
+            return false;
+        }
+        // Bisect the last step: `q` stays free, `last_colliding` stays colliding.
+        for _ in 0..*bisections {
+            for i in 0..q.len() {
+                middle[i] = 0.5 * (q[i] + last_colliding[i]);
             }
-            p.direction(rng, direction);
-            if !step_out(p, seed, direction, *step, *max_steps, last_colliding, q) {
-                return false;
+            if p.is_valid(middle) {
+                q.copy_from_slice(middle);
+            } else {
+                last_colliding.copy_from_slice(middle);
             }
-            // Bisect the last step: `q` stays free, `last_colliding` stays colliding.
-            for _ in 0..*bisections {
-                for i in 0..q.len() {
-                    middle[i] = 0.5 * (q[i] + last_colliding[i]);
-                }
-                if p.is_valid(&middle) {
-                    q.copy_from_slice(&middle);
-                } else {
-                    last_colliding.copy_from_slice(&middle);
-                }
-            }
-            true
-        })
-    }
-
-    fn counts(&self) -> SampleCounts {
-        self.probe.counts
+        }
+        true
     }
 }

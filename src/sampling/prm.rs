@@ -666,7 +666,7 @@ impl<'a, S: StateSpace + ?Sized> Prm<'a, S> {
         }
     }
 
-    /// The roadmap in the docs/metrics.md §5 roadmap format.
+    /// The roadmap as a roadmap file holds it (nodes with ids, edges as id pairs).
     ///
     /// ```
     /// # use roadmap_monitor::{sampling::*, space::BoxesSpace, Monitor, MonitorConfig};

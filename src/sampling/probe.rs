@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 /// Wraps a space, counts every validity check and clearance query a sampler makes, and
 /// offers the small geometric moves the samplers share (the space's uniform draw, Gaussian and
 /// directional offsets scaled per axis by the extent of the bounds).
-pub(crate) struct Probe<'a, S: ?Sized> {
+pub struct Probe<'a, S: ?Sized> {
     pub(crate) space: &'a S,
     pub(crate) counts: SampleCounts,
     /// Extent `upper - lower` of each axis: offsets are drawn in units of it.
