@@ -200,7 +200,7 @@ fn boxes_4d_json() -> String {
 }
 
 /// Loads `--scene`: the name of a built-in scene, or the path of a scene file
-/// (docs/metrics.md §5, docs/scene-format.md). A name wins over a file of that name.
+/// (`docs/scene-format.md`). A name wins over a file of that name.
 ///
 /// # Errors
 ///

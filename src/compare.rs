@@ -1,4 +1,5 @@
-//! Comparing two roadmaps over the same C-space (docs/metrics.md §3).
+//! Comparing two roadmaps over the same C-space: how far each covers and connects what
+//! the other does (docs/metrics.md gives the definitions).
 
 use crate::config::UsableBasis;
 use crate::error::BuildError;
@@ -10,8 +11,8 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::fmt;
 
-/// The docs/metrics.md §3 figures of a pair of roadmaps, both directions, and the docs/metrics.md
-/// §2 figures of each.
+/// What two roadmaps say of each other, in both directions (revealing, trapped and
+/// spanning counts, efficiency, similarities), and the figures of each alone.
 ///
 /// ```
 /// use roadmap_monitor::compare::compare;
@@ -34,15 +35,15 @@ pub struct Comparison {
     pub b_to_a: Direction,
     /// Node and path similarity are 1 in both directions.
     pub similar: bool,
-    /// docs/metrics.md §2 figures of `a`.
+    /// The figures of `a` alone.
     pub a: Figures,
-    /// docs/metrics.md §2 figures of `b`.
+    /// The figures of `b` alone.
     pub b: Figures,
     /// Visibility queries made.
     pub oracle_calls: u64,
 }
 
-/// The docs/metrics.md §3 figures of one direction `x -> y`.
+/// What roadmap `x` shows that roadmap `y` misses (one direction, `x -> y`).
 ///
 /// ```
 /// let d = roadmap_monitor::compare::Direction::default();
@@ -70,8 +71,8 @@ pub struct Direction {
 }
 
 impl Comparison {
-    /// One JSON object with the docs/metrics.md §3 names (`revealing_a_to_b`, ...), `similar`, and
-    /// the docs/metrics.md §2 figures under `a` and `b` (witness figures left out when there are no
+    /// One JSON object with the pair's figures by direction (`revealing_a_to_b`, ...),
+    /// `similar`, and each roadmap's own figures under `a` and `b` (witness figures left out when there are no
     /// witnesses).
     ///
     /// ```
@@ -492,8 +493,8 @@ impl<V: Visibility> Sightings<'_, V> {
     }
 }
 
-/// Compares roadmaps `a` and `b` over the space of `visibility` (docs/metrics.md §3), with
-/// `witnesses` for their docs/metrics.md §2 figures, usable fraction `x` and `basis`.
+/// Compares roadmaps `a` and `b` over the space of `visibility`, with `witnesses` for
+/// each one's coverage and connectivity, usable fraction `x` and `basis`.
 ///
 /// A node of `a` and a node of `b` are the same node when they have the same id and the
 /// same configuration; the same node sees itself, and an edge of either map between

@@ -4,7 +4,8 @@ use crate::criteria::Criterion;
 use crate::error::{BuildError, ConfigurationError};
 use serde::{Deserialize, Serialize};
 
-/// What the usable fraction `x` is a fraction of (docs/metrics.md §2).
+/// What the usable fraction `x` is a fraction of: a component is usable when it holds at
+/// least `x` times this many nodes.
 ///
 /// ```
 /// use roadmap_monitor::UsableBasis;

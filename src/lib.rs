@@ -26,7 +26,7 @@
 //! use roadmap_monitor::space::{AlignedBox, BoxesSpace};
 //! use roadmap_monitor::{Criterion, Monitor, MonitorConfig};
 //!
-//! // The reference space of docs/metrics.md §4: a square with a wall that has a door.
+//! // The exact reference space `boxes`: a square with a wall that has a door.
 //! let space = BoxesSpace::new(
 //!     vec![0.0, 0.0],
 //!     vec![1.0, 1.0],

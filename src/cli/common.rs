@@ -33,7 +33,8 @@ pub struct MonitorArgs {
     /// A scene file or the name of a built-in scene.
     #[arg(long)]
     pub scene: String,
-    /// A witness file (docs/metrics.md §5); none means W = 0.
+    /// A witness file, JSON `{"witnesses": [[x, y, ..], ..]}`: the configurations that
+    /// coverage and connectivity are measured at. None: no witnesses, and no such figures.
     #[arg(long)]
     pub witnesses: Option<PathBuf>,
     #[command(flatten)]
@@ -43,26 +44,31 @@ pub struct MonitorArgs {
     pub confidence: f64,
 }
 
-/// `--criterion` and the docs/metrics.md §3b parameters `--window`, `--eps`, `--rho`: one rule for
+/// `--criterion` and the `spec3b` parameters `--window`, `--eps`, `--rho`: one rule for
 /// every command that takes a convergence criterion.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct CriterionChoice {
-    /// The convergence criterion: confident, spec3b or none, each optionally with
-    /// parameters as NAME:key=value,... (confident: delta, bound, tolerance; spec3b:
-    /// window, eps, rho; docs/convergence.md). Parameters not given take the rule's
+    /// The convergence criterion: confident (coverage and connectivity known within a
+    /// tolerance at a stated confidence), spec3b (a few quiet checkpoints in a row) or
+    /// none, each optionally with parameters as NAME:key=value,... (confident: delta,
+    /// bound, tolerance; spec3b: window, eps, rho; docs/convergence.md has the rules and
+    /// why). Parameters not given take the rule's
     /// defaults, never a recorded run's. With no criterion option at all: a recorded run's
     /// own criterion (replay, criteria, convert), else confident.
     #[arg(long, value_name = "NAME")]
     pub criterion: Option<String>,
-    /// docs/metrics.md §3b window k [default 3]; selects spec3b when --criterion is not given.
+    /// spec3b: how many checkpoints in a row must be quiet (small changes, few revealing
+    /// nodes) [default 3]; selects spec3b when --criterion is not given.
     #[arg(long)]
     pub window: Option<usize>,
-    /// docs/metrics.md §3b largest change eps of coverage and connectivity per checkpoint [default
-    /// 0.01]; selects spec3b when --criterion is not given.
+    /// spec3b: the largest change of coverage and of connectivity from one checkpoint to
+    /// the next that still counts as quiet [default 0.01]; selects spec3b when
+    /// --criterion is not given.
     #[arg(long, allow_negative_numbers = true)]
     pub eps: Option<f64>,
-    /// docs/metrics.md §3b largest fraction rho of new nodes that may be revealing [default 0.05];
-    /// selects spec3b when --criterion is not given.
+    /// spec3b: the largest fraction of a checkpoint's new nodes that may be revealing
+    /// (seeing what the roadmap did not) in a quiet checkpoint [default 0.05]; selects
+    /// spec3b when --criterion is not given.
     #[arg(long, allow_negative_numbers = true)]
     pub rho: Option<f64>,
     /// The confidence level of the coverage and connectivity intervals, in (0, 1)
@@ -122,7 +128,7 @@ impl CriterionChoice {
     }
 }
 
-/// The `(window, eps, rho)` of a docs/metrics.md §3b criterion as [`Criterion::spec`] builds it.
+/// The `(window, eps, rho)` of a `spec3b` criterion as [`Criterion::spec`] builds it.
 fn spec_parameters(rule: &Criterion) -> Option<(usize, f64, f64)> {
     let Criterion::Named { name, criterion } = rule else {
         return None;

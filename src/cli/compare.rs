@@ -1,4 +1,5 @@
-//! `roadmap-monitor compare`: the docs/metrics.md §3 figures of two roadmaps.
+//! `roadmap-monitor compare`: how far each of two roadmaps over one scene covers and
+//! connects what the other does, and each one's own figures.
 
 use super::CliError;
 use super::common::{self, MonitorArgs};
@@ -7,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Format {
-    /// docs/metrics.md §5 roadmap JSON.
+    /// Roadmap JSON: `{"nodes": [{"id": 0, "q": [..]}, ..], "edges": [[0, 7], ..]}`.
     Json,
     /// OMPL's PlannerData GraphML export (vertex `coords`).
     Graphml,

@@ -21,7 +21,8 @@ pub struct RunSettings {
     /// A scene file or the name of a built-in scene [default: the one the log names].
     #[arg(long)]
     pub scene: Option<String>,
-    /// A witness file (docs/metrics.md §5) [default: the log's witnesses, else none].
+    /// A witness file, JSON `{"witnesses": [[..], ..]}` [default: the log's witnesses,
+    /// else none].
     #[arg(long)]
     pub witnesses: Option<PathBuf>,
     /// The usable fraction x in [0, 1] [default: the log's, else 0.01].

@@ -1,4 +1,5 @@
-//! `roadmap-monitor eval`: the docs/metrics.md §2 figures of one roadmap.
+//! `roadmap-monitor eval`: the figures of one roadmap (coverage, connectivity,
+//! components, usable components).
 
 use super::CliError;
 use super::common::{self, MonitorArgs};
@@ -11,7 +12,8 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     pub monitor: MonitorArgs,
-    /// The roadmap file (docs/metrics.md §5), or a recorded run (a binary event log or an
+    /// The roadmap file (JSON `{"nodes": [{"id": 0, "q": [..]}, ..], "edges": [[0, 7], ..]}`),
+    /// or a recorded run (a binary event log or an
     /// MCAP recording, told apart by their first bytes), whose roadmap at its end is
     /// evaluated.
     #[arg(long)]

@@ -76,7 +76,8 @@ pub struct CliError {
 }
 
 impl CliError {
-    /// Bad input (exit status 2), as docs/metrics.md §6 asks.
+    /// Bad input (exit status 2): the one line names the file, the line or field, and
+    /// what is wrong.
     pub fn bad_input(message: impl Into<String>) -> Self {
         Self {
             status: 2,
@@ -116,11 +117,11 @@ enum Command {
     Run(run::Args),
     /// Reproduce the paper's study (Sections 4 and 5) on a scene.
     Study(study::Args),
-    /// The docs/metrics.md §2 figures of one roadmap.
+    /// The figures of one roadmap: coverage, connectivity, components, usable ones.
     Eval(eval::Args),
-    /// The docs/metrics.md §3 figures of two roadmaps over the same scene.
+    /// How far each of two roadmaps over the same scene covers and connects the other.
     Compare(compare::Args),
-    /// Replays an event stream; one report per checkpoint (docs/metrics.md §6).
+    /// Replays an event stream; one report per checkpoint.
     Replay(replay::Args),
     /// Tries many stopping rules on one recorded run.
     Criteria(criteria::Args),

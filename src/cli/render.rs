@@ -14,7 +14,7 @@ pub struct Args {
     /// Where to write the SVG.
     #[arg(long)]
     pub out: std::path::PathBuf,
-    /// A roadmap file (docs/metrics.md §5) to draw over the scene.
+    /// A roadmap file (JSON `{"nodes": [..], "edges": [..]}`) to draw over the scene.
     #[arg(long)]
     pub roadmap: Option<std::path::PathBuf>,
 }

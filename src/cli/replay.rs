@@ -11,7 +11,7 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     pub settings: RunSettings,
-    /// The event stream: docs/metrics.md §5 JSON lines, a binary log or an MCAP recording
+    /// The event stream: JSON lines (`{"op": "node", "id": 0, "q": [..]}`, ...), a binary log or an MCAP recording
     /// (told apart by their first bytes).
     #[arg(long)]
     pub events: PathBuf,

@@ -12,10 +12,12 @@ pub struct Args {
     /// fingerprint.
     #[arg(long)]
     scene: String,
-    /// Witness file (docs/metrics.md §5), used when a planner sends no witnesses.
+    /// Witness file, JSON `{"witnesses": [[..], ..]}`, used when a planner sends no
+    /// witnesses.
     #[arg(long, conflicts_with = "witness_count")]
     witnesses: Option<String>,
-    /// Sample this many witnesses uniformly from C-free instead (docs/samplers.md, "Uniform").
+    /// Sample this many witnesses uniformly from C-free instead: uniform in the bounds,
+    /// kept when valid.
     #[arg(long)]
     witness_count: Option<usize>,
     /// Seed for --witness-count.

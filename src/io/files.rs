@@ -78,7 +78,7 @@ impl fmt::Display for ReadError {
 
 impl std::error::Error for ReadError {}
 
-/// A roadmap file (docs/metrics.md §5) is the serialized [`Roadmap`]: nodes with ids and
+/// A roadmap file is the serialized [`Roadmap`]: nodes with ids and
 /// configurations, and edges as id pairs.
 ///
 /// ```
@@ -189,7 +189,7 @@ struct RawEvent {
     b: Option<u64>,
 }
 
-/// Parses one line of a JSON-lines event stream (docs/metrics.md §5).
+/// Parses one line of a JSON-lines event stream: one [`Event`](crate::Event) as JSON.
 ///
 /// # Errors
 ///

@@ -1,4 +1,4 @@
-//! Readers for the docs/metrics.md §5 files: roadmaps, witnesses and JSON-lines event streams, and
+//! Readers for the JSON files: roadmaps, witnesses and JSON-lines event streams, and
 //! OMPL's PlannerData GraphML export.
 //!
 //! Every error names the file, then the line (event streams) or the field (as a path such

@@ -18,7 +18,7 @@
 //! | `planar` | `[x, y, theta]` in the plane z = 0 |
 //! | `chain` | `[x, y, z, rx, ry, rz, q1, ..., qn]`: base as a rigid body, joint angles |
 //!
-//! Scene files extend the `boxes` scene of docs/metrics.md §5 with these `type`s; the
+//! Scene files extend the `boxes` scene file with these `type`s; the
 //! format is in `docs/scene-format.md`, and the `catalogue` module reads them.
 //! [`builtin`] gives the scenes modeled on the paper: `hook`, `maze`, `serial-walls` and
 //! their planar analogues `hook-2d`, `maze-2d`, `serial-walls-2d`, each with a start, a

@@ -603,7 +603,7 @@ impl Robot {
 }
 
 /// The two ends in a fixed order (lexicographic), so that an edge check gives the same
-/// answer both ways round, as docs/metrics.md §1 asks, whatever the rounding along the path.
+/// answer both ways round, as visibility must be (symmetric), whatever the rounding along the path.
 fn canonical<'a>(p: &'a [f64], q: &'a [f64]) -> (&'a [f64], &'a [f64]) {
     match p.partial_cmp(q) {
         Some(std::cmp::Ordering::Greater) => (q, p),

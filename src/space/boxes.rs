@@ -79,7 +79,7 @@ impl AlignedBox {
     }
 }
 
-/// The reference space `boxes` of docs/metrics.md §4: the closed box `[lower, upper]` of R^d minus
+/// The reference space `boxes`: the closed box `[lower, upper]` of R^d minus
 /// the union of closed axis-aligned obstacle boxes, with the exact straight-line local
 /// planner: `visible(p, q)` iff both ends lie in the bounds and the closed segment meets no
 /// obstacle (touching a face counts as meeting it).

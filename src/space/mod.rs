@@ -1,5 +1,5 @@
 //! The configuration spaces a planner samples in: the [`StateSpace`] trait, the exact
-//! reference space [`BoxesSpace`] of docs/metrics.md §4 (so that every metric can be checked
+//! reference space [`BoxesSpace`] (so that every metric can be checked
 //! by brute force, [`FreeSpaceComponents`] its exact free-space truth), and the one meaning
 //! of "uniform" ([`StateSpace::sample_uniform`], docs/samplers.md).
 //!

@@ -10,7 +10,7 @@
 //! - **Section 5**: the mixed witnesses (so many drawn from each method), a checkpoint at
 //!   [`StudyConfig::table2_nodes`] (the Table 2 map) and then every step, until the
 //!   criterion stops it or the node cap (the Table 3 map). The ten pairs of
-//!   [`PAIRS`] are then compared map to map (docs/metrics.md §3) for the same seed.
+//!   [`PAIRS`] are then compared map to map (what each covers and connects of the other) for the same seed.
 //!
 //! Both sections see the same roadmap the two runs of the paper would grow from the same
 //! seed: a PRM's roadmap does not depend on where its checkpoints fall, so sharing the
@@ -278,7 +278,7 @@ pub struct MapRow {
     pub converged: bool,
 }
 
-/// The docs/metrics.md §3 figures of a pair, both ways.
+/// What two roadmaps say of each other, both ways.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct PairFigures {
     /// Spanning components of `a` in `b`'s terms.
