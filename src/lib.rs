@@ -26,7 +26,7 @@
 //! use roadmap_monitor::space::{AlignedBox, BoxesSpace};
 //! use roadmap_monitor::{Criterion, Monitor, MonitorConfig};
 //!
-//! // The reference space of docs/metrics.md §4: a square with a wall that has a door.
+//! // The exact reference space `boxes`: a square with a wall that has a door.
 //! let space = BoxesSpace::new(
 //!     vec![0.0, 0.0],
 //!     vec![1.0, 1.0],
@@ -62,6 +62,8 @@
 //! - `cli` (default): the `roadmap-monitor` command.
 //! - `capi` (default): the C ABI of [`ffi`] (`clients/c/roadmap_monitor_capi.h`), built
 //!   into the `cdylib` and `staticlib`.
+//! - `sqlite` (default): [`sweep::write_database`], a merged sweep in OMPL's benchmark
+//!   database (rusqlite with its bundled SQLite).
 //!
 //! # Choices the definitions (docs/metrics.md) leave open
 //!
@@ -94,11 +96,13 @@ pub mod sampling;
 pub mod scene;
 pub mod space;
 pub mod study;
+pub mod sweep;
 mod visibility;
 
 pub use confidence::{connectivity_interval, normal_quantile, wilson_interval};
 pub use config::{
-    DEFAULT_CONFIDENCE, MonitorConfig, MonitorConfigBuilder, SplitSearch, UsableBasis,
+    DEFAULT_CONFIDENCE, MAX_CONFIDENCE, MonitorConfig, MonitorConfigBuilder, SplitSearch,
+    UsableBasis,
 };
 pub use criteria::{
     CONFIDENT_BOUND, CheckpointStats, Criterion, MIXTURE_SHAPE, QuietEvidence, QuietMixture,
@@ -106,8 +110,10 @@ pub use criteria::{
 };
 pub use error::*;
 pub use event::{Event, EventRef, EventSink, NoSink};
+pub use monitor::{AddNodesError, Configurations};
 pub use monitor::{Monitor, Snapshot, SnapshotError};
 pub use report::{CheckpointDetails, CheckpointReport, Figures};
+pub use report::{CheckpointNumbers, FieldKind, ReportField, report_fields};
 pub use roadmap::{Roadmap, RoadmapNode};
 pub use visibility::Visibility;
 
