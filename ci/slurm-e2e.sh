@@ -114,6 +114,10 @@ EOF
 RUNS=$(( 2 * 4 * 4 ))
 TASKS=4
 mkdir -p "$WORK/tasks"
+# The tool under bash's `time`: each task's log and the single run end with its CPU seconds,
+# which a shared machine's load does not distort as it does wall times.
+printf '#!/bin/bash\nTIMEFORMAT=%s\ntime %q "$@"\n' "'{\"cpu_s\": %U, \"sys_s\": %S}'" "$BIN" >"$WORK/timed"
+chmod +x "$WORK/timed"
 
 # Submits the array into $1 and waits (sbatch --wait); prints the seconds from the
 # submission to the last run file written, then to sbatch's return (it polls the
@@ -123,7 +127,7 @@ array() {
   started=$(date +%s.%N)
   sbatch --wait --quiet --array=0-$((TASKS - 1)) --cpus-per-task=1 \
     --output="$WORK/tasks/$(basename "$out")-%a.out" \
-    --export=ALL,SWEEP_GRID="$GRID",SWEEP_OUT="$out",ROADMAP_MONITOR="$BIN" \
+    --export=ALL,SWEEP_GRID="$GRID",SWEEP_OUT="$out",ROADMAP_MONITOR="$WORK/timed" \
     examples/slurm/sweep.sbatch >/dev/null
   ended=$(date +%s.%N)
   python3 - "$out" "$started" "$ended" <<'PY'
@@ -136,7 +140,7 @@ PY
 single() {
   local out=$1 started ended
   started=$(date +%s.%N)
-  "$BIN" sweep run --grid "$GRID" --out "$out" --threads "$CPUS" >"$WORK/tasks/$(basename "$out").json"
+  "$WORK/timed" sweep run --grid "$GRID" --out "$out" --threads "$CPUS" >"$WORK/tasks/$(basename "$out").out" 2>&1
   ended=$(date +%s.%N)
   python3 -c "print($ended - $started)"
 }
@@ -247,7 +251,7 @@ for i in $(seq 0 $((TASKS - 1))); do
   cp "$WORK/tasks/killed-$i.out" "$WORK/tasks/rerun-$i.out"
 done
 tasks_ran rerun
-REDONE=$(cat "$WORK"/tasks/rerun-*.out | python3 -c "import json,sys; print(sum(json.loads(l)['recorded'] for l in sys.stdin if l.startswith('{')))")
+REDONE=$(cat "$WORK"/tasks/rerun-*.out | python3 -c "import json,sys; print(sum(json.loads(l)['recorded'] for l in sys.stdin if 'recorded' in l))")
 [ "$REDONE" -eq $((RUNS - BEFORE)) ] || fail "the rerun recorded $REDONE runs, expected $((RUNS - BEFORE))"
 merge "$KILL" >/dev/null
 same_db "$KILL.db" "$WORK/single1.db"
@@ -258,9 +262,13 @@ a1, a2, s1, s2, runs, tasks, cpus, work, merge, w1, w2 = sys.argv[1:]
 a1, a2, s1, s2, runs, w1, w2 = float(a1), float(a2), float(s1), float(s2), int(runs), float(w1), float(w2)
 merge = json.loads(merge)
 # Sharding's own cost per run: a task's wall time less the seconds of its runs.
+def lines(path):
+    return [json.loads(l) for l in open(path) if l.startswith("{")]
+def cpu(path):
+    return sum(l["cpu_s"] + l["sys_s"] for l in lines(path) if "cpu_s" in l)
 task_s, run_s = 0.0, 0.0
 for path in glob.glob(f"{work}/tasks/array1-*.out"):
-    task_s += json.loads(open(path).read().strip().splitlines()[-1])["seconds"]
+    task_s += sum(l["seconds"] for l in lines(path) if "recorded" in l)
 for path in glob.glob(f"{work}/array1/shard-*/run-*.json"):
     run_s += json.load(open(path))["seconds"]
 print(json.dumps({
@@ -270,6 +278,8 @@ print(json.dumps({
     "sbatch_wait_s": [w1, w2], "sbatch_wait_over_single": (w1 + w2) / (s1 + s2),
     "shard_overhead_s_per_run": (task_s - run_s) / runs,
     "merge_s": merge["seconds"], "merge_s_per_run": merge["seconds"] / runs,
+    "array_cpu_s": [sum(cpu(p) for p in glob.glob(f"{work}/tasks/array{i}-*.out")) for i in (1, 2)],
+    "single_process_cpu_s": [cpu(f"{work}/tasks/single{i}.out") for i in (1, 2)],
 }))
 PY
 say "passed"
