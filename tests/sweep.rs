@@ -396,25 +396,27 @@ fn bad_input_is_refused_with_one_line() {
 #[test]
 fn a_sharded_study_merges_into_the_tables_of_one_process() {
     let dir = scratch("study");
+    // The study's options, the same for the whole, the shards and the merge.
+    const STUDY: [&str; 15] = [
+        "study",
+        "--scene",
+        "boxes-2d",
+        "--runs",
+        "3",
+        "--steps",
+        "3",
+        "--table2-nodes",
+        "40",
+        "--max-nodes",
+        "300",
+        "--witness-count",
+        "30",
+        "--witnesses-per-method",
+        "6",
+    ];
     let study = |extra: &[&str]| {
         let out = Command::new(bin())
-            .args([
-                "study",
-                "--scene",
-                "boxes-2d",
-                "--runs",
-                "3",
-                "--steps",
-                "3",
-                "--table2-nodes",
-                "40",
-                "--max-nodes",
-                "300",
-                "--witness-count",
-                "30",
-                "--witnesses-per-method",
-                "6",
-            ])
+            .args(STUDY)
             .args(extra)
             .env_remove("SLURM_ARRAY_TASK_ID")
             .output()
@@ -465,24 +467,8 @@ fn a_sharded_study_merges_into_the_tables_of_one_process() {
     // A part missing, or one of another study, is refused by name.
     std::fs::remove_file(parts.join("study-part-1-of-2.json")).unwrap();
     let out = Command::new(bin())
-        .args([
-            "study", "--scene", "boxes-2d", "--runs", "3", "--steps", "3",
-        ])
-        .args([
-            "--table2-nodes",
-            "40",
-            "--max-nodes",
-            "300",
-            "--witness-count",
-            "30",
-        ])
-        .args([
-            "--witnesses-per-method",
-            "6",
-            "--json",
-            "--merge",
-            "--parts",
-        ])
+        .args(STUDY)
+        .args(["--json", "--merge", "--parts"])
         .arg(&parts)
         .output()
         .unwrap();
