@@ -13,7 +13,8 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use roadmap_monitor::log::Snapshot;
-use roadmap_monitor::{AddNodesError, Configurations};
+use roadmap_monitor::{AddEdgeError, AddNodesError, Configurations};
+use std::collections::HashMap;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
 type Core = roadmap_monitor::Monitor<Space>;
@@ -210,10 +211,23 @@ impl Monitor {
     }
 
     /// Adds ``len(ids)`` nodes: ``ids[i]`` (a 1-D integer array or list) at ``qs[i]`` (a
-    /// ``(n, dimension)`` float64 array, read in place, or a list of configurations). One
-    /// call, all or none: the whole batch is checked first (ids repeated within it
-    /// included), and a refusal names the first bad node and adds none. O(n) amortized.
-    fn add_nodes(&mut self, ids: &Bound<'_, PyAny>, qs: &Bound<'_, PyAny>) -> PyResult<()> {
+    /// ``(n, dimension)`` float64 array, read in place, or a list of configurations), and
+    /// with ``edges`` (an ``(m, 2)`` id array or list of pairs) the edges among them and to
+    /// earlier nodes; returns how many edges were new. One call, all or none: the whole
+    /// batch is checked first (ids repeated within it included), and a refusal names the
+    /// first bad node or edge and adds nothing. O(n + m) amortized.
+    ///
+    /// Give a batch's edges here rather than in a later ``add_edges``: each node then goes
+    /// in with its edges, as a planner connects the node it just added, which is the
+    /// monitor's fast path (an edge whose newer end is not the newest node is kept aside,
+    /// several times slower).
+    #[pyo3(signature = (ids, qs, edges = None))]
+    fn add_nodes(
+        &mut self,
+        ids: &Bound<'_, PyAny>,
+        qs: &Bound<'_, PyAny>,
+        edges: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<u64> {
         let ids = input::ids(ids, "ids")?;
         let mut qs = input::points(qs, "qs")?;
         if qs.rows() != ids.len() {
@@ -223,19 +237,63 @@ impl Monitor {
                 qs.rows()
             )));
         }
-        if ids.is_empty() {
-            return self.usable();
-        }
+        let pairs = match edges {
+            Some(edges) => input::pairs(edges, "edges")?,
+            None => Vec::new(),
+        };
         let stride = qs.columns();
         let values = qs.flat();
+        let node_refusal = |error: AddNodesError| match &error {
+            AddNodesError::Node { error: node, .. } => {
+                add_node_error(node.clone()).with_message(error.to_string())
+            }
+            AddNodesError::Count { .. } => value_error(error.to_string()),
+        };
         self.edit(|core| {
-            core.add_nodes(&ids, Configurations::flat(values, stride))
-                .map_err(|error| match &error {
-                    AddNodesError::Node { error: node, .. } => {
-                        add_node_error(node.clone()).with_message(error.to_string())
-                    }
-                    AddNodesError::Count { .. } => value_error(error.to_string()),
-                })
+            if pairs.is_empty() {
+                return core
+                    .add_nodes(&ids, Configurations::flat(values, stride))
+                    .map(|()| 0)
+                    .map_err(node_refusal);
+            }
+            core.check_nodes(&ids, Configurations::flat(values, stride))
+                .map_err(node_refusal)?;
+            // Each edge goes in right after the later of its ends within the batch.
+            let position: HashMap<u64, usize> =
+                ids.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+            let mut due = Vec::with_capacity(pairs.len());
+            for (k, &(a, b)) in pairs.iter().enumerate() {
+                let end = |id: u64| match position.get(&id) {
+                    Some(&i) => Ok(i + 1),
+                    None if core.contains_node(id) => Ok(0),
+                    None => Err(AddEdgeError::UnknownNode(id)),
+                };
+                let at = if a == b {
+                    Err(AddEdgeError::SelfLoop(a))
+                } else {
+                    end(a).and_then(|x| end(b).map(|y| x.max(y)))
+                };
+                due.push((
+                    at.map_err(|e| add_edge_error(e).with_prefix(&format!("edges[{k}]")))?,
+                    k,
+                ));
+            }
+            due.sort_unstable();
+            let mut added = 0;
+            let mut next = 0;
+            for step in 0..=ids.len() {
+                if step > 0 {
+                    let i = step - 1;
+                    core.add_node(ids[i], &values[i * stride..(i + 1) * stride])
+                        .map_err(add_node_error)?;
+                }
+                while next < due.len() && due[next].0 == step {
+                    let (a, b) = pairs[due[next].1];
+                    added += core.add_edge(a, b).map_err(add_edge_error)? as u64;
+                    next += 1;
+                }
+            }
+            Ok(added)
         })
     }
 

@@ -139,3 +139,16 @@ def test_robot_scenes_by_name():
     report = monitor.checkpoint()
     assert report.nodes == 80 and report.edges == len(edges) and report.oracle_calls > 0
     assert "hook" in rm.Scene.builtin_names() and "boxes-2d" in rm.Scene.builtin_names()
+
+
+def test_nodes_with_their_edges_equal_two_calls(boxes):
+    ids, qs, edges = grow(boxes, 400, seed=13, radius=0.15)
+    config = rm.MonitorConfig(2, witness_count=50, seed=14)
+    one, two = rm.Monitor(config, boxes), rm.Monitor(config, boxes)
+    for start in range(0, 400, 100):
+        block = edges[(edges[:, 1] >= start) & (edges[:, 1] < start + 100)]
+        assert one.add_nodes(ids[start:start + 100], qs[start:start + 100], edges=block[::-1]) == len(block)
+        two.add_nodes(ids[start:start + 100], qs[start:start + 100])
+        two.add_edges(block)
+        assert one.checkpoint() == two.checkpoint()
+    assert one.edges == len(edges)

@@ -237,3 +237,17 @@ def test_bad_snapshots_are_value_errors(monitor):
     with pytest.raises(ValueError, match="snapshot"):
         rm.Monitor.restore(data, "boxes-4d")
     assert math.isfinite(rm.Monitor.restore(data, "boxes-2d").checkpoint().coverage)
+
+
+def test_nodes_with_their_edges_are_all_or_none(monitor):
+    good = [[0.3, 0.05], [0.4, 0.05]]
+    refused(monitor, rm.UnknownNodeError, r"edges\[1\]: edge endpoint 99 is not a node",
+            lambda: monitor.add_nodes([10, 11], good, edges=[(10, 11), (11, 99)]))
+    refused(monitor, ValueError, r"edges\[0\]: edge from node 10 to itself",
+            lambda: monitor.add_nodes([10, 11], good, edges=np.array([[10, 10]])))
+    refused(monitor, rm.DuplicateIdError, "node 0 of the batch: node 1 already exists",
+            lambda: monitor.add_nodes([1, 11], good, edges=[(1, 11)]))
+    refused(monitor, ValueError, r"edges: shape \[1, 3\], expected \(n, 2\)",
+            lambda: monitor.add_nodes([10, 11], good, edges=np.zeros((1, 3), dtype=np.int64)))
+    assert monitor.add_nodes([10, 11], good, edges=[(11, 10), (0, 11), (0, 1), (10, 11)]) == 2
+    assert (monitor.nodes, monitor.edges) == (6, 3)
