@@ -1,12 +1,16 @@
 """Batched inserts from Python against the Rust in-process path and the sidecar client, on
 the same events, side by side in one run (rounds in rotating order, medians):
 
-- `rust_batch_1` / `rust_batch_1000`: the core's `add_node` and `add_edge` called from
-  Rust in this process (`_rust_inserts`), in the order of the Python path beside it: each
-  node followed by its edges, or 1,000 nodes followed by their edges;
+- `rust`: the core's `add_node` and `add_edge` called from Rust in this process
+  (`_rust_inserts`), each node followed by its edges, as a planner connects the node it
+  just added;
 - `python_batch_1`: `Monitor.add_node` and `Monitor.add_edge`, one Python call per event;
-- `python_batch_1000`: `Monitor.add_nodes` and `Monitor.add_edges` with numpy arrays of
-  1,000 nodes (and their edges) per call;
+- `python_batch_1000`: `Monitor.add_nodes(ids, qs, edges=pairs)` with numpy arrays of
+  1,000 nodes and their edges per call (each node goes in with its edges);
+- `python_batch_1000_split` beside `rust_nodes_then_edges`: `add_nodes(ids, qs)` then
+  `add_edges(pairs)` per 1,000 nodes, and the core's `add_nodes` then `add_edge` in that
+  order from Rust: every edge then arrives after its newer end stopped being the newest
+  node (the core's slower path for late edges);
 - `sidecar_batch_1` / `sidecar_batch_1000`: the sidecar client
   (clients/python/roadmap_monitor_client.py) to a `roadmap-monitor sidecar` process,
   flushed after every event or every 1,000 events: `planner` is the time in the client's
@@ -68,15 +72,18 @@ def python_batch_1(scene, witnesses, ids, qs, pairs):
     return elapsed
 
 
-def python_batch_1000(scene, witnesses, ids, qs, pairs):
+def python_batch_1000(scene, witnesses, ids, qs, pairs, split=False):
     monitor = rm.Monitor(rm.MonitorConfig(4, witnesses), scene)
     cuts = np.searchsorted(pairs[:, 1], np.arange(0, len(ids) + BATCH, BATCH), side="left")
     blocks = [(ids[s:s + BATCH], qs[s:s + BATCH], pairs[cuts[b]:cuts[b + 1]])
               for b, s in enumerate(range(0, len(ids), BATCH))]
     start = time.perf_counter_ns()
     for block_ids, block_qs, block_pairs in blocks:
-        monitor.add_nodes(block_ids, block_qs)
-        monitor.add_edges(block_pairs)
+        if split:
+            monitor.add_nodes(block_ids, block_qs)
+            monitor.add_edges(block_pairs)
+        else:
+            monitor.add_nodes(block_ids, block_qs, edges=block_pairs)
     elapsed = time.perf_counter_ns() - start
     assert monitor.nodes == len(ids) and monitor.edges == len(pairs)
     return elapsed
@@ -153,17 +160,19 @@ def main():
     binary = args.binary or os.path.join(os.environ.get("CARGO_TARGET_DIR", os.path.join(ROOT, "target")),
                                          "release", "roadmap-monitor")
     paths = {
-        "rust_batch_1": lambda r: rust(scene, witnesses, ids, qs, pairs, 1),
-        "rust_batch_1000": lambda r: rust(scene, witnesses, ids, qs, pairs, BATCH),
+        "rust": lambda r: rust(scene, witnesses, ids, qs, pairs, 1),
+        "rust_nodes_then_edges": lambda r: rust(scene, witnesses, ids, qs, pairs, BATCH),
         "python_batch_1": lambda r: python_batch_1(scene, witnesses, ids, qs, pairs),
         "python_batch_1000": lambda r: python_batch_1000(scene, witnesses, ids, qs, pairs),
+        "python_batch_1000_split": lambda r: python_batch_1000(scene, witnesses, ids, qs, pairs, split=True),
     }
     if not args.no_sidecar:
         paths["sidecar_batch_1"] = lambda r: sidecar(binary, scene, witnesses, ids, qs, pairs, 1, r)
         paths["sidecar_batch_1000"] = lambda r: sidecar(binary, scene, witnesses, ids, qs, pairs, BATCH, r)
     # Each Python path runs right beside its Rust path (alternating which goes first); the
     # groups rotate from round to round.
-    groups = [["rust_batch_1", "python_batch_1"], ["rust_batch_1000", "python_batch_1000"]]
+    groups = [["rust", "python_batch_1", "python_batch_1000"],
+              ["rust_nodes_then_edges", "python_batch_1000_split"]]
     groups += [[name] for name in paths if name.startswith("sidecar")]
     times = {name: [] for name in paths}
     for r in range(rounds):
@@ -173,16 +182,19 @@ def main():
     out = {"nodes": len(ids), "edges": len(pairs), "events": events, "dimension": 4,
            "witnesses": len(witnesses), "rounds": rounds, "batch": BATCH}
     per_event = lambda values: round(statistics.median(values) / events, 1)
-    for name in ("rust_batch_1", "rust_batch_1000", "python_batch_1", "python_batch_1000"):
+    for name in ("rust", "python_batch_1", "python_batch_1000", "rust_nodes_then_edges",
+                 "python_batch_1000_split"):
         out[name + "_ns_per_event"] = per_event(times[name])
     for name in ("sidecar_batch_1", "sidecar_batch_1000"):
         if name in times:
             out[name + "_planner_ns_per_event"] = per_event([t[0] for t in times[name]])
             out[name + "_end_to_end_ns_per_event"] = per_event([t[1] for t in times[name]])
     # The ratio within each round, then the median: both sides of a round ran back to back.
-    for batch in ("1", "1000"):
-        ratios = [p / r for p, r in zip(times["python_batch_" + batch], times["rust_batch_" + batch])]
-        out["python_over_rust_batch_" + batch] = round(statistics.median(ratios), 2)
+    for name, python, rust_path in (("batch_1", "python_batch_1", "rust"),
+                                    ("batch_1000", "python_batch_1000", "rust"),
+                                    ("batch_1000_split", "python_batch_1000_split", "rust_nodes_then_edges")):
+        ratios = [p / r for p, r in zip(times[python], times[rust_path])]
+        out["python_over_rust_" + name] = round(statistics.median(ratios), 2)
     out["target_python_over_rust_batch_1000"] = 2.0
     out["meets_target"] = out["python_over_rust_batch_1000"] <= 2.0
     print(json.dumps(out))
