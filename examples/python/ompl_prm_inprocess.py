@@ -5,8 +5,8 @@ under a PlannerTerminationCondition that is true once the monitor says stop.
     python examples/python/ompl_prm_inprocess.py --scene scene.json --witness-count 200 --seed 1
 
 PRM.growRoadmapPtc grows `--slice` milestones at a time (a count, not a time, so that a
-seed gives one run); after each slice the new milestones (`Monitor.add_nodes`, one call)
-and PRM's new edges (`Monitor.add_edges`) go to the monitor, then a checkpoint. The
+seed gives one run); after each slice the new milestones and PRM's new edges go to the
+monitor in one call (`Monitor.add_nodes(ids, qs, edges=...)`), then a checkpoint. The
 milestones are taken where PRM makes them, from its valid-state sampler (OMPL 2.0.1's
 PlannerData leaves out milestones without edges, which are the revealing nodes); the OMPL
 scaffolding is that of `ompl_prm.py`, which streams the same roadmap to a sidecar.
@@ -47,8 +47,7 @@ class InProcess:
         self.monitor = rm.Monitor(config, args.scene)
 
     def send(self, ids, qs, edges):
-        self.monitor.add_nodes(ids, qs)
-        self.monitor.add_edges(edges)
+        self.monitor.add_nodes(ids, qs, edges=edges)  # each node with its edges: one call
         report = self.monitor.checkpoint()
         return report.to_dict(), self.monitor.should_stop()
 
