@@ -258,13 +258,30 @@ impl Monitor {
             }
             core.check_nodes(&ids, Configurations::flat(values, stride))
                 .map_err(node_refusal)?;
-            // Each edge goes in right after the later of its ends within the batch.
-            let position: HashMap<u64, usize> =
-                ids.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+            // Each edge goes in right after the later of its ends within the batch. Ids
+            // that count up by one (as planners number their nodes) need no map.
+            let first = ids.first().copied().unwrap_or(0);
+            let consecutive = ids
+                .iter()
+                .enumerate()
+                .all(|(i, &id)| id.wrapping_sub(first) == i as u64);
+            let position: HashMap<u64, usize> = if consecutive {
+                HashMap::new()
+            } else {
+                ids.iter().enumerate().map(|(i, &id)| (id, i)).collect()
+            };
+            let in_batch = |id: u64| {
+                if consecutive {
+                    let offset = id.wrapping_sub(first);
+                    (offset < ids.len() as u64).then_some(offset as usize)
+                } else {
+                    position.get(&id).copied()
+                }
+            };
             let mut due = Vec::with_capacity(pairs.len());
             for (k, &(a, b)) in pairs.iter().enumerate() {
-                let end = |id: u64| match position.get(&id) {
-                    Some(&i) => Ok(i + 1),
+                let end = |id: u64| match in_batch(id) {
+                    Some(i) => Ok(i + 1),
                     None if core.contains_node(id) => Ok(0),
                     None => Err(AddEdgeError::UnknownNode(id)),
                 };
@@ -278,7 +295,9 @@ impl Monitor {
                     k,
                 ));
             }
-            due.sort_unstable();
+            if !due.is_sorted() {
+                due.sort_unstable();
+            }
             let mut added = 0;
             let mut next = 0;
             for step in 0..=ids.len() {

@@ -251,3 +251,11 @@ def test_nodes_with_their_edges_are_all_or_none(monitor):
             lambda: monitor.add_nodes([10, 11], good, edges=np.zeros((1, 3), dtype=np.int64)))
     assert monitor.add_nodes([10, 11], good, edges=[(11, 10), (0, 11), (0, 1), (10, 11)]) == 2
     assert (monitor.nodes, monitor.edges) == (6, 3)
+
+
+def test_edges_alone_through_add_nodes(monitor):
+    refused(monitor, rm.UnknownNodeError, r"edges\[0\]: edge endpoint 7 is not a node",
+            lambda: monitor.add_nodes([], [], edges=[(0, 7)]))
+    assert monitor.add_nodes([], np.zeros((0, 2)), edges=[(0, 2), (1, 2)]) == 2
+    assert monitor.add_nodes([20, 30], [[0.3, 0.05], [0.4, 0.05]], edges=[(30, 20), (20, 0)]) == 2
+    assert not monitor.poisoned and monitor.edges == 5
