@@ -33,7 +33,8 @@ pub struct MonitorArgs {
     /// A scene file or the name of a built-in scene.
     #[arg(long)]
     pub scene: String,
-    /// A witness file (docs/metrics.md §5); none means W = 0.
+    /// A witness file, JSON `{"witnesses": [[x, y, ..], ..]}`: the configurations that
+    /// coverage and connectivity are measured at. None: no witnesses, and no such figures.
     #[arg(long)]
     pub witnesses: Option<PathBuf>,
     #[command(flatten)]
@@ -43,26 +44,31 @@ pub struct MonitorArgs {
     pub confidence: f64,
 }
 
-/// `--criterion` and the docs/metrics.md §3b parameters `--window`, `--eps`, `--rho`: one rule for
+/// `--criterion` and the `spec3b` parameters `--window`, `--eps`, `--rho`: one rule for
 /// every command that takes a convergence criterion.
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct CriterionChoice {
-    /// The convergence criterion: confident, spec3b or none, each optionally with
-    /// parameters as NAME:key=value,... (confident: delta, bound, tolerance; spec3b:
-    /// window, eps, rho; docs/convergence.md). Parameters not given take the rule's
+    /// The convergence criterion: confident (coverage and connectivity known within a
+    /// tolerance at a stated confidence), spec3b (a few quiet checkpoints in a row) or
+    /// none, each optionally with parameters as NAME:key=value,... (confident: delta,
+    /// bound, tolerance; spec3b: window, eps, rho; docs/convergence.md has the rules and
+    /// why). Parameters not given take the rule's
     /// defaults, never a recorded run's. With no criterion option at all: a recorded run's
     /// own criterion (replay, criteria, convert), else confident.
     #[arg(long, value_name = "NAME")]
     pub criterion: Option<String>,
-    /// docs/metrics.md §3b window k [default 3]; selects spec3b when --criterion is not given.
+    /// spec3b: how many checkpoints in a row must be quiet (small changes, few revealing
+    /// nodes) [default 3]; selects spec3b when --criterion is not given.
     #[arg(long)]
     pub window: Option<usize>,
-    /// docs/metrics.md §3b largest change eps of coverage and connectivity per checkpoint [default
-    /// 0.01]; selects spec3b when --criterion is not given.
+    /// spec3b: the largest change of coverage and of connectivity from one checkpoint to
+    /// the next that still counts as quiet [default 0.01]; selects spec3b when
+    /// --criterion is not given.
     #[arg(long, allow_negative_numbers = true)]
     pub eps: Option<f64>,
-    /// docs/metrics.md §3b largest fraction rho of new nodes that may be revealing [default 0.05];
-    /// selects spec3b when --criterion is not given.
+    /// spec3b: the largest fraction of a checkpoint's new nodes that may be revealing
+    /// (seeing what the roadmap did not) in a quiet checkpoint [default 0.05]; selects
+    /// spec3b when --criterion is not given.
     #[arg(long, allow_negative_numbers = true)]
     pub rho: Option<f64>,
     /// The confidence level of the coverage and connectivity intervals, in (0, 1)
@@ -83,15 +89,29 @@ impl CriterionChoice {
     /// `--confidence`, else `default`, checked to lie in (0, 1).
     pub fn confidence_or(&self, default: f64) -> Result<f64, CliError> {
         let level = self.confidence.unwrap_or(default);
-        if level > 0.0 && level < 1.0 {
-            Ok(level)
-        } else {
-            Err(CliError::bad_input(format!(
-                "--confidence: {level} is not in (0, 1)"
-            )))
-        }
+        check_confidence(level)?;
+        Ok(level)
     }
+}
 
+/// Refuses a `--confidence` outside (0, 1) or so close to 1 that its intervals would be
+/// infinite (above [`crate::MAX_CONFIDENCE`]).
+pub fn check_confidence(level: f64) -> Result<(), CliError> {
+    if !(level > 0.0 && level < 1.0) {
+        return Err(CliError::bad_input(format!(
+            "--confidence: {level} is not in (0, 1)"
+        )));
+    }
+    if level > crate::MAX_CONFIDENCE {
+        return Err(CliError::bad_input(format!(
+            "--confidence: {level} is too close to 1: its normal quantile is infinite (at most {})",
+            crate::MAX_CONFIDENCE
+        )));
+    }
+    Ok(())
+}
+
+impl CriterionChoice {
     /// The criterion these options describe, or `default` when none is given.
     pub fn resolve(&self, default: Criterion) -> Result<Criterion, CliError> {
         let spec_flags = self.window.is_some() || self.eps.is_some() || self.rho.is_some();
@@ -122,7 +142,7 @@ impl CriterionChoice {
     }
 }
 
-/// The `(window, eps, rho)` of a docs/metrics.md §3b criterion as [`Criterion::spec`] builds it.
+/// The `(window, eps, rho)` of a `spec3b` criterion as [`Criterion::spec`] builds it.
 fn spec_parameters(rule: &Criterion) -> Option<(usize, f64, f64)> {
     let Criterion::Named { name, criterion } = rule else {
         return None;
@@ -213,5 +233,59 @@ pub fn print_human(value: &serde_json::Value) {
         for (k, v) in map {
             crate::cli::outln!("{k}: {v}");
         }
+    }
+}
+
+/// The most witnesses an option may ask to sample (`--witness-count`): each is a state of
+/// the scene's dimension and one coverage query per node, so a million keep memory near
+/// 100 MB and a checkpoint within seconds; more is refused before anything is allocated.
+pub const MAX_WITNESS_COUNT: u64 = 1_000_000;
+
+/// The most runs per method `study --runs` takes (the paper's study has 10): the run list
+/// and every run's rows are kept for the tables.
+pub const MAX_STUDY_RUNS: u64 = 10_000;
+
+/// The most Section 4 steps `study --steps` takes.
+pub const MAX_STUDY_STEPS: u64 = 100_000;
+
+/// Refuses a count option outside `least..=most` with one line naming it.
+pub fn check_count(option: &str, value: u64, least: u64, most: u64) -> Result<(), CliError> {
+    if value < least {
+        return Err(CliError::bad_input(format!(
+            "{option}: must be at least {least}"
+        )));
+    }
+    if value > most {
+        return Err(CliError::bad_input(format!(
+            "{option}: {value} is more than {most}, the most this tool takes (docs/limits.md)"
+        )));
+    }
+    Ok(())
+}
+
+/// The longest sidecar NAME: the longest service, `roadmap-monitor/NAME/control`, stays
+/// well inside iceoryx2's 255 bytes.
+pub const MAX_SERVICE_NAME: usize = 200;
+
+/// Checks a sidecar service NAME (`--service`): 1 to [`MAX_SERVICE_NAME`] printable ASCII
+/// characters, no `/` or space.
+pub fn check_service_name(option: &str, name: &str) -> Result<(), CliError> {
+    let problem = if name.is_empty() {
+        Some("is empty".to_string())
+    } else if name.len() > MAX_SERVICE_NAME {
+        Some(format!(
+            "is {} bytes long: at most {MAX_SERVICE_NAME}",
+            name.len()
+        ))
+    } else {
+        name.chars()
+            .find(|c| !c.is_ascii_graphic() || *c == '/')
+            .map(|c| {
+                format!("contains {c:?}: a service name is printable ASCII without spaces or '/'")
+            })
+    };
+    match problem {
+        Some(problem) => Err(CliError::bad_input(format!("{option}: {problem}"))),
+        None => Ok(()),
     }
 }

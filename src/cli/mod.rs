@@ -5,6 +5,7 @@
 
 mod run;
 mod study;
+mod sweep;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
@@ -76,7 +77,8 @@ pub struct CliError {
 }
 
 impl CliError {
-    /// Bad input (exit status 2), as docs/metrics.md §6 asks.
+    /// Bad input (exit status 2): the one line names the file, the line or field, and
+    /// what is wrong.
     pub fn bad_input(message: impl Into<String>) -> Self {
         Self {
             status: 2,
@@ -116,11 +118,14 @@ enum Command {
     Run(run::Args),
     /// Reproduce the paper's study (Sections 4 and 5) on a scene.
     Study(study::Args),
-    /// The docs/metrics.md §2 figures of one roadmap.
+    /// Sweeps of scenes x samplers x seeds on any number of machines (a Slurm array):
+    /// record a shard, merge into OMPL's benchmark database.
+    Sweep(sweep::Args),
+    /// The figures of one roadmap: coverage, connectivity, components, usable ones.
     Eval(eval::Args),
-    /// The docs/metrics.md §3 figures of two roadmaps over the same scene.
+    /// How far each of two roadmaps over the same scene covers and connects the other.
     Compare(compare::Args),
-    /// Replays an event stream; one report per checkpoint (docs/metrics.md §6).
+    /// Replays an event stream; one report per checkpoint.
     Replay(replay::Args),
     /// Tries many stopping rules on one recorded run.
     Criteria(criteria::Args),
@@ -204,6 +209,7 @@ pub fn main() -> i32 {
         Command::Criteria(args) => criteria::run(args),
         Command::Run(args) => run::run(args),
         Command::Study(args) => study::run(args),
+        Command::Sweep(args) => sweep::run(args),
     };
     match result {
         Ok(()) => 0,
@@ -213,3 +219,6 @@ pub fn main() -> i32 {
         }
     }
 }
+
+/// The `criteria --grid` parser, for tests and tools that build grids.
+pub use criteria::{GridRule, MAX_GRID_RULES, MAX_KEY_VALUES, parse_grid, parse_grids};

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 pub struct Args {
     #[command(flatten)]
     pub settings: RunSettings,
-    /// The event stream: docs/metrics.md §5 JSON lines, a binary log or an MCAP recording
+    /// The event stream: JSON lines (`{"op": "node", "id": 0, "q": [..]}`, ...), a binary log or an MCAP recording
     /// (told apart by their first bytes).
     #[arg(long)]
     pub events: PathBuf,
@@ -45,12 +45,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
             );
         }
     };
+    let cap = args.settings.max_nodes;
     while let Some(item) = source.next() {
         let event = item.map_err(events_error)?;
         match monitor.apply(&event) {
             Ok(Some(report)) => {
                 print(&report);
                 since_checkpoint = false;
+                if cap.is_some_and(|cap| report.figures.nodes >= cap) {
+                    // --max-nodes stops the replay as it stops a run: at the first
+                    // checkpoint with that many nodes.
+                    return Ok(());
+                }
             }
             Ok(None) => since_checkpoint = true,
             Err(e) => {

@@ -12,10 +12,12 @@ pub struct Args {
     /// fingerprint.
     #[arg(long)]
     scene: String,
-    /// Witness file (docs/metrics.md §5), used when a planner sends no witnesses.
+    /// Witness file, JSON `{"witnesses": [[..], ..]}`, used when a planner sends no
+    /// witnesses.
     #[arg(long, conflicts_with = "witness_count")]
     witnesses: Option<String>,
-    /// Sample this many witnesses uniformly from C-free instead (docs/samplers.md, "Uniform").
+    /// Sample this many witnesses uniformly from C-free instead: uniform in the bounds,
+    /// kept when valid.
     #[arg(long)]
     witness_count: Option<usize>,
     /// Seed for --witness-count.
@@ -228,6 +230,15 @@ impl SidecarObserver for Printer {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
+    super::common::check_service_name("--service", &args.service)?;
+    if let Some(count) = args.witness_count {
+        super::common::check_count(
+            "--witness-count",
+            count as u64,
+            0,
+            super::common::MAX_WITNESS_COUNT,
+        )?;
+    }
     let scene = super::common::scene(&args.scene)?;
     let mut config = SidecarConfig::new(&args.service, scene.clone());
     config.usable_fraction = args.usable.usable_fraction;

@@ -236,6 +236,30 @@ fn check_polygon(points: &[[f64; 2]], path: &str, fail: &Fail) -> Result<(), Loa
     Ok(())
 }
 
+/// Refuses a convex polygon whose extrusion (between `-half` and `half`) the collision
+/// geometry cannot build, as happens with many nearly collinear points, with a message
+/// about the polygon rather than about 3-D hulls.
+fn check_extrusion(
+    polygon: &[[f64; 2]],
+    half: f64,
+    path: &str,
+    fail: &Fail,
+) -> Result<(), LoadSceneError> {
+    let points: Vec<parry3d::math::Vector> = polygon
+        .iter()
+        .flat_map(|p| {
+            [-half, half].map(|z| parry3d::math::Vector::new(p[0] as f32, p[1] as f32, z as f32))
+        })
+        .collect();
+    if parry3d::shape::SharedShape::convex_hull(&points).is_none() {
+        return Err(fail(format!(
+            "{path}: a convex polygon the collision geometry cannot build from its {} points (in single precision, neighbouring points are too nearly in line): give fewer points",
+            polygon.len()
+        )));
+    }
+    Ok(())
+}
+
 fn lift(p: [f64; 2]) -> [f64; 3] {
     [p[0], p[1], 0.0]
 }
@@ -289,6 +313,12 @@ fn part(value: Value, path: &str, planar: bool, fail: &Fail) -> Result<Part, Loa
             let polygon = pts("points")?;
             let flat: Vec<[f64; 2]> = polygon.iter().map(|p| [p[0], p[1]]).collect();
             check_polygon(&flat, &format!("{path}.points"), fail)?;
+            check_extrusion(
+                &flat,
+                PLANAR_HALF_THICKNESS,
+                &format!("{path}.points"),
+                fail,
+            )?;
             let mut points = Vec::new();
             for p in polygon {
                 points.push([p[0], p[1], -PLANAR_HALF_THICKNESS]);
@@ -389,6 +419,7 @@ fn obstacle(
                 .map(|(i, p)| fixed::<2>(p, &format!("{path}.points[{i}]"), fail))
                 .collect::<Result<_, _>>()?;
             check_polygon(&polygon, &format!("{path}.points"), fail)?;
+            check_extrusion(&polygon, PLANAR_SLAB, &format!("{path}.points"), fail)?;
             Ok(Obstacle::extruded(&polygon, -PLANAR_SLAB, PLANAR_SLAB))
         }
         ("mesh", false) => {
@@ -415,6 +446,62 @@ fn obstacle(
             )))
         }
     }
+}
+
+/// The most steps (distance or collision queries) the local planner may need for one
+/// motion across the scene: about ten seconds of queries. The safe planner needs
+/// `sum over parts (2 m / tolerance + 1)` for parts that move at most `m`, the discrete one
+/// `max m / resolution`; wide joint ranges or bounds make `m` large.
+pub const MAX_MOTION_STEPS: f64 = 1e7;
+
+/// Refuses bounds, joint ranges and planner settings under which one motion across the
+/// scene (corner to corner, a half turn, every joint across its range) could need more
+/// than [`MAX_MOTION_STEPS`] steps, naming the term that contributes most.
+fn check_motion_steps(
+    robot: &Robot,
+    lower: &[f64],
+    upper: &[f64],
+    planner: &LocalPlanner,
+    fail: &Fail,
+) -> Result<(), LoadSceneError> {
+    let overflows = robot
+        .joints()
+        .iter()
+        .any(|j| !(j.upper - j.lower).is_finite());
+    if lower.len() != upper.len() || lower.iter().chain(upper).any(|x| !x.is_finite()) || overflows
+    {
+        // SceneSpace::new says what is wrong with the bounds.
+        return Ok(());
+    }
+    let (parts, terms) = robot.largest_sweeps(lower, upper);
+    let (steps, setting, name) = match *planner {
+        LocalPlanner::Safe { tolerance } => (
+            parts.iter().map(|m| 2.0 * m / tolerance + 1.0).sum::<f64>(),
+            tolerance,
+            "tolerance",
+        ),
+        LocalPlanner::Discrete { resolution } => (
+            parts.iter().fold(0.0, |a: f64, m| a.max(m / resolution)),
+            resolution,
+            "resolution",
+        ),
+    };
+    // NaN (from infinite ranges) is refused too.
+    if steps <= MAX_MOTION_STEPS {
+        return Ok(());
+    }
+    let largest = (0..terms.len())
+        .max_by(|&a, &b| terms[a].total_cmp(&terms[b]))
+        .unwrap_or(0);
+    let field = match largest {
+        0 => "lower/upper".to_string(),
+        1 => name.to_string(),
+        j => format!("robot.joints[{}].lower/upper", j - 2),
+    };
+    Err(fail(format!(
+        "{field}: a motion across the scene could need {steps:.3e} steps of the {} planner ({name} {setting}), more than {MAX_MOTION_STEPS:e} (docs/limits.md): narrow the range or coarsen the {name}",
+        planner.name()
+    )))
 }
 
 /// Parses a robot scene (`type` one of [`TYPES`]) from its JSON value.
@@ -492,6 +579,7 @@ pub(crate) fn parse_value(source: &str, value: Value) -> Result<Scene, LoadScene
     let scale = super::space::scene_scale(&robot, &file.lower, &file.upper);
     super::space::check_step("resolution", resolution, scale).map_err(|e| fail(e.to_string()))?;
     super::space::check_step("tolerance", tolerance, scale).map_err(|e| fail(e.to_string()))?;
+    check_motion_steps(&robot, &file.lower, &file.upper, &planner, &fail)?;
     let space = SceneSpace::new(robot, obstacles, file.lower, file.upper, planner)
         .map_err(|e| fail(e.to_string()))?;
     let dim = space.state_dimension();
