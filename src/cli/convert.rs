@@ -375,8 +375,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     ),
                     None => None,
                 };
-                let recorder = crate::log::McapRecorder::create(&args.out, &log_header)
-                    .map_err(|e| CliError::failure(e.to_string()))?;
+                let recorder =
+                    crate::log::McapRecorder::create(&args.out, &log_header).map_err(failed)?;
                 let (recorder, written) = copy_events(buffered, &mut source, recorder, monitor)?;
                 count = written;
                 recorder.finish().map_err(failed)?;
