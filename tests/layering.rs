@@ -85,7 +85,9 @@ fn crate_modules_named(text: &str) -> Vec<String> {
 const MAY_USE: &[(&str, &[&str])] = &[
     ("space", &[]),
     ("scene", &["space"]),
-    ("catalogue", &["space", "scene"]),
+    // io is a leaf: the catalogue reads scene files with its regular-file, size-capped
+    // reader (docs/limits.md).
+    ("catalogue", &["space", "scene", "io"]),
     ("compare", &[]),
     ("sampling", &["space"]),
     ("study", &["sampling", "space", "compare"]),
