@@ -5,6 +5,7 @@
 
 mod run;
 mod study;
+mod sweep;
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
@@ -117,6 +118,9 @@ enum Command {
     Run(run::Args),
     /// Reproduce the paper's study (Sections 4 and 5) on a scene.
     Study(study::Args),
+    /// Sweeps of scenes x samplers x seeds on any number of machines (a Slurm array):
+    /// record a shard, merge into OMPL's benchmark database.
+    Sweep(sweep::Args),
     /// The figures of one roadmap: coverage, connectivity, components, usable ones.
     Eval(eval::Args),
     /// How far each of two roadmaps over the same scene covers and connects the other.
@@ -205,6 +209,7 @@ pub fn main() -> i32 {
         Command::Criteria(args) => criteria::run(args),
         Command::Run(args) => run::run(args),
         Command::Study(args) => study::run(args),
+        Command::Sweep(args) => sweep::run(args),
     };
     match result {
         Ok(()) => 0,
@@ -214,3 +219,6 @@ pub fn main() -> i32 {
         }
     }
 }
+
+/// The `criteria --grid` parser, for tests and tools that build grids.
+pub use criteria::{GridRule, MAX_GRID_RULES, MAX_KEY_VALUES, parse_grid, parse_grids};
