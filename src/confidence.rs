@@ -10,7 +10,7 @@ use statrs::distribution::{ContinuousCDF, Normal};
 /// The two-sided standard normal quantile `z` of a confidence level in (0, 1).
 ///
 /// ```
-/// let z = roadmap_monitor::normal_quantile(0.95);
+/// let z = roadmap_monitor::confidence::normal_quantile(0.95);
 /// assert!((z - 1.959964).abs() < 1e-5);
 /// ```
 ///
@@ -28,7 +28,7 @@ pub fn normal_quantile(confidence: f64) -> f64 {
 /// effective, non-integer size), at normal quantile `z`. `[0, 1]` when `n` is 0.
 ///
 /// ```
-/// let (lo, hi) = roadmap_monitor::wilson_interval(0.5, 100.0, 1.96);
+/// let (lo, hi) = roadmap_monitor::confidence::wilson_interval(0.5, 100.0, 1.96);
 /// assert!((lo - 0.4038).abs() < 1e-3 && (hi - 0.5962).abs() < 1e-3);
 /// ```
 pub fn wilson_interval(p: f64, n: f64, z: f64) -> (f64, f64) {
@@ -55,7 +55,7 @@ pub fn wilson_interval(p: f64, n: f64, z: f64) -> (f64, f64) {
 /// estimate is 0 or 1 the conservative `W / 2` is used. `[0, 1]` when `W < 2`.
 ///
 /// ```
-/// use roadmap_monitor::{connectivity_interval, normal_quantile};
+/// use roadmap_monitor::confidence::{connectivity_interval, normal_quantile};
 /// // 100 witnesses, all in one component: the estimate 1, an interval below it.
 /// let (lo, hi) = connectivity_interval(4950, 100, 100 * 99 * 98, normal_quantile(0.95));
 /// assert_eq!(hi, 1.0);

@@ -77,7 +77,7 @@
 pub mod catalogue;
 pub mod client;
 pub mod compare;
-mod confidence;
+pub mod confidence;
 mod config;
 mod criteria;
 pub mod error;
@@ -99,7 +99,8 @@ pub mod study;
 pub mod sweep;
 mod visibility;
 
-pub use confidence::{connectivity_interval, normal_quantile, wilson_interval};
+// The monitor's intervals; the statistics themselves are public under `confidence`.
+pub(crate) use confidence::{connectivity_interval, normal_quantile, wilson_interval};
 pub use config::{
     DEFAULT_CONFIDENCE, MAX_CONFIDENCE, MonitorConfig, MonitorConfigBuilder, SplitSearch,
     UsableBasis,
@@ -108,7 +109,10 @@ pub use criteria::{
     CONFIDENT_BOUND, CheckpointStats, Criterion, MIXTURE_SHAPE, QuietEvidence, QuietMixture,
     Verdict, confident_quiet_nodes, quiet_evidence,
 };
-pub use error::*;
+pub use error::{
+    AddEdgeError, AddNodeError, BuildError, ConfigurationError, EventError, RemoveEdgeError,
+    RemoveNodeError, SceneError,
+};
 pub use event::{Event, EventRef, EventSink, NoSink};
 pub use monitor::{AddNodesError, Configurations};
 pub use monitor::{Monitor, Snapshot, SnapshotError};
