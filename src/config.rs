@@ -134,7 +134,7 @@ pub const DEFAULT_CONFIDENCE: f64 = 0.95;
 /// to 1 in floating point and the intervals' normal quantile is infinite.
 ///
 /// ```
-/// assert!(roadmap_monitor::normal_quantile(roadmap_monitor::MAX_CONFIDENCE).is_finite());
+/// assert!(roadmap_monitor::confidence::normal_quantile(roadmap_monitor::MAX_CONFIDENCE).is_finite());
 /// ```
 pub const MAX_CONFIDENCE: f64 = 1.0 - f64::EPSILON;
 
