@@ -494,15 +494,16 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
             self.dead.remove(&index);
             let root = self.components.revive(index);
             self.witnesses.revive(index, root);
-            return;
+        } else {
+            let index = self.ids.len() as u32;
+            self.id_map.push(id);
+            self.ids.push(id);
+            self.configurations.extend_from_slice(q);
+            self.components.push();
+            self.edges.push_node();
+            self.witnesses.push_node(index);
         }
-        let index = self.ids.len() as u32;
-        self.id_map.push(id);
-        self.ids.push(id);
-        self.configurations.extend_from_slice(q);
-        self.components.push();
-        self.edges.push_node();
-        self.witnesses.push_node(index);
+        self.sink.on_event(EventRef::Node { id, q });
     }
 
     #[inline]
