@@ -32,6 +32,11 @@ const WITNESSES: usize = 100;
 const WITNESS_SEED: u64 = 20_050_012;
 const STEP: u64 = 50;
 const MATERIAL: f64 = 0.05;
+/// The least horizon of the corpus scenes under `benches/scenes/` (free spaces in pieces):
+/// the default rule needs about 5,100 quiet nodes, so a shorter one could not show where it
+/// stops there.
+const CORPUS_HORIZON: u64 = 8000;
+
 /// True connectivity below this: the free space is apart.
 const APART: f64 = 0.95;
 
@@ -240,7 +245,13 @@ fn judge(rule: &Criterion, run: &Run, (delta, bound): (f64, f64)) -> Judged {
         false_stop,
         over_oracle: figures.nodes as f64 / oracle_nodes(run) as f64,
         quiet_at_stop: figures.nodes - progress_nodes,
-        over_limit: figures.nodes as f64 / (progress_nodes as f64 + (1.0 / delta).ln() / bound),
+        // A run that never stopped is censored at the horizon: its ratio is unknown but
+        // larger than any stop's, so it counts as infinite rather than flattering the median.
+        over_limit: if stop.is_some() {
+            figures.nodes as f64 / (progress_nodes as f64 + (1.0 / delta).ln() / bound)
+        } else {
+            f64::INFINITY
+        },
     }
 }
 
@@ -351,7 +362,15 @@ fn main() {
                     let Some(&(s, method, seed)) = jobs.get(i) else {
                         break;
                     };
-                    let run = record(&scenes[s], method, seed, options.horizon);
+                    let in_corpus = CORPUS
+                        .iter()
+                        .any(|(name, _)| *name == scenes[s].loaded.name);
+                    let horizon = if in_corpus {
+                        options.horizon.max(CORPUS_HORIZON)
+                    } else {
+                        options.horizon
+                    };
+                    let run = record(&scenes[s], method, seed, horizon);
                     runs.lock().expect("no panic while held").push((i, run));
                 }
             });

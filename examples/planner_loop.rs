@@ -63,7 +63,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 r.figures.connectivity,
                 r.revealing,
                 r.trapped,
-                r.stopped_by.as_deref()
+                r.stopped_by
+                    .as_deref()
                     .map(|s| format!("  -> stop ({s})"))
                     .unwrap_or_default()
             );

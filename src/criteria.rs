@@ -86,7 +86,8 @@ pub struct Verdict {
 /// minus the figure at `j - 1`.
 ///
 /// The default, [`Criterion::confident_default`], stops when, with 95% confidence, the
-/// chance that one more node still changes the roadmap's quality is below 0.002, or when
+/// chance that one more node still changes the roadmap's quality is below 0.0008 (one in
+/// 1,250), or when
 /// nothing material is left to gain (docs/convergence.md).
 ///
 /// [`Criterion::spec_default`] is docs/metrics.md §3b, named `spec3b`: coverage and
@@ -574,7 +575,7 @@ impl Criterion {
 
 /// The default `bound` of [`Criterion::confident_default`]: the largest chance per node
 /// that one more node still makes progress when the rule stops.
-pub const CONFIDENT_BOUND: f64 = 0.002;
+pub const CONFIDENT_BOUND: f64 = 0.0008;
 
 /// The shape `alpha` of the confident rule's prior over start points: the start at the
 /// `k`-th node insertion weighs `(1 - r) r^k` with `r = (1 - bound)^alpha`. A start
