@@ -293,10 +293,10 @@ impl<V: Visibility + Send + 'static> MonitorClient for InProcessClient<V> {
         let (lock, wake) = &*self.shared;
         let mut shared = lock.lock().map_err(|_| WaitError::Disconnected)?;
         loop {
-            if let Some(r) = &shared.latest {
-                if r.report.checkpoint >= checkpoint {
-                    return Ok(r.clone());
-                }
+            if let Some(r) = &shared.latest
+                && r.report.checkpoint >= checkpoint
+            {
+                return Ok(r.clone());
             }
             if shared.finished {
                 return Err(WaitError::Disconnected);

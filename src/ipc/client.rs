@@ -585,20 +585,20 @@ impl MonitorClient for SidecarClient {
         // `report_spin` costs no wake-up.
         while start.elapsed() < self.transport.report_spin {
             self.receive_reports();
-            if let Some(r) = &self.latest {
-                if r.report.checkpoint >= checkpoint {
-                    return Ok(r.clone());
-                }
+            if let Some(r) = &self.latest
+                && r.report.checkpoint >= checkpoint
+            {
+                return Ok(r.clone());
             }
             // Hands the CPU over if the sidecar waits for it on this one.
             std::thread::yield_now();
         }
         loop {
             self.poll();
-            if let Some(r) = &self.latest {
-                if r.report.checkpoint >= checkpoint {
-                    return Ok(r.clone());
-                }
+            if let Some(r) = &self.latest
+                && r.report.checkpoint >= checkpoint
+            {
+                return Ok(r.clone());
             }
             // Rate-limited inside: at most one /proc probe per liveness interval.
             if self.transport.check_alive().is_err() {

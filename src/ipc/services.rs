@@ -482,10 +482,11 @@ impl Peer {
     }
 
     pub(crate) fn check(&mut self, config: &Config) -> Liveness {
-        if let Some(pid) = self.pid {
-            if process_running(pid) && self.last_full.elapsed() < FULL_CHECK {
-                return Liveness::Alive;
-            }
+        if let Some(pid) = self.pid
+            && process_running(pid)
+            && self.last_full.elapsed() < FULL_CHECK
+        {
+            return Liveness::Alive;
         }
         self.last_full = std::time::Instant::now();
         liveness(config, self.id)

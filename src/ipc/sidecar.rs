@@ -533,14 +533,14 @@ impl Sidecar {
         .into_iter()
         .flatten()
         .min();
-        if let Some(min) = min {
-            if min > session.expected {
-                session.stream.reject_message(format!(
-                    "messages {}..{min} never arrived",
-                    session.expected
-                ));
-                session.expected = min;
-            }
+        if let Some(min) = min
+            && min > session.expected
+        {
+            session.stream.reject_message(format!(
+                "messages {}..{min} never arrived",
+                session.expected
+            ));
+            session.expected = min;
         }
         session.stalled_since = None;
     }

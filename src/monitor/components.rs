@@ -11,6 +11,9 @@
 
 use serde::{Deserialize, Serialize};
 
+/// What [`Components::rebuild`] hands its edge walk: joins the components of two nodes.
+pub(crate) type Union<'a> = &'a mut dyn FnMut(u32, u32);
+
 /// Two components joined: `absorbed` is no longer a root, `kept` is the root of both.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub(crate) struct Merge {
@@ -44,12 +47,7 @@ pub(crate) trait ComponentLayer {
     fn revive(&mut self, x: u32) -> u32;
     /// Builds the layer afresh for `nodes` indices (those with `dead(i)` retired) and the
     /// given edges.
-    fn rebuild(
-        &mut self,
-        nodes: u32,
-        dead: &dyn Fn(u32) -> bool,
-        edges: &mut dyn FnMut(&mut dyn FnMut(u32, u32)),
-    );
+    fn rebuild(&mut self, nodes: u32, dead: &dyn Fn(u32) -> bool, edges: &mut dyn FnMut(Union<'_>));
 }
 
 /// Union by size with path halving over groups: amortized O(alpha(n)) per operation.

@@ -165,13 +165,13 @@ impl<V: Visibility> Monitor<V> {
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
     pub fn new(config: MonitorConfig, visibility: V) -> Result<Self, BuildError> {
-        if let Some(got) = visibility.dimension() {
-            if got != config.dimension() {
-                return Err(BuildError::VisibilityDimension {
-                    expected: config.dimension(),
-                    got,
-                });
-            }
+        if let Some(got) = visibility.dimension()
+            && got != config.dimension()
+        {
+            return Err(BuildError::VisibilityDimension {
+                expected: config.dimension(),
+                got,
+            });
         }
         if let Some(index) = config.witnesses().position(|w| !visibility.contains(w)) {
             return Err(BuildError::Witness {
@@ -758,9 +758,8 @@ impl<V: Visibility> Monitor<V> {
             .witnesses
             .slots_of_nodes(nodes, &is_dead, &mut self.components);
         let edges = &self.edges;
-        self.components.rebuild(nodes, &is_dead, &mut |union| {
-            edges.for_each(|a, b| union(a, b))
-        });
+        self.components
+            .rebuild(nodes, &is_dead, &mut |union| edges.for_each(&mut *union));
         let oracle = Oracle {
             configurations: &self.configurations,
             dimension: self.config.dimension(),
@@ -1146,7 +1145,7 @@ impl<V: Visibility> Monitor<V> {
         } else {
             let previous = &self.previous_usable;
             (0..n)
-                .filter(|&i| !is_dead(i) && !(i < nb && bit(previous, i)))
+                .filter(|&i| !(is_dead(i) || i < nb && bit(previous, i)))
                 .collect()
         };
         let previous = &self.previous_usable;

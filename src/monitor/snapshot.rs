@@ -339,13 +339,13 @@ impl<V: Visibility> Monitor<V> {
                     .map_err(PortableConfigError::Build)
             })
             .map_err(|e| invalid(format!("config: {e}")))?;
-        if let Some(got) = visibility.dimension() {
-            if got != config.dimension() {
-                return Err(SnapshotError::VisibilityDimension {
-                    expected: config.dimension(),
-                    got,
-                });
-            }
+        if let Some(got) = visibility.dimension()
+            && got != config.dimension()
+        {
+            return Err(SnapshotError::VisibilityDimension {
+                expected: config.dimension(),
+                got,
+            });
         }
         if let Some(index) = config.witnesses().position(|w| !visibility.contains(w)) {
             return Err(SnapshotError::WitnessOutOfBounds { index });
