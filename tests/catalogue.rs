@@ -3,6 +3,10 @@
 //! space's `sample_uniform`, uniform over SO(3) for the rotations of the robot scenes;
 //! and the sidecar samples witnesses in every scene, with typed refusals.
 
+mod helpers;
+
+use helpers::{assert_bad_input_quiet, binary};
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use roadmap_monitor::catalogue::{
@@ -188,25 +192,6 @@ fn witness_sampling_refusals_are_typed() {
     assert_eq!((err.requested, err.found, err.attempts), (3, 0, 10));
 }
 
-fn binary(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_roadmap-monitor"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-/// Exit status 2, nothing on stdout, one line on stderr that contains every needle.
-#[track_caller]
-fn assert_bad_input(output: &Output, needles: &[&str]) {
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(2), "stderr: {stderr}");
-    assert!(output.stdout.is_empty(), "stdout: {:?}", output.stdout);
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
-    for needle in needles {
-        assert!(stderr.contains(needle), "{needle:?} missing from {stderr}");
-    }
-}
-
 #[test]
 fn the_sidecar_samples_witnesses_in_a_robot_scene_and_names_the_flag_it_refuses() {
     // The witnesses of `hook` are drawn (a robot scene was refused here before); the
@@ -222,7 +207,7 @@ fn the_sidecar_samples_witnesses_in_a_robot_scene_and_names_the_flag_it_refuses(
         "--usable-fraction",
         "2",
     ]);
-    assert_bad_input(&out, &["--usable-fraction", "[0, 1]"]);
+    assert_bad_input_quiet(&out, &["--usable-fraction", "[0, 1]"]);
     // A witness file whose witness lies outside the scene is named with the witness.
     let dir = std::env::temp_dir().join(format!(
         "roadmap-monitor-catalogue-w-{}",
@@ -241,7 +226,7 @@ fn the_sidecar_samples_witnesses_in_a_robot_scene_and_names_the_flag_it_refuses(
         "--witnesses",
         file,
     ]);
-    assert_bad_input(&out, &[file, "witness 1"]);
+    assert_bad_input_quiet(&out, &[file, "witness 1"]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -1,29 +1,16 @@
 //! `--criterion` and the docs/metrics.md §3b flags on the commands that take a criterion, through
 //! the real binary.
 
-use std::process::{Command, Output};
+mod helpers;
 
-fn binary(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_roadmap-monitor"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+use helpers::{assert_bad_input, binary, json_lines, stdout};
 
-fn json_lines(out: &Output) -> Vec<serde_json::Value> {
-    String::from_utf8_lossy(&out.stdout)
-        .lines()
-        .map(|l| serde_json::from_str(l).expect("a JSON line"))
-        .collect()
-}
+use std::process::Output;
 
-/// Exit status 2 and one line on standard error that names `flag`.
+/// Refused with exit status 2 and one line on standard error that names `flag`.
+#[track_caller]
 fn refused(out: &Output, flag: &str) {
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
-    assert!(stderr.contains(flag), "names {flag}: {stderr}");
-    assert!(out.stdout.is_empty());
+    assert_bad_input(out, &[flag]);
 }
 
 const RUN: [&str; 7] = [
@@ -51,7 +38,7 @@ fn the_default_is_confident_and_the_spec_flags_select_spec3b() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let summary = &json_lines(&out)[0];
+    let summary = &json_lines(&stdout(&out))[0];
     assert_eq!(summary["stopped_by"], "confident", "{summary}");
     assert_eq!(summary["converged"], true);
 
@@ -66,13 +53,18 @@ fn the_default_is_confident_and_the_spec_flags_select_spec3b() {
             "{}",
             String::from_utf8_lossy(&out.stderr)
         );
-        let summary = &json_lines(&out)[0];
+        let summary = &json_lines(&stdout(&out))[0];
         assert_eq!(summary["stopped_by"], "spec3b", "{extra:?}: {summary}");
     }
     let out = run_with(&["--criterion", "spec3b:window=5", "--eps", "0.02"]);
     assert!(out.status.success());
     // Five quiet checkpoints need at least six.
-    assert!(json_lines(&out)[0]["checkpoints"].as_u64().unwrap() >= 6);
+    assert!(
+        json_lines(&stdout(&out))[0]["checkpoints"]
+            .as_u64()
+            .unwrap()
+            >= 6
+    );
 }
 
 #[test]
@@ -83,7 +75,7 @@ fn none_runs_to_the_node_budget() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let summary = &json_lines(&out)[0];
+    let summary = &json_lines(&stdout(&out))[0];
     assert_eq!(summary["nodes"], 600, "{summary}");
     assert_eq!(summary["stop"], "max-nodes");
     assert_eq!(summary["converged"], false);
@@ -187,11 +179,11 @@ fn replay_takes_the_criterion_as_one_rule() {
         "{}",
         String::from_utf8_lossy(&none.stderr)
     );
-    let lines = json_lines(&none);
+    let lines = json_lines(&stdout(&none));
     assert_eq!(lines.len(), 8);
     assert!(lines.iter().all(|l| l["converged"] == false));
     let spec = replay(&["--window", "2"]);
-    let lines = json_lines(&spec);
+    let lines = json_lines(&stdout(&spec));
     assert!(
         lines.iter().any(|l| l["stopped_by"] == "spec3b"),
         "{lines:?}"
@@ -202,8 +194,18 @@ fn replay_takes_the_criterion_as_one_rule() {
 
 #[test]
 fn confidence_sets_the_intervals_level() {
-    let wide = &json_lines(&run_with(&["--criterion", "none", "--confidence", "0.99"]))[0];
-    let narrow = &json_lines(&run_with(&["--criterion", "none", "--confidence", "0.5"]))[0];
+    let wide = &json_lines(&stdout(&run_with(&[
+        "--criterion",
+        "none",
+        "--confidence",
+        "0.99",
+    ])))[0];
+    let narrow = &json_lines(&stdout(&run_with(&[
+        "--criterion",
+        "none",
+        "--confidence",
+        "0.5",
+    ])))[0];
     assert_eq!(wide["coverage"], narrow["coverage"]);
     let width = |s: &serde_json::Value, f: &str| {
         s[format!("{f}_high")].as_f64().unwrap() - s[format!("{f}_low")].as_f64().unwrap()

@@ -2,6 +2,10 @@
 //! ends with exit status 2 and one line on standard error naming the file or flag, or, where
 //! the input is fine, with the right result.
 
+mod helpers;
+
+use helpers::{TempDir, assert_bad_input, binary};
+
 use roadmap_monitor::log::{LogHeader, Recorder};
 use roadmap_monitor::{Event, MonitorConfig};
 use std::io::{BufRead, BufReader};
@@ -9,39 +13,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::Instant;
 
-fn binary(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_roadmap-monitor"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "roadmap-monitor-harden-{}-{name}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 fn write(dir: &Path, name: &str, text: &str) -> String {
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();
     path.to_str().unwrap().to_string()
-}
-
-/// Exit status 2, nothing on stdout, one line on stderr that contains every needle.
-#[track_caller]
-fn assert_bad_input(output: &Output, needles: &[&str]) {
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(2), "stderr: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    for needle in needles {
-        assert!(stderr.contains(needle), "{needle:?} missing from {stderr}");
-    }
 }
 
 const SQUARE: &str = r#"{"type": "boxes", "lower": [0, 0], "upper": [1, 1]}"#;
@@ -50,7 +25,7 @@ const ROADMAP: &str =
 
 #[test]
 fn text_after_a_json_value_is_an_error_naming_the_line() {
-    let dir = scratch("trailing");
+    let dir = TempDir::new("trailing");
     let scene = write(&dir, "scene.json", SQUARE);
     let two = write(&dir, "two.json", &format!("{ROADMAP}\n{ROADMAP}"));
     let out = binary(&["eval", "--scene", &scene, "--roadmap", &two, "--json"]);
@@ -148,7 +123,7 @@ fn absurd_knn_values_do_not_allocate_or_panic() {
 
 #[test]
 fn extents_that_overflow_are_refused_at_load() {
-    let dir = scratch("huge");
+    let dir = TempDir::new("huge");
     let boxes = write(
         &dir,
         "huge.json",
@@ -214,7 +189,7 @@ const CHAIN: &str = r#"{"type": "chain",
 
 #[test]
 fn a_closed_stdout_ends_replay_quietly() {
-    let dir = scratch("pipe");
+    let dir = TempDir::new("pipe");
     let scene = write(&dir, "scene.json", SQUARE);
     // Thousands of checkpoints: far more output than a pipe holds.
     let mut events = String::new();
@@ -245,7 +220,7 @@ fn a_closed_stdout_ends_replay_quietly() {
 
 #[test]
 fn graphml_that_is_not_graphml_is_refused() {
-    let dir = scratch("graphml");
+    let dir = TempDir::new("graphml");
     let scene = write(&dir, "scene.json", SQUARE);
     let good = write(&dir, "good.json", ROADMAP);
     let cut = "<?xml version=\"1.0\"?>\n<graphml><key id=\"key0\" for=\"node\" attr.name=\"coords\" attr.type=\"string\"/>\n<graph id=\"G\" edgedefault=\"undirected\">\n<node id=\"n0\"><data key=\"key0\">0.1,0.2</data></node>\n<node id=\"n1\">";
@@ -310,7 +285,7 @@ fn graphml_reading_is_linear() {
 
 #[test]
 fn planner_settings_finer_than_the_scene_are_refused() {
-    let dir = scratch("tolerance");
+    let dir = TempDir::new("tolerance");
     let tiny = write(
         &dir,
         "tiny.json",
@@ -342,7 +317,7 @@ fn planner_settings_finer_than_the_scene_are_refused() {
 
 #[test]
 fn bad_option_values_are_one_line_and_negative_numbers_are_values() {
-    let dir = scratch("flags");
+    let dir = TempDir::new("flags");
     let scene = write(&dir, "scene.json", SQUARE);
     let roadmap = write(&dir, "r.json", ROADMAP);
     let events = write(&dir, "e.jsonl", "{\"op\": \"checkpoint\"}\n");
@@ -433,7 +408,7 @@ fn bad_option_values_are_one_line_and_negative_numbers_are_values() {
 
 #[test]
 fn scene_shapes_and_fields_are_validated() {
-    let dir = scratch("shapes");
+    let dir = TempDir::new("shapes");
     let planar = |obstacle: &str| {
         format!(
             r#"{{"type": "planar", "lower": [0, 0], "upper": [4, 2],
@@ -521,7 +496,7 @@ fn log_file(dir: &Path, name: &str, config: MonitorConfig) -> String {
 
 #[test]
 fn event_log_messages_name_the_file() {
-    let dir = scratch("log-messages");
+    let dir = TempDir::new("log-messages");
     let three = log_file(
         &dir,
         "three.rmlog",
@@ -543,7 +518,7 @@ fn event_log_messages_name_the_file() {
 
 #[test]
 fn a_recording_is_never_overwritten() {
-    let dir = scratch("record");
+    let dir = TempDir::new("record");
     let existing = dir.join("run.rmlog");
     std::fs::write(&existing, b"a dead sidecar's log").unwrap();
     let path = existing.to_str().unwrap();

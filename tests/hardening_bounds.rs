@@ -3,6 +3,10 @@
 //! in the child before it starts) and a 30 s clock: a refusal must come as exit status 2
 //! and one line naming the file or flag, within both.
 
+mod helpers;
+
+use helpers::{TempDir, assert_bad_input};
+
 mod mcap_craft;
 
 use mcap_craft::{OP_METADATA, chunk, data_end, event_channel, file, message, record};
@@ -81,18 +85,6 @@ fn binary(args: &[&str]) -> Output {
     run_capped(command)
 }
 
-/// Exit status 2, one line on stderr holding every needle, no panic.
-#[track_caller]
-fn assert_refused(output: &Output, needles: &[&str]) {
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(2), "stderr: {stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    for needle in needles {
-        assert!(stderr.contains(needle), "{needle:?} missing from {stderr}");
-    }
-}
-
 #[track_caller]
 fn assert_success(output: &Output) -> String {
     assert!(
@@ -101,16 +93,6 @@ fn assert_success(output: &Output) -> String {
         String::from_utf8_lossy(&output.stderr)
     );
     String::from_utf8_lossy(&output.stdout).into_owned()
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!(
-        "roadmap-monitor-bounds-{}-{name}",
-        std::process::id()
-    ));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 fn text(path: &Path) -> &str {
@@ -146,7 +128,7 @@ fn mkfifo(path: &Path) {
 
 #[test]
 fn grids_are_counted_before_any_rule_is_built_and_across_grids() {
-    let dir = scratch("grid");
+    let dir = TempDir::new("grid");
     let log = dir.join("run.rmlog");
     small_log(&log, "boxes-2d");
     let events = text(&log);
@@ -159,14 +141,14 @@ fn grids_are_counted_before_any_rule_is_built_and_across_grids() {
     };
     // 10^10 rules, and 10^10 confident rules: refused at once.
     let out = criteria(&["window=1:100:1;eps=0.0001:1:0.0001;rho=0.0001:1:0.0001"]);
-    assert_refused(&out, &["--grid #1", "10000000000 rules", "at most 100000"]);
+    assert_bad_input(&out, &["--grid #1", "10000000000 rules", "at most 100000"]);
     let out =
         criteria(&["delta=0.0001:0.9:0.0001;bound=0.0001:0.9:0.0001;tolerance=0.01:0.5:0.01"]);
-    assert_refused(&out, &["--grid #1", "rules", "at most 100000"]);
+    assert_bad_input(&out, &["--grid #1", "rules", "at most 100000"]);
     // Two grids of 60,000 each: 120,000 in all.
     let sixty = "window=1:60:1;eps=0.001:1:0.001";
     let out = criteria(&[sixty, sixty]);
-    assert_refused(
+    assert_bad_input(
         &out,
         &[
             "--grid #2",
@@ -176,9 +158,9 @@ fn grids_are_counted_before_any_rule_is_built_and_across_grids() {
     );
     // More values than 64 bits count: refused, not wrapped to an empty grid.
     let out = criteria(&["eps=0:1:1e-20"]);
-    assert_refused(&out, &["--grid #1", "eps", "more than 10000 values"]);
+    assert_bad_input(&out, &["--grid #1", "eps", "more than 10000 values"]);
     let out = criteria(&["eps=0:1e300:1e-300"]);
-    assert_refused(&out, &["--grid #1", "eps", "more than 10000 values"]);
+    assert_bad_input(&out, &["--grid #1", "eps", "more than 10000 values"]);
     // Two small grids: every rule of both, in order.
     let out = criteria(&["window=2,3", "eps=0.01,0.02,0.05", "--json"][..2]);
     let table = assert_success(&out);
@@ -199,7 +181,7 @@ fn grids_are_counted_before_any_rule_is_built_and_across_grids() {
 
 #[test]
 fn scene_files_and_logged_scene_names_must_be_regular_files() {
-    let dir = scratch("scenes");
+    let dir = TempDir::new("scenes");
     let fifo = dir.join("fifo");
     mkfifo(&fifo);
     let events_fifo = dir.join("events-fifo");
@@ -214,7 +196,7 @@ fn scene_files_and_logged_scene_names_must_be_regular_files() {
             vec!["run", "--scene", bad, "--max-nodes", "10"],
             vec!["eval", "--scene", bad, "--roadmap", text(&good)],
         ] {
-            assert_refused(&binary(&command), &["--scene", bad, "not a regular file"]);
+            assert_bad_input(&binary(&command), &["--scene", bad, "not a regular file"]);
         }
         // Named by a recording's header.
         let log = dir.join("names-bad.rmlog");
@@ -242,7 +224,7 @@ fn scene_files_and_logged_scene_names_must_be_regular_files() {
                     text(&out_file),
                 ],
             ] {
-                assert_refused(&binary(&command), &[bad, "not a regular file"]);
+                assert_bad_input(&binary(&command), &[bad, "not a regular file"]);
             }
         }
     }
@@ -254,7 +236,7 @@ fn scene_files_and_logged_scene_names_must_be_regular_files() {
         "--witnesses",
         "/dev/zero",
     ]);
-    assert_refused(&out, &["/dev/zero", "not a regular file"]);
+    assert_bad_input(&out, &["/dev/zero", "not a regular file"]);
     let out = binary(&[
         "replay",
         "--events",
@@ -262,9 +244,9 @@ fn scene_files_and_logged_scene_names_must_be_regular_files() {
         "--scene",
         "boxes-2d",
     ]);
-    assert_refused(&out, &[text(&events_fifo), "a FIFO"]);
+    assert_bad_input(&out, &[text(&events_fifo), "a FIFO"]);
     let out = binary(&["eval", "--scene", "boxes-2d", "--roadmap", "/dev/zero"]);
-    assert_refused(&out, &["/dev/zero", "not a regular file"]);
+    assert_bad_input(&out, &["/dev/zero", "not a regular file"]);
     // A scene file above the size cap, however valid its start.
     let big = dir.join("big.json");
     let mut body = String::from(
@@ -274,17 +256,17 @@ fn scene_files_and_logged_scene_names_must_be_regular_files() {
     body.push_str("\"}");
     std::fs::write(&big, body).unwrap();
     let out = binary(&["replay", "--events", text(&good), "--scene", text(&big)]);
-    assert_refused(&out, &[text(&big), "larger than 16 MiB"]);
+    assert_bad_input(&out, &[text(&big), "larger than 16 MiB"]);
     // An event line above the line cap.
     let long = dir.join("long.jsonl");
     std::fs::write(&long, vec![b' '; (16 << 20) + 10]).unwrap();
     let out = binary(&["replay", "--events", text(&long), "--scene", "boxes-2d"]);
-    assert_refused(&out, &[text(&long), "line 1", "longer than 16 MiB"]);
+    assert_bad_input(&out, &[text(&long), "line 1", "longer than 16 MiB"]);
     // A zero-byte file named .mcap is no empty run.
     let empty = dir.join("empty.mcap");
     std::fs::write(&empty, b"").unwrap();
     let out = binary(&["replay", "--events", text(&empty), "--scene", "boxes-2d"]);
-    assert_refused(&out, &[text(&empty), "not an MCAP recording"]);
+    assert_bad_input(&out, &[text(&empty), "not an MCAP recording"]);
 }
 
 const CHAIN: &str = r#"{"type": "chain",
@@ -305,7 +287,7 @@ const CHAIN: &str = r#"{"type": "chain",
 
 #[test]
 fn joint_ranges_that_make_motions_endless_are_refused_at_load() {
-    let dir = scratch("chain");
+    let dir = TempDir::new("chain");
     let wide = dir.join("wide.json");
     std::fs::write(
         &wide,
@@ -332,7 +314,7 @@ fn joint_ranges_that_make_motions_endless_are_refused_at_load() {
             "--witness-count",
             "10",
         ]);
-        assert_refused(
+        assert_bad_input(
             &out,
             &[text(scene), "robot.joints[0].lower/upper", "steps", "1e7"],
         );
@@ -354,7 +336,7 @@ fn joint_ranges_that_make_motions_endless_are_refused_at_load() {
     );
     std::fs::write(&fine, many).unwrap();
     let out = binary(&["run", "--scene", text(&fine), "--max-nodes", "10"]);
-    assert_refused(
+    assert_bad_input(
         &out,
         &[text(&fine), "lower/upper", "steps of the safe planner"],
     );
@@ -438,7 +420,7 @@ fn counts_are_checked_before_anything_is_allocated() {
             vec!["--witness-count"],
         ),
     ] {
-        assert_refused(&binary(&args), &needles);
+        assert_bad_input(&binary(&args), &needles);
     }
 }
 
@@ -460,7 +442,7 @@ fn sidecar_service_names_are_checked_as_options() {
             name,
             "--once",
         ]);
-        assert_refused(&out, &["--service", needle]);
+        assert_bad_input(&out, &["--service", needle]);
     }
 }
 
@@ -474,15 +456,15 @@ fn one_huge_message(event: &[u8], count: usize) -> Vec<u8> {
 
 #[test]
 fn a_huge_message_is_streamed_not_inflated() {
-    let dir = scratch("huge-message");
+    let dir = TempDir::new("huge-message");
     // 32 Mi remove-node events (2 bytes each): the first fails at once, without the rest
     // ever being built.
     let path = dir.join("removes.mcap");
     std::fs::write(&path, one_huge_message(&[3, 1], 32 << 20)).unwrap();
     let out = binary(&["replay", "--scene", "boxes-2d", "--events", text(&path)]);
-    assert_refused(&out, &[text(&path), "log time 0"]);
+    assert_bad_input(&out, &[text(&path), "log time 0"]);
     let out = binary(&["eval", "--scene", "boxes-2d", "--roadmap", text(&path)]);
-    assert_refused(&out, &[text(&path), "log time 0"]);
+    assert_bad_input(&out, &[text(&path), "log time 0"]);
     // Whole reads of 64 Mi checkpoint events, in a child under the memory cap.
     let mut command = Command::new(std::env::current_exe().unwrap());
     command
@@ -538,7 +520,7 @@ fn child_reads_huge_payloads() {
 
 #[test]
 fn records_that_do_not_belong_in_a_chunk_are_refused() {
-    let dir = scratch("chunk-records");
+    let dir = TempDir::new("chunk-records");
     let node = |id: u64| Event::Node {
         id,
         q: vec![0.1 + 0.1 * id as f64, 0.5],
@@ -567,7 +549,7 @@ fn records_that_do_not_belong_in_a_chunk_are_refused() {
             vec!["convert", "--events", text(&path), "--out", text(&out_file)],
         ] {
             let out = binary(&command);
-            assert_refused(
+            assert_bad_input(
                 &out,
                 &[text(&path), &format!("a {name} record inside the chunk")],
             );
@@ -594,7 +576,7 @@ fn records_that_do_not_belong_in_a_chunk_are_refused() {
 
 #[test]
 fn convert_refuses_states_json_lines_cannot_hold() {
-    let dir = scratch("nan");
+    let dir = TempDir::new("nan");
     let log = dir.join("nan.rmlog");
     let config = MonitorConfig::builder(2).build().unwrap();
     let mut r = Recorder::create(&log, &LogHeader::new(config)).unwrap();
@@ -616,7 +598,7 @@ fn convert_refuses_states_json_lines_cannot_hold() {
     r.finish().unwrap();
     let out_file = dir.join("out.jsonl");
     let out = binary(&["convert", "--events", text(&log), "--out", text(&out_file)]);
-    assert_refused(
+    assert_bad_input(
         &out,
         &[
             text(&log),
@@ -638,13 +620,13 @@ fn convert_refuses_states_json_lines_cannot_hold() {
     assert!(matches!(&events[2], Event::Node { id: 8, q } if q[1] == f64::INFINITY));
     // And the input is never the output.
     let out = binary(&["convert", "--events", text(&log), "--out", text(&log)]);
-    assert_refused(&out, &["--out", "the input file itself"]);
+    assert_bad_input(&out, &["--out", "the input file itself"]);
     assert_eq!(LogReader::open(&log).unwrap().count(), 3);
 }
 
 #[test]
 fn a_binary_log_of_many_checkpoints_converts_in_moments() {
-    let dir = scratch("many-checkpoints");
+    let dir = TempDir::new("many-checkpoints");
     let jsonl = dir.join("many.jsonl");
     let mut text_lines = String::from("{\"op\": \"node\", \"id\": 0, \"q\": [0.5, 0.5]}\n");
     for _ in 0..10_000 {
@@ -670,7 +652,7 @@ fn a_binary_log_of_many_checkpoints_converts_in_moments() {
 
 #[test]
 fn a_confidence_whose_quantile_is_infinite_is_refused() {
-    let dir = scratch("confidence");
+    let dir = TempDir::new("confidence");
     let log = dir.join("run.rmlog");
     small_log(&log, "boxes-2d");
     let out = binary(&[
@@ -680,7 +662,7 @@ fn a_confidence_whose_quantile_is_infinite_is_refused() {
         "--confidence",
         "0.9999999999999999",
     ]);
-    assert_refused(
+    assert_bad_input(
         &out,
         &["--confidence", "0.9999999999999999", "too close to 1"],
     );
@@ -693,7 +675,7 @@ fn a_confidence_whose_quantile_is_infinite_is_refused() {
         "--confidence",
         "0.9999999999999999",
     ]);
-    assert_refused(&out, &["--confidence", "too close to 1"]);
+    assert_bad_input(&out, &["--confidence", "too close to 1"]);
     // The largest accepted level gives finite intervals.
     let witnesses = dir.join("w.json");
     std::fs::write(
@@ -725,7 +707,7 @@ fn a_confidence_whose_quantile_is_infinite_is_refused() {
 
 #[test]
 fn replay_max_nodes_stops_and_must_be_positive() {
-    let dir = scratch("replay-cap");
+    let dir = TempDir::new("replay-cap");
     let log = dir.join("run.rmlog");
     let config = MonitorConfig::builder(2).build().unwrap();
     let fingerprint = roadmap_monitor::catalogue::load_scene("boxes-2d")
@@ -754,16 +736,16 @@ fn replay_max_nodes_stops_and_must_be_positive() {
     ]);
     assert_eq!(assert_success(&out).lines().count(), 3);
     let out = binary(&["replay", "--events", text(&log), "--max-nodes", "0"]);
-    assert_refused(&out, &["--max-nodes", "at least 1"]);
+    assert_bad_input(&out, &["--max-nodes", "at least 1"]);
 }
 
 #[test]
 fn duplicate_keys_are_refused_by_name() {
-    let dir = scratch("duplicates");
+    let dir = TempDir::new("duplicates");
     let scene = dir.join("dup.json");
     std::fs::write(&scene, "{\"type\": \"boxes\", \"lower\": [0, 0], \"upper\": [1, 1],\n \"obstacles\": [{\"lower\": [0.1, 0.1], \"upper\": [0.2, 0.2], \"upper\": [0.3, 0.3]}]}").unwrap();
     let out = binary(&["run", "--scene", text(&scene), "--max-nodes", "10"]);
-    assert_refused(
+    assert_bad_input(
         &out,
         &[
             text(&scene),
@@ -781,12 +763,12 @@ fn duplicate_keys_are_refused_by_name() {
         "--criterion",
         "spec3b:window=3,window=4",
     ]);
-    assert_refused(&out, &["--criterion", "window given twice"]);
+    assert_bad_input(&out, &["--criterion", "window given twice"]);
 }
 
 #[test]
 fn decode_errors_are_sentences() {
-    let dir = scratch("decode");
+    let dir = TempDir::new("decode");
     // An event of unknown kind, and one cut short, in an MCAP message and a binary record.
     for (payload, needle) in [(vec![9u8], "unknown kind 9"), (vec![0u8, 1], "cut short")] {
         let mut records = event_channel();
@@ -794,7 +776,7 @@ fn decode_errors_are_sentences() {
         let path = dir.join("bad.mcap");
         std::fs::write(&path, file(&chunk(&records, true))).unwrap();
         let out = binary(&["replay", "--scene", "boxes-2d", "--events", text(&path)]);
-        assert_refused(&out, &[text(&path), needle]);
+        assert_bad_input(&out, &[text(&path), needle]);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(
             !stderr.contains("UnexpectedEnd") && !stderr.contains('{'),
@@ -811,7 +793,7 @@ fn decode_errors_are_sentences() {
         let path = dir.join("bad.rmlog");
         std::fs::write(&path, log).unwrap();
         let out = binary(&["replay", "--scene", "boxes-2d", "--events", text(&path)]);
-        assert_refused(&out, &[text(&path), needle]);
+        assert_bad_input(&out, &[text(&path), needle]);
     }
     // A checkpoint channel of the wrong encoding is not told about the event schema.
     let mut records = event_channel();
@@ -825,7 +807,7 @@ fn decode_errors_are_sentences() {
     let path = dir.join("checkpoints.mcap");
     std::fs::write(&path, file(&chunk(&records, true))).unwrap();
     let out = binary(&["replay", "--scene", "boxes-2d", "--events", text(&path)]);
-    assert_refused(&out, &[text(&path), "not json"]);
+    assert_bad_input(&out, &[text(&path), "not json"]);
     assert!(!String::from_utf8_lossy(&out.stderr).contains("EventBatch"));
 }
 

@@ -1,45 +1,13 @@
 //! The `replay`, `convert` and `criteria` commands on JSON lines and binary logs.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod helpers;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_roadmap-monitor"))
-}
+use helpers::{TempDir, binary, stderr, stdout};
 
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().unwrap()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8(o.stdout.clone()).unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8(o.stderr.clone()).unwrap()
-}
-
-struct Dir(PathBuf);
-
-impl Dir {
-    fn new(name: &str) -> Self {
-        let d = std::env::temp_dir().join(format!("rm-cli-{name}-{}", std::process::id()));
-        std::fs::create_dir_all(&d).unwrap();
-        Self(d)
-    }
-    fn path(&self, name: &str) -> String {
-        self.0.join(name).display().to_string()
-    }
-}
-
-impl Drop for Dir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+use std::path::Path;
 
 /// A 2-D run in boxes-2d's bounds with 30 witnesses, as JSON lines.
-fn write_run(dir: &Dir) -> (String, String) {
+fn write_run(dir: &TempDir) -> (String, String) {
     let mut text = String::new();
     let mut state = 12345u64;
     let mut next = || {
@@ -79,9 +47,9 @@ fn write_run(dir: &Dir) -> (String, String) {
 
 #[test]
 fn binary_log_replays_like_its_jsonl_and_converts_back_exactly() {
-    let dir = Dir::new("convert");
+    let dir = TempDir::new("convert");
     let (jsonl, w) = write_run(&dir);
-    let binary = dir.path("run.rmlog");
+    let rmlog = dir.path("run.rmlog");
     let settings = [
         "--scene",
         "boxes-2d",
@@ -90,27 +58,27 @@ fn binary_log_replays_like_its_jsonl_and_converts_back_exactly() {
         "--usable-fraction",
         "0.1",
     ];
-    let mut args = vec!["convert", "--events", &jsonl, "--out", &binary];
+    let mut args = vec!["convert", "--events", &jsonl, "--out", &rmlog];
     args.extend(settings);
-    let o = run(&args);
+    let o = binary(&args);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(std::fs::read(&binary).unwrap().starts_with(b"\x89RMLOG"));
+    assert!(std::fs::read(&rmlog).unwrap().starts_with(b"\x89RMLOG"));
 
     // The binary log carries the settings: no option needed.
-    let from_binary = run(&["replay", "--events", &binary, "--json"]);
+    let from_binary = binary(&["replay", "--events", &rmlog, "--json"]);
     assert!(from_binary.status.success(), "{}", stderr(&from_binary));
     let mut args = vec!["replay", "--events", &jsonl, "--json"];
     args.extend(settings);
-    let from_jsonl = run(&args);
+    let from_jsonl = binary(&args);
     assert!(from_jsonl.status.success(), "{}", stderr(&from_jsonl));
     assert_eq!(stdout(&from_binary), stdout(&from_jsonl));
     assert_eq!(stdout(&from_binary).lines().count(), 12);
 
     // An option overrides the header.
-    let overridden = run(&[
+    let overridden = binary(&[
         "replay",
         "--events",
-        &binary,
+        &rmlog,
         "--json",
         "--usable-fraction",
         "0.5",
@@ -119,10 +87,10 @@ fn binary_log_replays_like_its_jsonl_and_converts_back_exactly() {
         "replay", "--events", &jsonl, "--json", "--scene", "boxes-2d",
     ];
     args.extend(["--witnesses", &w, "--usable-fraction", "0.5"]);
-    assert_eq!(stdout(&overridden), stdout(&run(&args)));
+    assert_eq!(stdout(&overridden), stdout(&binary(&args)));
 
     let back = dir.path("back.jsonl");
-    let o = run(&["convert", "--events", &binary, "--out", &back, "--json"]);
+    let o = binary(&["convert", "--events", &rmlog, "--out", &back, "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let parse = |p: &str| -> Vec<serde_json::Value> {
         std::fs::read_to_string(p)
@@ -136,25 +104,25 @@ fn binary_log_replays_like_its_jsonl_and_converts_back_exactly() {
 
 #[test]
 fn bad_logs_exit_2_naming_file_and_offset() {
-    let dir = Dir::new("bad");
+    let dir = TempDir::new("bad");
     let (jsonl, w) = write_run(&dir);
-    let binary = dir.path("run.rmlog");
-    run(&[
+    let rmlog = dir.path("run.rmlog");
+    binary(&[
         "convert",
         "--events",
         &jsonl,
         "--out",
-        &binary,
+        &rmlog,
         "--scene",
         "boxes-2d",
         "--witnesses",
         &w,
     ]);
-    let bytes = std::fs::read(&binary).unwrap();
+    let bytes = std::fs::read(&rmlog).unwrap();
 
     let cut = dir.path("cut.rmlog");
     std::fs::write(&cut, &bytes[..bytes.len() - 5]).unwrap();
-    let o = run(&["replay", "--events", &cut, "--json"]);
+    let o = binary(&["replay", "--events", &cut, "--json"]);
     assert_eq!(o.status.code(), Some(2));
     let message = stderr(&o);
     assert!(
@@ -170,7 +138,7 @@ fn bad_logs_exit_2_naming_file_and_offset() {
     let at = bad.len() / 2;
     bad[at] ^= 0x40;
     std::fs::write(&flipped, &bad).unwrap();
-    let o = run(&["criteria", "--events", &flipped]);
+    let o = binary(&["criteria", "--events", &flipped]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
         stderr(&o).contains("flipped.rmlog: byte "),
@@ -180,7 +148,7 @@ fn bad_logs_exit_2_naming_file_and_offset() {
 
     let garbage = dir.path("garbage.rmlog");
     std::fs::write(&garbage, b"\x89RMLOG\r\n\x07\x00\x00\x00").unwrap();
-    let o = run(&["replay", "--events", &garbage]);
+    let o = binary(&["replay", "--events", &garbage]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("byte 8"), "{}", stderr(&o));
 
@@ -190,7 +158,7 @@ fn bad_logs_exit_2_naming_file_and_offset() {
         "{\"op\": \"checkpoint\"}\n{\"op\": \"edge\", \"a\": 1}\n",
     )
     .unwrap();
-    let o = run(&[
+    let o = binary(&[
         "convert",
         "--events",
         &bad_line,
@@ -200,17 +168,17 @@ fn bad_logs_exit_2_naming_file_and_offset() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("bad.jsonl: line 2"), "{}", stderr(&o));
 
-    let o = run(&["replay", "--events", &jsonl]);
+    let o = binary(&["replay", "--events", &jsonl]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--scene"), "{}", stderr(&o));
 }
 
 #[test]
 fn criteria_tries_a_grid_on_one_run() {
-    let dir = Dir::new("criteria");
+    let dir = TempDir::new("criteria");
     let (jsonl, w) = write_run(&dir);
     let csv = dir.path("grid.csv");
-    let o = run(&[
+    let o = binary(&[
         "criteria",
         "--events",
         &jsonl,
@@ -233,7 +201,7 @@ fn criteria_tries_a_grid_on_one_run() {
     assert!(rows[1].starts_with("window=2 eps=0.005 rho=0.02,"));
 
     // The same rules in JSON, checked against a replay with each rule as the criterion.
-    let o = run(&[
+    let o = binary(&[
         "criteria",
         "--events",
         &jsonl,
@@ -252,7 +220,7 @@ fn criteria_tries_a_grid_on_one_run() {
         .collect();
     assert_eq!(outcomes.len(), 2);
     for (outcome, window) in outcomes.iter().zip(["2", "4"]) {
-        let o = run(&[
+        let o = binary(&[
             "replay",
             "--events",
             &jsonl,
@@ -287,7 +255,7 @@ fn criteria_tries_a_grid_on_one_run() {
         assert_eq!(outcome["end_coverage"], last["coverage"]);
     }
 
-    let o = run(&[
+    let o = binary(&[
         "criteria", "--events", &jsonl, "--scene", "boxes-2d", "--grid", "window=2",
     ]);
     assert!(o.status.success());
@@ -300,7 +268,7 @@ fn criteria_tries_a_grid_on_one_run() {
 
 #[test]
 fn convert_without_scene_takes_the_dimension_from_the_first_node() {
-    let dir = Dir::new("noscene");
+    let dir = TempDir::new("noscene");
     let events = dir.path("e.jsonl");
     std::fs::write(
         &events,
@@ -308,7 +276,7 @@ fn convert_without_scene_takes_the_dimension_from_the_first_node() {
     )
     .unwrap();
     let out = dir.path("e.rmlog");
-    let o = run(&["convert", "--events", &events, "--out", &out]);
+    let o = binary(&["convert", "--events", &events, "--out", &out]);
     assert!(o.status.success(), "{}", stderr(&o));
     let log = roadmap_monitor::log::LogReader::open(Path::new(&out)).unwrap();
     assert_eq!(log.header().config.dimension(), 3);

@@ -3,6 +3,10 @@
 //! bad files refused with one line naming file, channel and log time or offset, and a
 //! sidecar recording killed with SIGKILL keeping every checkpoint it had flushed.
 
+mod helpers;
+
+use helpers::{TempDir, binary, json_lines, stderr, stdout};
+
 mod ipc_common;
 
 use ipc_common::{SidecarProcess, prm_stream, unique_service};
@@ -16,48 +20,10 @@ use roadmap_monitor::log::{
 use roadmap_monitor::{Event, Monitor, MonitorConfig};
 use std::collections::BTreeMap;
 use std::io::Cursor;
-use std::path::PathBuf;
-use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_roadmap-monitor"))
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().unwrap()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8(o.stdout.clone()).unwrap()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8(o.stderr.clone()).unwrap()
-}
-
-struct Dir(PathBuf);
-
-impl Dir {
-    fn new(name: &str) -> Self {
-        let d = std::env::temp_dir().join(format!("rm-mcap-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&d);
-        std::fs::create_dir_all(&d).unwrap();
-        Self(d)
-    }
-    fn path(&self, name: &str) -> String {
-        self.0.join(name).display().to_string()
-    }
-}
-
-impl Drop for Dir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// A 2-D run in boxes-2d's bounds with 30 witnesses and a removal, as JSON lines.
-fn write_run(dir: &Dir) -> (String, String) {
+fn write_run(dir: &TempDir) -> (String, String) {
     let mut text = String::new();
     let mut state = 12345u64;
     let mut next = || {
@@ -116,16 +82,10 @@ fn topic_messages(bytes: &[u8], topic: &str) -> Vec<(u64, Vec<u8>)> {
         .collect()
 }
 
-fn json_lines(text: &str) -> Vec<serde_json::Value> {
-    text.lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
-}
-
 fn convert(from: &str, to: &str, extra: &[&str]) {
     let mut args = vec!["convert", "--events", from, "--out", to];
     args.extend_from_slice(extra);
-    let out = run(&args);
+    let out = binary(&args);
     assert!(
         out.status.success(),
         "convert {from} {to}: {}",
@@ -135,7 +95,7 @@ fn convert(from: &str, to: &str, extra: &[&str]) {
 
 #[test]
 fn round_trips_keep_every_event_and_all_three_formats_replay_alike() {
-    let dir = Dir::new("round");
+    let dir = TempDir::new("round");
     let (jsonl, w) = write_run(&dir);
     let settings = ["--scene", "boxes-2d", "--witnesses", w.as_str()];
     let (bin_log, mcap_file) = (dir.path("run.rmlog"), dir.path("run.mcap"));
@@ -168,12 +128,12 @@ fn round_trips_keep_every_event_and_all_three_formats_replay_alike() {
     // Replay: the same reports from all three (the logs carry scene and witnesses).
     let mut jsonl_args = vec!["replay", "--json", "--events", jsonl.as_str()];
     jsonl_args.extend_from_slice(&settings);
-    let from_jsonl = run(&jsonl_args);
+    let from_jsonl = binary(&jsonl_args);
     assert!(from_jsonl.status.success(), "{}", stderr(&from_jsonl));
     let reports = stdout(&from_jsonl);
     assert_eq!(reports.lines().count(), 12);
     for file in [&bin_log, &mcap_file, &from_binary] {
-        let out = run(&["replay", "--json", "--events", file]);
+        let out = binary(&["replay", "--json", "--events", file]);
         assert!(out.status.success(), "{file}: {}", stderr(&out));
         assert_eq!(stdout(&out), reports, "{file}");
     }
@@ -232,11 +192,13 @@ fn round_trips_keep_every_event_and_all_three_formats_replay_alike() {
 
     // eval takes a recorded run for its roadmap: the figures of the run's end.
     let eval = |file: &str| {
-        let out = run(&["eval", "--roadmap", file, "--json"]
-            .iter()
-            .copied()
-            .chain(settings)
-            .collect::<Vec<_>>());
+        let out = binary(
+            &["eval", "--roadmap", file, "--json"]
+                .iter()
+                .copied()
+                .chain(settings)
+                .collect::<Vec<_>>(),
+        );
         assert!(out.status.success(), "eval {file}: {}", stderr(&out));
         serde_json::from_str::<serde_json::Value>(&stdout(&out)).unwrap()
     };
@@ -249,11 +211,11 @@ fn round_trips_keep_every_event_and_all_three_formats_replay_alike() {
 
     // criteria reads MCAP as it reads the binary log.
     for file in [&bin_log, &mcap_file] {
-        let out = run(&["criteria", "--events", file, "--json"]);
+        let out = binary(&["criteria", "--events", file, "--json"]);
         assert!(out.status.success(), "criteria {file}: {}", stderr(&out));
     }
-    let a = run(&["criteria", "--events", &bin_log, "--json"]);
-    let b = run(&["criteria", "--events", &mcap_file, "--json"]);
+    let a = binary(&["criteria", "--events", &bin_log, "--json"]);
+    let b = binary(&["criteria", "--events", &mcap_file, "--json"]);
     assert_eq!(
         stdout(&a).replace(&bin_log, "F"),
         stdout(&b).replace(&mcap_file, "F")
@@ -262,12 +224,12 @@ fn round_trips_keep_every_event_and_all_three_formats_replay_alike() {
 
 #[test]
 fn run_out_writes_a_run_mcap_that_replays_to_the_run_s_own_reports() {
-    let dir = Dir::new("run");
+    let dir = TempDir::new("run");
     let out_dir = dir.path("out");
-    let out = run(&["run", "--out", &out_dir, "--max-nodes", "300", "--json"]);
+    let out = binary(&["run", "--out", &out_dir, "--max-nodes", "300", "--json"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let recording = format!("{out_dir}/run.mcap");
-    let replay = run(&["replay", "--json", "--events", &recording]);
+    let replay = binary(&["replay", "--json", "--events", &recording]);
     assert!(replay.status.success(), "{}", stderr(&replay));
     let replayed = json_lines(&stdout(&replay));
     let metrics = json_lines(&std::fs::read_to_string(format!("{out_dir}/metrics.jsonl")).unwrap());
@@ -401,7 +363,7 @@ fn records(bytes: &[u8]) -> Vec<(u8, usize, usize)> {
 
 #[test]
 fn bad_files_exit_2_with_one_line_naming_file_channel_and_place() {
-    let dir = Dir::new("bad");
+    let dir = TempDir::new("bad");
     let (bytes, _, _) = recorded(1 << 16);
     let check = |name: &str, bytes: &[u8], needles: &[&str]| {
         let path = dir.path(name);
@@ -412,7 +374,7 @@ fn bad_files_exit_2_with_one_line_naming_file_channel_and_place() {
             if command == "convert" {
                 args.extend(["--out", out_path.as_str()]);
             }
-            let out = run(&args);
+            let out = binary(&args);
             let err = stderr(&out);
             assert_eq!(out.status.code(), Some(2), "{command} {name}: {err}");
             assert_eq!(err.lines().count(), 1, "{command} {name}: {err}");
@@ -523,7 +485,7 @@ const WAIT: Duration = Duration::from_secs(20);
 #[test]
 fn a_sidecar_recording_killed_with_sigkill_keeps_every_flushed_checkpoint() {
     let events = prm_stream(3000, 100, 0.05, 11);
-    let dir = Dir::new("kill");
+    let dir = TempDir::new("kill");
     for kill_after in [1usize, 5, 12] {
         let service = unique_service(&format!("mcap-kill-{kill_after}"));
         let path = dir.path(&format!("run-{kill_after}.mcap"));

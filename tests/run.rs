@@ -1,26 +1,19 @@
 //! The `run` command, through the real binary.
 
+mod helpers;
+
+use helpers::{TempDir, assert_bad_input_quiet, command};
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
-fn binary() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_roadmap-monitor"))
-}
-
+/// `roadmap-monitor run` with `args`, to its end.
 fn run(args: &[&str]) -> Output {
-    binary()
+    command()
         .arg("run")
         .args(args)
         .output()
         .expect("the binary runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("roadmap-monitor-run-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
 }
 
 /// A small scene: a square with one wall and a wide gap.
@@ -29,7 +22,7 @@ const SMALL_SCENE: &str = r#"{"type": "boxes", "lower": [0, 0], "upper": [1, 1],
 
 #[test]
 fn run_stops_on_convergence_and_writes_its_files() {
-    let dir = scratch("converge");
+    let dir = TempDir::new("converge");
     let scene = dir.join("scene.json");
     std::fs::write(&scene, SMALL_SCENE).unwrap();
     let out = dir.join("out");
@@ -140,48 +133,44 @@ fn run_works_with_no_arguments_and_stops_at_max_nodes() {
     assert_eq!(summary["stop"], "max-nodes");
 }
 
-fn assert_bad_input(args: &[&str], expected: &[&str]) {
-    let output = run(args);
-    assert_eq!(output.status.code(), Some(2), "{args:?}");
-    assert!(output.stdout.is_empty(), "{args:?}");
-    let stderr = String::from_utf8(output.stderr).unwrap();
-    assert_eq!(stderr.trim_end().lines().count(), 1, "{args:?}: {stderr}");
-    for e in expected {
-        assert!(stderr.contains(e), "{args:?}: {stderr} lacks {e}");
-    }
+/// `run` with `args` refuses them: exit status 2, nothing on stdout, one line on stderr
+/// holding every one of `expected`.
+#[track_caller]
+fn assert_refused(args: &[&str], expected: &[&str]) {
+    assert_bad_input_quiet(&run(args), expected);
 }
 
 #[test]
 fn bad_input_exits_2_with_one_clear_line() {
-    assert_bad_input(
+    assert_refused(
         &["--scene", "no-such-scene"],
         &["--scene", "boxes-2d", "boxes-4d"],
     );
-    assert_bad_input(
+    assert_refused(
         &["--sampler", "rrt"],
         &["--sampler", "basic, obprm, gauss, bridge, maprm"],
     );
-    assert_bad_input(&["--step", "0"], &["--step"]);
-    assert_bad_input(&["--max-nodes", "0"], &["--max-nodes"]);
-    assert_bad_input(
+    assert_refused(&["--step", "0"], &["--step"]);
+    assert_refused(&["--max-nodes", "0"], &["--max-nodes"]);
+    assert_refused(
         &["--usable-fraction", "1.5"],
         &["--usable-fraction", "[0, 1]"],
     );
-    assert_bad_input(&["--connect", "knn:0"], &["--connect"]);
-    assert_bad_input(
+    assert_refused(&["--connect", "knn:0"], &["--connect"]);
+    assert_refused(
         &["--connect", "nearest"],
         &["--connect", "all, knn:K or radius:R"],
     );
-    assert_bad_input(&["--usable-basis", "mean"], &["--usable-basis"]);
+    assert_refused(&["--usable-basis", "mean"], &["--usable-basis"]);
     // A scene that is almost all obstacle: 50 witnesses cannot be found in 200 attempts each.
-    let dir = scratch("full");
+    let dir = TempDir::new("full");
     let scene = dir.join("full.json");
     std::fs::write(
         &scene,
         r#"{"type": "boxes", "lower": [0, 0], "upper": [1, 1], "obstacles": [{"lower": [0, 0], "upper": [1, 0.9999]}]}"#,
     )
     .unwrap();
-    assert_bad_input(
+    assert_refused(
         &[
             "--scene",
             scene.to_str().unwrap(),
