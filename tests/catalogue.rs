@@ -15,7 +15,6 @@ use roadmap_monitor::catalogue::{
 use roadmap_monitor::sampling::{Method, SamplerSettings, sample_nodes};
 use roadmap_monitor::space::{StateSpace, sample_valid};
 use roadmap_monitor::{BuildError, MonitorConfig};
-use std::process::{Command, Output};
 use std::sync::Arc;
 
 #[test]

@@ -9,8 +9,8 @@ use helpers::{TempDir, assert_bad_input, binary};
 use roadmap_monitor::log::{LogHeader, Recorder};
 use roadmap_monitor::{Event, MonitorConfig};
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::Instant;
 
 fn write(dir: &Path, name: &str, text: &str) -> String {

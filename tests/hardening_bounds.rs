@@ -16,7 +16,7 @@ use roadmap_monitor::log::{
 use roadmap_monitor::{Event, MonitorConfig};
 use std::io::Read;
 use std::os::unix::process::CommandExt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 

@@ -4,8 +4,7 @@ mod helpers;
 
 use helpers::{TempDir, assert_bad_input_quiet, command};
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
 /// `roadmap-monitor run` with `args`, to its end.
 fn run(args: &[&str]) -> Output {
