@@ -57,7 +57,7 @@ pub struct Figures {
     #[serde(default = "one")]
     pub coverage_high: f64,
     /// Lower end of the interval of connectivity (a U-statistic over witness pairs;
-    /// [`connectivity_interval`](crate::connectivity_interval)). `[0, 1]` when `W < 2`.
+    /// [`connectivity_interval`](crate::confidence::connectivity_interval)). `[0, 1]` when `W < 2`.
     #[serde(default)]
     pub connectivity_low: f64,
     /// Upper end of the connectivity interval.
