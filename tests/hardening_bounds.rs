@@ -852,7 +852,7 @@ fn events_yielded_by_the_streaming_readers_match_the_recorder() {
 
 #[test]
 fn a_polygon_the_geometry_cannot_build_is_named_as_a_polygon() {
-    let dir = scratch("polygon");
+    let dir = TempDir::new("polygon");
     let circle = |n: usize, r: f64, c: f64| -> String {
         let points: Vec<String> = (0..n)
             .map(|i| {
@@ -867,10 +867,10 @@ fn a_polygon_the_geometry_cannot_build_is_named_as_a_polygon() {
             "{{\"type\": \"planar\", \"lower\": [0, 0], \"upper\": [5, 5], \"robot\": {{\"parts\": [{{\"shape\": \"ball\", \"radius\": 0.1}}]}}, \"obstacles\": [{{\"shape\": \"polygon\", \"points\": [{obstacle}]}}]}}"
         )
     };
-    let many = dir.join("many.json");
+    let many = dir.dir().join("many.json");
     std::fs::write(&many, scene(&circle(1000, 1.0, 2.0))).unwrap();
     let out = binary(&["run", "--scene", text(&many), "--max-nodes", "10"]);
-    assert_refused(
+    assert_bad_input(
         &out,
         &[
             text(&many),
@@ -880,7 +880,7 @@ fn a_polygon_the_geometry_cannot_build_is_named_as_a_polygon() {
         ],
     );
     assert!(!String::from_utf8_lossy(&out.stderr).contains("plane"));
-    let few = dir.join("few.json");
+    let few = dir.dir().join("few.json");
     std::fs::write(&few, scene(&circle(24, 1.0, 2.0))).unwrap();
     assert_success(&binary(&[
         "run",
