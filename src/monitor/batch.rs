@@ -176,8 +176,25 @@ impl<'a> Configurations<'a> {
 
 #[cfg(test)]
 mod tests {
-    use crate::space::BoxesSpace;
-    use crate::{AddNodesError, Configurations, Monitor, MonitorConfig};
+    use crate::{AddNodesError, Configurations, Monitor, MonitorConfig, Visibility};
+
+    /// The empty unit square (the core's tests name no outer module).
+    #[derive(Clone)]
+    struct UnitSquare;
+
+    impl Visibility for UnitSquare {
+        fn visible(&self, p: &[f64], q: &[f64]) -> bool {
+            self.contains(p) && self.contains(q)
+        }
+
+        fn contains(&self, q: &[f64]) -> bool {
+            q.iter().all(|x| (0.0..=1.0).contains(x))
+        }
+
+        fn dimension(&self) -> Option<usize> {
+            Some(2)
+        }
+    }
     use proptest::prelude::*;
 
     /// A node of a batch: an id among a few (so that repeats and clashes happen) and a
@@ -198,7 +215,7 @@ mod tests {
             flat in any::<bool>(),
         ) {
             let config = MonitorConfig::builder(2).witnesses(vec![vec![0.5, 0.5]]).build().unwrap();
-            let mut monitor = Monitor::new(config, BoxesSpace::unit(2)).unwrap();
+            let mut monitor = Monitor::new(config, UnitSquare).unwrap();
             for (id, q) in &before {
                 let _ = monitor.add_node(*id, q);
             }
@@ -235,11 +252,7 @@ mod tests {
 
     #[test]
     fn counts_that_do_not_fit_are_refused() {
-        let mut m = Monitor::new(
-            MonitorConfig::builder(2).build().unwrap(),
-            BoxesSpace::unit(2),
-        )
-        .unwrap();
+        let mut m = Monitor::new(MonitorConfig::builder(2).build().unwrap(), UnitSquare).unwrap();
         let refused = m.add_nodes(&[1, 2], Configurations::flat(&[0.1, 0.1, 0.2], 2));
         assert_eq!(refused, Err(AddNodesError::Count { ids: 2, values: 3 }));
         let one = vec![vec![0.1, 0.1]];

@@ -100,8 +100,8 @@ struct LastCheckpoint {
 /// Rejected calls return a typed error and leave the monitor exactly as before.
 ///
 /// A monitor built [`with_sink`](Self::with_sink) passes every change it accepted, and
-/// every checkpoint's report, to that [`EventSink`] (a recorder: see
-/// [`log::RecorderSink`](crate::log::RecorderSink)); without one it pays nothing for it.
+/// every checkpoint's report, to that [`EventSink`] (a recorder, such as the log module's
+/// `RecorderSink`); without one it pays nothing for it.
 ///
 /// # Example
 ///
@@ -489,7 +489,6 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
 
     /// Adds a node that [`admit`](Self::admit) accepted (`revived` is its answer).
     fn insert_node(&mut self, id: u64, q: &[f64], revived: Option<u32>) {
-        self.sink.on_event(EventRef::Node { id, q });
         if let Some(index) = revived {
             self.dead.remove(&index);
             let root = self.components.revive(index);
