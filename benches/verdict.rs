@@ -118,7 +118,7 @@ fn options() -> Options {
     let scenes = value("--scenes").map_or_else(
         || {
             if quick {
-                ["boxes-2d", "hook-2d", "maze-2d", "sealed-2d"]
+                ["boxes-2d", "hook-2d", "maze-2d"]
                     .map(String::from)
                     .to_vec()
             } else {
