@@ -1,7 +1,7 @@
 //! Bridge-Test sampling.
 
 use super::method::{Method, SamplerSettings};
-use super::probe::Probe;
+use super::probe::{GaussianPair, Probe};
 use super::skeleton::{Attempt, Sampler};
 use crate::space::StateSpace;
 use rand_chacha::ChaCha8Rng;
@@ -38,11 +38,7 @@ use rand_chacha::ChaCha8Rng;
 pub type BridgeSampler<'a, S> = Sampler<'a, S, BridgeTest>;
 
 /// The bridge test's spread and its two ends.
-pub struct BridgeTest {
-    sigma: f64,
-    first: Vec<f64>,
-    far: Vec<f64>,
-}
+pub struct BridgeTest(GaussianPair);
 
 impl<'a, S: StateSpace + ?Sized> BridgeSampler<'a, S> {
     /// A bridge-test sampler over `space`. O(d).
@@ -54,10 +50,8 @@ impl<'a, S: StateSpace + ?Sized> BridgeSampler<'a, S> {
     /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Bridge, 0));
     /// ```
     pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        Sampler::build(space, settings, |d| BridgeTest {
-            sigma: settings.bridge_sigma,
-            first: vec![0.0; d],
-            far: vec![0.0; d],
+        Sampler::build(space, settings, |d| {
+            BridgeTest(GaussianPair::new(settings.bridge_sigma, d))
         })
     }
 }
@@ -71,10 +65,13 @@ impl Attempt for BridgeTest {
         rng: &mut ChaCha8Rng,
         q: &mut [f64],
     ) -> bool {
-        let Self { sigma, first, far } = self;
-        p.uniform(rng, first);
-        p.gaussian_offset(rng, first, *sigma, far);
-        if !p.in_bounds(far) || p.is_valid(first) || p.is_valid(far) {
+        if !p.gaussian_pair(rng, &mut self.0) {
+            return false;
+        }
+        let GaussianPair {
+            first, second: far, ..
+        } = &self.0;
+        if p.is_valid(first) || p.is_valid(far) {
             return false;
         }
         p.space.interpolate(first, far, 0.5, q);

@@ -1,7 +1,7 @@
 //! GaussPRM: Gaussian sampling.
 
 use super::method::{Method, SamplerSettings};
-use super::probe::Probe;
+use super::probe::{GaussianPair, Probe};
 use super::skeleton::{Attempt, Sampler};
 use crate::space::StateSpace;
 use rand_chacha::ChaCha8Rng;
@@ -36,11 +36,7 @@ use rand_chacha::ChaCha8Rng;
 pub type GaussianSampler<'a, S> = Sampler<'a, S, Gaussian>;
 
 /// Gaussian sampling's spread, a configuration and its partner.
-pub struct Gaussian {
-    sigma: f64,
-    first: Vec<f64>,
-    partner: Vec<f64>,
-}
+pub struct Gaussian(GaussianPair);
 
 impl<'a, S: StateSpace + ?Sized> GaussianSampler<'a, S> {
     /// A Gaussian sampler over `space`. O(d).
@@ -52,10 +48,8 @@ impl<'a, S: StateSpace + ?Sized> GaussianSampler<'a, S> {
     /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Gauss, 0));
     /// ```
     pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        Sampler::build(space, settings, |d| Gaussian {
-            sigma: settings.gauss_sigma,
-            first: vec![0.0; d],
-            partner: vec![0.0; d],
+        Sampler::build(space, settings, |d| {
+            Gaussian(GaussianPair::new(settings.gauss_sigma, d))
         })
     }
 }
@@ -69,19 +63,13 @@ impl Attempt for Gaussian {
         rng: &mut ChaCha8Rng,
         q: &mut [f64],
     ) -> bool {
-        let Self {
-            sigma,
-            first,
-            partner,
-        } = self;
-        p.uniform(rng, first);
-        p.gaussian_offset(rng, first, *sigma, partner);
-        if !p.in_bounds(partner) {
+        if !p.gaussian_pair(rng, &mut self.0) {
             return false;
         }
-        match (p.is_valid(first), p.is_valid(partner)) {
+        let GaussianPair { first, second, .. } = &self.0;
+        match (p.is_valid(first), p.is_valid(second)) {
             (true, false) => q.copy_from_slice(first),
-            (false, true) => q.copy_from_slice(partner),
+            (false, true) => q.copy_from_slice(second),
             _ => return false,
         }
         true

@@ -96,6 +96,15 @@ impl<'a, S: StateSpace + ?Sized> Probe<'a, S> {
         }
     }
 
+    /// Draws `pair.first` uniformly and `pair.second` at a Gaussian offset from it (the
+    /// first half of both Gaussian sampling and the bridge test); false when the second
+    /// leaves the bounds. No validity check.
+    pub(crate) fn gaussian_pair(&self, rng: &mut ChaCha8Rng, pair: &mut GaussianPair) -> bool {
+        self.uniform(rng, &mut pair.first);
+        self.gaussian_offset(rng, &pair.first, pair.sigma, &mut pair.second);
+        self.in_bounds(&pair.second)
+    }
+
     /// A random direction, uniform on the unit sphere, then stretched by the extents so
     /// that a step of `t` moves about `t` of the bounds on each axis.
     pub(crate) fn direction(&self, rng: &mut ChaCha8Rng, out: &mut [f64]) {
@@ -126,4 +135,22 @@ pub(crate) fn standard_normal(rng: &mut ChaCha8Rng) -> f64 {
     let u1: f64 = rng.random_range(f64::MIN_POSITIVE..1.0);
     let u2: f64 = rng.random_range(0.0..1.0);
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// A configuration, a partner at a Gaussian offset from it, and the offset's spread in
+/// extent units: what Gaussian sampling and the bridge test draw.
+pub(crate) struct GaussianPair {
+    pub(crate) sigma: f64,
+    pub(crate) first: Vec<f64>,
+    pub(crate) second: Vec<f64>,
+}
+
+impl GaussianPair {
+    pub(crate) fn new(sigma: f64, dimension: usize) -> Self {
+        Self {
+            sigma,
+            first: vec![0.0; dimension],
+            second: vec![0.0; dimension],
+        }
+    }
 }
