@@ -33,9 +33,40 @@ pub struct CheckpointStats {
     pub usable_components: u64,
     /// Trapped nodes against the previous checkpoint.
     pub trapped: u64,
+    /// Witnesses that see no node of the roadmap, of any component: free configurations
+    /// the planner's sampler has not come near.
+    #[serde(default)]
+    pub witness_unreached: u64,
 }
 
 impl CheckpointStats {
+    /// The most coverage or connectivity that the witnesses no node sees could still add:
+    /// with `U` of the `W` witnesses unreached, the larger of `U / W` and the share of
+    /// witness pairs that hold an unreached one, `(U (W - 1) - U (U - 1) / 2) / (W (W -
+    /// 1) / 2)` (0 without witnesses). An unreached witness is a free configuration, so
+    /// this gain is there for a sampler that reaches it. O(1).
+    ///
+    /// ```
+    /// use roadmap_monitor::CheckpointStats;
+    /// let s = CheckpointStats { witnesses: 100, witness_unreached: 2, ..Default::default() };
+    /// assert!((s.unreached_gain() - 197.0 / 4950.0).abs() < 1e-12);
+    /// assert_eq!(CheckpointStats::default().unreached_gain(), 0.0);
+    /// ```
+    pub fn unreached_gain(&self) -> f64 {
+        let (w, u) = (
+            self.witnesses as f64,
+            self.witness_unreached.min(self.witnesses) as f64,
+        );
+        if self.witnesses == 0 {
+            0.0
+        } else if self.witnesses == 1 {
+            u
+        } else {
+            let pairs = u * (w - 1.0) - u * (u - 1.0) / 2.0;
+            (u / w).max(pairs / (w * (w - 1.0) / 2.0))
+        }
+    }
+
     /// Whether the roadmap made progress at this checkpoint against `previous`: a witness
     /// newly sees a usable component or a pair of witnesses newly shares one (the
     /// numerators of coverage and connectivity changed), the usable components were
@@ -785,6 +816,11 @@ fn confident(history: &[CheckpointStats], delta: f64, bound: f64, tolerance: f64
     let gain_left = (1.0 - last.coverage).max(1.0 - last.connectivity);
     if last.witnesses >= 2 && gain_left <= tolerance {
         return true;
+    }
+    // The quiet test speaks for the planner's sampler only: what witnesses it has not
+    // come near could still add must be immaterial too.
+    if last.unreached_gain() > tolerance {
+        return false;
     }
     let inserted: u64 = history.iter().map(|s| s.new_nodes).sum();
     let quiet = quiet_nodes(history);

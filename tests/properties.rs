@@ -322,6 +322,7 @@ fn check_case(seed: u64) {
             witness_queries: f.witness_queries,
             connectivity: f.connectivity,
             efficiency: f.efficiency,
+            witness_unreached: monitor.history().last().unwrap().witness_unreached,
         };
         assert_eq!(
             got, expected,

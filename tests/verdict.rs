@@ -340,6 +340,87 @@ fn confident_rule_stops_when_no_material_gain_is_left() {
     assert!(!rule.evaluate(&[short, short]).holds);
 }
 
+/// The quiet test speaks for the planner's sampler: while witnesses that no node sees
+/// could still add more than the tolerance, a quiet run does not stop the rule, however
+/// long; at most the tolerance, it stops where it would with every witness reached.
+#[test]
+fn confident_rule_waits_while_unreached_witnesses_hide_a_material_gain() {
+    let rule = Criterion::confident_default();
+    let quiet = CheckpointStats {
+        witnesses: 100,
+        witness_connectable: 96,
+        coverage: 0.96,
+        witness_queries: 2300,
+        connectivity: 2300.0 / 4950.0,
+        usable_components: 2,
+        new_nodes: 50,
+        ..Default::default()
+    };
+    let stop_at = |unreached: u64| {
+        let quiet = CheckpointStats {
+            witness_unreached: unreached,
+            ..quiet
+        };
+        let mut history = vec![CheckpointStats {
+            revealing: 50,
+            ..quiet
+        }];
+        for _ in 0..400 {
+            if rule.evaluate(&history).converged {
+                return Some(history.len());
+            }
+            history.push(quiet);
+        }
+        None
+    };
+    let reached = stop_at(0).expect("a long quiet run stops the rule");
+    // Two of 100 unreached could add 197 / 4950 = 0.040 of connectivity: immaterial.
+    assert_eq!(stop_at(2), Some(reached));
+    // Three could add 294 / 4950 = 0.059.
+    assert_eq!(stop_at(3), None);
+    let gain = |u| {
+        CheckpointStats {
+            witness_unreached: u,
+            ..quiet
+        }
+        .unreached_gain()
+    };
+    assert!((gain(3) - 294.0 / 4950.0).abs() < 1e-12 && gain(100) == 1.0);
+}
+
+/// A witness behind a sealed wall that no node sees is unreached; one node beside it
+/// reaches it, though that node's component is too small to be usable.
+#[test]
+fn the_monitor_counts_unreached_witnesses() {
+    let space = BoxesSpace::new(
+        vec![0.0, 0.0],
+        vec![1.0, 1.0],
+        vec![AlignedBox::new(vec![0.45, 0.0], vec![0.55, 1.0])],
+    )
+    .unwrap();
+    let config = MonitorConfig::builder(2)
+        .witnesses(vec![vec![0.2, 0.5], vec![0.8, 0.5]])
+        .usable_fraction(0.5)
+        .build()
+        .unwrap();
+    let mut m = Monitor::new(config, &space).unwrap();
+    for (id, y) in (0..4).zip([0.2, 0.4, 0.6, 0.8]) {
+        m.add_node(id, &[0.2, y]).unwrap();
+        if id > 0 {
+            m.add_edge(id - 1, id).unwrap();
+        }
+    }
+    m.checkpoint();
+    assert_eq!(m.history().last().unwrap().witness_unreached, 1);
+    m.add_node(9, &[0.8, 0.2]).unwrap();
+    let r = m.checkpoint();
+    assert_eq!(
+        r.figures.witness_connectable, 1,
+        "the lone node is not usable"
+    );
+    assert_eq!(m.history().last().unwrap().witness_unreached, 0);
+}
+
 /// Two free points that see each other are in one free-space component; the built-in
 /// boxes scenes are connected; a wall of zero thickness splits a square.
 #[test]

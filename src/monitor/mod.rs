@@ -1208,6 +1208,9 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
     /// ```
     pub fn checkpoint(&mut self) -> CheckpointReport {
         let (figures, covered) = self.figures_and_coverage();
+        let witness_unreached = self
+            .witnesses
+            .unreached(self.components.roots().iter().copied());
         let n = self.ids.len() as u32;
         let nb = self.previous_nodes;
         self.edges.sync_adjacency();
@@ -1292,6 +1295,7 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
             witness_queries: figures.witness_queries,
             usable_components: figures.usable_components,
             trapped: trapped.len() as u64,
+            witness_unreached,
         });
         let verdict = self.config.criterion().evaluate(&self.history);
         let report = CheckpointReport {

@@ -20,7 +20,7 @@ use std::io;
 pub const SNAPSHOT_MAGIC: [u8; 8] = *b"\x89RMSNAP\n";
 
 /// The snapshot format version this crate writes and reads.
-pub const SNAPSHOT_VERSION: u16 = 2;
+pub const SNAPSHOT_VERSION: u16 = 3;
 
 /// What went wrong saving, loading or restoring a snapshot.
 #[derive(Debug)]

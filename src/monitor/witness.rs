@@ -451,6 +451,25 @@ impl WitnessState {
             .collect()
     }
 
+    /// Witnesses that see no node of the roadmap at all, usable or not, given every root.
+    /// All nodes must be evaluated. O(roots + slots x W / 64).
+    pub(crate) fn unreached(&self, roots: impl Iterator<Item = u32>) -> u64 {
+        if self.count == 0 {
+            return 0;
+        }
+        let mut reached = vec![0u64; self.columns.len()];
+        for slot in roots
+            .map(|r| self.slot_of[r as usize])
+            .filter(|&s| s != NO_SLOT)
+        {
+            for (word, column) in self.columns.iter().enumerate() {
+                reached[word] |= column.sets[slot as usize];
+            }
+        }
+        let reached: u64 = reached.iter().map(|w| w.count_ones() as u64).sum();
+        self.count as u64 - reached
+    }
+
     /// Coverage and connectivity counts, given which roots are usable. All nodes must be
     /// evaluated.
     pub(crate) fn figures(&self, usable_roots: impl Iterator<Item = u32>) -> WitnessFigures {

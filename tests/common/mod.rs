@@ -88,6 +88,8 @@ pub struct Expected {
     pub witness_queries: u64,
     pub connectivity: f64,
     pub efficiency: f64,
+    /// Witnesses that see no node at all.
+    pub witness_unreached: u64,
 }
 
 pub fn figures<V: Visibility>(
@@ -139,7 +141,9 @@ pub fn figures<V: Visibility>(
     }
     let usable_nodes = label.iter().filter(|&&l| usable[l]).count();
     let n = map.nodes.len();
+    let unreached = (0..wn).filter(|&w| !sees[w].iter().any(|&s| s)).count() as u64;
     Expected {
+        witness_unreached: unreached,
         nodes: n as u64,
         edges: map.edges.len() as u64,
         components: count as u64,
