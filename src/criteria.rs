@@ -177,6 +177,9 @@ pub enum Criterion {
     /// reaches `1 / delta` with probability at most `delta`: the rule stays valid although
     /// it is checked at every checkpoint. It needs about
     /// `(ln(1 / delta) + ln 3) / bound + P / 2` quiet nodes ([`confident_quiet_nodes`]).
+    /// Because a quiet run speaks only for the planner's sampler, the second test also
+    /// needs the witnesses no node sees to hide at most `tolerance`
+    /// ([`CheckpointStats::unreached_gain`]).
     ///
     /// ```
     /// use roadmap_monitor::{CheckpointStats, Criterion};
