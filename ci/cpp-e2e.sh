@@ -66,7 +66,8 @@ same_verdict() {
 import json, sys
 inproc, side = json.loads(sys.argv[1]), json.loads(sys.argv[2])
 assert (inproc["monitor_in"], side["monitor_in"]) == ("process", "sidecar"), (inproc, side)
-keys = ["ompl", "monitor", "checkpoints", "revealing", "trapped", "converged", "stopped_by"]
+keys = ["ompl", "monitor", "checkpoints", "revealing", "trapped", "ruled_out_chance", "quiet_nodes",
+        "converged", "stopped_by"]
 bad = [k for k in keys if inproc[k] != side[k]]
 f, g = inproc["figures"], side["figures"]
 bad += [f"figures.{k}" for k in f if float(f[k]) != float(g[k])]

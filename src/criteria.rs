@@ -284,7 +284,7 @@ impl Criterion {
     /// ```
     pub fn confident_default() -> Self {
         Self::Confident {
-            delta: 0.05,
+            delta: DEFAULT_DELTA,
             bound: CONFIDENT_BOUND,
             tolerance: 0.05,
         }
@@ -487,6 +487,22 @@ impl Criterion {
         }
     }
 
+    /// The `(delta, bound)` a report's quiet figures (`ruled_out_chance`, `quiet_nodes`)
+    /// are measured at: those of [`confident_parameters`](Self::confident_parameters)
+    /// when the criterion has a confident leaf, otherwise the default rule's
+    /// (`delta = 0.05`, `bound =` [`CONFIDENT_BOUND`]). O(size of the criterion).
+    ///
+    /// ```
+    /// use roadmap_monitor::{Criterion, CONFIDENT_BOUND};
+    /// assert_eq!(Criterion::confident(0.1, 0.01, 0.05)?.evidence_parameters(), (0.1, 0.01));
+    /// assert_eq!(Criterion::spec_default().evidence_parameters(), (0.05, CONFIDENT_BOUND));
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn evidence_parameters(&self) -> (f64, f64) {
+        self.confident_parameters()
+            .unwrap_or((DEFAULT_DELTA, CONFIDENT_BOUND))
+    }
+
     /// Evaluates the criterion at the last checkpoint of `history` (checkpoint 1 first).
     ///
     /// ```
@@ -572,6 +588,9 @@ impl Criterion {
         }
     }
 }
+
+/// The default `delta` of [`Criterion::confident_default`] (95% confidence).
+const DEFAULT_DELTA: f64 = 0.05;
 
 /// The default `bound` of [`Criterion::confident_default`]: the largest chance per node
 /// that one more node still makes progress when the rule stops.
@@ -772,6 +791,69 @@ pub fn quiet_evidence(history: &[CheckpointStats], delta: f64, bound: f64) -> Qu
         last_progress,
         quiet_nodes: quiet,
         ruled_out_chance: QuietMixture::new(bound).ruled_out_chance(last_progress, quiet, delta),
+    }
+}
+
+/// The quiet run of a checkpoint history kept as the checkpoints come: what
+/// [`quiet_evidence`] reads off the whole history, at O(1) per checkpoint. The monitor's
+/// reports carry its [`evidence`](Self::evidence).
+///
+/// ```
+/// use roadmap_monitor::{CheckpointStats, quiet_evidence};
+/// use roadmap_monitor::criteria::QuietRun;
+/// let quiet = CheckpointStats { new_nodes: 50, ..Default::default() };
+/// let history = vec![CheckpointStats { revealing: 50, ..quiet }, quiet, quiet];
+/// let mut run = QuietRun::default();
+/// for (i, stats) in history.iter().enumerate() {
+///     run.push(stats);
+///     assert_eq!(run.evidence(0.05, 0.002), quiet_evidence(&history[..=i], 0.05, 0.002));
+/// }
+/// assert_eq!(run, QuietRun::from_history(&history));
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct QuietRun {
+    /// Node insertions so far (the sum of `new_nodes`).
+    inserted: u64,
+    /// Insertions up to the end of the last checkpoint that made progress.
+    last_progress: u64,
+    /// The last checkpoint's figures, `None` before the first.
+    previous: Option<CheckpointStats>,
+}
+
+impl QuietRun {
+    /// The quiet run after every checkpoint of `history`. O(checkpoints).
+    pub fn from_history(history: &[CheckpointStats]) -> Self {
+        let mut run = Self::default();
+        history.iter().for_each(|stats| run.push(stats));
+        run
+    }
+
+    /// Takes the next checkpoint's figures. The first checkpoint always makes progress
+    /// (against the empty roadmap every node is new ground). O(1).
+    pub fn push(&mut self, stats: &CheckpointStats) {
+        self.inserted += stats.new_nodes;
+        if self
+            .previous
+            .is_none_or(|previous| stats.progress_since(&previous))
+        {
+            self.last_progress = self.inserted;
+        }
+        self.previous = Some(*stats);
+    }
+
+    /// What the run so far has shown, judged at `delta` and `bound` as [`quiet_evidence`]
+    /// judges the history. O(1) (a bisection of at most 64 steps).
+    pub fn evidence(&self, delta: f64, bound: f64) -> QuietEvidence {
+        let quiet = self.inserted - self.last_progress;
+        QuietEvidence {
+            last_progress: self.last_progress,
+            quiet_nodes: quiet,
+            ruled_out_chance: QuietMixture::new(bound).ruled_out_chance(
+                self.last_progress,
+                quiet,
+                delta,
+            ),
+        }
     }
 }
 

@@ -46,8 +46,9 @@ pub use sidecar::{RmConnectOptions, rm_connect_options_default, rm_monitor_conne
 
 /// The version of this ABI: [`rm_abi_version`] returns it; the header defines
 /// `RM_CAPI_VERSION` to the same number. Version 2: the in-process calls and the sidecar
-/// handle (`rm_monitor_connect`, statuses 14 to 19).
-pub const RM_CAPI_VERSION: u32 = 2;
+/// handle (`rm_monitor_connect`, statuses 14 to 19). Version 3: the report's numbers end
+/// with `ruled_out_chance` and `quiet_nodes` (an `rm_checkpoint` of 312 bytes).
+pub const RM_CAPI_VERSION: u32 = 3;
 
 /// The room for `stopped_by` in [`RmCheckpoint`], with its terminating NUL.
 pub const RM_STOPPED_BY_LEN: usize = 128;
@@ -1191,7 +1192,7 @@ mod tests {
             offset_of!(RmCheckpoint, converged),
             size_of::<RmFigures>(),
         );
-        assert_eq!((RM_CAPI_VERSION, layout), (2, (296, 160, 120)));
+        assert_eq!((RM_CAPI_VERSION, layout), (3, (312, 176, 120)));
     }
 
     #[test]

@@ -79,7 +79,7 @@ pub mod client;
 pub mod compare;
 pub mod confidence;
 mod config;
-mod criteria;
+pub mod criteria;
 pub mod error;
 pub mod event;
 #[cfg(feature = "capi")]

@@ -125,7 +125,7 @@ impl Figures {
 /// assert_eq!(std::mem::size_of_val(&n), 8 * roadmap_monitor::report_fields().iter().filter(|f| f.is_number()).count());
 /// ```
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CheckpointNumbers {
     /// The checkpoint's number, 1-based (0 before the first).
     pub checkpoint: u64,
@@ -139,6 +139,38 @@ pub struct CheckpointNumbers {
     pub new_nodes: u64,
     /// Visibility queries the monitor has made so far.
     pub oracle_calls: u64,
+    /// The smallest chance per node of progress that the quiet run (the nodes since the
+    /// last checkpoint that made progress) rules out at the criterion's confidence,
+    /// anytime-valid: with probability at least `1 - delta`, at no checkpoint of a run is
+    /// it at or below a chance that every node had. 1 when nothing is ruled out yet.
+    /// Measured at the criterion's [`evidence_parameters`](crate::Criterion::evidence_parameters).
+    #[serde(default = "one")]
+    pub ruled_out_chance: f64,
+    /// Nodes added since the last checkpoint that made progress (0 at one that did).
+    #[serde(default)]
+    pub quiet_nodes: u64,
+}
+
+/// The numbers before the first checkpoint: the figures of the empty roadmap, nothing
+/// counted, nothing ruled out (`ruled_out_chance = 1`).
+///
+/// ```
+/// let n = roadmap_monitor::CheckpointNumbers::default();
+/// assert_eq!((n.ruled_out_chance, n.quiet_nodes, n.figures.coverage_high), (1.0, 0, 1.0));
+/// ```
+impl Default for CheckpointNumbers {
+    fn default() -> Self {
+        Self {
+            checkpoint: 0,
+            figures: Figures::default(),
+            revealing: 0,
+            trapped: 0,
+            new_nodes: 0,
+            oracle_calls: 0,
+            ruled_out_chance: 1.0,
+            quiet_nodes: 0,
+        }
+    }
 }
 
 /// What a checkpoint reports: the docs/metrics.md §6 `replay` figures, and the verdict.

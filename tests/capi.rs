@@ -136,6 +136,9 @@ fn a_c_program_drives_every_call_and_reads_what_rust_computes() {
                 &serde_json::to_string(&roadmap_monitor::CheckpointReport::to_json(&ours)).unwrap(),
             )
             .unwrap();
+            // The C program prints every field of the report, read through the C struct.
+            let keys: Vec<&String> = report.as_object().unwrap().keys().collect();
+            assert_eq!(keys, ours.as_object().unwrap().keys().collect::<Vec<_>>());
             for (key, got) in report.as_object().unwrap() {
                 let want = &ours[key];
                 match (got.as_f64(), want.as_f64()) {

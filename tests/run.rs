@@ -214,3 +214,84 @@ fn run_summary_shows_the_monitors_share_of_the_time() {
         "{text}"
     );
 }
+
+/// The checkpoint figures a criterion reads, rebuilt from one line of metrics.jsonl.
+fn stats_of(line: &serde_json::Value) -> roadmap_monitor::CheckpointStats {
+    let count = |key: &str| line[key].as_u64().expect(key);
+    roadmap_monitor::CheckpointStats {
+        coverage: line["coverage"].as_f64().unwrap(),
+        connectivity: line["connectivity"].as_f64().unwrap(),
+        revealing: count("revealing"),
+        new_nodes: count("new_nodes"),
+        nodes: count("nodes"),
+        witnesses: count("witnesses"),
+        witness_connectable: count("witness_connectable"),
+        witness_queries: count("witness_queries"),
+        usable_components: count("usable_components"),
+        trapped: count("trapped"),
+    }
+}
+
+/// The quiet figures of every checkpoint, in metrics.jsonl, metrics.csv and the `--json`
+/// summary, equal `quiet_evidence` recomputed from the recorded history, at the
+/// criterion's `delta` and `bound` (or, for a criterion without a confident leaf, the
+/// default rule's); and the run did go quiet, so the check is not of ones only.
+#[test]
+fn the_quiet_figures_equal_the_evidence_of_the_recorded_history() {
+    let dir = TempDir::new("quiet");
+    let scene = dir.write("scene.json", SMALL_SCENE);
+    for (criterion, delta, bound) in [
+        ("none", 0.05, roadmap_monitor::criteria::CONFIDENT_BOUND),
+        ("confident:delta=0.1,bound=0.02", 0.1, 0.02),
+    ] {
+        let out = dir.join(criterion.replace([':', ',', '='], "-"));
+        let output = run(&[
+            "--scene",
+            &scene,
+            "--step",
+            "50",
+            "--max-nodes",
+            "1500",
+            "--witness-count",
+            "60",
+            "--criterion",
+            criterion,
+            "--out",
+            out.to_str().unwrap(),
+            "--json",
+        ]);
+        assert!(output.status.success(), "{}", helpers::stderr(&output));
+        let summary: serde_json::Value = serde_json::from_str(&helpers::stdout(&output)).unwrap();
+        let lines =
+            helpers::json_lines(&std::fs::read_to_string(out.join("metrics.jsonl")).unwrap());
+        let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+        let mut rows = csv.lines();
+        let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+        let column = |name: &str| header.iter().position(|c| *c == name).expect(name);
+        let (chance_at, quiet_at) = (column("ruled_out_chance"), column("quiet_nodes"));
+        let rows: Vec<Vec<&str>> = rows.map(|r| r.split(',').collect()).collect();
+        assert_eq!(rows.len(), lines.len());
+
+        let history: Vec<_> = lines.iter().map(stats_of).collect();
+        let mut went_quiet = false;
+        for (i, (line, row)) in lines.iter().zip(&rows).enumerate() {
+            let e = roadmap_monitor::criteria::quiet_evidence(&history[..=i], delta, bound);
+            let chance = line["ruled_out_chance"].as_f64().unwrap();
+            assert_eq!(
+                chance.to_bits(),
+                e.ruled_out_chance.to_bits(),
+                "{criterion} at {line}"
+            );
+            assert_eq!(line["quiet_nodes"], e.quiet_nodes, "{criterion} at {line}");
+            let from_csv: f64 = row[chance_at].parse().unwrap();
+            assert_eq!(from_csv.to_bits(), chance.to_bits());
+            assert_eq!(row[quiet_at].parse::<u64>().unwrap(), e.quiet_nodes);
+            went_quiet |= e.quiet_nodes > 0 && e.ruled_out_chance < 1.0;
+        }
+        assert!(went_quiet, "{criterion}: the run never went quiet");
+        let last = lines.last().unwrap();
+        for key in ["ruled_out_chance", "quiet_nodes"] {
+            assert_eq!(summary[key], last[key], "{criterion}: the summary's {key}");
+        }
+    }
+}

@@ -6,6 +6,7 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use roadmap_monitor::catalogue::load_scene;
+use roadmap_monitor::criteria::{CONFIDENT_BOUND, QuietRun, quiet_evidence};
 use roadmap_monitor::space::{AlignedBox, BoxesSpace};
 use roadmap_monitor::{CheckpointStats, Criterion, Monitor, MonitorConfig, Visibility};
 
@@ -271,10 +272,11 @@ fn confident_rule_stops_wrongly_at_most_delta_of_the_time() {
     );
 }
 
-/// The smallest chance the quiet run rules out is anytime-valid: over runs whose every
-/// node makes progress with chance `p`, it falls to `p` or below (at some checkpoint of
-/// the run) at most `delta` of the time; and once progress ends it falls like
-/// `(ln(1 / delta) + ln 3) / quiet nodes`.
+/// The smallest chance the quiet run rules out, as the monitor reports it (kept checkpoint
+/// by checkpoint by `QuietRun`, equal at every checkpoint to `quiet_evidence` recomputed
+/// from the history), is anytime-valid: over runs whose every node makes progress with
+/// chance `p`, it falls to `p` or below (at some checkpoint of the run) at most `delta` of
+/// the time; and once progress ends it falls like `(ln(1 / delta) + ln 3) / quiet nodes`.
 #[test]
 fn ruled_out_chance_is_anytime_valid() {
     let (delta, bound) = (0.05, 0.002);
@@ -282,15 +284,22 @@ fn ruled_out_chance_is_anytime_valid() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     for p in [0.002, 0.01] {
         let mut wrong = 0;
-        for _ in 0..trials {
+        for trial in 0..trials {
             let history = simulated_history(|_| p, 400, &mut rng);
-            if (2..=history.len()).any(|i| {
-                roadmap_monitor::quiet_evidence(&history[..i], delta, bound).ruled_out_chance <= p
-            }) {
-                wrong += 1;
+            let mut run = QuietRun::default();
+            let mut ruled_out = false;
+            for (i, stats) in history.iter().enumerate() {
+                run.push(stats);
+                let reported = run.evidence(delta, bound);
+                // The oracle is quadratic in the run: every 50th run is checked by it.
+                if trial % 50 == 0 {
+                    assert_eq!(reported, quiet_evidence(&history[..=i], delta, bound));
+                }
+                ruled_out |= reported.ruled_out_chance <= p;
             }
+            wrong += ruled_out as u32;
         }
-        let rate = wrong as f64 / trials as f64;
+        let rate = f64::from(wrong) / trials as f64;
         eprintln!("chance {p}: ruled out wrongly in {wrong} of {trials} runs");
         let ceiling = delta + 3.0 * (delta * (1.0 - delta) / trials as f64).sqrt();
         assert!(rate <= ceiling, "chance {p}: ruled out wrongly in {rate}");
@@ -301,7 +310,8 @@ fn ruled_out_chance_is_anytime_valid() {
             .into_iter()
             .skip(1),
     );
-    let e = roadmap_monitor::quiet_evidence(&history, delta, bound);
+    let e = QuietRun::from_history(&history).evidence(delta, bound);
+    assert_eq!(e, quiet_evidence(&history, delta, bound));
     assert_eq!((e.last_progress, e.quiet_nodes), (100, 5000));
     let approx = ((1.0 / delta).ln() + 3f64.ln()) / 5000.0;
     assert!(
@@ -309,6 +319,47 @@ fn ruled_out_chance_is_anytime_valid() {
         "{} vs {approx}",
         e.ruled_out_chance
     );
+}
+
+/// A monitor's reports carry the quiet figures of its own history, at its criterion's
+/// parameters.
+#[test]
+fn the_monitor_reports_the_evidence_of_its_history() {
+    let space = walled_square();
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    for (criterion, (delta, bound)) in [
+        (Criterion::confident(0.1, 0.02, 0.0).unwrap(), (0.1, 0.02)),
+        (Criterion::spec_default(), (0.05, CONFIDENT_BOUND)),
+    ] {
+        let config = MonitorConfig::builder(2)
+            .sample_witnesses(&space, 40, 3)
+            .criterion(criterion)
+            .build()
+            .unwrap();
+        let mut monitor = Monitor::new(config, &space).unwrap();
+        let (mut went_quiet, mut nodes) = (false, Vec::<Vec<f64>>::new());
+        for id in 0..600u64 {
+            let q = uniform_free(&space, &mut rng);
+            monitor.add_node(id, &q).unwrap();
+            for (j, p) in nodes.iter().enumerate() {
+                let near = p.iter().zip(&q).map(|(a, b)| (a - b).powi(2)).sum::<f64>() < 0.04;
+                if near && space.visible(p, &q) {
+                    monitor.add_edge(j as u64, id).unwrap();
+                }
+            }
+            nodes.push(q);
+            if id % 20 == 19 {
+                let report = monitor.checkpoint();
+                let e = quiet_evidence(monitor.history(), delta, bound);
+                assert_eq!(
+                    (report.ruled_out_chance, report.quiet_nodes),
+                    (e.ruled_out_chance, e.quiet_nodes)
+                );
+                went_quiet |= e.quiet_nodes > 0;
+            }
+        }
+        assert!(went_quiet);
+    }
 }
 
 /// Nothing is left to gain: coverage and connectivity within the tolerance of 1.

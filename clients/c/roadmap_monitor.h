@@ -26,7 +26,7 @@ extern "C" {
 #endif
 
 #define RM_MAX_DIMENSION 32
-#define RM_PROTOCOL_VERSION 3u
+#define RM_PROTOCOL_VERSION 4u
 
 #define RM_BATCH_ADD 1u
 #define RM_BATCH_REMOVE 2u
@@ -172,11 +172,14 @@ typedef struct rm_checkpoint_numbers {
     uint64_t trapped;
     uint64_t new_nodes;
     uint64_t oracle_calls;
+    double ruled_out_chance;    /* smallest per-node chance of progress the quiet run rules
+                                   out at the criterion's confidence; 1 when none yet */
+    uint64_t quiet_nodes;       /* nodes since the last checkpoint that made progress */
 } rm_checkpoint_numbers;
 #endif /* RM_REPORT_NUMBERS_DEFINED */
 
 /* The sidecar's answer: docs/metrics.md §6 replay figures, converged, rejected counts.
- * Text fields are UTF-8, NUL-padded. 560 bytes. */
+ * Text fields are UTF-8, NUL-padded. 576 bytes. */
 typedef struct rm_report_record {
     RM_TYPE_NAME(RM_REPORT_RECORD_TYPE_NAME)
     uint64_t session;

@@ -33,7 +33,7 @@
 extern "C" {
 #endif
 
-#define RM_CAPI_VERSION 2u /* the in-process calls and the sidecar handle (statuses 14-19) */
+#define RM_CAPI_VERSION 3u /* the report numbers end with ruled_out_chance, quiet_nodes */
 #define RM_STOPPED_BY_LEN 128
 
 typedef enum rm_status {
@@ -117,6 +117,9 @@ typedef struct rm_checkpoint_numbers {
     uint64_t trapped;
     uint64_t new_nodes;
     uint64_t oracle_calls;
+    double ruled_out_chance;    /* smallest per-node chance of progress the quiet run rules
+                                   out at the criterion's confidence; 1 when none yet */
+    uint64_t quiet_nodes;       /* nodes since the last checkpoint that made progress */
 } rm_checkpoint_numbers;
 #endif /* RM_REPORT_NUMBERS_DEFINED */
 

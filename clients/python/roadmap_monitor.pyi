@@ -134,6 +134,8 @@ class Report:
     trapped: int
     new_nodes: int
     oracle_calls: int
+    ruled_out_chance: float
+    quiet_nodes: int
     converged: bool
     stopped_by: Optional[str]
     @property

@@ -33,7 +33,7 @@ import time
 import iceoryx2 as iox2
 
 MAX_DIMENSION = 32
-PROTOCOL_VERSION = 3
+PROTOCOL_VERSION = 4
 BATCH_ADD = 1
 BATCH_REMOVE = 2
 CONTROL_CHECKPOINT = 1
@@ -159,6 +159,8 @@ class CheckpointNumbers(ctypes.Structure):
         ("trapped", ctypes.c_uint64),
         ("new_nodes", ctypes.c_uint64),
         ("oracle_calls", ctypes.c_uint64),
+        ("ruled_out_chance", ctypes.c_double),
+        ("quiet_nodes", ctypes.c_uint64),
     ]
 
 

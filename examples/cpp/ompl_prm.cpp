@@ -393,14 +393,17 @@ int main(int argc, char **argv) {
         "{\"ompl\": {\"milestones\": %lu, \"edges\": %lu, \"planner_data_vertices\": %u, "
         "\"planner_data_edges\": %u}, \"monitor\": {\"nodes\": %llu, \"edges\": %llu, "
         "\"oracle_calls\": %llu}, \"checkpoints\": %llu, \"figures\": %s, \"revealing\": %llu, "
-        "\"trapped\": %llu, \"converged\": %s, \"stopped_by\": %s, \"criterion\": %s, "
+        "\"trapped\": %llu, \"ruled_out_chance\": %s, \"quiet_nodes\": %llu, "
+        "\"converged\": %s, \"stopped_by\": %s, \"criterion\": %s, "
         "\"monitor_in\": \"%s\", "
         "\"monitor_seconds\": %s, \"solve_seconds\": %s, \"monitor_share\": %s}\n",
         prm.milestoneCount(), prm.edgeCount(), data.numVertices(), data.numEdges(),
         (unsigned long long)m_nodes, (unsigned long long)m_edges,
         (unsigned long long)oracle_calls, (unsigned long long)report.numbers.checkpoint,
         figures_json(report.numbers.figures).c_str(), (unsigned long long)report.numbers.revealing,
-        (unsigned long long)report.numbers.trapped, report.converged ? "true" : "false",
+        (unsigned long long)report.numbers.trapped,
+        number(report.numbers.ruled_out_chance).c_str(),
+        (unsigned long long)report.numbers.quiet_nodes, report.converged ? "true" : "false",
         report.stopped ? ("\"" + std::string(report.stopped_by) + "\"").c_str() : "null",
         args.sidecar.empty() ? ("\"" + args.criterion + "\"").c_str() : "null",
         args.sidecar.empty() ? "process" : "sidecar", number(monitor_seconds).c_str(),

@@ -369,33 +369,22 @@ fn summary_printed() -> Vec<&'static str> {
         .collect()
 }
 
-const CSV_COLUMNS: [&str; 25] = [
-    "checkpoint",
-    "nodes",
-    "edges",
-    "components",
-    "usable_components",
-    "largest_component",
-    "witnesses",
-    "witness_connectable",
-    "coverage",
-    "coverage_low",
-    "coverage_high",
-    "witness_queries",
-    "connectivity",
-    "connectivity_low",
-    "connectivity_high",
-    "efficiency",
-    "revealing",
-    "trapped",
-    "new_nodes",
-    "oracle_calls",
-    "converged",
-    "stopped_by",
-    "validity_checks",
-    "clearance_queries",
-    "local_planner_calls",
-];
+/// The columns of metrics.csv: every field of the report, in its order, then what the
+/// sampler adds (`step_json`).
+fn csv_columns() -> Vec<String> {
+    crate::report_fields()
+        .into_iter()
+        .map(|f| f.name)
+        .chain(
+            [
+                "validity_checks",
+                "clearance_queries",
+                "local_planner_calls",
+            ]
+            .map(String::from),
+        )
+        .collect()
+}
 
 fn step_json(method: Method, record: &StepRecord) -> serde_json::Value {
     let mut line = record.report.to_json();
@@ -483,11 +472,12 @@ fn write_outputs(
 ) -> Result<(), CliError> {
     create_dir(dir)?;
     let lines: Vec<serde_json::Value> = steps.iter().map(|r| step_json(method, r)).collect();
-    let mut csv = CSV_COLUMNS.join(",");
+    let columns = csv_columns();
+    let mut csv = columns.join(",");
     csv.push('\n');
     let mut jsonl = String::new();
     for line in &lines {
-        let cells: Vec<String> = CSV_COLUMNS.iter().map(|c| csv_cell(&line[*c])).collect();
+        let cells: Vec<String> = columns.iter().map(|c| csv_cell(&line[c])).collect();
         csv.push_str(&cells.join(","));
         csv.push('\n');
         jsonl.push_str(&line.to_string());
@@ -706,16 +696,19 @@ pub(super) fn plot_panels(
 mod tests {
     use super::*;
 
-    /// Every field of the report is a column of metrics.csv.
+    /// Every field of the report is a column of metrics.csv, and every column is filled
+    /// by the line a step writes.
     #[test]
     fn the_csv_has_every_report_field() {
+        let columns = csv_columns();
         for field in crate::report_fields() {
             assert!(
-                CSV_COLUMNS.contains(&field.name.as_str()),
+                columns.contains(&field.name),
                 "metrics.csv lacks the report's {}",
                 field.name
             );
         }
+        assert_eq!(columns.len(), crate::report_fields().len() + 3);
     }
 
     /// The summary prints every field of the report: the lines name real fields, and the

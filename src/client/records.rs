@@ -20,12 +20,14 @@ pub const MAX_DIMENSION: usize = 32;
 
 /// Version of the record layouts and service set; a [`Hello`] of another version is
 /// refused. Version 2 packs node batches into [`NodeWord`]s (version 1 sent fixed
-/// 272-byte node records).
+/// 272-byte node records); version 3 embeds the core's report numbers in the
+/// [`ReportRecord`]; version 4 adds `ruled_out_chance` and `quiet_nodes` to them (a
+/// 576-byte record).
 ///
 /// ```
-/// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 3);
+/// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 4);
 /// ```
-pub const PROTOCOL_VERSION: u32 = 3;
+pub const PROTOCOL_VERSION: u32 = 4;
 
 /// One 8-byte word of a node batch: a node id, or the bits of one configuration value
 /// (`f64::to_bits`). The `nodes` stream's payload is a slice of these.
@@ -387,7 +389,7 @@ pub const STOPPED_BY_LEN: usize = 64;
 pub const MESSAGE_LEN: usize = 256;
 
 /// What the monitor says back: the docs/metrics.md §6 `replay` figures, `converged`, the criterion
-/// that stopped it, and counts of rejected input. 560 bytes.
+/// that stopped it, and counts of rejected input. 576 bytes.
 ///
 /// Text fields are UTF-8, padded with NUL bytes (a full field has no NUL).
 ///
@@ -509,7 +511,7 @@ mod tests {
             offset_of!(ReportRecord, accepted_events),
             offset_of!(ReportRecord, stopped_by),
         );
-        assert_eq!((PROTOCOL_VERSION, layout), (3, (560, 8, 168, 240)));
+        assert_eq!((PROTOCOL_VERSION, layout), (4, (576, 8, 184, 256)));
     }
 
     #[test]

@@ -471,11 +471,17 @@ impl<V: Visibility> StreamMonitor<V> {
     pub fn current_figures_report(&mut self) -> StreamReport {
         let figures = self.monitor.figures();
         let last = self.monitor.last_report().cloned();
+        // What the run has ruled out is the last checkpoint's: no checkpoint, no evidence.
+        let since = last
+            .as_ref()
+            .map_or_else(CheckpointNumbers::default, |r| r.numbers);
         let report = CheckpointReport {
             numbers: CheckpointNumbers {
-                checkpoint: last.as_ref().map_or(0, |r| r.checkpoint),
+                checkpoint: since.checkpoint,
                 figures,
                 oracle_calls: self.monitor.oracle_calls(),
+                ruled_out_chance: since.ruled_out_chance,
+                quiet_nodes: since.quiet_nodes,
                 ..CheckpointNumbers::default()
             },
             converged: self.monitor.converged(),

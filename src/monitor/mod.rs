@@ -12,7 +12,7 @@ mod split;
 mod witness;
 
 use crate::config::{MonitorConfig, SplitSearch, UsableBasis, check_configuration};
-use crate::criteria::CheckpointStats;
+use crate::criteria::{CheckpointStats, QuietRun};
 use crate::error::{
     AddEdgeError, AddNodeError, BuildError, ConfigurationError, EventError, RemoveEdgeError,
     RemoveNodeError,
@@ -150,6 +150,8 @@ pub struct Monitor<V, S = NoSink> {
     previous_representatives: Vec<u32>,
     previous_lists_exact: bool,
     history: Vec<CheckpointStats>,
+    /// The quiet run of `history`, kept as it grows.
+    quiet: QuietRun,
     oracle_calls: u64,
     last: LastCheckpoint,
     /// Hears every accepted change and every report.
@@ -205,6 +207,7 @@ impl<V: Visibility> Monitor<V> {
             previous_representatives: Vec::new(),
             previous_lists_exact: true,
             history: Vec::new(),
+            quiet: QuietRun::default(),
             oracle_calls: 0,
             last: LastCheckpoint::default(),
             config,
@@ -278,6 +281,7 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
             previous_representatives: self.previous_representatives,
             previous_lists_exact: self.previous_lists_exact,
             history: self.history,
+            quiet: self.quiet,
             oracle_calls: self.oracle_calls,
             last: self.last,
             sink,
@@ -1281,7 +1285,7 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
         self.carry_usable_to_next(incremental, n, threshold, judged, &now_usable);
         self.previous_nodes = n;
         self.dead_at_previous = self.dead.clone();
-        self.history.push(CheckpointStats {
+        let stats = CheckpointStats {
             coverage: figures.coverage,
             connectivity: figures.connectivity,
             revealing: revealing.len() as u64,
@@ -1292,7 +1296,11 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
             witness_queries: figures.witness_queries,
             usable_components: figures.usable_components,
             trapped: trapped.len() as u64,
-        });
+        };
+        self.history.push(stats);
+        self.quiet.push(&stats);
+        let (delta, bound) = self.config.criterion().evidence_parameters();
+        let evidence = self.quiet.evidence(delta, bound);
         let verdict = self.config.criterion().evaluate(&self.history);
         let report = CheckpointReport {
             numbers: CheckpointNumbers {
@@ -1302,6 +1310,8 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
                 trapped: trapped.len() as u64,
                 new_nodes,
                 oracle_calls: self.oracle_calls,
+                ruled_out_chance: evidence.ruled_out_chance,
+                quiet_nodes: evidence.quiet_nodes,
             },
             converged: verdict.converged,
             stopped_by: verdict.stopped_by,

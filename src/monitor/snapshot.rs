@@ -8,7 +8,7 @@ use super::witness::WitnessState;
 use super::{LastCheckpoint, MAX_NODES, Monitor};
 use crate::config::SplitSearch;
 use crate::config::{PortableConfig, PortableConfigError};
-use crate::criteria::CheckpointStats;
+use crate::criteria::{CheckpointStats, QuietRun};
 use crate::event::{EventSink, NoSink};
 use crate::visibility::Visibility;
 use serde::{Deserialize, Serialize};
@@ -20,7 +20,7 @@ use std::io;
 pub const SNAPSHOT_MAGIC: [u8; 8] = *b"\x89RMSNAP\n";
 
 /// The snapshot format version this crate writes and reads.
-pub const SNAPSHOT_VERSION: u16 = 2;
+pub const SNAPSHOT_VERSION: u16 = 3;
 
 /// What went wrong saving, loading or restoring a snapshot.
 #[derive(Debug)]
@@ -457,6 +457,7 @@ impl<V: Visibility> Monitor<V> {
             previous_unusable: Vec::new(),
             previous_representatives: Vec::new(),
             previous_lists_exact: false,
+            quiet: QuietRun::from_history(&state.history),
             history: state.history,
             oracle_calls: state.oracle_calls,
             last: state.last,

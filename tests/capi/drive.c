@@ -95,7 +95,8 @@ static void print_report(const rm_checkpoint *c) {
            "\"witness_queries\": %llu, \"connectivity\": %.17g, \"efficiency\": %.17g, "
            "\"coverage_low\": %.17g, \"coverage_high\": %.17g, \"connectivity_low\": %.17g, "
            "\"connectivity_high\": %.17g, \"revealing\": %llu, \"trapped\": %llu, "
-           "\"new_nodes\": %llu, \"oracle_calls\": %llu, \"converged\": %s, \"stopped_by\": ",
+           "\"new_nodes\": %llu, \"oracle_calls\": %llu, \"ruled_out_chance\": %.17g, "
+           "\"quiet_nodes\": %llu, \"converged\": %s, \"stopped_by\": ",
            (unsigned long long)c->numbers.checkpoint, (unsigned long long)f->nodes,
            (unsigned long long)f->edges, (unsigned long long)f->components,
            (unsigned long long)f->usable_components, (unsigned long long)f->largest_component,
@@ -104,6 +105,7 @@ static void print_report(const rm_checkpoint *c) {
            f->coverage_low, f->coverage_high, f->connectivity_low, f->connectivity_high,
            (unsigned long long)c->numbers.revealing, (unsigned long long)c->numbers.trapped,
            (unsigned long long)c->numbers.new_nodes, (unsigned long long)c->numbers.oracle_calls,
+           c->numbers.ruled_out_chance, (unsigned long long)c->numbers.quiet_nodes,
            c->converged ? "true" : "false");
     if (c->stopped) printf("\"%s\"}}\n", c->stopped_by); else printf("null}}\n");
 }

@@ -181,7 +181,9 @@ field_methods!(Figures, "Figures", [], {});
 ///
 /// Fields: ``checkpoint`` (1-based), every field of ``Figures`` (``nodes`` ...
 /// ``connectivity_high``), ``revealing`` and ``trapped`` (against the previous checkpoint),
-/// ``new_nodes``, ``oracle_calls``, ``converged`` and ``stopped_by`` (the name of the
+/// ``new_nodes``, ``oracle_calls``, ``ruled_out_chance`` (the smallest chance per node of
+/// progress the quiet run rules out, 1 when none yet), ``quiet_nodes`` (nodes since the
+/// last checkpoint that made progress), ``converged`` and ``stopped_by`` (the name of the
 /// criterion that holds, or ``None``). ``to_dict()`` is one line of ``roadmap-monitor
 /// replay --json``; ``figures`` the ``Figures`` part.
 #[pyclass(frozen, module = "roadmap_monitor")]
