@@ -140,7 +140,7 @@ fn stream(space: &BoxesSpace, nodes: usize, seed: u64) -> Stream {
         tree.add(&q, i);
         points.push(q);
         let n = points.len();
-        if n % 2_000 == 0 {
+        if n.is_multiple_of(2_000) {
             // Random present edges, and all the edges of one node.
             let victim = rng.random_range(0..n as u64);
             let mut batch: Vec<(u64, u64)> = present
@@ -158,7 +158,7 @@ fn stream(space: &BoxesSpace, nodes: usize, seed: u64) -> Stream {
             }
             push_removals(&mut steps, batch, &mut removals);
         }
-        if n % 20_000 == 0 {
+        if n.is_multiple_of(20_000) {
             // A new obstacle: cut every edge leaving a ball of nodes.
             let centre = points[rng.random_range(0..n)];
             let ball: std::collections::HashSet<u64> = tree
@@ -180,7 +180,7 @@ fn stream(space: &BoxesSpace, nodes: usize, seed: u64) -> Stream {
             }
             push_removals(&mut steps, cut, &mut removals);
         }
-        if n % 4_000 == 0 {
+        if n.is_multiple_of(4_000) {
             steps.push(Step::Checkpoint);
         }
     }

@@ -157,7 +157,7 @@ fn workload(space: &BoxesSpace, nodes: usize, seed: u64) -> Vec<Step> {
             }
         }
         points.push(q);
-        if points.len() % 400 == 0 {
+        if points.len().is_multiple_of(400) {
             steps.push(Step::Checkpoint);
         }
     }

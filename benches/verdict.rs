@@ -40,9 +40,12 @@ const CORPUS_HORIZON: u64 = 8000;
 /// True connectivity below this: the free space is apart.
 const APART: f64 = 0.95;
 
+/// The piece of the free space a configuration is in.
+type PieceOf = fn(&[f64]) -> usize;
+
 /// The corpus of free spaces in pieces, as scene files under `benches/scenes/`, with the
 /// piece of a configuration for robot scenes whose pieces are known by construction.
-const CORPUS: [(&str, Option<fn(&[f64]) -> usize>); 5] = [
+const CORPUS: [(&str, Option<PieceOf>); 5] = [
     ("sealed-2d", None),
     ("sealed-4d", None),
     ("hole-and-sealed-4d", None),
@@ -293,7 +296,7 @@ fn limit_parameters(rule: &Criterion) -> (f64, f64) {
         Criterion::Confident { delta, bound, .. } => (*delta, *bound),
         _ => match Criterion::default() {
             Criterion::Confident { delta, bound, .. } => (delta, bound),
-            _ => (0.05, roadmap_monitor::CONFIDENT_BOUND),
+            _ => (0.05, roadmap_monitor::criteria::CONFIDENT_BOUND),
         },
     }
 }
@@ -502,7 +505,7 @@ fn main() {
         "meets_targets": default_false <= 0.05
             && worst_scene_false_stop_rate <= 0.05
             && default_ratio <= 4.0
-            && !(apart_over_limit > 2.0)
+            && (apart_over_limit.is_nan() || apart_over_limit <= 2.0)
             && dominated_by.is_empty(),
         "corpus": {
             "scenes": options.scenes,

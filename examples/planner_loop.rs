@@ -51,7 +51,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .collect();
         monitor.add_edges(id, &neighbours)?;
         nodes.push(q);
-        if nodes.len() % 100 == 0 {
+        if nodes.len().is_multiple_of(100) {
             let r = monitor.checkpoint();
             println!(
                 "checkpoint {:>3}: {:>5} nodes, {:>3} components ({} usable), coverage {:.3}, connectivity {:.3}, revealing {:>3}, trapped {:>2}{}",

@@ -6,7 +6,7 @@ use roadmap_monitor::Visibility;
 use roadmap_monitor::scene;
 use roadmap_monitor::space::StateSpace;
 
-fn find(p: &mut Vec<usize>, mut x: usize) -> usize {
+fn find(p: &mut [usize], mut x: usize) -> usize {
     while p[x] != x {
         p[x] = p[p[x]];
         x = p[x];

@@ -332,12 +332,18 @@ impl<V: Visibility> Sightings<'_, V> {
             .map(|n| {
                 let q = &x.map.nodes[n as usize].q;
                 order.clear();
-                order.extend(y.map.nodes.iter().enumerate().filter_map(|(m, node)| {
-                    wanted[y.component[m] as usize].then(|| {
-                        let d: f64 = q.iter().zip(&node.q).map(|(a, b)| (a - b) * (a - b)).sum();
-                        (d, m as u32)
-                    })
-                }));
+                order.extend(
+                    y.map
+                        .nodes
+                        .iter()
+                        .enumerate()
+                        .filter(|&(m, _node)| wanted[y.component[m] as usize])
+                        .map(|(m, node)| {
+                            let d: f64 =
+                                q.iter().zip(&node.q).map(|(a, b)| (a - b) * (a - b)).sum();
+                            (d, m as u32)
+                        }),
+                );
                 order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
                 seen.iter_mut().for_each(|s| *s = false);
                 let mut found = Vec::new();
@@ -404,8 +410,8 @@ fn direction<V: Visibility>(
         .count() as u64;
     // Trapped: sees no usable component of x (its own, when usable, by itself) nor of y.
     let mut trapped = 0;
-    for i in 0..n {
-        if in_usable(i) || !usable_seen[i].is_empty() {
+    for (i, seen_usable) in usable_seen.iter().enumerate().take(n) {
+        if in_usable(i) || !seen_usable.is_empty() {
             continue;
         }
         let sees_usable_x = (0..x.members.len() as u32)
@@ -572,8 +578,8 @@ pub fn compare<V: Visibility>(
         a_to_b,
         b_to_a,
         similar,
-        a: ia.figures.clone(),
-        b: ib.figures.clone(),
+        a: ia.figures,
+        b: ib.figures,
         oracle_calls: calls_a + calls_b + sightings.calls,
     })
 }

@@ -1,4 +1,8 @@
-//! Convergence criteria that compose, like OMPL's planner termination conditions.
+//! Convergence criteria that compose, like OMPL's planner termination conditions, and the
+//! statistics of the confident rule: its test supermartingale ([`QuietMixture`]), the
+//! quiet nodes it needs ([`confident_quiet_nodes`]), and what a quiet run has ruled out
+//! ([`QuietRun`], [`quiet_evidence`]). [`Criterion`], [`Verdict`] and [`CheckpointStats`]
+//! are also at the crate's root.
 
 use crate::error::BuildError;
 use serde::{Deserialize, Serialize};
@@ -90,7 +94,7 @@ pub struct Verdict {
 /// 1,250), or when
 /// nothing material is left to gain (docs/convergence.md).
 ///
-/// [`Criterion::spec_default`] is docs/metrics.md §3b, named `spec3b`: coverage and
+/// [`Criterion::spec_default`] is the original specification's rule, named `spec3b`: coverage and
 /// connectivity each changed by at most `eps = 0.01` at each of the last `k = 3`
 /// checkpoints, and at each of them at most `rho = 0.05` of the new nodes were revealing.
 /// On scenes with narrow passages it stops too early (docs/convergence.md). Why these: a change of one
@@ -159,7 +163,7 @@ pub enum Criterion {
     ///     history.push(quiet);
     /// }
     /// // 50 quiet nodes a checkpoint after progress at 50 nodes: 432 quiet nodes needed.
-    /// assert_eq!(roadmap_monitor::confident_quiet_nodes(50, 0.05, 0.01), 432);
+    /// assert_eq!(roadmap_monitor::criteria::confident_quiet_nodes(50, 0.05, 0.01), 432);
     /// assert_eq!(history.len(), 10);
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
@@ -224,8 +228,8 @@ impl Default for Criterion {
 }
 
 impl Criterion {
-    /// docs/metrics.md §3b with its defaults `k = 3`, `eps = 0.01`, `rho = 0.05`, named
-    /// `convergence`.
+    /// The specification's rule with its defaults `k = 3`, `eps = 0.01`, `rho = 0.05`, named
+    /// `spec3b`.
     ///
     /// ```
     /// assert_eq!(roadmap_monitor::Criterion::spec_default(), roadmap_monitor::Criterion::spec(3, 0.01, 0.05));
@@ -234,9 +238,9 @@ impl Criterion {
         Self::spec(3, 0.01, 0.05)
     }
 
-    /// docs/metrics.md §3b with a window `k`, a largest change `eps` and a revealing rate `rho`:
-    /// coverage stable, connectivity stable and revealing rate, all over the same window,
-    /// named `convergence`.
+    /// The specification's rule with a window `k`, a largest change `eps` and a revealing
+    /// rate `rho`: coverage stable, connectivity stable and revealing rate, all over the same
+    /// window, named `spec3b`.
     ///
     /// ```
     /// let c = roadmap_monitor::Criterion::spec(5, 0.0, 0.0);
@@ -493,7 +497,7 @@ impl Criterion {
     /// (`delta = 0.05`, `bound =` [`CONFIDENT_BOUND`]). O(size of the criterion).
     ///
     /// ```
-    /// use roadmap_monitor::{Criterion, CONFIDENT_BOUND};
+    /// use roadmap_monitor::{Criterion, criteria::CONFIDENT_BOUND};
     /// assert_eq!(Criterion::confident(0.1, 0.01, 0.05)?.evidence_parameters(), (0.1, 0.01));
     /// assert_eq!(Criterion::spec_default().evidence_parameters(), (0.05, CONFIDENT_BOUND));
     /// # Ok::<(), roadmap_monitor::BuildError>(())
@@ -614,7 +618,7 @@ pub const MIXTURE_SHAPE: f64 = 0.5;
 /// `last_progress` is worth nothing, every start after it counts in full.
 ///
 /// ```
-/// use roadmap_monitor::QuietMixture;
+/// use roadmap_monitor::criteria::QuietMixture;
 /// let m = QuietMixture::new(0.002);
 /// // Before any quiet node the wealth is the prior's mass not yet spent: at most 1.
 /// assert!(m.log_wealth(50, 0, 0.002) <= 0.0);
@@ -744,7 +748,7 @@ fn log_add(a: f64, b: f64) -> f64 {
 ///
 /// ```
 /// // 95% confidence, at most 1% per node, progress last at the first 50 nodes.
-/// let n = roadmap_monitor::confident_quiet_nodes(50, 0.05, 0.01);
+/// let n = roadmap_monitor::criteria::confident_quiet_nodes(50, 0.05, 0.01);
 /// assert_eq!(n, 432);
 /// ```
 pub fn confident_quiet_nodes(last_progress: u64, delta: f64, bound: f64) -> u64 {
@@ -755,7 +759,7 @@ pub fn confident_quiet_nodes(last_progress: u64, delta: f64, bound: f64) -> u64 
 /// confident rule, a pure function of the history.
 ///
 /// ```
-/// use roadmap_monitor::{CheckpointStats, quiet_evidence};
+/// use roadmap_monitor::{CheckpointStats, criteria::quiet_evidence};
 /// let quiet = CheckpointStats { new_nodes: 50, ..Default::default() };
 /// let history = vec![CheckpointStats { revealing: 50, ..quiet }, quiet, quiet];
 /// let e = quiet_evidence(&history, 0.05, 0.002);
@@ -799,7 +803,7 @@ pub fn quiet_evidence(history: &[CheckpointStats], delta: f64, bound: f64) -> Qu
 /// reports carry its [`evidence`](Self::evidence).
 ///
 /// ```
-/// use roadmap_monitor::{CheckpointStats, quiet_evidence};
+/// use roadmap_monitor::{CheckpointStats, criteria::quiet_evidence};
 /// use roadmap_monitor::criteria::QuietRun;
 /// let quiet = CheckpointStats { new_nodes: 50, ..Default::default() };
 /// let history = vec![CheckpointStats { revealing: 50, ..quiet }, quiet, quiet];

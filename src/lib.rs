@@ -105,10 +105,8 @@ pub use config::{
     DEFAULT_CONFIDENCE, MAX_CONFIDENCE, MonitorConfig, MonitorConfigBuilder, SplitSearch,
     UsableBasis,
 };
-pub use criteria::{
-    CONFIDENT_BOUND, CheckpointStats, Criterion, MIXTURE_SHAPE, QuietEvidence, QuietMixture,
-    Verdict, confident_quiet_nodes, quiet_evidence,
-};
+// The criteria and what they read; their statistics stay under `criteria`.
+pub use criteria::{CheckpointStats, Criterion, Verdict};
 pub use error::{
     AddEdgeError, AddNodeError, BuildError, ConfigurationError, EventError, RemoveEdgeError,
     RemoveNodeError, SceneError,

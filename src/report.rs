@@ -11,7 +11,8 @@ use serde::de::{DeserializeSeed, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 use std::ops::{Deref, DerefMut};
 
-/// The figures of one roadmap (docs/metrics.md §2). Plain data: embedded by value in
+/// The figures of one roadmap: its size, components, and what the witnesses see of it.
+/// Plain data: embedded by value in
 /// [`CheckpointNumbers`], and the C ABI's `RmFigures`.
 ///
 /// ```
@@ -99,7 +100,7 @@ impl Default for Figures {
 }
 
 impl Figures {
-    /// The figures as a JSON object with the docs/metrics.md §2 names.
+    /// The figures as a JSON object, each under its field's name.
     ///
     /// ```
     /// let v = roadmap_monitor::Figures::default().to_json();
@@ -173,7 +174,9 @@ impl Default for CheckpointNumbers {
     }
 }
 
-/// What a checkpoint reports: the docs/metrics.md §6 `replay` figures, and the verdict.
+/// What a checkpoint reports: the figures, the nodes revealing, trapped and new against the
+/// previous checkpoint, what the quiet run has ruled out, and the verdict (one line of
+/// `replay --json`).
 /// Its numbers are one [`CheckpointNumbers`], which it dereferences to
 /// (`report.revealing` reads `report.numbers.revealing`).
 ///
@@ -190,7 +193,7 @@ impl Default for CheckpointNumbers {
 pub struct CheckpointReport {
     /// Every number of the report.
     pub numbers: CheckpointNumbers,
-    /// Whether the convergence criterion says converged (docs/metrics.md §3b by default).
+    /// Whether the convergence criterion says converged.
     pub converged: bool,
     /// The name of the criterion that holds, or `None`.
     pub stopped_by: Option<String>,
@@ -210,7 +213,7 @@ impl DerefMut for CheckpointReport {
 }
 
 impl CheckpointReport {
-    /// One flat JSON object with the docs/metrics.md §6 `replay` names: the fields of
+    /// One flat JSON object, a line of `replay --json`: the fields of
     /// [`report_fields`].
     ///
     /// ```

@@ -84,17 +84,15 @@ fn mcap_chunk_contents_never_panic_and_lose_nothing_silently() {
                 let mut payload = encode(&batch);
                 let log_time = events.len() as u64;
                 let mut bad = false;
-                if c == damaged_chunk {
-                    if let Damage::BadEvent { before } = &mut damage {
-                        if before.is_none() {
-                            *before = Some(events.len() + batch.len());
-                            payload.extend(
-                                [[9u8, 0].as_slice(), &[0, 3], &[5, 1, 200]]
-                                    [rng.random_range(0..3)],
-                            );
-                            bad = true;
-                        }
-                    }
+                if c == damaged_chunk
+                    && let Damage::BadEvent { before } = &mut damage
+                    && before.is_none()
+                {
+                    *before = Some(events.len() + batch.len());
+                    payload.extend(
+                        [[9u8, 0].as_slice(), &[0, 3], &[5, 1, 200]][rng.random_range(0..3)],
+                    );
+                    bad = true;
                 }
                 events.extend(batch);
                 records.extend(message(1, log_time, &payload));

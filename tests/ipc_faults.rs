@@ -436,7 +436,7 @@ fn a_recording_sidecar_killed_mid_run_keeps_every_flushed_checkpoint() {
         for _ in 0..25 {
             let q = [0.02 + 0.0095 * (id % 100) as f64, 0.05 + 0.2 * step as f64];
             client.add_node(id, &q).unwrap();
-            if id % 25 != 0 {
+            if !id.is_multiple_of(25) {
                 client.add_edge(id - 1, id).unwrap();
             }
             id += 1;

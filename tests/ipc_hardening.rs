@@ -22,10 +22,10 @@ fn connect(service: &str) -> SidecarClient {
 fn stderr_line(sidecar: &SidecarProcess, needle: &str) -> String {
     let start = Instant::now();
     while start.elapsed() < WAIT {
-        if let Ok(line) = sidecar.stderr.recv_timeout(Duration::from_millis(100)) {
-            if line.contains(needle) {
-                return line;
-            }
+        if let Ok(line) = sidecar.stderr.recv_timeout(Duration::from_millis(100))
+            && line.contains(needle)
+        {
+            return line;
         }
     }
     panic!("no stderr line with {needle:?}");

@@ -264,19 +264,19 @@ fn check_case(seed: u64) {
         // The clean monitor takes single edges as one-edge batches now and then (their
         // unions are deferred); the dirty one goes through a snapshot now and then.
         let clean_report = match event {
-            Event::Edge { a, b } if (seed ^ at as u64) % 3 == 0 => {
+            Event::Edge { a, b } if (seed ^ at as u64).is_multiple_of(3) => {
                 monitor.add_edges(*a, &[*b]).unwrap();
                 None
             }
             _ => monitor.apply(event).unwrap(),
         };
-        if (seed ^ at as u64) % 11 == 0 {
+        if (seed ^ at as u64).is_multiple_of(11) {
             dirty = Monitor::restore(dirty.snapshot(), &case.space).unwrap();
         }
-        if std::env::var_os("SHOW_CASE").is_some() {
-            if let Err(e) = Monitor::restore(monitor.snapshot(), &case.space) {
-                panic!("after event {at} {event:?}: {e}");
-            }
+        if std::env::var_os("SHOW_CASE").is_some()
+            && let Err(e) = Monitor::restore(monitor.snapshot(), &case.space)
+        {
+            panic!("after event {at} {event:?}: {e}");
         }
         let dirty_report = dirty.apply(event).unwrap();
         match event {
@@ -504,7 +504,9 @@ fn batches_agree(seed: u64) {
         .collect();
     // A stream of node, edge (any pair: lazy PRM edges need not be visible), batch and
     // checkpoint steps.
-    let mut steps: Vec<(u8, Vec<(u64, u64)>, Vec<f64>)> = Vec::new();
+    // (kind, edges, configuration): 0 a node, 1 an edge, 2 a batch of edges, 3 a checkpoint.
+    type Step = (u8, Vec<(u64, u64)>, Vec<f64>);
+    let mut steps: Vec<Step> = Vec::new();
     let mut present: Vec<(u64, u64)> = Vec::new();
     let mut nodes = 0u64;
     for _ in 0..rng.random_range(20..120) {

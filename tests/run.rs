@@ -54,7 +54,7 @@ fn run_stops_on_convergence_and_writes_its_files() {
     assert_eq!(summary["converged"], true);
     assert_eq!(summary["sampler"], "gauss");
     let nodes = summary["nodes"].as_u64().unwrap();
-    assert!(nodes < 4000 && nodes % 40 == 0, "{summary}");
+    assert!(nodes < 4000 && nodes.is_multiple_of(40), "{summary}");
     assert!(summary["validity_checks"].as_u64().unwrap() >= 2 * nodes);
 
     let jsonl = std::fs::read_to_string(out.join("metrics.jsonl")).unwrap();

@@ -308,10 +308,10 @@ fn random_edges(
         if !space.is_valid(&p) {
             continue;
         }
-        if let Some(near) = near {
-            if space.clearance(&p).unwrap() > near {
-                continue;
-            }
+        if let Some(near) = near
+            && space.clearance(&p).unwrap() > near
+        {
+            continue;
         }
         for _ in 0..20 {
             let q: Vec<f64> = (0..d)
@@ -726,7 +726,7 @@ fn clearance_agrees_with_validity_and_is_a_lower_bound() {
                     moved[i] += dir[i];
                 }
                 assert!(
-                    space.collides(&moved) == false,
+                    !space.collides(&moved),
                     "{name}: {q:?} moved by {dir:?} (clearance {c}) collides"
                 );
             } else {

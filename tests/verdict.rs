@@ -265,7 +265,7 @@ fn confident_rule_stops_wrongly_at_most_delta_of_the_time() {
         .find(|&i| rule.evaluate(&history[..i]).converged)
         .expect("the rule stops after a long quiet run");
     let quiet = 50 * (stop as u64 - 10);
-    let needed = roadmap_monitor::confident_quiet_nodes(500, delta, bound);
+    let needed = roadmap_monitor::criteria::confident_quiet_nodes(500, delta, bound);
     assert!(
         quiet >= needed && quiet < needed + 50,
         "{quiet} vs {needed}"
@@ -414,7 +414,7 @@ fn free_space_components_are_sound() {
             let p: Vec<f64> = (0..d).map(|_| rng.random()).collect();
             let q: Vec<f64> = (0..d).map(|_| rng.random()).collect();
             if !space.is_free(&p) || !space.is_free(&q) {
-                assert!(!space.is_free(&p) == free.component_of(&p).is_none());
+                assert!(space.is_free(&p) != free.component_of(&p).is_none());
                 continue;
             }
             let (a, b) = (free.component_of(&p), free.component_of(&q));

@@ -60,15 +60,15 @@ impl RunSettings {
             (None, None) => return Ok(None),
         };
         let scene = common::scene(name)?;
-        if let Some(logged) = header.and_then(|h| h.scene_fingerprint) {
-            if logged != scene.fingerprint {
-                eprintln!(
-                    "roadmap-monitor: warning: scene {} (fingerprint {:016x}) is not the recorded scene {} (fingerprint {logged:016x})",
-                    scene.name,
-                    scene.fingerprint,
-                    header.and_then(|h| h.scene.as_deref()).unwrap_or("?")
-                );
-            }
+        if let Some(logged) = header.and_then(|h| h.scene_fingerprint)
+            && logged != scene.fingerprint
+        {
+            eprintln!(
+                "roadmap-monitor: warning: scene {} (fingerprint {:016x}) is not the recorded scene {} (fingerprint {logged:016x})",
+                scene.name,
+                scene.fingerprint,
+                header.and_then(|h| h.scene.as_deref()).unwrap_or("?")
+            );
         }
         Ok(Some(scene))
     }
@@ -82,14 +82,14 @@ impl RunSettings {
         dimension: usize,
     ) -> Result<MonitorConfig, CliError> {
         let logged = header.map(|h| &h.config);
-        if let Some(c) = logged {
-            if c.dimension() != dimension {
-                return Err(CliError::bad_input(format!(
-                    "{}: the event log is {}-D but the scene is {dimension}-D",
-                    events.display(),
-                    c.dimension()
-                )));
-            }
+        if let Some(c) = logged
+            && c.dimension() != dimension
+        {
+            return Err(CliError::bad_input(format!(
+                "{}: the event log is {}-D but the scene is {dimension}-D",
+                events.display(),
+                c.dimension()
+            )));
         }
         let witnesses = match (&self.witnesses, logged) {
             (Some(_), _) => common::witnesses(&self.witnesses)?,

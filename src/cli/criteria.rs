@@ -196,7 +196,7 @@ fn parse_values(key: &str, text: &str) -> Result<Vec<Option<f64>>, String> {
                 }
                 // Counted in floating point: a count beyond 64 bits must not wrap to none.
                 let span = ((stop - start) / step + 1e-9).floor();
-                if !(span < (MAX_KEY_VALUES - values.len() as u64) as f64) {
+                if span.is_nan() || span >= (MAX_KEY_VALUES - values.len() as u64) as f64 {
                     return Err(format!(
                         "{key}: range {item:?} has more than {MAX_KEY_VALUES} values"
                     ));

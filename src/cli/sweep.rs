@@ -14,6 +14,7 @@ pub struct Args {
 }
 
 #[derive(clap::Subcommand, Debug)]
+#[allow(clippy::large_enum_variant)] // parsed once per process: boxing the arguments saves nothing
 pub enum Command {
     /// Record a shard of a grid: every run grown once to the horizon, every criterion
     /// judged on it, one file per finished run in OUT/shard-I-of-N/.

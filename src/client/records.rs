@@ -11,7 +11,7 @@ use iceoryx2::prelude::ZeroCopySend;
 #[cfg(feature = "ipc")]
 unsafe impl ZeroCopySend for CheckpointNumbers {}
 
-/// The most values a configuration can have on the shared-memory path (docs/metrics.md §1).
+/// The most values a configuration can have on the shared-memory path.
 ///
 /// ```
 /// assert_eq!(roadmap_monitor::client::MAX_DIMENSION, 32);
@@ -388,7 +388,7 @@ pub const STOPPED_BY_LEN: usize = 64;
 /// ```
 pub const MESSAGE_LEN: usize = 256;
 
-/// What the monitor says back: the docs/metrics.md §6 `replay` figures, `converged`, the criterion
+/// What the monitor says back: the report's numbers, `converged`, the criterion
 /// that stopped it, and counts of rejected input. 576 bytes.
 ///
 /// Text fields are UTF-8, padded with NUL bytes (a full field has no NUL).

@@ -158,8 +158,8 @@ pub enum Control {
 }
 
 /// A [`Monitor`] fed by a record stream: each event goes through
-/// [`accept`](Self::accept), which applies it, counts a refusal by kind (never panics),
-/// and hands an accepted event to the [`EventSink`].
+/// [`accept`](Self::accept), which applies it and counts a refusal by kind (never panics).
+/// The monitor's own [`EventSink`] hears what it accepted, as for any monitor.
 ///
 /// ```
 /// use roadmap_monitor::{client::{EventRef, StreamMonitor}, Monitor, MonitorConfig, space::BoxesSpace};
@@ -172,13 +172,12 @@ pub enum Control {
 /// assert_eq!((r.report.figures.nodes, r.rejected.nodes, r.rejected.edges), (1, 1, 1));
 /// # Ok::<(), roadmap_monitor::BuildError>(())
 /// ```
-pub struct StreamMonitor<V: Visibility> {
-    monitor: Monitor<V>,
+pub struct StreamMonitor<V: Visibility, S: EventSink = Box<dyn EventSink>> {
+    monitor: Monitor<V, S>,
     rejected: RejectedCounts,
     accepted_events: u64,
     last_rejection: Option<String>,
     events_since_checkpoint: u64,
-    sink: Box<dyn EventSink>,
 }
 
 impl<V: Visibility> StreamMonitor<V> {
@@ -202,13 +201,27 @@ impl<V: Visibility> StreamMonitor<V> {
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
     pub fn with_sink(monitor: Monitor<V>, sink: Box<dyn EventSink>) -> Self {
+        Self::from_monitor(monitor.with_sink(sink))
+    }
+}
+
+impl<V: Visibility, S: EventSink> StreamMonitor<V, S> {
+    /// A stream monitor over `monitor`, whose sink hears the accepted events and reports.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{client::{NoSink, StreamMonitor}, Monitor, MonitorConfig, space::BoxesSpace};
+    /// let m = Monitor::new(MonitorConfig::builder(2).build()?, BoxesSpace::unit(2))?.with_sink(NoSink);
+    /// let s = StreamMonitor::from_monitor(m);
+    /// assert_eq!(s.monitor().nodes(), 0);
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn from_monitor(monitor: Monitor<V, S>) -> Self {
         Self {
             monitor,
             rejected: RejectedCounts::default(),
             accepted_events: 0,
             last_rejection: None,
             events_since_checkpoint: 0,
-            sink,
         }
     }
 
@@ -220,11 +233,11 @@ impl<V: Visibility> StreamMonitor<V> {
     /// assert_eq!(s.monitor().config().dimension(), 2);
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
-    pub fn monitor(&self) -> &Monitor<V> {
+    pub fn monitor(&self) -> &Monitor<V, S> {
         &self.monitor
     }
 
-    /// The monitor, taken back.
+    /// The monitor, taken back without its sink (which is dropped).
     ///
     /// ```
     /// # use roadmap_monitor::{client::StreamMonitor, Monitor, MonitorConfig, space::BoxesSpace};
@@ -233,7 +246,7 @@ impl<V: Visibility> StreamMonitor<V> {
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
     pub fn into_monitor(self) -> Monitor<V> {
-        self.monitor
+        self.monitor.into_parts().0
     }
 
     /// Refusals so far.
@@ -263,8 +276,8 @@ impl<V: Visibility> StreamMonitor<V> {
     }
 
     /// Applies one event: THE path every streamed event takes. A refused event is counted
-    /// by kind and its reason kept; an accepted one goes to the sink, and a checkpoint's
-    /// report follows it. O(the monitor's cost for the event).
+    /// by kind and its reason kept; the monitor's sink hears an accepted one, and a
+    /// checkpoint's report after it. O(the monitor's cost for the event).
     ///
     /// ```
     /// # use roadmap_monitor::{client::{EventRef, StreamMonitor}, Monitor, MonitorConfig, space::BoxesSpace};
@@ -277,11 +290,9 @@ impl<V: Visibility> StreamMonitor<V> {
         match result {
             Ok(report) => {
                 self.accepted_events += 1;
-                self.sink.on_event(event);
                 match report {
                     Some(report) => {
                         self.events_since_checkpoint = 0;
-                        self.sink.on_checkpoint(&report);
                         Some(self.stream_report(report))
                     }
                     None => {

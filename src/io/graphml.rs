@@ -119,12 +119,12 @@ pub fn parse_graphml(path: impl AsRef<Path>, text: &str) -> Result<RoadmapFile, 
         }
         match event {
             Event::Eof => break,
-            Event::Start(e) | Event::Empty(e) if e.name().as_ref() == b"key" => {
-                if attribute(&e, b"attr.name").as_deref() == Some("coords")
-                    && attribute(&e, b"for").as_deref() != Some("edge")
-                {
-                    coords_key = attribute(&e, b"id");
-                }
+            Event::Start(e) | Event::Empty(e)
+                if e.name().as_ref() == b"key"
+                    && attribute(&e, b"attr.name").as_deref() == Some("coords")
+                    && attribute(&e, b"for").as_deref() != Some("edge") =>
+            {
+                coords_key = attribute(&e, b"id");
             }
             Event::Start(e) if e.name().as_ref() == b"node" => {
                 let id = attribute(&e, b"id")

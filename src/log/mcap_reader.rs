@@ -600,15 +600,16 @@ impl<R: Read> McapReader<R> {
     /// `false` at the end of the data section. Never called while an event message is
     /// open.
     fn step(&mut self) -> Result<bool, McapReadError> {
-        if let Some(mut open) = self.state.open.take() {
-            if open.chunk.is_some() && open.at < open.bytes.len() {
-                let read = self.state.chunk_record(&mut open);
-                self.state.open = Some(open);
-                read?;
-                return Ok(true);
-            }
-            // Done with: its memory goes now.
+        if let Some(mut open) = self.state.open.take()
+            && open.chunk.is_some()
+            && open.at < open.bytes.len()
+        {
+            let read = self.state.chunk_record(&mut open);
+            self.state.open = Some(open);
+            read?;
+            return Ok(true);
         }
+        // Done with: its memory goes now.
         if self.state.data_end {
             return Ok(false);
         }

@@ -64,7 +64,7 @@ pub(crate) fn checkpoint_schema() -> serde_json::Value {
     serde_json::json!({
         "$schema": "https://json-schema.org/draft/2020-12/schema",
         "title": CHECKPOINTS_SCHEMA,
-        "description": "One roadmap-monitor checkpoint report (docs/metrics.md §6); the log time is the index of the checkpoint event in the run.",
+        "description": "One roadmap-monitor checkpoint report: the figures of the roadmap, the revealing, trapped and new nodes against the previous checkpoint, the quiet run's evidence and the verdict; the log time is the index of the checkpoint event in the run.",
         "type": "object",
         "properties": properties,
         "required": required,

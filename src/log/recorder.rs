@@ -111,14 +111,14 @@ impl Recorder<SyncFile> {
                 error,
             })?
             .read_all();
-        if let Some(error) = &log.stop {
-            if !error.is_truncation() {
-                let error = log.stop.expect("checked");
-                return Err(AppendError::Log {
-                    path: path.to_path_buf(),
-                    error,
-                });
-            }
+        if let Some(error) = &log.stop
+            && !error.is_truncation()
+        {
+            let error = log.stop.expect("checked");
+            return Err(AppendError::Log {
+                path: path.to_path_buf(),
+                error,
+            });
         }
         let offset = log.end_offset;
         let cut = |source| AppendError::Write {

@@ -1,4 +1,4 @@
-//! Events from a file of any kind: docs/metrics.md §5 JSON lines, the binary log, or an
+//! Events from a file of any kind: JSON lines (one event an object), the binary log, or an
 //! MCAP recording: the one place event files are told apart and decoded.
 
 use super::format::{LOG_MAGIC, LogHeader};
@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 /// Which kind of event file a source reads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum EventFormat {
-    /// docs/metrics.md §5 JSON lines.
+    /// JSON lines: one event an object (`{"op": "node", "id": 7, "q": [0.2, 0.5]}`).
     Jsonl,
     /// The binary event log of docs/log-format.md.
     Binary,

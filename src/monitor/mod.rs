@@ -43,8 +43,8 @@ fn set_bit(bits: &mut [u64], i: u32, on: bool) {
     *word = if on { *word | mask } else { *word & !mask };
 }
 
-/// docs/metrics.md §2: a component of `size` live nodes is usable at `threshold` (x times the
-/// basis).
+/// Whether a component of `size` live nodes is usable at `threshold` (the usable fraction
+/// times its basis): at least that many nodes.
 fn usable_size(size: u32, threshold: f64) -> bool {
     size >= 1 && size as f64 >= threshold
 }
@@ -1098,7 +1098,7 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
         }
     }
 
-    /// The docs/metrics.md §2 figures of the roadmap now. Asks the witnesses about the nodes added
+    /// The figures of the roadmap now (coverage, connectivity, components...). Asks the witnesses about the nodes added
     /// since the last read (each (witness, node) pair at most once over the run), then
     /// costs O(components + usable components x witnesses / 64).
     ///

@@ -148,7 +148,7 @@ impl Attempt for MedialAxis {
                 norm += gradient[i] * gradient[i];
             }
             let norm = norm.sqrt();
-            if !(norm > 1e-12) {
+            if norm.partial_cmp(&1e-12) != Some(std::cmp::Ordering::Greater) {
                 break;
             }
             for i in 0..q.len() {
@@ -158,7 +158,7 @@ impl Attempt for MedialAxis {
                 break;
             }
             let next = clearance(p, scratch, walls);
-            if !(next > here) {
+            if next.partial_cmp(&here) != Some(std::cmp::Ordering::Greater) {
                 break;
             }
             q.copy_from_slice(scratch);

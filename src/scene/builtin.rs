@@ -203,11 +203,11 @@ fn cell_waypoints(
     for i in 1..path.len().saturating_sub(1) {
         if delta(i) != delta(i - 1) {
             out.push(at(path[i], angle));
-            if let Some(h) = heading(path[i], path[i + 1]) {
-                if h != angle {
-                    angle = h;
-                    out.push(at(path[i], angle));
-                }
+            if let Some(h) = heading(path[i], path[i + 1])
+                && h != angle
+            {
+                angle = h;
+                out.push(at(path[i], angle));
             }
         }
     }

@@ -355,10 +355,10 @@ impl World {
             return d;
         }
         let mut depth = 0.0f32;
-        if let Some(c) = &self.solids {
-            if let Ok(Some(ct)) = query::contact(pose, shape, &Pose::IDENTITY, c, 0.0) {
-                depth = depth.min(ct.dist);
-            }
+        if let Some(c) = &self.solids
+            && let Ok(Some(ct)) = query::contact(pose, shape, &Pose::IDENTITY, c, 0.0)
+        {
+            depth = depth.min(ct.dist);
         }
         for m in &self.meshes {
             if mesh_contains(m, inner) {

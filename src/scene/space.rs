@@ -515,8 +515,8 @@ impl SceneSpace {
                 self.robot.interpolate(p, q, t, &mut qt);
                 self.robot.part_poses(&qt, &mut s.links, &mut s.poses);
                 let mut hit = false;
-                for i in 0..parts {
-                    if safe_until[i] > t {
+                for (i, safe) in safe_until.iter_mut().enumerate().take(parts) {
+                    if *safe > t {
                         continue;
                     }
                     let (pose, inner) = &s.poses[i];
@@ -526,7 +526,7 @@ impl SceneSpace {
                         break;
                     }
                     let m = s.bounds[i];
-                    safe_until[i] = if m <= 0.0 {
+                    *safe = if m <= 0.0 {
                         f64::INFINITY
                     } else {
                         t + (d - tol / 2.0) as f64 / m

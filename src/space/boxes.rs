@@ -203,9 +203,9 @@ impl BoxesSpace {
         let mut best = f64::INFINITY;
         for b in &self.obstacles {
             let (mut outside, mut inside) = (0.0f64, f64::INFINITY);
-            for i in 0..q.len() {
-                let below = b.lower[i] - q[i];
-                let above = q[i] - b.upper[i];
+            for (i, &qi) in q.iter().enumerate() {
+                let below = b.lower[i] - qi;
+                let above = qi - b.upper[i];
                 let gap = below.max(above);
                 if gap > 0.0 {
                     outside += gap * gap;

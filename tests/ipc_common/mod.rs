@@ -135,7 +135,7 @@ pub fn prm_stream(nodes: usize, every: usize, radius: f64, seed: u64) -> Vec<Eve
         }
         points.push(q);
         id += 1;
-        if points.len() % every == 0 {
+        if points.len().is_multiple_of(every) {
             events.push(Event::Checkpoint);
         }
     }
