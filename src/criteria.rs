@@ -1,4 +1,8 @@
-//! Convergence criteria that compose, like OMPL's planner termination conditions.
+//! Convergence criteria that compose, like OMPL's planner termination conditions, and the
+//! statistics of the confident rule: its test supermartingale ([`QuietMixture`]), the
+//! quiet nodes it needs ([`confident_quiet_nodes`]), and what a quiet run has ruled out
+//! ([`QuietRun`], [`quiet_evidence`]). [`Criterion`], [`Verdict`] and [`CheckpointStats`]
+//! are also at the crate's root.
 
 use crate::error::BuildError;
 use serde::{Deserialize, Serialize};
@@ -121,7 +125,7 @@ pub struct Verdict {
 /// 1,250), or when
 /// nothing material is left to gain (docs/convergence.md).
 ///
-/// [`Criterion::spec_default`] is docs/metrics.md §3b, named `spec3b`: coverage and
+/// [`Criterion::spec_default`] is the original specification's rule, named `spec3b`: coverage and
 /// connectivity each changed by at most `eps = 0.01` at each of the last `k = 3`
 /// checkpoints, and at each of them at most `rho = 0.05` of the new nodes were revealing.
 /// On scenes with narrow passages it stops too early (docs/convergence.md). Why these: a change of one
@@ -193,7 +197,7 @@ pub enum Criterion {
     ///     history.push(quiet);
     /// }
     /// // 50 quiet nodes a checkpoint after progress at 50 nodes: 432 quiet nodes needed.
-    /// assert_eq!(roadmap_monitor::confident_quiet_nodes(50, 0.05, 0.01), 432);
+    /// assert_eq!(roadmap_monitor::criteria::confident_quiet_nodes(50, 0.05, 0.01), 432);
     /// assert_eq!(history.len(), 10);
     /// # Ok::<(), roadmap_monitor::BuildError>(())
     /// ```
@@ -258,8 +262,8 @@ impl Default for Criterion {
 }
 
 impl Criterion {
-    /// docs/metrics.md §3b with its defaults `k = 3`, `eps = 0.01`, `rho = 0.05`, named
-    /// `convergence`.
+    /// The specification's rule with its defaults `k = 3`, `eps = 0.01`, `rho = 0.05`, named
+    /// `spec3b`.
     ///
     /// ```
     /// assert_eq!(roadmap_monitor::Criterion::spec_default(), roadmap_monitor::Criterion::spec(3, 0.01, 0.05));
@@ -268,9 +272,9 @@ impl Criterion {
         Self::spec(3, 0.01, 0.05)
     }
 
-    /// docs/metrics.md §3b with a window `k`, a largest change `eps` and a revealing rate `rho`:
-    /// coverage stable, connectivity stable and revealing rate, all over the same window,
-    /// named `convergence`.
+    /// The specification's rule with a window `k`, a largest change `eps` and a revealing
+    /// rate `rho`: coverage stable, connectivity stable and revealing rate, all over the same
+    /// window, named `spec3b`.
     ///
     /// ```
     /// let c = roadmap_monitor::Criterion::spec(5, 0.0, 0.0);
@@ -318,7 +322,7 @@ impl Criterion {
     /// ```
     pub fn confident_default() -> Self {
         Self::Confident {
-            delta: 0.05,
+            delta: DEFAULT_DELTA,
             bound: CONFIDENT_BOUND,
             tolerance: 0.05,
         }
@@ -521,6 +525,22 @@ impl Criterion {
         }
     }
 
+    /// The `(delta, bound)` a report's quiet figures (`ruled_out_chance`, `quiet_nodes`)
+    /// are measured at: those of [`confident_parameters`](Self::confident_parameters)
+    /// when the criterion has a confident leaf, otherwise the default rule's
+    /// (`delta = 0.05`, `bound =` [`CONFIDENT_BOUND`]). O(size of the criterion).
+    ///
+    /// ```
+    /// use roadmap_monitor::{Criterion, criteria::CONFIDENT_BOUND};
+    /// assert_eq!(Criterion::confident(0.1, 0.01, 0.05)?.evidence_parameters(), (0.1, 0.01));
+    /// assert_eq!(Criterion::spec_default().evidence_parameters(), (0.05, CONFIDENT_BOUND));
+    /// # Ok::<(), roadmap_monitor::BuildError>(())
+    /// ```
+    pub fn evidence_parameters(&self) -> (f64, f64) {
+        self.confident_parameters()
+            .unwrap_or((DEFAULT_DELTA, CONFIDENT_BOUND))
+    }
+
     /// Evaluates the criterion at the last checkpoint of `history` (checkpoint 1 first).
     ///
     /// ```
@@ -607,6 +627,9 @@ impl Criterion {
     }
 }
 
+/// The default `delta` of [`Criterion::confident_default`] (95% confidence).
+const DEFAULT_DELTA: f64 = 0.05;
+
 /// The default `bound` of [`Criterion::confident_default`]: the largest chance per node
 /// that one more node still makes progress when the rule stops.
 pub const CONFIDENT_BOUND: f64 = 0.0008;
@@ -629,7 +652,7 @@ pub const MIXTURE_SHAPE: f64 = 0.5;
 /// `last_progress` is worth nothing, every start after it counts in full.
 ///
 /// ```
-/// use roadmap_monitor::QuietMixture;
+/// use roadmap_monitor::criteria::QuietMixture;
 /// let m = QuietMixture::new(0.002);
 /// // Before any quiet node the wealth is the prior's mass not yet spent: at most 1.
 /// assert!(m.log_wealth(50, 0, 0.002) <= 0.0);
@@ -759,7 +782,7 @@ fn log_add(a: f64, b: f64) -> f64 {
 ///
 /// ```
 /// // 95% confidence, at most 1% per node, progress last at the first 50 nodes.
-/// let n = roadmap_monitor::confident_quiet_nodes(50, 0.05, 0.01);
+/// let n = roadmap_monitor::criteria::confident_quiet_nodes(50, 0.05, 0.01);
 /// assert_eq!(n, 432);
 /// ```
 pub fn confident_quiet_nodes(last_progress: u64, delta: f64, bound: f64) -> u64 {
@@ -770,7 +793,7 @@ pub fn confident_quiet_nodes(last_progress: u64, delta: f64, bound: f64) -> u64 
 /// confident rule, a pure function of the history.
 ///
 /// ```
-/// use roadmap_monitor::{CheckpointStats, quiet_evidence};
+/// use roadmap_monitor::{CheckpointStats, criteria::quiet_evidence};
 /// let quiet = CheckpointStats { new_nodes: 50, ..Default::default() };
 /// let history = vec![CheckpointStats { revealing: 50, ..quiet }, quiet, quiet];
 /// let e = quiet_evidence(&history, 0.05, 0.002);
@@ -806,6 +829,69 @@ pub fn quiet_evidence(history: &[CheckpointStats], delta: f64, bound: f64) -> Qu
         last_progress,
         quiet_nodes: quiet,
         ruled_out_chance: QuietMixture::new(bound).ruled_out_chance(last_progress, quiet, delta),
+    }
+}
+
+/// The quiet run of a checkpoint history kept as the checkpoints come: what
+/// [`quiet_evidence`] reads off the whole history, at O(1) per checkpoint. The monitor's
+/// reports carry its [`evidence`](Self::evidence).
+///
+/// ```
+/// use roadmap_monitor::{CheckpointStats, criteria::quiet_evidence};
+/// use roadmap_monitor::criteria::QuietRun;
+/// let quiet = CheckpointStats { new_nodes: 50, ..Default::default() };
+/// let history = vec![CheckpointStats { revealing: 50, ..quiet }, quiet, quiet];
+/// let mut run = QuietRun::default();
+/// for (i, stats) in history.iter().enumerate() {
+///     run.push(stats);
+///     assert_eq!(run.evidence(0.05, 0.002), quiet_evidence(&history[..=i], 0.05, 0.002));
+/// }
+/// assert_eq!(run, QuietRun::from_history(&history));
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct QuietRun {
+    /// Node insertions so far (the sum of `new_nodes`).
+    inserted: u64,
+    /// Insertions up to the end of the last checkpoint that made progress.
+    last_progress: u64,
+    /// The last checkpoint's figures, `None` before the first.
+    previous: Option<CheckpointStats>,
+}
+
+impl QuietRun {
+    /// The quiet run after every checkpoint of `history`. O(checkpoints).
+    pub fn from_history(history: &[CheckpointStats]) -> Self {
+        let mut run = Self::default();
+        history.iter().for_each(|stats| run.push(stats));
+        run
+    }
+
+    /// Takes the next checkpoint's figures. The first checkpoint always makes progress
+    /// (against the empty roadmap every node is new ground). O(1).
+    pub fn push(&mut self, stats: &CheckpointStats) {
+        self.inserted += stats.new_nodes;
+        if self
+            .previous
+            .is_none_or(|previous| stats.progress_since(&previous))
+        {
+            self.last_progress = self.inserted;
+        }
+        self.previous = Some(*stats);
+    }
+
+    /// What the run so far has shown, judged at `delta` and `bound` as [`quiet_evidence`]
+    /// judges the history. O(1) (a bisection of at most 64 steps).
+    pub fn evidence(&self, delta: f64, bound: f64) -> QuietEvidence {
+        let quiet = self.inserted - self.last_progress;
+        QuietEvidence {
+            last_progress: self.last_progress,
+            quiet_nodes: quiet,
+            ruled_out_chance: QuietMixture::new(bound).ruled_out_chance(
+                self.last_progress,
+                quiet,
+                delta,
+            ),
+        }
     }
 }
 

@@ -79,7 +79,7 @@ pub mod client;
 pub mod compare;
 pub mod confidence;
 mod config;
-mod criteria;
+pub mod criteria;
 pub mod error;
 pub mod event;
 #[cfg(feature = "capi")]
@@ -105,10 +105,8 @@ pub use config::{
     DEFAULT_CONFIDENCE, MAX_CONFIDENCE, MonitorConfig, MonitorConfigBuilder, SplitSearch,
     UsableBasis,
 };
-pub use criteria::{
-    CONFIDENT_BOUND, CheckpointStats, Criterion, MIXTURE_SHAPE, QuietEvidence, QuietMixture,
-    Verdict, confident_quiet_nodes, quiet_evidence,
-};
+// The criteria and what they read; their statistics stay under `criteria`.
+pub use criteria::{CheckpointStats, Criterion, Verdict};
 pub use error::{
     AddEdgeError, AddNodeError, BuildError, ConfigurationError, EventError, RemoveEdgeError,
     RemoveNodeError, SceneError,

@@ -11,7 +11,8 @@ use serde::de::{DeserializeSeed, Deserializer, MapAccess, Visitor};
 use serde::{Deserialize, Serialize};
 use std::ops::{Deref, DerefMut};
 
-/// The figures of one roadmap (docs/metrics.md §2). Plain data: embedded by value in
+/// The figures of one roadmap: its size, components, and what the witnesses see of it.
+/// Plain data: embedded by value in
 /// [`CheckpointNumbers`], and the C ABI's `RmFigures`.
 ///
 /// ```
@@ -99,7 +100,7 @@ impl Default for Figures {
 }
 
 impl Figures {
-    /// The figures as a JSON object with the docs/metrics.md §2 names.
+    /// The figures as a JSON object, each under its field's name.
     ///
     /// ```
     /// let v = roadmap_monitor::Figures::default().to_json();
@@ -125,7 +126,7 @@ impl Figures {
 /// assert_eq!(std::mem::size_of_val(&n), 8 * roadmap_monitor::report_fields().iter().filter(|f| f.is_number()).count());
 /// ```
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CheckpointNumbers {
     /// The checkpoint's number, 1-based (0 before the first).
     pub checkpoint: u64,
@@ -139,9 +140,43 @@ pub struct CheckpointNumbers {
     pub new_nodes: u64,
     /// Visibility queries the monitor has made so far.
     pub oracle_calls: u64,
+    /// The smallest chance per node of progress that the quiet run (the nodes since the
+    /// last checkpoint that made progress) rules out at the criterion's confidence,
+    /// anytime-valid: with probability at least `1 - delta`, at no checkpoint of a run is
+    /// it at or below a chance that every node had. 1 when nothing is ruled out yet.
+    /// Measured at the criterion's [`evidence_parameters`](crate::Criterion::evidence_parameters).
+    #[serde(default = "one")]
+    pub ruled_out_chance: f64,
+    /// Nodes added since the last checkpoint that made progress (0 at one that did).
+    #[serde(default)]
+    pub quiet_nodes: u64,
 }
 
-/// What a checkpoint reports: the docs/metrics.md §6 `replay` figures, and the verdict.
+/// The numbers before the first checkpoint: the figures of the empty roadmap, nothing
+/// counted, nothing ruled out (`ruled_out_chance = 1`).
+///
+/// ```
+/// let n = roadmap_monitor::CheckpointNumbers::default();
+/// assert_eq!((n.ruled_out_chance, n.quiet_nodes, n.figures.coverage_high), (1.0, 0, 1.0));
+/// ```
+impl Default for CheckpointNumbers {
+    fn default() -> Self {
+        Self {
+            checkpoint: 0,
+            figures: Figures::default(),
+            revealing: 0,
+            trapped: 0,
+            new_nodes: 0,
+            oracle_calls: 0,
+            ruled_out_chance: 1.0,
+            quiet_nodes: 0,
+        }
+    }
+}
+
+/// What a checkpoint reports: the figures, the nodes revealing, trapped and new against the
+/// previous checkpoint, what the quiet run has ruled out, and the verdict (one line of
+/// `replay --json`).
 /// Its numbers are one [`CheckpointNumbers`], which it dereferences to
 /// (`report.revealing` reads `report.numbers.revealing`).
 ///
@@ -158,7 +193,7 @@ pub struct CheckpointNumbers {
 pub struct CheckpointReport {
     /// Every number of the report.
     pub numbers: CheckpointNumbers,
-    /// Whether the convergence criterion says converged (docs/metrics.md §3b by default).
+    /// Whether the convergence criterion says converged.
     pub converged: bool,
     /// The name of the criterion that holds, or `None`.
     pub stopped_by: Option<String>,
@@ -178,7 +213,7 @@ impl DerefMut for CheckpointReport {
 }
 
 impl CheckpointReport {
-    /// One flat JSON object with the docs/metrics.md §6 `replay` names: the fields of
+    /// One flat JSON object, a line of `replay --json`: the fields of
     /// [`report_fields`].
     ///
     /// ```

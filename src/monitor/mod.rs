@@ -12,7 +12,7 @@ mod split;
 mod witness;
 
 use crate::config::{MonitorConfig, SplitSearch, UsableBasis, check_configuration};
-use crate::criteria::CheckpointStats;
+use crate::criteria::{CheckpointStats, QuietRun};
 use crate::error::{
     AddEdgeError, AddNodeError, BuildError, ConfigurationError, EventError, RemoveEdgeError,
     RemoveNodeError,
@@ -43,8 +43,8 @@ fn set_bit(bits: &mut [u64], i: u32, on: bool) {
     *word = if on { *word | mask } else { *word & !mask };
 }
 
-/// docs/metrics.md §2: a component of `size` live nodes is usable at `threshold` (x times the
-/// basis).
+/// Whether a component of `size` live nodes is usable at `threshold` (the usable fraction
+/// times its basis): at least that many nodes.
 fn usable_size(size: u32, threshold: f64) -> bool {
     size >= 1 && size as f64 >= threshold
 }
@@ -150,6 +150,8 @@ pub struct Monitor<V, S = NoSink> {
     previous_representatives: Vec<u32>,
     previous_lists_exact: bool,
     history: Vec<CheckpointStats>,
+    /// The quiet run of `history`, kept as it grows.
+    quiet: QuietRun,
     oracle_calls: u64,
     last: LastCheckpoint,
     /// Hears every accepted change and every report.
@@ -205,6 +207,7 @@ impl<V: Visibility> Monitor<V> {
             previous_representatives: Vec::new(),
             previous_lists_exact: true,
             history: Vec::new(),
+            quiet: QuietRun::default(),
             oracle_calls: 0,
             last: LastCheckpoint::default(),
             config,
@@ -278,6 +281,7 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
             previous_representatives: self.previous_representatives,
             previous_lists_exact: self.previous_lists_exact,
             history: self.history,
+            quiet: self.quiet,
             oracle_calls: self.oracle_calls,
             last: self.last,
             sink,
@@ -1094,7 +1098,7 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
         }
     }
 
-    /// The docs/metrics.md §2 figures of the roadmap now. Asks the witnesses about the nodes added
+    /// The figures of the roadmap now (coverage, connectivity, components...). Asks the witnesses about the nodes added
     /// since the last read (each (witness, node) pair at most once over the run), then
     /// costs O(components + usable components x witnesses / 64).
     ///
@@ -1284,7 +1288,7 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
         self.carry_usable_to_next(incremental, n, threshold, judged, &now_usable);
         self.previous_nodes = n;
         self.dead_at_previous = self.dead.clone();
-        self.history.push(CheckpointStats {
+        let stats = CheckpointStats {
             coverage: figures.coverage,
             connectivity: figures.connectivity,
             revealing: revealing.len() as u64,
@@ -1296,7 +1300,11 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
             usable_components: figures.usable_components,
             trapped: trapped.len() as u64,
             witness_unreached,
-        });
+        };
+        self.history.push(stats);
+        self.quiet.push(&stats);
+        let (delta, bound) = self.config.criterion().evidence_parameters();
+        let evidence = self.quiet.evidence(delta, bound);
         let verdict = self.config.criterion().evaluate(&self.history);
         let report = CheckpointReport {
             numbers: CheckpointNumbers {
@@ -1306,6 +1314,8 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
                 trapped: trapped.len() as u64,
                 new_nodes,
                 oracle_calls: self.oracle_calls,
+                ruled_out_chance: evidence.ruled_out_chance,
+                quiet_nodes: evidence.quiet_nodes,
             },
             converged: verdict.converged,
             stopped_by: verdict.stopped_by,
