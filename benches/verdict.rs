@@ -1,7 +1,9 @@
 //! Is the verdict right? Every built-in scene and every scene of the corpus of free
 //! spaces in pieces (`benches/scenes/`) x the five samplers x seeds, each run recorded
 //! once to a horizon with no criterion, then every criterion judged offline on the
-//! recording (as `roadmap-monitor criteria` does), against the truth:
+//! recording (as `roadmap-monitor criteria` does), against the truth. The recording, the
+//! truth and the judging are the library's sweep code (`sweep::record_grid`,
+//! `Recording::judge`), the same as `roadmap-monitor sweep`'s; this bench adds the tables:
 //!
 //! - `boxes` scenes: the exact connectivity of the free space for the run's witnesses
 //!   (`BoxesSpace::free_space_components`);
@@ -20,18 +22,18 @@
 //! `cargo bench --bench verdict -- --json [--quick] [--seeds N] [--horizon N]
 //! [--scenes a,b] [--svg FILE]`
 
-use roadmap_monitor::catalogue::{LoadedScene, builtin_scene_names, load_scene};
-use roadmap_monitor::sampling::{Connect, Method, Prm, SamplerSettings, sample_nodes};
-use roadmap_monitor::{CheckpointReport, CheckpointStats, Criterion, Monitor, MonitorConfig};
+use roadmap_monitor::Criterion;
+use roadmap_monitor::catalogue::builtin_scene_names;
+use roadmap_monitor::sampling::Method;
+use roadmap_monitor::sweep::{
+    DEFAULT_WITNESS_SEED, Grid, GridSpec, MATERIAL, Recording, record_grid,
+};
 use serde_json::{Value, json};
-use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 const WITNESSES: usize = 100;
-const WITNESS_SEED: u64 = 20_050_012;
 const STEP: u64 = 50;
-const MATERIAL: f64 = 0.05;
 /// The least horizon of the corpus scenes under `benches/scenes/` (free spaces in pieces):
 /// the default rule needs about 5,100 quiet nodes, so a shorter one could not show where it
 /// stops there.
@@ -40,56 +42,24 @@ const CORPUS_HORIZON: u64 = 8000;
 /// True connectivity below this: the free space is apart.
 const APART: f64 = 0.95;
 
-/// The corpus of free spaces in pieces, as scene files under `benches/scenes/`, with the
-/// piece of a configuration for robot scenes whose pieces are known by construction.
-const CORPUS: [(&str, Option<fn(&[f64]) -> usize>); 5] = [
-    ("sealed-2d", None),
-    ("sealed-4d", None),
-    ("hole-and-sealed-4d", None),
-    ("slit-2d", None),
-    ("cage-2d", Some(cage_piece)),
+/// The corpus of free spaces in pieces, as scene files under `benches/scenes/`. The truth
+/// of `cage-2d` is known by construction (`sweep::Truth::ByConstruction`).
+const CORPUS: [&str; 5] = [
+    "sealed-2d",
+    "sealed-4d",
+    "hole-and-sealed-4d",
+    "slit-2d",
+    "cage-2d",
 ];
 
-/// `cage-2d`: the bar's centre is left of the wall (the cage) or right of it; it is never
-/// in the wall, whose door is narrower than the bar.
-fn cage_piece(q: &[f64]) -> usize {
-    usize::from(q[0] > 2.0)
-}
-
-/// A scene to record: built-in or from the corpus, and how its truth is known.
-struct CorpusScene {
-    loaded: LoadedScene,
-    pieces: Option<fn(&[f64]) -> usize>,
-}
-
-fn corpus_scene(name: &str) -> CorpusScene {
-    match CORPUS.iter().find(|(n, _)| *n == name) {
-        Some((_, pieces)) => {
-            let path = format!("{}/benches/scenes/{name}.json", env!("CARGO_MANIFEST_DIR"));
-            let mut loaded = load_scene(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
-            loaded.name = name.to_string();
-            CorpusScene {
-                loaded,
-                pieces: *pieces,
-            }
-        }
-        None => CorpusScene {
-            loaded: load_scene(name).unwrap_or_else(|e| panic!("--scenes: {e}")),
-            pieces: None,
-        },
+/// What a scene name of `--scenes` is given to the sweep as: a corpus scene's file, or
+/// the built-in name.
+fn scene_source(name: &str) -> String {
+    if CORPUS.contains(&name) {
+        format!("{}/benches/scenes/{name}.json", env!("CARGO_MANIFEST_DIR"))
+    } else {
+        name.to_string()
     }
-}
-
-/// The connectivity of `witnesses` when two are connectable exactly when they are in
-/// one piece.
-fn connectivity_by_piece(witnesses: &[Vec<f64>], piece: impl Fn(&[f64]) -> usize) -> f64 {
-    let mut counts = std::collections::BTreeMap::new();
-    for w in witnesses {
-        *counts.entry(piece(w)).or_insert(0u64) += 1;
-    }
-    let pairs = |k: u64| (k * k.saturating_sub(1) / 2) as f64;
-    let all = pairs(witnesses.len() as u64);
-    counts.values().map(|&k| pairs(k)).sum::<f64>() / all.max(1.0)
 }
 
 struct Options {
@@ -124,7 +94,7 @@ fn options() -> Options {
             } else {
                 builtin_scene_names()
                     .into_iter()
-                    .chain(CORPUS.iter().map(|(name, _)| *name))
+                    .chain(CORPUS)
                     .map(String::from)
                     .collect()
             }
@@ -146,53 +116,77 @@ struct Run {
     scene: String,
     method: Method,
     seed: u64,
-    reports: Vec<CheckpointReport>,
-    history: Vec<CheckpointStats>,
-    /// The true connectivity, when it is known.
-    truth: Option<f64>,
-    seconds: f64,
+    recording: Recording,
 }
 
-fn record(corpus: &CorpusScene, method: Method, seed: u64, horizon: u64) -> Run {
-    let scene = &corpus.loaded;
-    let space = &*scene.space;
-    let settings = SamplerSettings {
-        bounds_as_walls: scene.as_boxes().is_some(),
-        local_planner_check: scene.as_boxes().is_none(),
-        ..SamplerSettings::default()
-    };
-    let witnesses = sample_nodes(space, Method::Basic, &settings, WITNESSES, WITNESS_SEED)
-        .expect("witnesses of a built-in scene");
-    let truth = match (scene.as_boxes(), corpus.pieces) {
-        (Some(b), _) => Some(
-            b.free_space_components()
-                .expect("a corpus boxes scene decomposes")
-                .connectivity(&witnesses),
-        ),
-        (None, Some(pieces)) => Some(connectivity_by_piece(&witnesses, pieces)),
-        (None, None) => None,
-    };
-    let config = MonitorConfig::builder(space.state_dimension())
-        .witnesses(witnesses)
-        .criterion(Criterion::Never)
-        .build()
-        .expect("a valid config");
-    let mut monitor = Monitor::new(config, space).expect("a monitor");
-    let mut prm =
-        Prm::new(space, method, &settings, seed, Connect::Nearest(10)).expect("a sampler");
-    let started = Instant::now();
-    let (steps, _) = prm
-        .run(&mut monitor, STEP, horizon, |_| {})
-        .expect("the run");
-    Run {
-        scene: scene.name.clone(),
-        method,
-        seed,
-        reports: steps.into_iter().map(|s| s.report).collect(),
-        history: monitor.history().to_vec(),
-        truth,
-        seconds: started.elapsed().as_secs_f64(),
+impl Run {
+    /// The true connectivity, when it is known.
+    fn truth(&self) -> Option<f64> {
+        self.recording.truth.connectivity()
     }
+}
+
+/// Every run of `options`, scene by scene in the order given, then sampler, then seed:
+/// one sweep grid per horizon (the corpus scenes grow to at least [`CORPUS_HORIZON`]),
+/// recorded by `sweep::record_grid` on every core.
+fn record_all(options: &Options) -> Vec<Run> {
+    let horizon_of = |name: &str| {
+        if CORPUS.contains(&name) {
+            options.horizon.max(CORPUS_HORIZON)
+        } else {
+            options.horizon
+        }
+    };
+    let mut horizons: Vec<u64> = options.scenes.iter().map(|s| horizon_of(s)).collect();
+    horizons.sort_unstable();
+    horizons.dedup();
+    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let mut recorded = BTreeMap::new();
+    for horizon in horizons {
+        let names: Vec<&String> = options
+            .scenes
+            .iter()
+            .filter(|s| horizon_of(s) == horizon)
+            .collect();
+        let grid = Grid::new(GridSpec {
+            scenes: names.iter().map(|s| scene_source(s)).collect(),
+            samplers: Method::ALL.iter().map(|m| m.name().to_string()).collect(),
+            connections: vec!["knn:10".into()],
+            seeds: format!("1-{}", options.seeds),
+            criteria: vec!["none".into()],
+            criterion_grids: Vec::new(),
+            horizon,
+            step: STEP,
+            witnesses: WITNESSES,
+            witness_seed: DEFAULT_WITNESS_SEED,
+        })
+        .unwrap_or_else(|e| panic!("--scenes: {e}"));
+        for (run, recording) in record_grid(&grid, threads).unwrap_or_else(|e| panic!("{e}")) {
+            let scene = names[run.scene].clone();
+            recorded.insert(
+                (scene, run.sampler.name(), run.seed),
+                (run.sampler, recording),
+            );
+        }
+    }
+    let mut runs = Vec::new();
+    for scene in &options.scenes {
+        for method in Method::ALL {
+            for seed in 1..=options.seeds {
+                if let Some((method, recording)) =
+                    recorded.remove(&(scene.clone(), method.name(), seed))
+                {
+                    runs.push(Run {
+                        scene: scene.clone(),
+                        method,
+                        seed,
+                        recording,
+                    });
+                }
+            }
+        }
+    }
+    runs
 }
 
 /// Where one rule stopped one run, and whether wrongly.
@@ -208,47 +202,20 @@ struct Judged {
     over_limit: f64,
 }
 
-fn oracle_nodes(run: &Run) -> u64 {
-    let end = &run.reports.last().expect("a checkpoint").figures;
-    run.reports
-        .iter()
-        .find(|r| {
-            (r.figures.coverage - end.coverage).abs() <= MATERIAL
-                && (r.figures.connectivity - end.connectivity).abs() <= MATERIAL
-        })
-        .map_or(end.nodes, |r| r.figures.nodes)
-        .max(1)
-}
-
-/// Judges `rule` on `run`; the limit is taken at `delta` and `bound`.
+/// Judges `rule` on `run` (`Recording::judge`); the limit is taken at `delta` and `bound`.
 fn judge(rule: &Criterion, run: &Run, (delta, bound): (f64, f64)) -> Judged {
-    let stop = (1..=run.history.len()).find(|&i| rule.evaluate(&run.history[..i]).holds);
-    let end = run.reports.len();
-    let at = stop.unwrap_or(end) - 1;
-    let figures = &run.reports[at].figures;
-    let last_progress = (1..=at)
-        .rev()
-        .find(|&i| run.history[i].progress_since(&run.history[i - 1]))
-        .unwrap_or(0);
-    let progress_nodes = run.reports[last_progress].figures.nodes;
-    let false_stop = stop.is_some()
-        && match run.truth {
-            Some(truth) => truth - figures.connectivity > MATERIAL,
-            None => run.reports[at..].iter().any(|r| {
-                r.figures.connectivity - figures.connectivity > MATERIAL
-                    || r.figures.coverage - figures.coverage > MATERIAL
-            }),
-        };
+    let judged = run.recording.judge(rule);
+    let stopped = judged.stop.is_some();
     Judged {
-        stop_nodes: figures.nodes,
-        stopped: stop.is_some(),
-        false_stop,
-        over_oracle: figures.nodes as f64 / oracle_nodes(run) as f64,
-        quiet_at_stop: figures.nodes - progress_nodes,
+        stop_nodes: judged.stop_nodes,
+        stopped,
+        false_stop: judged.false_stop,
+        over_oracle: judged.nodes_over_oracle,
+        quiet_at_stop: judged.stop_nodes - judged.progress_nodes,
         // A run that never stopped is censored at the horizon: its ratio is unknown but
         // larger than any stop's, so it counts as infinite rather than flattering the median.
-        over_limit: if stop.is_some() {
-            figures.nodes as f64 / (progress_nodes as f64 + (1.0 / delta).ln() / bound)
+        over_limit: if stopped {
+            judged.stop_nodes as f64 / (judged.progress_nodes as f64 + (1.0 / delta).ln() / bound)
         } else {
             f64::INFINITY
         },
@@ -341,44 +308,8 @@ fn rules() -> Vec<(String, Criterion, bool)> {
 
 fn main() {
     let options = options();
-    let scenes: Vec<CorpusScene> = options
-        .scenes
-        .iter()
-        .map(|name| corpus_scene(name))
-        .collect();
-    let jobs: Vec<(usize, Method, u64)> = (0..scenes.len())
-        .flat_map(|s| Method::ALL.into_iter().map(move |m| (s, m)))
-        .flat_map(|(s, m)| (1..=options.seeds).map(move |seed| (s, m, seed)))
-        .collect();
     let started = Instant::now();
-    let next = AtomicUsize::new(0);
-    let runs = Mutex::new(Vec::new());
-    let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
-    std::thread::scope(|scope| {
-        for _ in 0..threads {
-            scope.spawn(|| {
-                loop {
-                    let i = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&(s, method, seed)) = jobs.get(i) else {
-                        break;
-                    };
-                    let in_corpus = CORPUS
-                        .iter()
-                        .any(|(name, _)| *name == scenes[s].loaded.name);
-                    let horizon = if in_corpus {
-                        options.horizon.max(CORPUS_HORIZON)
-                    } else {
-                        options.horizon
-                    };
-                    let run = record(&scenes[s], method, seed, horizon);
-                    runs.lock().expect("no panic while held").push((i, run));
-                }
-            });
-        }
-    });
-    let mut runs = runs.into_inner().expect("no panic while held");
-    runs.sort_by_key(|(i, _)| *i);
-    let runs: Vec<Run> = runs.into_iter().map(|(_, r)| r).collect();
+    let runs = record_all(&options);
     let record_s = started.elapsed().as_secs_f64();
 
     let judging = Instant::now();
@@ -395,7 +326,7 @@ fn main() {
         let mut truths: Vec<f64> = runs
             .iter()
             .filter(|r| r.scene == scene)
-            .filter_map(|r| r.truth)
+            .filter_map(Run::truth)
             .collect();
         !truths.is_empty() && median(&mut truths) < APART
     };
@@ -458,8 +389,8 @@ fn main() {
         let default = &criteria["default"];
         let rate = default["false_stop_rate"].as_f64().unwrap_or(0.0);
         worst_scene_false_stop_rate = worst_scene_false_stop_rate.max(rate);
-        let mut truths: Vec<f64> = mine.iter().filter_map(|&i| runs[i].truth).collect();
-        let record_s: f64 = mine.iter().map(|&i| runs[i].seconds).sum();
+        let mut truths: Vec<f64> = mine.iter().filter_map(|&i| runs[i].truth()).collect();
+        let record_s: f64 = mine.iter().map(|&i| runs[i].recording.seconds).sum();
         per_scene_default.push(json!({
             "scene": scene,
             "runs": mine.len(),
@@ -557,7 +488,8 @@ fn plot(path: &str, runs: &[Run]) -> Result<(), Box<dyn std::error::Error>> {
         ("node cap 1000", Criterion::node_cap(1000), GREEN),
     ];
     for (panel, run) in panels.iter().zip(&chosen) {
-        let horizon = run.reports.last().map_or(1, |r| r.figures.nodes) as f64;
+        let checkpoints = &run.recording.checkpoints;
+        let horizon = checkpoints.last().map_or(1, |c| c.report.figures.nodes) as f64;
         let mut chart = ChartBuilder::on(panel)
             .caption(
                 format!("{} / {} / seed {}", run.scene, run.method.name(), run.seed),
@@ -574,18 +506,16 @@ fn plot(path: &str, runs: &[Run]) -> Result<(), Box<dyn std::error::Error>> {
             .draw()?;
         chart
             .draw_series(LineSeries::new(
-                run.reports
+                checkpoints
                     .iter()
-                    .map(|r| (r.figures.nodes as f64, r.figures.connectivity)),
+                    .map(|c| (c.report.figures.nodes as f64, c.report.figures.connectivity)),
                 BLACK,
             ))?
             .label("connectivity")
             .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK));
         for (label, rule, colour) in &marks {
-            if let Some(i) =
-                (1..=run.history.len()).find(|&i| rule.evaluate(&run.history[..i]).holds)
-            {
-                let x = run.reports[i - 1].figures.nodes as f64;
+            if let Some(stop) = run.recording.judge(rule).stop {
+                let x = checkpoints[stop].report.figures.nodes as f64;
                 chart
                     .draw_series(std::iter::once(PathElement::new(
                         vec![(x, 0.0), (x, 1.05)],

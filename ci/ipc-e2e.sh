@@ -228,3 +228,58 @@ print("ipc-e2e: removals from Python: (nodes, edges, components) %s" % [g[:3] fo
 print("1 passed, 0 failed")
 PY
 for _ in $(seq 1 100); do kill -0 "$SIDECAR_PID" 2>/dev/null || break; sleep 0.1; done
+
+# A sidecar killed (SIGKILL) mid-session: finish() must not pass the last report off as
+# the run's when events came after it (it raises Disconnected; close() returns None), and
+# returns it when nothing followed it.
+for CASE in unreported reported; do
+    SERVICE="ci-e2e-killed-$CASE-$$"
+    "$BIN" sidecar --scene "$WORK/scene.json" --witness-count 20 --seed 2 --service "$SERVICE" --json \
+        > "$WORK/killed-$CASE.jsonl" 2> "$WORK/killed-$CASE.err" &
+    SIDECAR_PID=$!
+    "$VENV/bin/python" - "$ROOT" "$SERVICE" "$SIDECAR_PID" "$CASE" <<'PY'
+import os, signal, sys, time
+sys.path.insert(0, os.path.join(sys.argv[1], "clients", "python"))
+import roadmap_monitor_client as rmc
+service, pid, case = sys.argv[2], int(sys.argv[3]), sys.argv[4]
+client = rmc.SidecarClient(service, 2)
+for i in range(4):
+    client.add_node(i, [0.1 + 0.05 * i, 0.2])
+client.add_edge(0, 1)
+last = client.wait_for_report(client.checkpoint())
+if case == "unreported":
+    client.add_node(9, [0.8, 0.8])  # never reported: the sidecar dies first
+os.kill(pid, signal.SIGKILL)
+while os.path.exists("/proc/%d" % pid) and open("/proc/%d/stat" % pid).read().split()[2] != "Z":
+    time.sleep(0.01)
+started = time.monotonic()
+failures = []
+if case == "unreported":
+    for attempt in ("finish()", "finish() again"):
+        try:
+            got = client.finish()
+            failures.append("%s returned %s, the stale report of 4 nodes" % (attempt, got))
+        except rmc.Disconnected as e:
+            if "never reported" not in str(e):
+                failures.append("%s: Disconnected(%r) does not say the events were lost" % (attempt, str(e)))
+    if client.close() is not None:
+        failures.append("close() did not return None")
+else:
+    got = client.finish()
+    if got is None or got["nodes"] != 4 or got["checkpoint"] != last["checkpoint"]:
+        failures.append("finish() with nothing after the last report returned %s, not it" % got)
+    if client.close() is not got:
+        failures.append("close() after finish() is not the same report")
+if time.monotonic() - started > 10:
+    failures.append("finish() took %.1f s" % (time.monotonic() - started))
+if failures:
+    print("ipc-e2e: killed sidecar (%s): FAILED: %s" % (case, "; ".join(failures)))
+    print("0 passed, 1 failed")
+    sys.exit(1)
+print("ipc-e2e: killed sidecar (%s): finish() %s" % (
+    case, "raised Disconnected, close() returned None" if case == "unreported" else "returned the last report"))
+print("1 passed, 0 failed")
+PY
+    wait "$SIDECAR_PID" 2>/dev/null || true
+done
+SIDECAR_PID=""

@@ -851,7 +851,7 @@ fn events_yielded_by_the_streaming_readers_match_the_recorder() {
 }
 
 #[test]
-fn a_polygon_the_geometry_cannot_build_is_named_as_a_polygon() {
+fn polygons_of_thousands_of_points_are_obstacles_and_parts_are_refused_as_polygons() {
     let dir = TempDir::new("polygon");
     let circle = |n: usize, r: f64, c: f64| -> String {
         let points: Vec<String> = (0..n)
@@ -862,26 +862,78 @@ fn a_polygon_the_geometry_cannot_build_is_named_as_a_polygon() {
             .collect();
         points.join(", ")
     };
-    let scene = |obstacle: &str| {
+    let scene = |part: &str, obstacle: &str| {
         format!(
-            "{{\"type\": \"planar\", \"lower\": [0, 0], \"upper\": [5, 5], \"robot\": {{\"parts\": [{{\"shape\": \"ball\", \"radius\": 0.1}}]}}, \"obstacles\": [{{\"shape\": \"polygon\", \"points\": [{obstacle}]}}]}}"
+            "{{\"type\": \"planar\", \"lower\": [0, 0], \"upper\": [5, 5], \"robot\": {{\"parts\": [{part}]}}, \"obstacles\": [{{\"shape\": \"polygon\", \"points\": [{obstacle}]}}]}}"
         )
     };
-    let many = dir.dir().join("many.json");
-    std::fs::write(&many, scene(&circle(1000, 1.0, 2.0))).unwrap();
-    let out = binary(&["run", "--scene", text(&many), "--max-nodes", "10"]);
+    let ball = "{\"shape\": \"ball\", \"radius\": 0.1}";
+    // A disc of radius 1 about (2, 2) as a polygon of 1,000 and of 5,000 points: parry
+    // cannot build either as one hull in single precision, the scene takes both, and no
+    // node of a run is in the disc grown by the ball robot's radius.
+    for n in [1000, 5000] {
+        let path = dir.dir().join(format!("disc-{n}.json"));
+        std::fs::write(&path, scene(ball, &circle(n, 1.0, 2.0))).unwrap();
+        let out_dir = dir.dir().join(format!("run-{n}"));
+        assert_success(&binary(&[
+            "run",
+            "--scene",
+            text(&path),
+            "--max-nodes",
+            "300",
+            "--criterion",
+            "none",
+            "--witness-count",
+            "20",
+            "--out",
+            text(&out_dir),
+        ]));
+        let roadmap: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out_dir.join("roadmap.json")).unwrap())
+                .unwrap();
+        let distances: Vec<f64> = roadmap["nodes"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|node| {
+                let q = node["q"].as_array().unwrap();
+                let (x, y) = (q[0].as_f64().unwrap(), q[1].as_f64().unwrap());
+                (x - 2.0).hypot(y - 2.0)
+            })
+            .collect();
+        assert_eq!(distances.len(), 300);
+        let nearest = distances.iter().copied().fold(f64::INFINITY, f64::min);
+        // The polygon lies within 5e-6 of the circle; single precision within 1e-5.
+        assert!(
+            nearest >= 1.1 - 2e-5,
+            "{n} points: a node {nearest} from the centre"
+        );
+        assert!(
+            nearest < 1.3,
+            "{n} points: no node near the disc ({nearest}): too big"
+        );
+    }
+    // A robot part is one convex solid: the same polygon as a part is refused, naming the
+    // part and its points as a polygon, not as a 3-D hull.
+    let path = dir.dir().join("part.json");
+    let part = format!(
+        "{{\"shape\": \"polygon\", \"points\": [{}]}}",
+        circle(1000, 0.2, 0.0)
+    );
+    std::fs::write(&path, scene(&part, &circle(24, 0.5, 3.0))).unwrap();
+    let out = binary(&["run", "--scene", text(&path), "--max-nodes", "10"]);
     assert_bad_input(
         &out,
         &[
-            text(&many),
-            "obstacles[0].points",
-            "convex polygon",
+            text(&path),
+            "robot.parts[0].points",
+            "robot part's convex polygon",
             "1000 points",
         ],
     );
     assert!(!String::from_utf8_lossy(&out.stderr).contains("plane"));
     let few = dir.dir().join("few.json");
-    std::fs::write(&few, scene(&circle(24, 1.0, 2.0))).unwrap();
+    std::fs::write(&few, scene(ball, &circle(24, 1.0, 2.0))).unwrap();
     assert_success(&binary(&[
         "run",
         "--scene",
@@ -890,4 +942,89 @@ fn a_polygon_the_geometry_cannot_build_is_named_as_a_polygon() {
         "10",
         "--json",
     ]));
+}
+
+#[test]
+fn sweep_criterion_grids_take_the_one_grid_parser_and_its_limits() {
+    let dir = TempDir::new("sweep-grid");
+    let out_dir = dir.dir().join("out");
+    let out = text(&out_dir).to_string();
+    let sweep = |grids: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            "run",
+            "--scenes",
+            "boxes-2d",
+            "--samplers",
+            "basic",
+            "--seeds",
+            "1",
+            "--horizon",
+            "100",
+            "--witnesses",
+            "10",
+            "--out",
+            &out,
+        ];
+        for g in grids {
+            args.extend(["--criterion-grid", g]);
+        }
+        binary(&args)
+    };
+    // 10^10 rules: refused at once, as `criteria --grid` refuses them, nothing written.
+    let refused = sweep(&["window=1:100:1;eps=0.0001:1:0.0001;rho=0.0001:1:0.0001"]);
+    assert_bad_input(
+        &refused,
+        &[
+            "criterion_grids",
+            "grid #1",
+            "10000000000 rules",
+            "at most 100000",
+        ],
+    );
+    assert!(!out_dir.exists(), "a refused grid wrote {out}");
+    // Counted over all grids.
+    let sixty = "window=1:60:1;eps=0.001:1:0.001";
+    assert_bad_input(
+        &sweep(&[sixty, sixty]),
+        &[
+            "criterion_grids",
+            "grid #2",
+            "60000 in the grids before it",
+            "in all",
+        ],
+    );
+    // More values than 64 bits count: refused, not wrapped to no rule.
+    assert_bad_input(
+        &sweep(&["eps=0:1:1e-20"]),
+        &["criterion_grids", "eps", "more than 10000 values"],
+    );
+    // The same through a grid file, which names the file.
+    let file = dir.write(
+        "grid.json",
+        r#"{"scenes": ["boxes-2d"], "seeds": "1", "criterion_grids": ["window=0"]}"#,
+    );
+    let by_file = binary(&["sweep", "run", "--grid", &file, "--out", &out]);
+    assert_bad_input(&by_file, &[&file, "criterion_grids", "window: 0"]);
+    // A small grid: its rules are judged on every run after the criteria, labelled as
+    // `criteria` labels them.
+    assert_success(&sweep(&["window=2,3;eps=0.01"]));
+    let run: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out_dir.join("shard-0-of-1").join("run-000000.json")).unwrap(),
+    )
+    .unwrap();
+    let labels: Vec<&str> = run["verdicts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v["criterion"].as_str().unwrap())
+        .collect();
+    assert_eq!(
+        labels,
+        [
+            "default",
+            "window=2 eps=0.01 rho=0.05",
+            "window=3 eps=0.01 rho=0.05"
+        ]
+    );
 }

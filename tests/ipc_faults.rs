@@ -170,64 +170,14 @@ fn malformed_messages_are_counted_never_fatal() {
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
         .unwrap();
-    let name = |part: &str| -> ServiceName {
-        format!("roadmap-monitor/{service}/{part}")
-            .as_str()
-            .try_into()
-            .unwrap()
-    };
-    let hello = node
-        .service_builder(&name("hello"))
-        .publish_subscribe::<[WitnessRecord]>()
-        .user_header::<Hello>()
-        .enable_safe_overflow(false)
-        .subscriber_max_buffer_size(roadmap_monitor::ipc::HELLO_BUFFER)
-        .history_size(0)
-        .max_publishers(roadmap_monitor::ipc::MAX_PORTS)
-        .max_subscribers(roadmap_monitor::ipc::MAX_PORTS)
-        .open_or_create()
-        .unwrap();
-    let nodes = node
-        .service_builder(&name("nodes"))
-        .publish_subscribe::<[NodeWord]>()
-        .user_header::<BatchHeader>()
-        .enable_safe_overflow(false)
-        .subscriber_max_buffer_size(roadmap_monitor::ipc::NODE_BUFFER)
-        .history_size(0)
-        .max_publishers(roadmap_monitor::ipc::MAX_PORTS)
-        .max_subscribers(roadmap_monitor::ipc::MAX_PORTS)
-        .open_or_create()
-        .unwrap();
-    let control = node
-        .service_builder(&name("control"))
-        .publish_subscribe::<ControlRecord>()
-        .enable_safe_overflow(false)
-        .subscriber_max_buffer_size(roadmap_monitor::ipc::CONTROL_BUFFER)
-        .history_size(0)
-        .max_publishers(roadmap_monitor::ipc::MAX_PORTS)
-        .max_subscribers(roadmap_monitor::ipc::MAX_PORTS)
-        .open_or_create()
-        .unwrap();
-    let report = node
-        .service_builder(&name("report"))
-        .publish_subscribe::<ReportRecord>()
-        .enable_safe_overflow(true)
-        .subscriber_max_buffer_size(roadmap_monitor::ipc::REPORT_BUFFER)
-        .history_size(1)
-        .max_publishers(roadmap_monitor::ipc::MAX_PORTS)
-        .max_subscribers(roadmap_monitor::ipc::MAX_REPORT_SUBSCRIBERS)
-        .open_or_create()
-        .unwrap();
-    let answer = node
-        .service_builder(&name("answer"))
-        .publish_subscribe::<ReportRecord>()
-        .enable_safe_overflow(true)
-        .subscriber_max_buffer_size(roadmap_monitor::ipc::ANSWER_BUFFER)
-        .history_size(0)
-        .max_publishers(roadmap_monitor::ipc::MAX_PORTS)
-        .max_subscribers(roadmap_monitor::ipc::MAX_REPORT_SUBSCRIBERS)
-        .open_or_create()
-        .unwrap();
+    let RawServices {
+        hello,
+        nodes,
+        control,
+        report,
+        answer,
+        ..
+    } = RawServices::open(&node, &service);
     let answers = answer
         .subscriber_builder()
         .buffer_size(roadmap_monitor::ipc::ANSWER_BUFFER)

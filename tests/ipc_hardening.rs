@@ -1,6 +1,6 @@
 //! The sidecar against planners that misbehave or crowd it (issue 18), with real processes:
-//! refused planners, a forged sequence number, a closed standard output, and recordings
-//! that must never be overwritten.
+//! refused planners, a forged sequence number, a hello of session 0, a closed standard
+//! output, and recordings that must never be overwritten.
 
 mod ipc_common;
 
@@ -77,21 +77,7 @@ fn a_forged_sequence_number_is_dropped_and_the_session_goes_on() {
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
         .unwrap();
-    let name: ServiceName = format!("roadmap-monitor/{service}/nodes")
-        .as_str()
-        .try_into()
-        .unwrap();
-    let nodes = node
-        .service_builder(&name)
-        .publish_subscribe::<[NodeWord]>()
-        .user_header::<BatchHeader>()
-        .enable_safe_overflow(false)
-        .subscriber_max_buffer_size(roadmap_monitor::ipc::NODE_BUFFER)
-        .history_size(0)
-        .max_publishers(roadmap_monitor::ipc::MAX_PORTS)
-        .max_subscribers(roadmap_monitor::ipc::MAX_PORTS)
-        .open_or_create()
-        .unwrap();
+    let nodes = RawServices::open(&node, &service).nodes;
     let publisher = nodes
         .publisher_builder()
         .initial_max_slice_len(3)
@@ -223,4 +209,105 @@ fn recordings_are_numbered_and_an_existing_one_is_never_overwritten() {
     }
     drop(sidecar);
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A planner written by hand against the protocol: only the `hello` publisher and the
+/// `answer` subscriber, opened with the sidecar's settings.
+struct HandWrittenPeer {
+    _node: Node<Ipc>,
+    hello: iceoryx2::port::publisher::Publisher<Ipc, [WitnessRecord], Hello>,
+    answer: iceoryx2::port::subscriber::Subscriber<Ipc, ReportRecord, ()>,
+    wake: iceoryx2::port::notifier::Notifier<Ipc>,
+}
+
+impl HandWrittenPeer {
+    fn open(service: &str) -> Self {
+        let node = NodeBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>()
+            .unwrap();
+        let services = RawServices::open(&node, service);
+        let hello = services
+            .hello
+            .publisher_builder()
+            .initial_max_slice_len(1)
+            .create()
+            .unwrap();
+        let answer = services
+            .answer
+            .subscriber_builder()
+            .buffer_size(roadmap_monitor::ipc::ANSWER_BUFFER)
+            .create()
+            .unwrap();
+        let wake = services.wake.notifier_builder().create().unwrap();
+        Self {
+            _node: node,
+            hello,
+            answer,
+            wake,
+        }
+    }
+
+    /// Sends a hello of `session` (2-D, no witnesses) and returns the sidecar's answer.
+    fn hello(&self, session: u64) -> ReportRecord {
+        let hello = Hello {
+            session,
+            protocol_version: PROTOCOL_VERSION,
+            dimension: 2,
+            ..Hello::default()
+        };
+        let mut sample = self.hello.loan_slice_uninit(0).unwrap();
+        *sample.user_header_mut() = hello;
+        assert_eq!(sample.write_from_slice(&[]).send().unwrap(), 1);
+        self.wake.notify().unwrap();
+        let start = Instant::now();
+        while start.elapsed() < WAIT {
+            while let Some(s) = self.answer.receive().unwrap() {
+                if s.payload().session == session {
+                    return *s.payload();
+                }
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        panic!("no answer to the hello of session {session}");
+    }
+}
+
+#[test]
+fn a_hello_of_session_0_is_refused_as_the_protocol_says() {
+    let service = unique_service("session-zero");
+    let sidecar = SidecarProcess::spawn(&service, &[]);
+    let mut live = connect(&service);
+    live.add_node(0, &[0.1, 0.1]).unwrap();
+    let n = live.checkpoint().unwrap();
+    live.wait_for_report(n, WAIT).unwrap();
+    stderr_line(&sidecar, "started");
+    let peer = HandWrittenPeer::open(&service);
+    // While a session is live: refused as invalid, not as busy.
+    let answer = peer.hello(0);
+    assert_eq!(answer.kind, REPORT_REFUSED);
+    assert_eq!(answer.status, STATUS_PROTOCOL_MISMATCH);
+    assert_eq!(
+        answer.message_text(),
+        "session 0 is invalid: a hello must carry a nonzero session"
+    );
+    assert!(stderr_line(&sidecar, "refused session 0").contains("nonzero session"));
+    // The live session goes on, as before.
+    live.add_node(1, &[0.2, 0.1]).unwrap();
+    let n = live.checkpoint().unwrap();
+    let report = live.wait_for_report(n, WAIT).unwrap();
+    assert_eq!(report.report.figures.nodes, 2);
+    assert_eq!(report.rejected.messages, 0);
+    live.close().unwrap();
+    stderr_line(&sidecar, "ended");
+    // With no session live: refused all the same, and no session starts.
+    let answer = peer.hello(0);
+    assert_eq!(
+        (answer.kind, answer.status),
+        (REPORT_REFUSED, STATUS_PROTOCOL_MISMATCH)
+    );
+    // The same peer with a nonzero session is served.
+    let answer = peer.hello(7);
+    assert_eq!((answer.kind, answer.status), (REPORT_ACCEPTED, STATUS_OK));
+    assert!(stderr_line(&sidecar, "session 7 started").contains("started"));
 }

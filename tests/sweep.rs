@@ -6,7 +6,7 @@ use roadmap_monitor::Criterion;
 use roadmap_monitor::catalogue::load_scene;
 use roadmap_monitor::sampling::{Connect, Method};
 use roadmap_monitor::sweep::{
-    Grid, GridSpec, RecordSettings, RunRecord, Shard, collect, experiments, record_grid,
+    Grid, GridSpec, RecordSettings, RunRecord, Shard, Truth, collect, experiments, record_grid,
     record_run, run_shard, write_database, write_logs,
 };
 use std::path::{Path, PathBuf};
@@ -158,10 +158,10 @@ fn shards_merge_into_what_one_process_records() {
         assert_eq!(name_a, name_b);
         assert_eq!(rows_a, rows_b, "{name_a}");
     }
-    // One experiment per scene, a planner per sampler x connection x criterion, a run per
-    // seed, a progress row per checkpoint.
+    // One experiment per scene, a planner per sampler x connection x criterion, the truth
+    // enum's three values, a run per seed, a progress row per checkpoint.
     let counts: Vec<usize> = ta.iter().map(|(_, rows)| rows.len()).collect();
-    assert_eq!(counts, [2, 2 * 3, 2, 2 * 6 * 3, 2 * 6 * 3 * 6]);
+    assert_eq!(counts, [2, 2 * 3, 3, 2 * 6 * 3, 2 * 6 * 3 * 6]);
     let logs = write_logs(&experiments(&b), &parts.join("logs")).unwrap();
     assert_eq!(logs.len(), 2);
     let text = std::fs::read_to_string(&logs[1]).unwrap();
@@ -484,5 +484,144 @@ fn a_sharded_study_merges_into_the_tables_of_one_process() {
         .unwrap();
     let err = one_line_refusal(&out);
     assert!(err.contains("a part of another study"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The connectivity of witnesses by the room of the bar's centre in `cage-2d`, computed
+/// here on its own: pairs within a room over all pairs.
+fn cage_connectivity(witnesses: &[Vec<f64>]) -> f64 {
+    let left = witnesses.iter().filter(|w| w[0] <= 2.0).count() as f64;
+    let right = witnesses.len() as f64 - left;
+    let pairs = |k: f64| k * (k - 1.0).max(0.0) / 2.0;
+    (pairs(left) + pairs(right)) / pairs(witnesses.len() as f64)
+}
+
+#[test]
+fn a_sweep_over_cage_2d_judges_its_stops_against_the_truth_by_construction() {
+    let cage = format!("{}/benches/scenes/cage-2d.json", env!("CARGO_MANIFEST_DIR"));
+    let grid = Grid::new(GridSpec {
+        scenes: vec![cage.clone()],
+        samplers: vec!["basic".into(), "gauss".into()],
+        seeds: "1-2".into(),
+        criteria: vec!["node_cap:10".into(), "node_cap:200".into(), "none".into()],
+        horizon: 200,
+        step: 10,
+        witnesses: 40,
+        ..spec(r#"{"scenes": [], "seeds": ""}"#)
+    })
+    .unwrap();
+    let dir = scratch("cage");
+    run_shard(&grid, Shard::WHOLE, &dir, 2, &|_| {}).unwrap();
+    let collected = collect(&dir).unwrap();
+    let scene = load_scene(&cage).unwrap();
+    let witnesses = roadmap_monitor::sampling::sample_nodes(
+        &*scene.space,
+        Method::Basic,
+        &roadmap_monitor::sweep::sweep_sampler_settings(&scene),
+        40,
+        grid.witness_seed(),
+    )
+    .unwrap();
+    let truth = cage_connectivity(&witnesses);
+    assert!(
+        truth > 0.2 && truth < 0.8,
+        "witnesses in both rooms: {truth}"
+    );
+    for run in &collected.runs {
+        assert_eq!(run.truth, "by_construction");
+        assert_eq!(run.true_connectivity, Some(truth));
+        for verdict in &run.verdicts {
+            let at = &run.checkpoints[verdict.at];
+            // Against the truth, not the run's future: short of it by more than 0.05.
+            let short = verdict.stop.is_some() && truth - at.connectivity > 0.05;
+            assert_eq!(verdict.false_stop, short, "{} {:?}", run.sampler, verdict);
+        }
+    }
+    // The bar cannot pass the door: no roadmap joins the rooms, so no checkpoint is above
+    // the truth (a roadmap that did would be a wrong local planner, not a wrong truth).
+    assert!(
+        collected.runs.iter().all(|r| r
+            .checkpoints
+            .iter()
+            .all(|c| c.connectivity <= truth + 1e-12)),
+        "a roadmap joined the two rooms"
+    );
+    // The database names the truth in its enum.
+    let db = dir.join("sweep.db");
+    write_database(&experiments(&collected), &db).unwrap();
+    let conn = rusqlite::Connection::open(&db).unwrap();
+    let value: i64 = conn
+        .query_row(
+            "SELECT value FROM enums WHERE name = 'truth' AND description = 'by_construction'",
+            [],
+            |row| row.get(0),
+        )
+        .unwrap();
+    let by_construction: i64 = conn
+        .query_row(
+            "SELECT COUNT(*) FROM runs WHERE truth = ?1",
+            [value],
+            |row| row.get(0),
+        )
+        .unwrap();
+    assert_eq!(by_construction, 4 * 3);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_stop_short_of_the_truth_by_construction_is_false_though_the_run_stays_quiet() {
+    let cage = format!("{}/benches/scenes/cage-2d.json", env!("CARGO_MANIFEST_DIR"));
+    let scene = load_scene(&cage).unwrap();
+    let settings = RecordSettings {
+        step: 10,
+        horizon: 100,
+        witnesses: 40,
+        witness_seed: 7,
+    };
+    let mut run = record_run(&scene, Method::Basic, Connect::Nearest(10), 1, &settings).unwrap();
+    let Truth::ByConstruction { connectivity } = run.truth else {
+        panic!("cage-2d's truth is by construction: {:?}", run.truth);
+    };
+    let rule = Criterion::node_cap(10);
+    // Two open rooms: the first checkpoint already connects what can be connected.
+    assert!(!run.judge(&rule).false_stop);
+    let stop = run.checkpoints[0].report.figures.connectivity;
+    assert!(
+        (stop - connectivity).abs() <= 0.05,
+        "{stop} against {connectivity}"
+    );
+    // Were the truth higher, the same quiet run would have stopped falsely: the verdict is
+    // judged against the truth, where the run's future sees nothing wrong.
+    run.truth = Truth::ByConstruction {
+        connectivity: stop + 0.1,
+    };
+    assert!(run.judge(&rule).false_stop);
+    run.truth = Truth::Future;
+    assert!(!run.judge(&rule).false_stop);
+}
+
+#[test]
+fn an_edited_cage_is_another_scene_whose_truth_is_the_future() {
+    let cage = format!("{}/benches/scenes/cage-2d.json", env!("CARGO_MANIFEST_DIR"));
+    let mut value: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&cage).unwrap()).unwrap();
+    // The door widened past the bar's width: the rooms are one piece now.
+    value["obstacles"][5]["lower"][1] = serde_json::json!(1.9);
+    let dir = scratch("edited-cage");
+    std::fs::create_dir_all(&dir).unwrap();
+    let edited = dir.join("wide-door.json");
+    std::fs::write(&edited, value.to_string()).unwrap();
+    let settings = RecordSettings {
+        step: 50,
+        horizon: 100,
+        witnesses: 20,
+        witness_seed: 7,
+    };
+    let scene = load_scene(edited.to_str().unwrap()).unwrap();
+    let run = record_run(&scene, Method::Basic, Connect::Nearest(10), 1, &settings).unwrap();
+    assert_eq!(run.truth, Truth::Future);
+    let scene = load_scene(&cage).unwrap();
+    let run = record_run(&scene, Method::Basic, Connect::Nearest(10), 1, &settings).unwrap();
+    assert_eq!(run.truth.name(), "by_construction");
     let _ = std::fs::remove_dir_all(&dir);
 }

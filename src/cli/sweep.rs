@@ -26,7 +26,7 @@ pub enum Command {
 #[derive(clap::Args, Debug)]
 pub struct RunArgs {
     /// The grid as a JSON file (docs/cluster.md); the grid flags below are then refused.
-    #[arg(long, conflicts_with_all = ["scenes", "samplers", "seeds", "connect", "criterion", "horizon", "step", "witnesses", "witness_seed"])]
+    #[arg(long, conflicts_with_all = ["scenes", "samplers", "seeds", "connect", "criterion", "criterion_grid", "horizon", "step", "witnesses", "witness_seed"])]
     pub grid: Option<PathBuf>,
     /// Scenes, comma-separated (built-in names or scene files).
     #[arg(long)]
@@ -44,6 +44,10 @@ pub struct RunArgs {
     /// node_cap:N, quiet_nodes:N, coverage_at_least:X); may be repeated [default: default].
     #[arg(long)]
     pub criterion: Vec<String>,
+    /// A criterion grid (docs/criteria-grid.md, as `criteria --grid`), its rules judged
+    /// after the criteria; may be repeated; at most 100,000 rules in all.
+    #[arg(long)]
+    pub criterion_grid: Vec<String>,
     /// Nodes every run grows to [default: 1500].
     #[arg(long)]
     pub horizon: Option<u64>,
@@ -122,6 +126,7 @@ fn grid_of(args: &RunArgs) -> Result<Grid, CliError> {
     if !args.criterion.is_empty() {
         spec.criteria = args.criterion.clone();
     }
+    spec.criterion_grids = args.criterion_grid.clone();
     spec.horizon = args.horizon.unwrap_or(spec.horizon);
     spec.step = args.step.unwrap_or(spec.step);
     spec.witnesses = args.witnesses.unwrap_or(spec.witnesses);

@@ -636,6 +636,17 @@ impl Sidecar {
             .position(|w| w.dimension as usize > crate::client::MAX_DIMENSION);
         let payload_len = sample.payload().len();
         drop(sample);
+        if hello.session == 0 {
+            // Session 0 is no session (a default record, a planner that forgot to pick
+            // one): it does not follow the protocol, whatever the sidecar is doing.
+            self.refuse(
+                observer,
+                &hello,
+                STATUS_PROTOCOL_MISMATCH,
+                "session 0 is invalid: a hello must carry a nonzero session",
+            );
+            return;
+        }
         if self.session.as_ref().is_some_and(|s| s.id == hello.session) {
             return;
         }

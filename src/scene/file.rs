@@ -236,10 +236,12 @@ fn check_polygon(points: &[[f64; 2]], path: &str, fail: &Fail) -> Result<(), Loa
     Ok(())
 }
 
-/// Refuses a convex polygon whose extrusion (between `-half` and `half`) the collision
-/// geometry cannot build, as happens with many nearly collinear points, with a message
-/// about the polygon rather than about 3-D hulls.
-fn check_extrusion(
+/// Refuses a convex polygon robot part whose extrusion (between `-half` and `half`) the
+/// collision geometry cannot build as one hull, as happens with many nearly collinear
+/// points, with a message about the polygon rather than about 3-D hulls. A part is one
+/// convex solid (its support map is what the planners query); an obstacle is not held to
+/// this ([`check_obstacle_extrusion`]).
+fn check_part_extrusion(
     polygon: &[[f64; 2]],
     half: f64,
     path: &str,
@@ -253,7 +255,25 @@ fn check_extrusion(
         .collect();
     if parry3d::shape::SharedShape::convex_hull(&points).is_none() {
         return Err(fail(format!(
-            "{path}: a convex polygon the collision geometry cannot build from its {} points (in single precision, neighbouring points are too nearly in line): give fewer points",
+            "{path}: a robot part's convex polygon must build as one solid, and the collision geometry cannot build it from its {} points (in single precision, neighbouring points are too nearly in line; docs/limits.md): give fewer points (an obstacle polygon may have any number)",
+            polygon.len()
+        )));
+    }
+    Ok(())
+}
+
+/// Refuses a convex polygon obstacle the collision geometry cannot build, even as the
+/// pieces of `geometry::extruded_polygon_solids` (a polygon too thin for single
+/// precision), with a message about the polygon.
+fn check_obstacle_extrusion(
+    polygon: &[[f64; 2]],
+    half: f64,
+    path: &str,
+    fail: &Fail,
+) -> Result<(), LoadSceneError> {
+    if super::geometry::extruded_polygon_solids(polygon, -half, half).is_none() {
+        return Err(fail(format!(
+            "{path}: a convex polygon the collision geometry cannot build from its {} points (in single precision it is too thin): widen it",
             polygon.len()
         )));
     }
@@ -313,7 +333,7 @@ fn part(value: Value, path: &str, planar: bool, fail: &Fail) -> Result<Part, Loa
             let polygon = pts("points")?;
             let flat: Vec<[f64; 2]> = polygon.iter().map(|p| [p[0], p[1]]).collect();
             check_polygon(&flat, &format!("{path}.points"), fail)?;
-            check_extrusion(
+            check_part_extrusion(
                 &flat,
                 PLANAR_HALF_THICKNESS,
                 &format!("{path}.points"),
@@ -419,7 +439,7 @@ fn obstacle(
                 .map(|(i, p)| fixed::<2>(p, &format!("{path}.points[{i}]"), fail))
                 .collect::<Result<_, _>>()?;
             check_polygon(&polygon, &format!("{path}.points"), fail)?;
-            check_extrusion(&polygon, PLANAR_SLAB, &format!("{path}.points"), fail)?;
+            check_obstacle_extrusion(&polygon, PLANAR_SLAB, &format!("{path}.points"), fail)?;
             Ok(Obstacle::extruded(&polygon, -PLANAR_SLAB, PLANAR_SLAB))
         }
         ("mesh", false) => {

@@ -85,6 +85,85 @@ impl Obstacle {
     }
 }
 
+/// The solids of a convex obstacle: the hull of its points; or, when parry cannot build
+/// that hull and the points are an extruded convex polygon ([`Obstacle::extruded`]), the
+/// polygon's pieces of [`extruded_polygon_solids`]. `None` when neither builds.
+fn convex_solids(points: &[[f64; 3]]) -> Option<Vec<SharedShape>> {
+    let pts: Vec<Vector> = points.iter().map(|p| v3(*p)).collect();
+    if let Some(hull) = SharedShape::convex_hull(&pts) {
+        return Some(vec![hull]);
+    }
+    let (polygon, z_lower, z_upper) = as_extruded_polygon(points)?;
+    fan_prisms(&polygon, z_lower, z_upper)
+}
+
+/// The polygon and its z range when `points` are those of [`Obstacle::extruded`]: each
+/// point of the polygon at `z_lower`, then at `z_upper`.
+fn as_extruded_polygon(points: &[[f64; 3]]) -> Option<(Vec<[f64; 2]>, f64, f64)> {
+    if points.len() < 6 || points.len() % 2 != 0 {
+        return None;
+    }
+    let (z_lower, z_upper) = (points[0][2], points[1][2]);
+    if !(z_lower < z_upper) {
+        return None;
+    }
+    points
+        .chunks_exact(2)
+        .map(|pair| {
+            let (a, b) = (pair[0], pair[1]);
+            (a[0] == b[0] && a[1] == b[1] && a[2] == z_lower && b[2] == z_upper)
+                .then_some([a[0], a[1]])
+        })
+        .collect::<Option<Vec<_>>>()
+        .map(|polygon| (polygon, z_lower, z_upper))
+}
+
+/// The solids of a convex polygon extruded over `[z_lower, z_upper]`: one hull when parry
+/// builds it; else the triangles from the vertices' mean (inside a convex polygon) to each
+/// edge, each extruded and built as a hull of 6 points. Their union is the extrusion
+/// itself, so queries against the obstacles (which take their union) are unchanged; it is
+/// what lets a polygon of thousands of points, whose neighbouring points are too nearly in
+/// line for parry's single-precision hull, be an obstacle. `None` when a piece does not
+/// build either (a polygon too thin for single precision). O(points).
+///
+/// The polygon must be convex, in order, with area (`scene::file` checks it).
+pub(crate) fn extruded_polygon_solids(
+    polygon: &[[f64; 2]],
+    z_lower: f64,
+    z_upper: f64,
+) -> Option<Vec<SharedShape>> {
+    let pts: Vec<Vector> = polygon
+        .iter()
+        .flat_map(|p| [z_lower, z_upper].map(|z| v3([p[0], p[1], z])))
+        .collect();
+    match SharedShape::convex_hull(&pts) {
+        Some(hull) => Some(vec![hull]),
+        None => fan_prisms(polygon, z_lower, z_upper),
+    }
+}
+
+/// The extruded triangles of [`extruded_polygon_solids`].
+fn fan_prisms(polygon: &[[f64; 2]], z_lower: f64, z_upper: f64) -> Option<Vec<SharedShape>> {
+    let n = polygon.len();
+    if n < 3 {
+        return None;
+    }
+    let mean = polygon
+        .iter()
+        .fold([0.0, 0.0], |m, p| [m[0] + p[0], m[1] + p[1]])
+        .map(|x| x / n as f64);
+    (0..n)
+        .map(|i| {
+            let corners = [mean, polygon[i], polygon[(i + 1) % n]];
+            let pts: Vec<Vector> = corners
+                .iter()
+                .flat_map(|p| [z_lower, z_upper].map(|z| v3([p[0], p[1], z])))
+                .collect();
+            SharedShape::convex_hull(&pts)
+        })
+        .collect()
+}
+
 /// Up to this many boxes and convex obstacles, a box part scans their bounding boxes
 /// instead of walking the tree.
 const LINEAR_SCAN: usize = 24;
@@ -187,13 +266,12 @@ impl World {
                     if points.iter().flatten().any(|x| !x.is_finite()) {
                         return Err((i, "points: a value is not finite".into()));
                     }
-                    let pts: Vec<Vector> = points.iter().map(|p| v3(*p)).collect();
-                    let hull = SharedShape::convex_hull(&pts).ok_or((
+                    let pieces = convex_solids(points).ok_or((
                         i,
                         "points: the hull is degenerate (need 4 points not in one plane)"
                             .to_string(),
                     ))?;
-                    solids.push((Pose::IDENTITY, hull));
+                    solids.extend(pieces.into_iter().map(|piece| (Pose::IDENTITY, piece)));
                 }
                 Obstacle::Mesh {
                     vertices,

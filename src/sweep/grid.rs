@@ -1,6 +1,7 @@
 //! The grid of a sweep (scenes x samplers x connections x seeds, every criterion judged on
 //! each run) and the deterministic shares of it ([`Shard`]).
 
+use super::criteria_grid::{MAX_GRID_RULES, parse_grids_named};
 use crate::Criterion;
 use crate::sampling::{Connect, Method};
 use serde::{Deserialize, Serialize};
@@ -9,6 +10,11 @@ use std::str::FromStr;
 
 /// The witness seed of `benches/verdict.rs` and of a grid that names none.
 pub const DEFAULT_WITNESS_SEED: u64 = 20_050_012;
+
+/// The most runs of a grid (scenes x samplers x connections x seeds), counted before the
+/// list of runs is built: every run is a PRM grown to the horizon, and a merge holds one
+/// record per run (docs/limits.md).
+pub const MAX_GRID_RUNS: u64 = 1_000_000;
 
 /// A criterion of a sweep: the label it is known by (its planner configuration's name in
 /// the database) and the rule.
@@ -86,6 +92,12 @@ pub struct GridSpec {
     /// Criterion labels ([`NamedCriterion`]).
     #[serde(default = "default_criteria")]
     pub criteria: Vec<String>,
+    /// Criterion grids (docs/criteria-grid.md, e.g. `"window=2,3;eps=0.01,0.02"`): their
+    /// rules are judged too, after `criteria`, each labelled by its parameters. Parsed by
+    /// [`parse_grids`](super::parse_grids), at most
+    /// [`MAX_GRID_RULES`](super::MAX_GRID_RULES) rules in all, counted before any is built.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub criterion_grids: Vec<String>,
     /// Nodes every run grows to.
     #[serde(default = "default_horizon")]
     pub horizon: u64,
@@ -208,13 +220,12 @@ fn parse_seeds(text: &str) -> Result<Vec<u64>, String> {
 }
 
 fn no_repeats(field: &'static str, names: &[String]) -> Result<(), GridError> {
-    for (i, name) in names.iter().enumerate() {
-        if names[..i].contains(name) {
-            return Err(GridError {
-                field,
-                message: format!("{name:?} is named twice"),
-            });
-        }
+    let mut seen = std::collections::BTreeSet::new();
+    if let Some(name) = names.iter().find(|name| !seen.insert(name.as_str())) {
+        return Err(GridError {
+            field,
+            message: format!("{name:?} is named twice"),
+        });
     }
     if names.is_empty() {
         return Err(GridError {
@@ -231,8 +242,25 @@ impl Grid {
     /// # Errors
     ///
     /// [`GridError`] naming the field: an empty list, a name given twice, an unknown
-    /// sampler, a bad connection, seed list or criterion, a zero horizon, step or witness
-    /// count (fewer than 2 witnesses leave connectivity undefined).
+    /// sampler, a bad connection, seed list, criterion or criterion grid, more than
+    /// [`MAX_GRID_RUNS`] runs or [`MAX_GRID_RULES`] criteria, a zero horizon, step or
+    /// witness count (fewer than 2 witnesses leave connectivity undefined).
+    ///
+    /// ```
+    /// use roadmap_monitor::sweep::{Grid, GridSpec};
+    /// let spec = |grids: &[&str]| GridSpec {
+    ///     scenes: vec!["boxes-2d".into()],
+    ///     seeds: "1".into(),
+    ///     criterion_grids: grids.iter().map(|g| g.to_string()).collect(),
+    ///     ..serde_json::from_str(r#"{"scenes": [], "seeds": ""}"#).unwrap()
+    /// };
+    /// let grid = Grid::new(spec(&["window=2,3;eps=0.01"]))?;
+    /// let labels: Vec<&str> = grid.criteria().iter().map(|c| c.label.as_str()).collect();
+    /// assert_eq!(labels, ["default", "window=2 eps=0.01 rho=0.05", "window=3 eps=0.01 rho=0.05"]);
+    /// let e = Grid::new(spec(&["window=1:100:1;eps=0.0001:1:0.0001"])).unwrap_err();
+    /// assert_eq!(e.to_string(), "grid: criterion_grids: grid #1: 1000000 rules: at most 100000");
+    /// # Ok::<(), roadmap_monitor::sweep::GridError>(())
+    /// ```
     pub fn new(mut spec: GridSpec) -> Result<Self, GridError> {
         let fail = |field, message: String| GridError { field, message };
         no_repeats("scenes", &spec.scenes)?;
@@ -253,14 +281,54 @@ impl Grid {
         spec.connections = connections.iter().map(Connect::to_string).collect();
         no_repeats("connections", &spec.connections)?;
         let seeds = parse_seeds(&spec.seeds).map_err(|m| fail("seeds", m))?;
-        let criteria = spec
+        let runs = [
+            spec.scenes.len(),
+            samplers.len(),
+            connections.len(),
+            seeds.len(),
+        ]
+        .iter()
+        .try_fold(1u64, |acc, &n| acc.checked_mul(n as u64))
+        .filter(|&n| n <= MAX_GRID_RUNS);
+        if runs.is_none() {
+            return Err(fail(
+                "seeds",
+                format!(
+                    "scenes x samplers x connections x seeds is more than {MAX_GRID_RUNS} runs"
+                ),
+            ));
+        }
+        if spec.criteria.len() as u64 > MAX_GRID_RULES {
+            return Err(fail(
+                "criteria",
+                format!("more than {MAX_GRID_RULES} criteria"),
+            ));
+        }
+        let mut criteria = spec
             .criteria
             .iter()
             .map(|s| s.parse::<NamedCriterion>())
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| fail("criteria", e.to_string()))?;
         spec.criteria = criteria.iter().map(|c| c.label.clone()).collect();
-        no_repeats("criteria", &spec.criteria)?;
+        let rules = parse_grids_named(&spec.criterion_grids, "grid")
+            .map_err(|m| fail("criterion_grids", m))?;
+        if (criteria.len() + rules.len()) as u64 > MAX_GRID_RULES {
+            return Err(fail(
+                "criterion_grids",
+                format!(
+                    "{} rules and {} criteria: at most {MAX_GRID_RULES} in all",
+                    rules.len(),
+                    criteria.len()
+                ),
+            ));
+        }
+        criteria.extend(rules.into_iter().map(|r| NamedCriterion {
+            label: r.label,
+            criterion: r.criterion,
+        }));
+        let labels: Vec<String> = criteria.iter().map(|c| c.label.clone()).collect();
+        no_repeats("criteria", &labels)?;
         if spec.horizon == 0 {
             return Err(fail("horizon", "must be at least 1 node".into()));
         }

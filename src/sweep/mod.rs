@@ -6,6 +6,8 @@
 //! - [`record_run`] and [`Recording::judge`]: one run and the verdict of one criterion on
 //!   it, the loop of `benches/verdict.rs` as library code.
 //! - [`Grid`] (from a [`GridSpec`]) and [`Shard`]: which runs, and a deterministic share;
+//!   [`parse_grids`]: the one parser of criterion grids (`criteria --grid` and a grid's
+//!   `criterion_grids`), with its limits;
 //!   [`record_grid`]: every run of a grid in memory, on some threads.
 //! - [`run_shard`]: a shard's runs into an output directory, each run file written whole,
 //!   so that a killed task's rerun redoes only what it had not finished.
@@ -33,13 +35,18 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+mod criteria_grid;
 mod grid;
 mod ompl;
 mod record;
 mod store;
 
+pub use criteria_grid::{
+    GridRule, MAX_GRID_RULES, MAX_KEY_VALUES, parse_grid, parse_grids, parse_grids_named,
+};
 pub use grid::{
-    DEFAULT_WITNESS_SEED, Grid, GridError, GridRun, GridSpec, NamedCriterion, Shard, ShardError,
+    DEFAULT_WITNESS_SEED, Grid, GridError, GridRun, GridSpec, MAX_GRID_RUNS, NamedCriterion, Shard,
+    ShardError,
 };
 #[cfg(feature = "sqlite")]
 pub use ompl::write_database;

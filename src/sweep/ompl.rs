@@ -117,7 +117,7 @@ pub const PROGRESS_PROPERTIES: &[Property] = &[
 ];
 
 /// The enums: the `truth` of a run (its value is the description's index).
-pub const ENUMS: &[(&str, &[&str])] = &[("truth", &["exact", "future"])];
+pub const ENUMS: &[(&str, &[&str])] = &[("truth", &["exact", "future", "by_construction"])];
 
 /// One planner configuration of an experiment with its runs.
 #[derive(Clone, Debug, PartialEq)]

@@ -32,18 +32,87 @@ pub enum Truth {
         /// The true witness connectivity.
         connectivity: f64,
     },
+    /// By construction: a robot scene whose pieces of free space are known from how it
+    /// was built (`cage-2d` of `benches/scenes/`, recognised by its fingerprint); two
+    /// witnesses are connectable exactly when they are in one piece.
+    ByConstruction {
+        /// The true witness connectivity.
+        connectivity: f64,
+    },
     /// Unknown: the run's own future up to the horizon stands for it.
     Future,
 }
 
 impl Truth {
     /// Its name in the database's `truth` enum.
+    ///
+    /// ```
+    /// use roadmap_monitor::sweep::Truth;
+    /// assert_eq!(Truth::ByConstruction { connectivity: 0.5 }.name(), "by_construction");
+    /// ```
     pub fn name(&self) -> &'static str {
         match self {
             Truth::Exact { .. } => "exact",
+            Truth::ByConstruction { .. } => "by_construction",
             Truth::Future => "future",
         }
     }
+
+    /// The true witness connectivity, when it is known (not [`Truth::Future`]).
+    ///
+    /// ```
+    /// use roadmap_monitor::sweep::Truth;
+    /// assert_eq!(Truth::Exact { connectivity: 0.25 }.connectivity(), Some(0.25));
+    /// assert_eq!(Truth::Future.connectivity(), None);
+    /// ```
+    pub fn connectivity(&self) -> Option<f64> {
+        match self {
+            Truth::Exact { connectivity } | Truth::ByConstruction { connectivity } => {
+                Some(*connectivity)
+            }
+            Truth::Future => None,
+        }
+    }
+}
+
+/// A robot scene whose pieces of free space are known by construction.
+struct KnownPieces {
+    /// The scene's `LoadedScene::fingerprint` (its canonical JSON): an edited scene is
+    /// another scene, whose pieces are not known.
+    fingerprint: u64,
+    /// The piece a free configuration is in.
+    piece: fn(&[f64]) -> usize,
+}
+
+/// `benches/scenes/cage-2d.json`: the bar's centre is left of the wall (the cage) or
+/// right of it; it is never in the wall, whose door is narrower than the bar
+/// (docs/convergence.md, *Why `cage-2d`'s truth holds*).
+const CAGE_2D: KnownPieces = KnownPieces {
+    fingerprint: 0x826d_4729_62e4_7e10,
+    piece: |q| usize::from(q[0] > 2.0),
+};
+
+/// The scenes whose pieces are known by construction.
+const BY_CONSTRUCTION: [KnownPieces; 1] = [CAGE_2D];
+
+/// The piece function of `scene`, when its pieces are known by construction.
+fn known_pieces(scene: &LoadedScene) -> Option<fn(&[f64]) -> usize> {
+    BY_CONSTRUCTION
+        .iter()
+        .find(|k| k.fingerprint == scene.fingerprint)
+        .map(|k| k.piece)
+}
+
+/// The connectivity of `witnesses` when two are connectable exactly when they are in
+/// one piece: the pairs within a piece over all pairs. O(witnesses).
+fn connectivity_by_piece(witnesses: &[Vec<f64>], piece: fn(&[f64]) -> usize) -> f64 {
+    let mut counts = std::collections::BTreeMap::new();
+    for w in witnesses {
+        *counts.entry(piece(w)).or_insert(0u64) += 1;
+    }
+    let pairs = |k: u64| (k * k.saturating_sub(1) / 2) as f64;
+    let all = pairs(witnesses.len() as u64);
+    counts.values().map(|&k| pairs(k)).sum::<f64>() / all.max(1.0)
 }
 
 /// The samplers' settings of a scene in a sweep (those of `benches/verdict.rs`): the
@@ -94,9 +163,13 @@ pub struct Judged {
     pub converged: bool,
     /// Nodes at `at`.
     pub stop_nodes: u64,
-    /// A stop short of the truth by more than [`MATERIAL`]: for [`Truth::Exact`], the true
-    /// connectivity is above the stop's by more; for [`Truth::Future`], the run later
-    /// gains more coverage or connectivity.
+    /// Nodes at the last checkpoint up to `at` that made progress
+    /// ([`CheckpointStats::progress_since`]; the first checkpoint when none did): the `P`
+    /// of the single-test limit `P + ln(1 / delta) / bound` (docs/convergence.md).
+    pub progress_nodes: u64,
+    /// A stop short of the truth by more than [`MATERIAL`]: for [`Truth::Exact`] and
+    /// [`Truth::ByConstruction`], the true connectivity is above the stop's by more; for
+    /// [`Truth::Future`], the run later gains more coverage or connectivity.
     pub false_stop: bool,
     /// `stop_nodes` over [`Recording::oracle_nodes`].
     pub nodes_over_oracle: f64,
@@ -146,21 +219,26 @@ fn witnesses_and_truth(
         settings.witness_seed,
     )
     .map_err(RecordError::Witnesses)?;
-    let truth = match scene.as_boxes() {
-        Some(boxes) => Truth::Exact {
+    let truth = match (scene.as_boxes(), known_pieces(scene)) {
+        (Some(boxes), _) => Truth::Exact {
             connectivity: boxes
                 .free_space_components()
                 .map_err(|e| RecordError::Truth(e.to_string()))?
                 .connectivity(&witnesses),
         },
-        None => Truth::Future,
+        (None, Some(piece)) => Truth::ByConstruction {
+            connectivity: connectivity_by_piece(&witnesses, piece),
+        },
+        (None, None) => Truth::Future,
     };
     Ok((witnesses, truth))
 }
 
 /// Grows one PRM on `scene` with `method`, `connect` and `seed` to `settings.horizon`
 /// nodes, a checkpoint every `settings.step` nodes, watched by a monitor with no criterion
-/// ([`Criterion::Never`]) over the scene's uniform witnesses.
+/// ([`Criterion::Never`]) over the scene's uniform witnesses. The truth is exact for a
+/// `boxes` scene, by construction for a scene whose pieces are known (`cage-2d`), else
+/// the run's future.
 ///
 /// Cost: one PRM run to the horizon (the sampler's work and the connection strategy's
 /// local-planner calls) plus the monitor's; for a `boxes` scene, one exact decomposition
@@ -261,18 +339,23 @@ impl Recording {
         let at = stop.as_ref().map_or(self.checkpoints.len(), |(i, _)| *i) - 1;
         let figures = &self.checkpoints[at].report.figures;
         let false_stop = stop.is_some()
-            && match self.truth {
-                Truth::Exact { connectivity } => connectivity - figures.connectivity > MATERIAL,
-                Truth::Future => self.checkpoints[at..].iter().any(|c| {
+            && match self.truth.connectivity() {
+                Some(connectivity) => connectivity - figures.connectivity > MATERIAL,
+                None => self.checkpoints[at..].iter().any(|c| {
                     c.report.figures.connectivity - figures.connectivity > MATERIAL
                         || c.report.figures.coverage - figures.coverage > MATERIAL
                 }),
             };
+        let last_progress = (1..=at)
+            .rev()
+            .find(|&i| self.history[i].progress_since(&self.history[i - 1]))
+            .unwrap_or(0);
         Judged {
             stop: stop.as_ref().map(|(i, _)| i - 1),
             at,
             converged: stop.as_ref().is_some_and(|(_, v)| v.converged),
             stop_nodes: figures.nodes,
+            progress_nodes: self.checkpoints[last_progress].report.figures.nodes,
             false_stop,
             nodes_over_oracle: figures.nodes as f64 / self.oracle_nodes() as f64,
         }

@@ -4,7 +4,7 @@
 //! finished runs and its rerun redoes the others.
 
 use super::grid::{Grid, GridRun, GridSpec, Shard};
-use super::record::{RecordError, RecordSettings, Recording, Truth, record_run};
+use super::record::{RecordError, RecordSettings, Recording, record_run};
 use crate::catalogue::{LoadSceneError, LoadedScene, load_scene};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -95,7 +95,7 @@ pub struct RunRecord {
     pub connect: String,
     /// The PRM's seed.
     pub seed: u64,
-    /// `exact` or `future`.
+    /// `exact`, `by_construction` or `future` (`sweep::Truth::name`).
     pub truth: String,
     /// The true connectivity, when known.
     pub true_connectivity: Option<f64>,
@@ -174,10 +174,7 @@ impl RunRecord {
             connect: run.connect.to_string(),
             seed: run.seed,
             truth: recording.truth.name().into(),
-            true_connectivity: match recording.truth {
-                Truth::Exact { connectivity } => Some(connectivity),
-                Truth::Future => None,
-            },
+            true_connectivity: recording.truth.connectivity(),
             oracle_nodes: recording.oracle_nodes(),
             host: host_name(),
             started_unix,

@@ -173,3 +173,91 @@ pub fn stream_through<C: MonitorClient>(client: &mut C, events: &[Event]) -> Vec
     }
     reports
 }
+
+type Ipc = iceoryx2::prelude::ipc::Service;
+type PubSub<P, H> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, P, H>;
+
+/// A sidecar's services opened by hand with its settings (docs/ipc.md, *Services*), for
+/// tests that speak the protocol, or break it, without the client.
+pub struct RawServices {
+    pub hello: PubSub<[roadmap_monitor::client::WitnessRecord], roadmap_monitor::client::Hello>,
+    pub nodes: PubSub<[roadmap_monitor::client::NodeWord], roadmap_monitor::client::BatchHeader>,
+    pub control: PubSub<roadmap_monitor::client::ControlRecord, ()>,
+    pub report: PubSub<roadmap_monitor::client::ReportRecord, ()>,
+    pub answer: PubSub<roadmap_monitor::client::ReportRecord, ()>,
+    pub wake: iceoryx2::service::port_factory::event::PortFactory<Ipc>,
+}
+
+impl RawServices {
+    pub fn open(node: &iceoryx2::prelude::Node<Ipc>, service: &str) -> Self {
+        use roadmap_monitor::ipc::{
+            ANSWER_BUFFER, CONTROL_BUFFER, HELLO_BUFFER, MAX_PORTS, MAX_REPORT_SUBSCRIBERS,
+            NODE_BUFFER, REPORT_BUFFER,
+        };
+        let name = |part: &str| -> iceoryx2::prelude::ServiceName {
+            roadmap_monitor::ipc::service_name(service, part)
+                .as_str()
+                .try_into()
+                .unwrap()
+        };
+        Self {
+            hello: node
+                .service_builder(&name("hello"))
+                .publish_subscribe::<[roadmap_monitor::client::WitnessRecord]>()
+                .user_header::<roadmap_monitor::client::Hello>()
+                .enable_safe_overflow(false)
+                .subscriber_max_buffer_size(HELLO_BUFFER)
+                .history_size(0)
+                .max_publishers(MAX_PORTS)
+                .max_subscribers(MAX_PORTS)
+                .open_or_create()
+                .unwrap(),
+            nodes: node
+                .service_builder(&name("nodes"))
+                .publish_subscribe::<[roadmap_monitor::client::NodeWord]>()
+                .user_header::<roadmap_monitor::client::BatchHeader>()
+                .enable_safe_overflow(false)
+                .subscriber_max_buffer_size(NODE_BUFFER)
+                .history_size(0)
+                .max_publishers(MAX_PORTS)
+                .max_subscribers(MAX_PORTS)
+                .open_or_create()
+                .unwrap(),
+            control: node
+                .service_builder(&name("control"))
+                .publish_subscribe::<roadmap_monitor::client::ControlRecord>()
+                .enable_safe_overflow(false)
+                .subscriber_max_buffer_size(CONTROL_BUFFER)
+                .history_size(0)
+                .max_publishers(MAX_PORTS)
+                .max_subscribers(MAX_PORTS)
+                .open_or_create()
+                .unwrap(),
+            report: node
+                .service_builder(&name("report"))
+                .publish_subscribe::<roadmap_monitor::client::ReportRecord>()
+                .enable_safe_overflow(true)
+                .subscriber_max_buffer_size(REPORT_BUFFER)
+                .history_size(1)
+                .max_publishers(MAX_PORTS)
+                .max_subscribers(MAX_REPORT_SUBSCRIBERS)
+                .open_or_create()
+                .unwrap(),
+            answer: node
+                .service_builder(&name("answer"))
+                .publish_subscribe::<roadmap_monitor::client::ReportRecord>()
+                .enable_safe_overflow(true)
+                .subscriber_max_buffer_size(ANSWER_BUFFER)
+                .history_size(0)
+                .max_publishers(MAX_PORTS)
+                .max_subscribers(MAX_REPORT_SUBSCRIBERS)
+                .open_or_create()
+                .unwrap(),
+            wake: node
+                .service_builder(&name("wake"))
+                .event()
+                .open_or_create()
+                .unwrap(),
+        }
+    }
+}
