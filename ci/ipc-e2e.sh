@@ -280,6 +280,7 @@ print("ipc-e2e: killed sidecar (%s): finish() %s" % (
     case, "raised Disconnected, close() returned None" if case == "unreported" else "returned the last report"))
 print("1 passed, 0 failed")
 PY
-    wait "$SIDECAR_PID" 2>/dev/null || true
+    # The group's stderr takes bash's "Killed" notice of the job.
+    { wait "$SIDECAR_PID" || true; } 2>/dev/null
 done
 SIDECAR_PID=""
