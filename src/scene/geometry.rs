@@ -100,11 +100,12 @@ fn convex_solids(points: &[[f64; 3]]) -> Option<Vec<SharedShape>> {
 /// The polygon and its z range when `points` are those of [`Obstacle::extruded`]: each
 /// point of the polygon at `z_lower`, then at `z_upper`.
 fn as_extruded_polygon(points: &[[f64; 3]]) -> Option<(Vec<[f64; 2]>, f64, f64)> {
-    if points.len() < 6 || points.len() % 2 != 0 {
+    if points.len() < 6 || !points.len().is_multiple_of(2) {
         return None;
     }
     let (z_lower, z_upper) = (points[0][2], points[1][2]);
-    if !(z_lower < z_upper) {
+    // NaN is not ordered: no z range.
+    if z_lower.partial_cmp(&z_upper) != Some(std::cmp::Ordering::Less) {
         return None;
     }
     points
