@@ -38,7 +38,7 @@
 #define RM_TYPE_NAME(name)
 #endif
 
-// The most values a configuration can have on the shared-memory path (docs/metrics.md §1).
+// The most values a configuration can have on the shared-memory path.
 //
 // ```
 // assert_eq!(roadmap_monitor::client::MAX_DIMENSION, 32);
@@ -362,7 +362,7 @@ typedef struct rm_hello {
   uint32_t flags;
 } rm_hello;
 
-// What the monitor says back: the docs/metrics.md §6 `replay` figures, `converged`, the criterion
+// What the monitor says back: the report's numbers, `converged`, the criterion
 // that stopped it, and counts of rejected input. 576 bytes.
 //
 // Text fields are UTF-8, padded with NUL bytes (a full field has no NUL).

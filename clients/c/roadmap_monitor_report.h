@@ -12,7 +12,8 @@
 
 #include <stdint.h>
 
-// The figures of one roadmap (docs/metrics.md §2). Plain data: embedded by value in
+// The figures of one roadmap: its size, components, and what the witnesses see of it.
+// Plain data: embedded by value in
 // [`CheckpointNumbers`], and the C ABI's `RmFigures`.
 //
 // ```
