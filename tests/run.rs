@@ -229,6 +229,8 @@ fn stats_of(line: &serde_json::Value) -> roadmap_monitor::CheckpointStats {
         witness_queries: count("witness_queries"),
         usable_components: count("usable_components"),
         trapped: count("trapped"),
+        // Not in the report; the quiet figures do not read it.
+        witness_unreached: 0,
     }
 }
 
