@@ -15,6 +15,11 @@
 //!   using edges and self-visibility, and asking only what the figure needs (witnesses
 //!   against usable components only).
 //!
+//! - `floor_events_per_s`, `events_per_s_over_floor`: the same stream through only what
+//!   any component tracker must do (a hash map from ids to dense indices, `rustc-hash`'s
+//!   `FxHashMap`, and `petgraph`'s `UnionFind`, both sized up front as the monitor is),
+//!   measured against the monitor on it three times each, alternating, medians;
+//!   `events_per_s_side_by_side` is the monitor's median of those runs.
 //! - `record_overhead`: that bookkeeping run with a binary event log synced at every
 //!   checkpoint (one every 100,000 nodes) over the run without (`benches/bench_record.rs`,
 //!   fastest of three each).
@@ -64,6 +69,67 @@ fn resident_kib(field: &str) -> u64 {
                 .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
         })
         .unwrap_or(0)
+}
+
+/// The insert stream of [`events_throughput`], node by node: node `i` (random id, random
+/// 7-D configuration) with its 10 edges to earlier nodes drawn uniformly (none for the
+/// first).
+fn for_each_node(nodes: u64, mut node: impl FnMut(u64, &[f64], &[u64])) {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let mut q = [0.0f64; 7];
+    let mut others = [0u64; 10];
+    for i in 0..nodes {
+        for x in q.iter_mut() {
+            *x = rng.random_range(0.0..1.0);
+        }
+        for o in others.iter_mut().filter(|_| i > 0) {
+            *o = node_id(rng.random_range(0..i));
+        }
+        node(node_id(i), &q, if i > 0 { &others } else { &[] });
+    }
+}
+
+/// Node and edge insertions in the stream.
+fn stream_events(nodes: u64) -> u64 {
+    nodes + nodes.saturating_sub(1) * 10
+}
+
+/// Events per second of the monitor on the stream, and its component count.
+fn monitor_events(nodes: u64) -> (f64, u64) {
+    let space = BoxesSpace::unit(7);
+    let start = Instant::now();
+    let mut monitor = Monitor::new(MonitorConfig::builder(7).build().unwrap(), &space).unwrap();
+    monitor.reserve(nodes as usize, 10 * nodes as usize);
+    for_each_node(nodes, |id, q, others| {
+        monitor.add_node(id, q).unwrap();
+        if !others.is_empty() {
+            monitor.add_edges(id, others).unwrap();
+        }
+    });
+    let seconds = start.elapsed().as_secs_f64();
+    (stream_events(nodes) as f64 / seconds, monitor.components())
+}
+
+/// Events per second of the floor on the stream, and its component count: an id map and
+/// a union-find, nothing else.
+fn floor_events(nodes: u64) -> (f64, u64) {
+    let start = Instant::now();
+    let mut ids: rustc_hash::FxHashMap<u64, u32> = rustc_hash::FxHashMap::default();
+    ids.reserve(nodes as usize);
+    let mut sets = petgraph::unionfind::UnionFind::<u32>::new(nodes as usize);
+    let mut components = 0u64;
+    for_each_node(nodes, |id, _, others| {
+        let a = ids.len() as u32;
+        assert!(ids.insert(id, a).is_none(), "ids are distinct");
+        components += 1;
+        for b in others {
+            if sets.union(a, ids[b]) {
+                components -= 1;
+            }
+        }
+    });
+    let seconds = start.elapsed().as_secs_f64();
+    (stream_events(nodes) as f64 / seconds, components)
 }
 
 fn events_throughput(nodes: u64) -> (f64, f64) {
@@ -286,6 +352,31 @@ fn main() {
 
     // First, while the process is small, so that the peak is the monitor's own.
     let (events_per_s, bytes_per_node) = events_throughput(event_nodes);
+    // The floor, side by side with the monitor: alternating, three runs each.
+    let (mut floor_runs, mut monitor_runs) = (Vec::new(), Vec::new());
+    for repeat in 0..3 {
+        for k in 0..2 {
+            if (repeat + k) % 2 == 0 {
+                let (rate, components) = floor_events(event_nodes);
+                floor_runs.push((rate, components));
+            } else {
+                monitor_runs.push(monitor_events(event_nodes));
+            }
+        }
+    }
+    assert!(
+        floor_runs
+            .iter()
+            .chain(&monitor_runs)
+            .all(|r| r.1 == floor_runs[0].1),
+        "the floor and the monitor count the same components"
+    );
+    let median = |runs: &[(f64, u64)]| {
+        let mut rates: Vec<f64> = runs.iter().map(|r| r.0).collect();
+        rates.sort_by(f64::total_cmp);
+        rates[rates.len() / 2]
+    };
+    let (floor_rate, monitor_rate) = (median(&floor_runs), median(&monitor_runs));
     // Recording's cost on the same kind of stream (benches/bench_record.rs).
     let record = common::record::measure(event_nodes, args.size(3, 1));
 
@@ -358,6 +449,11 @@ fn main() {
         "agree": incremental == recomputed,
         "events_nodes": event_nodes,
         "events_per_s": events_per_s,
+        "events_per_s_side_by_side": monitor_rate,
+        "floor_events_per_s": floor_rate,
+        "events_per_s_over_floor": monitor_rate / floor_rate,
+        "floor_runs_events_per_s": floor_runs.iter().map(|r| r.0).collect::<Vec<_>>(),
+        "monitor_runs_events_per_s": monitor_runs.iter().map(|r| r.0).collect::<Vec<_>>(),
         "bytes_per_node": bytes_per_node,
         "record_overhead": record["record_overhead"],
         "record": record,

@@ -115,6 +115,10 @@ pub use error::{
 };
 pub use event::{Event, EventRef, EventSink, NoSink};
 pub use monitor::{AddNodesError, Configurations};
+pub use monitor::{
+    BATCH_EVENTS, BackgroundError, BackgroundMonitor, DEFAULT_QUEUE_BATCHES, Refusal, RefusedCall,
+    WORKER_NICE,
+};
 pub use monitor::{Monitor, Snapshot, SnapshotError};
 pub use report::{CheckpointDetails, CheckpointReport, Figures};
 pub use report::{CheckpointNumbers, FieldKind, ReportField, report_fields};

@@ -1,11 +1,16 @@
 //! The online monitor.
 
+mod background;
 mod batch;
 mod components;
 mod edges;
 mod idmap;
 mod knowledge;
 mod snapshot;
+pub use background::{
+    BATCH_EVENTS, BackgroundError, BackgroundMonitor, DEFAULT_QUEUE_BATCHES, Refusal, RefusedCall,
+    WORKER_NICE,
+};
 pub use batch::{AddNodesError, Configurations};
 pub use snapshot::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};
 mod split;
