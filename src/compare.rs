@@ -272,7 +272,7 @@ struct Sightings<'v, V> {
     visibility: &'v V,
     calls: u64,
     /// (node index in a, node index in b) -> visible; only pairs actually asked.
-    between: HashMap<(u32, u32), bool>,
+    between: PairMemo,
     /// Pairs of nodes of one map (a first, then b), smaller index first.
     within: [HashMap<(u32, u32), bool>; 2],
 }
@@ -284,24 +284,21 @@ impl<V: Visibility> Sightings<'_, V> {
         if nn.id == mm.id && nn.q == mm.q {
             return true; // the same node, in both maps
         }
-        // An edge of either map proves visibility, between nodes the maps share.
-        let edge_in = |map: &Indexed,
-                       from: &crate::roadmap::RoadmapNode,
-                       to: &crate::roadmap::RoadmapNode| {
-            match (map.index_of.get(&from.id), map.index_of.get(&to.id)) {
-                (Some(&i), Some(&j)) => {
-                    map.map.nodes[i as usize].q == from.q
-                        && map.map.nodes[j as usize].q == to.q
-                        && map.neighbours[i as usize].contains(&j)
-                }
-                _ => false,
-            }
+        // An edge of either map proves visibility, between nodes the maps share: an edge
+        // of `map` from its own node `own` to the node of `map` that is `other`.
+        let shared_edge = |map: &Indexed, own: u32, other: &crate::roadmap::RoadmapNode| {
+            let around = &map.neighbours[own as usize];
+            !around.is_empty()
+                && map
+                    .index_of
+                    .get(&other.id)
+                    .is_some_and(|&j| map.map.nodes[j as usize].q == other.q && around.contains(&j))
         };
-        if edge_in(x, nn, mm) || edge_in(y, nn, mm) {
+        if shared_edge(x, n, mm) || shared_edge(y, m, nn) {
             return true;
         }
         let key = if x_is_a { (n, m) } else { (m, n) };
-        if let Some(&answer) = self.between.get(&key) {
+        if let Some(answer) = self.between.get(key) {
             return answer;
         }
         self.calls += 1;
@@ -358,6 +355,56 @@ impl<V: Visibility> Sightings<'_, V> {
                 found
             })
             .collect()
+    }
+}
+
+/// Most pairs a dense [`PairMemo`] holds: 2 bits each, 64 MiB.
+const DENSE_MEMO_PAIRS: u64 = 1 << 28;
+
+/// The answers asked between the nodes of `a` and those of `b`: two bits a pair (asked,
+/// visible) in a table of |a| x |b| while that stays under [`DENSE_MEMO_PAIRS`], else a
+/// hash map. Many small components make almost every pair a question; a hash map of
+/// that many entries misses the cache on every one, the table only every few rows.
+/// Both O(1) per pair.
+enum PairMemo {
+    Dense { columns: u64, bits: Vec<u64> },
+    Sparse(HashMap<(u32, u32), bool>),
+}
+
+impl PairMemo {
+    fn new(rows: usize, columns: usize) -> Self {
+        let pairs = rows as u64 * columns as u64;
+        if pairs <= DENSE_MEMO_PAIRS {
+            Self::Dense {
+                columns: columns as u64,
+                bits: vec![0; (2 * pairs).div_ceil(64) as usize],
+            }
+        } else {
+            Self::Sparse(HashMap::new())
+        }
+    }
+
+    fn get(&self, (n, m): (u32, u32)) -> Option<bool> {
+        match self {
+            Self::Dense { columns, bits } => {
+                let at = 2 * (n as u64 * columns + m as u64);
+                let word = bits[(at / 64) as usize] >> (at % 64);
+                (word & 1 == 1).then_some(word & 2 == 2)
+            }
+            Self::Sparse(map) => map.get(&(n, m)).copied(),
+        }
+    }
+
+    fn insert(&mut self, (n, m): (u32, u32), visible: bool) {
+        match self {
+            Self::Dense { columns, bits } => {
+                let at = 2 * (n as u64 * *columns + m as u64);
+                bits[(at / 64) as usize] |= (1 | (visible as u64) << 1) << (at % 64);
+            }
+            Self::Sparse(map) => {
+                map.insert((n, m), visible);
+            }
+        }
     }
 }
 
@@ -559,7 +606,7 @@ pub fn compare<V: Visibility>(
     let mut sightings = Sightings {
         visibility,
         calls: 0,
-        between: HashMap::new(),
+        between: PairMemo::new(a.nodes.len(), b.nodes.len()),
         within: [HashMap::new(), HashMap::new()],
     };
     let a_to_b = direction(&ia, &ib, true, &mut sightings);

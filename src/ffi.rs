@@ -41,6 +41,7 @@ use std::sync::{Arc, Mutex};
 
 #[cfg(feature = "ipc")]
 mod sidecar;
+mod threaded;
 #[cfg(feature = "ipc")]
 pub use sidecar::{RmConnectOptions, rm_connect_options_default, rm_monitor_connect};
 
@@ -727,6 +728,66 @@ unsafe fn create(o: &RmOptions) -> Result<Local, Refusal> {
         visibility,
         rollback: o.rollback_on_callback_error != 0,
         poisoned: None,
+    })
+}
+
+/// As [`rm_monitor_create`], with the monitor's work on a thread of its own
+/// (docs/background.md): each call is queued for that thread (blocking only while the
+/// queue is full), and `rm_monitor_checkpoint`, `rm_monitor_figures` and
+/// `rm_monitor_counts` wait for it. The calls that add or remove report a refusal at a
+/// later call on the handle, as that call's status, its message naming the refused call
+/// by number (the handle numbers its add, remove and checkpoint calls from 0), while the
+/// later call itself was made; `rm_monitor_checkpoint` reports one beside its report.
+/// `*added` of the edge calls is the number of edges given (whether each is new is not
+/// known when it is queued). The callback is called on that thread: `thread_safe` is
+/// still honoured (the calls are serialized). A callback failure ends the thread and
+/// poisons the handle (`rollback_on_callback_error` does not apply). Freeing the handle
+/// waits for the thread to finish every queued call.
+///
+/// Errors: those of [`rm_monitor_create`]; `RM_ERR_PANIC` when no thread can be started.
+///
+/// # Safety
+///
+/// As [`rm_monitor_create`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_create_threaded(
+    options: *const RmOptions,
+    out: *mut *mut RmMonitor,
+) -> RmStatus {
+    guarded(|| {
+        if out.is_null() {
+            return Err(refuse(RmStatus::Null, "out is null"));
+        }
+        // SAFETY: checked non-null.
+        unsafe { out.write(std::ptr::null_mut()) };
+        // SAFETY: the caller's promise.
+        let o =
+            unsafe { options.as_ref() }.ok_or_else(|| refuse(RmStatus::Null, "options is null"))?;
+        // SAFETY: the caller's promise about the option's pointers.
+        let local = unsafe { create(o) }?;
+        let witnesses = local
+            .monitor
+            .config()
+            .witnesses()
+            .map(<[f64]>::to_vec)
+            .collect();
+        let dimension = local.visibility.dimension;
+        let monitor = local
+            .monitor
+            .spawn()
+            .map_err(|e| refuse(RmStatus::Panic, format!("no thread for the monitor: {e}")))?;
+        let handle = RmMonitor {
+            handle: Box::new(threaded::Threaded {
+                monitor,
+                visibility: local.visibility,
+                dimension,
+                witnesses,
+                poisoned: None,
+            }),
+        };
+        // SAFETY: checked non-null.
+        unsafe { out.write(Box::into_raw(Box::new(handle))) };
+        Ok(())
     })
 }
 

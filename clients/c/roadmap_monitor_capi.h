@@ -159,6 +159,12 @@ const char *rm_last_error(void);
 rm_status rm_options_default(rm_options *options);
 /* *out is NULL on failure. */
 rm_status rm_monitor_create(const rm_options *options, rm_monitor **out);
+/* As rm_monitor_create, the monitor's work on a thread of its own (docs/background.md):
+ * calls are queued for it; a refused add or remove is reported by a later call on the
+ * handle (its message names the refused call's number), which was itself made;
+ * rm_monitor_checkpoint, rm_monitor_figures and rm_monitor_counts wait for the thread.
+ * *added of the edge calls is the number of edges given. rm_monitor_free waits for it. */
+rm_status rm_monitor_create_threaded(const rm_options *options, rm_monitor **out);
 rm_status rm_connect_options_default(rm_connect_options *options);
 /* A session with the sidecar serving `service` (its --service NAME), *out NULL on failure.
  * The handle takes every call below, on the thread that connected it only; events are
