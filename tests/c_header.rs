@@ -16,7 +16,7 @@ const HEADERS: &[(&str, &str, &[&str])] = &[
     (
         "clients/c/roadmap_monitor_capi.h",
         "cbindgen.toml",
-        &["src/ffi.rs", "src/ffi/sidecar.rs"],
+        &["src/ffi.rs", "src/ffi/sidecar.rs", "src/ffi/threaded.rs"],
     ),
     (
         "clients/c/roadmap_monitor.h",
