@@ -202,6 +202,26 @@ rm_status rm_options_default(struct rm_options *options);
 // states.
 rm_status rm_monitor_create(const struct rm_options *options, struct rm_monitor **out);
 
+// As [`rm_monitor_create`], with the monitor's work on a thread of its own
+// (docs/background.md): each call is queued for that thread (blocking only while the
+// queue is full), and `rm_monitor_checkpoint`, `rm_monitor_figures` and
+// `rm_monitor_counts` wait for it. The calls that add or remove report a refusal at a
+// later call on the handle, as that call's status, its message naming the refused call
+// by number (the handle numbers its add, remove and checkpoint calls from 0), while the
+// later call itself was made; `rm_monitor_checkpoint` reports one beside its report.
+// `*added` of the edge calls is the number of edges given (whether each is new is not
+// known when it is queued). The callback is called on that thread: `thread_safe` is
+// still honoured (the calls are serialized). A callback failure ends the thread and
+// poisons the handle (`rollback_on_callback_error` does not apply). Freeing the handle
+// waits for the thread to finish every queued call.
+//
+// Errors: those of [`rm_monitor_create`]; `RM_ERR_PANIC` when no thread can be started.
+//
+// # Safety
+//
+// As [`rm_monitor_create`].
+rm_status rm_monitor_create_threaded(const struct rm_options *options, struct rm_monitor **out);
+
 // Frees a monitor; null is a no-op. Never fails; the handle is invalid afterwards.
 //
 // # Safety
