@@ -46,9 +46,10 @@ pub struct CheckpointStats {
 impl CheckpointStats {
     /// The most coverage or connectivity that the witnesses no node sees could still add:
     /// with `U` of the `W` witnesses unreached, the larger of `U / W` and the share of
-    /// witness pairs that hold an unreached one, `(U (W - 1) - U (U - 1) / 2) / (W (W -
-    /// 1) / 2)` (0 without witnesses). An unreached witness is a free configuration, so
-    /// this gain is there for a sampler that reaches it. O(1).
+    /// witness pairs that hold an unreached one,
+    /// `(U (W - 1) - U (U - 1) / 2) / (W (W - 1) / 2)` (0 without witnesses). An unreached
+    /// witness is a free configuration, so this gain is there for a sampler that reaches
+    /// it. O(1).
     ///
     /// ```
     /// use roadmap_monitor::CheckpointStats;
