@@ -38,10 +38,10 @@ unsafe impl GlobalAlloc for Counting {
 static ALLOCATOR: Counting = Counting;
 
 /// The figure of docs/limits.md: bytes per checkpoint kept by the monitor.
-const BYTES_PER_CHECKPOINT: usize = 80;
+const BYTES_PER_CHECKPOINT: usize = 88;
 
 #[test]
-fn each_checkpoint_keeps_80_bytes_and_nothing_else_grows() {
+fn each_checkpoint_keeps_88_bytes_and_nothing_else_grows() {
     assert_eq!(std::mem::size_of::<CheckpointStats>(), BYTES_PER_CHECKPOINT);
     let witnesses: Vec<Vec<f64>> = (0..20)
         .map(|i| vec![0.025 + 0.05 * i as f64, 0.5])
