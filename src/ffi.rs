@@ -371,7 +371,10 @@ fn guarded(body: impl FnOnce() -> Outcome) -> RmStatus {
                 RmStatus::Callback,
                 format!("the visibility callback reported error {code}"),
             ),
-            None => refuse(RmStatus::Panic, format!("panic: {}", panic_text(&*payload))),
+            None => refuse(
+                RmStatus::Panic,
+                format!("panic: {}", crate::monitor::panic_text(&*payload)),
+            ),
         })
     });
     match outcome {
@@ -383,16 +386,6 @@ fn guarded(body: impl FnOnce() -> Outcome) -> RmStatus {
             set_last_error(&message);
             status
         }
-    }
-}
-
-fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
-    if let Some(s) = payload.downcast_ref::<&str>() {
-        (*s).to_string()
-    } else if let Some(s) = payload.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "unknown payload".to_string()
     }
 }
 
@@ -448,7 +441,7 @@ unsafe fn with_handle<T>(
     match catch_unwind(AssertUnwindSafe(|| call(&mut *handle))) {
         Ok(result) => result,
         Err(payload) => {
-            let why = format!("panic: {}", panic_text(&*payload));
+            let why = format!("panic: {}", crate::monitor::panic_text(&*payload));
             handle.poison(why.clone());
             Err(refuse(RmStatus::Panic, why))
         }
@@ -635,6 +628,21 @@ pub unsafe extern "C" fn rm_monitor_create(
     options: *const RmOptions,
     out: *mut *mut RmMonitor,
 ) -> RmStatus {
+    // SAFETY: the caller's promises, passed on.
+    unsafe { create_into(options, out, |local| Ok(Box::new(local))) }
+}
+
+/// What both constructors do around the handle `make` builds from the options' monitor:
+/// `*out` cleared first, the options read, the handle handed out only when it was built.
+///
+/// # Safety
+///
+/// As [`rm_monitor_create`].
+unsafe fn create_into(
+    options: *const RmOptions,
+    out: *mut *mut RmMonitor,
+    make: impl FnOnce(Local) -> Result<Box<dyn Handle>, Refusal>,
+) -> RmStatus {
     guarded(|| {
         if out.is_null() {
             return Err(refuse(RmStatus::Null, "out is null"));
@@ -645,9 +653,8 @@ pub unsafe extern "C" fn rm_monitor_create(
         let o =
             unsafe { options.as_ref() }.ok_or_else(|| refuse(RmStatus::Null, "options is null"))?;
         // SAFETY: the caller's promise about the option's pointers.
-        let monitor = unsafe { create(o) }?;
         let handle = RmMonitor {
-            handle: Box::new(monitor),
+            handle: make(unsafe { create(o) }?)?,
         };
         // SAFETY: checked non-null.
         unsafe { out.write(Box::into_raw(Box::new(handle))) };
@@ -755,41 +762,29 @@ pub unsafe extern "C" fn rm_monitor_create_threaded(
     options: *const RmOptions,
     out: *mut *mut RmMonitor,
 ) -> RmStatus {
-    guarded(|| {
-        if out.is_null() {
-            return Err(refuse(RmStatus::Null, "out is null"));
-        }
-        // SAFETY: checked non-null.
-        unsafe { out.write(std::ptr::null_mut()) };
-        // SAFETY: the caller's promise.
-        let o =
-            unsafe { options.as_ref() }.ok_or_else(|| refuse(RmStatus::Null, "options is null"))?;
-        // SAFETY: the caller's promise about the option's pointers.
-        let local = unsafe { create(o) }?;
-        let witnesses = local
-            .monitor
-            .config()
-            .witnesses()
-            .map(<[f64]>::to_vec)
-            .collect();
-        let dimension = local.visibility.dimension;
-        let monitor = local
-            .monitor
-            .spawn()
-            .map_err(|e| refuse(RmStatus::Panic, format!("no thread for the monitor: {e}")))?;
-        let handle = RmMonitor {
-            handle: Box::new(threaded::Threaded {
+    // SAFETY: the caller's promises, passed on.
+    unsafe {
+        create_into(options, out, |local| {
+            let witnesses = local
+                .monitor
+                .config()
+                .witnesses()
+                .map(<[f64]>::to_vec)
+                .collect();
+            let dimension = local.visibility.dimension;
+            let monitor = local
+                .monitor
+                .spawn()
+                .map_err(|e| refuse(RmStatus::Panic, format!("no thread for the monitor: {e}")))?;
+            Ok(Box::new(threaded::Threaded {
                 monitor,
                 visibility: local.visibility,
                 dimension,
                 witnesses,
                 poisoned: None,
-            }),
-        };
-        // SAFETY: checked non-null.
-        unsafe { out.write(Box::into_raw(Box::new(handle))) };
-        Ok(())
-    })
+            }) as Box<dyn Handle>)
+        })
+    }
 }
 
 /// Frees a monitor; null is a no-op. Never fails; the handle is invalid afterwards.
@@ -841,7 +836,7 @@ impl Local {
                         ))
                     }
                     (None, _) => {
-                        let why = format!("panic: {}", panic_text(&*payload));
+                        let why = format!("panic: {}", crate::monitor::panic_text(&*payload));
                         self.poisoned = Some(why.clone());
                         Err(refuse(RmStatus::Panic, why))
                     }

@@ -1,6 +1,7 @@
 //! The online monitor.
 
 mod background;
+pub(crate) use background::panic_text;
 mod batch;
 mod components;
 mod edges;
