@@ -27,7 +27,7 @@
 //! points at as many valid values as the call's counts say.
 
 use crate::report::{CheckpointNumbers, fit_text};
-use crate::space::{AlignedBox, StateSpace};
+use crate::space::{AlignedBox, BoundedVisibility};
 use crate::{
     AddEdgeError, AddNodeError, AddNodesError, BuildError, CheckpointReport, ConfigurationError,
     Configurations, Criterion, DEFAULT_CONFIDENCE, Figures, Monitor, MonitorConfig,
@@ -266,36 +266,6 @@ impl Visibility for CVisibility {
     }
     fn dimension(&self) -> Option<usize> {
         Some(self.dimension)
-    }
-}
-
-/// The callback's bounds as a space to draw witnesses in: uniform in the bounds
-/// (`StateSpace::sample_uniform`, the same draws as `BoxesSpace`), valid where
-/// `visible(q, q)`.
-struct BoundsSampler<'a>(&'a CVisibility, &'a [f64], &'a [f64]);
-
-impl Visibility for BoundsSampler<'_> {
-    fn visible(&self, p: &[f64], q: &[f64]) -> bool {
-        self.0.ask(p, q)
-    }
-}
-
-impl StateSpace for BoundsSampler<'_> {
-    fn lower(&self) -> &[f64] {
-        self.1
-    }
-    fn upper(&self) -> &[f64] {
-        self.2
-    }
-    fn is_valid(&self, q: &[f64]) -> bool {
-        self.0.ask(q, q)
-    }
-    fn distance(&self, p: &[f64], q: &[f64]) -> f64 {
-        p.iter()
-            .zip(q)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>()
-            .sqrt()
     }
 }
 
@@ -726,7 +696,7 @@ unsafe fn create(o: &RmOptions) -> Result<Local, Refusal> {
             .bounds
             .as_ref()
             .ok_or_else(|| config_error("sample_witnesses needs lower and upper bounds"))?;
-        let sampler = BoundsSampler(&visibility, &bounds.lower, &bounds.upper);
+        let sampler = BoundedVisibility::new(&visibility, &bounds.lower, &bounds.upper);
         builder = builder.sample_witnesses(&sampler, o.sample_witnesses, o.seed);
     }
     let config = builder.build().map_err(build_refusal)?;

@@ -6,9 +6,11 @@
 //! A leaf: it names nothing of the crate but the core. Robots among real obstacles live
 //! in the `scene` module; scene names and files are read by the `catalogue` module above.
 
+mod bounded;
 mod boxes;
 mod truth;
 
+pub use bounded::BoundedVisibility;
 pub use boxes::{AlignedBox, BoxesSpace};
 pub use truth::{FreeSpaceComponents, MAX_CELLS, TooManyCells};
 

@@ -7,7 +7,7 @@ use numpy::{PyArray1, PyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use roadmap_monitor::catalogue::{self, LoadedScene};
-use roadmap_monitor::space::StateSpace;
+use roadmap_monitor::space::{BoundedVisibility, StateSpace};
 use roadmap_monitor::{MonitorConfig, Visibility};
 use std::panic::resume_unwind;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -93,35 +93,6 @@ impl Visibility for Callable {
     }
 }
 
-/// The callable's bounds as a space to draw witnesses in: uniform in the bounds (the draws
-/// of a `BoxesSpace` with those bounds), valid where `visible(q, q)`.
-struct BoundsSampler<'a>(&'a Callable, &'a [f64], &'a [f64]);
-
-impl Visibility for BoundsSampler<'_> {
-    fn visible(&self, p: &[f64], q: &[f64]) -> bool {
-        self.0.ask(p, q)
-    }
-}
-
-impl StateSpace for BoundsSampler<'_> {
-    fn lower(&self) -> &[f64] {
-        self.1
-    }
-    fn upper(&self) -> &[f64] {
-        self.2
-    }
-    fn is_valid(&self, q: &[f64]) -> bool {
-        self.0.ask(q, q)
-    }
-    fn distance(&self, p: &[f64], q: &[f64]) -> f64 {
-        p.iter()
-            .zip(q)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>()
-            .sqrt()
-    }
-}
-
 /// The local planner of a monitor.
 #[derive(Clone)]
 pub enum Space {
@@ -154,7 +125,7 @@ impl Space {
                     value_error("witness_count: sampling witnesses for a callable needs lower and upper bounds")
                 })?;
                 builder
-                    .sample_witnesses(&BoundsSampler(c, lower, upper), count, seed)
+                    .sample_witnesses(&BoundedVisibility::new(c, lower, upper), count, seed)
                     .build()
             }
         })
