@@ -55,10 +55,6 @@ impl<V: Visibility + ?Sized> StateSpace for BoundedVisibility<'_, V> {
         self.visibility.visible_inside(q, q)
     }
     fn distance(&self, p: &[f64], q: &[f64]) -> f64 {
-        p.iter()
-            .zip(q)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>()
-            .sqrt()
+        super::euclidean(p, q)
     }
 }

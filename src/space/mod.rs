@@ -253,6 +253,15 @@ impl MonitorConfigBuilder {
     }
 }
 
+/// The Euclidean distance between `p` and `q`. O(d).
+pub(crate) fn euclidean(p: &[f64], q: &[f64]) -> f64 {
+    p.iter()
+        .zip(q)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        .sqrt()
+}
+
 impl StateSpace for BoxesSpace {
     fn lower(&self) -> &[f64] {
         &self.bounds().lower
@@ -264,11 +273,7 @@ impl StateSpace for BoxesSpace {
         self.is_free(q)
     }
     fn distance(&self, p: &[f64], q: &[f64]) -> f64 {
-        p.iter()
-            .zip(q)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum::<f64>()
-            .sqrt()
+        euclidean(p, q)
     }
     fn clearance(&self, q: &[f64]) -> Option<f64> {
         Some(self.signed_clearance(q))
