@@ -1,8 +1,9 @@
-//! The monitor's shortcut for the robot scenes' safe local planner
-//! ([`SceneSpace::reference_path_blocked`]) only ever proves what the full swept check
-//! answers: over random pairs on every built-in scene, a blocked reference path means the
-//! full check refuses the motion, and `visible_inside` (the monitor's question, which
-//! takes the shortcut) agrees with `visible` (the full check) on every pair.
+//! The monitor's shortcuts for the robot scenes' safe local planner
+//! ([`SceneSpace::reference_path_blocked`], [`SceneSpace::sampled_motion_collides`]) only
+//! ever prove what the full swept check answers: over random pairs on every built-in
+//! scene, a proof means the full check refuses the motion, and `visible_inside` (the
+//! monitor's question, which takes the shortcuts) agrees with `visible` (the full check)
+//! on every pair.
 #![cfg(feature = "scene")]
 
 use rand::{RngExt, SeedableRng};
@@ -41,7 +42,7 @@ fn the_shortcut_never_disagrees_with_the_full_check_on_any_builtin_scene() {
             "{name}"
         );
         let mut rng = ChaCha8Rng::seed_from_u64(13);
-        let (mut blocked, mut refused, mut pairs) = (0, 0, 0);
+        let (mut blocked, mut sampled, mut refused, mut pairs) = (0, 0, 0, 0);
         for i in 0..1500 {
             let p = valid(space, &mut rng);
             // Far pairs (witness against node), pairs a knn planner would try, and
@@ -53,21 +54,41 @@ fn the_shortcut_never_disagrees_with_the_full_check_on_any_builtin_scene() {
             };
             let full = space.visible(&p, &q);
             let proof = space.reference_path_blocked(&p, &q);
+            let sampled_proof = space.sampled_motion_collides(&p, &q);
             assert!(
                 !(proof && full),
                 "{name}: shortcut refused a motion the planner passes: {p:?} -> {q:?}"
             );
+            assert!(
+                !(sampled_proof && full),
+                "{name}: a sampled configuration collides on a motion the planner passes: {p:?} -> {q:?}"
+            );
+            assert_eq!(
+                space.sampled_motion_collides(&q, &p),
+                sampled_proof,
+                "{name}"
+            );
             assert_eq!(space.visible_inside(&p, &q), full, "{name}: {p:?} -> {q:?}");
             assert_eq!(space.visible_inside(&q, &p), full, "{name}: {q:?} -> {p:?}");
             blocked += proof as u32;
+            sampled += (sampled_proof && !proof) as u32;
             refused += !full as u32;
             pairs += 1;
         }
-        eprintln!("{name}: {blocked} of {pairs} pairs proved blocked, {refused} refused");
+        eprintln!(
+            "{name}: {blocked} of {pairs} pairs proved blocked by the reference path, \
+             {sampled} more by a sampled configuration, {refused} refused"
+        );
         // Not vacuous: in every scene the walls stop many straight paths.
         assert!(
             blocked >= pairs / 20,
             "{name}: only {blocked} of {pairs} pairs blocked"
+        );
+        // Not vacuous either: the sampled configurations prove motions the reference path
+        // does not (when the body swings into a wall its base origin never meets).
+        assert!(
+            sampled > 0,
+            "{name}: no pair proved by a sampled configuration only"
         );
     }
 }

@@ -575,6 +575,49 @@ impl SceneSpace {
         self.world.segment_meets(a, b) || (radius > 0.0 && self.world.capsule_meets(a, b, radius))
     }
 
+    /// A second cheap proof that the safe local planner refuses the motion from `p` to
+    /// `q`: the robot meets an obstacle at one of the configurations the motion passes
+    /// through at `t = k / 16`, `k = 1..16`, tested in bisection order (`1/2`, `1/4`,
+    /// `3/4`, `1/8`, ...) and stopping at the first that collides. The configurations are
+    /// those [`edge_safe`](Self::edge_safe) interpolates (from the same end), and it never
+    /// passes a configuration where a part touches an obstacle: that part is closer than
+    /// the tolerance there, and between its steps no part comes closer than half of it.
+    ///
+    /// `true` only where [`edge_safe`](Self::edge_safe) answers `false`; `false` means "no
+    /// proof". Counted as one validity check per configuration tested. Cost: at most 15
+    /// collision tests, usually one or two for a motion that crosses a wall, against the
+    /// tens to thousands of distance queries of a swept check.
+    ///
+    /// ```
+    /// use roadmap_monitor::scene::builtin;
+    /// let s = builtin("hook-2d").unwrap();
+    /// let (left, right) = ([1.2, 2.0, 0.0], [7.8, 2.0, 0.0]); // two rooms apart
+    /// assert!(s.space().sampled_motion_collides(&left, &right));
+    /// assert!(!s.space().edge_safe(&left, &right, 1e-3));
+    /// ```
+    pub fn sampled_motion_collides(&self, p: &[f64], q: &[f64]) -> bool {
+        const LEVELS: u32 = 4;
+        let (p, q) = canonical(p, q);
+        SCRATCH.with(|s| {
+            let s = &mut *s.borrow_mut();
+            let mut qt = std::mem::take(&mut s.q);
+            qt.resize(p.len(), 0.0);
+            let mut checks = 0u64;
+            let hit = (1..=LEVELS).any(|level| {
+                let n = 1u32 << level;
+                (1..n).step_by(2).any(|k| {
+                    self.robot
+                        .interpolate(p, q, f64::from(k) / f64::from(n), &mut qt);
+                    checks += 1;
+                    self.hits(s, &qt)
+                })
+            });
+            self.validity.fetch_add(checks, Ordering::Relaxed);
+            s.q = qt;
+            hit
+        })
+    }
+
     /// Checks the straight motion from `p` to `q` with `planner`.
     ///
     /// ```
@@ -615,12 +658,15 @@ impl Visibility for SceneSpace {
     fn visible(&self, p: &[f64], q: &[f64]) -> bool {
         self.edge(p, q, self.planner)
     }
-    /// The monitor's questions: for the safe planner, a motion whose
-    /// [`reference_path_blocked`](SceneSpace::reference_path_blocked) is answered `false`
-    /// at the cost of a ray cast (counted as an edge check, without the validity and
+    /// The monitor's questions: for the safe planner, a motion that one of the two cheap
+    /// proofs refuses ([`reference_path_blocked`](SceneSpace::reference_path_blocked), a
+    /// ray cast, then [`sampled_motion_collides`](SceneSpace::sampled_motion_collides), a
+    /// few collision tests) is answered `false` (counted as an edge check, without the
     /// distance checks it spares); everything else as [`visible`](Visibility::visible).
     fn visible_inside(&self, p: &[f64], q: &[f64]) -> bool {
-        if matches!(self.planner, LocalPlanner::Safe { .. }) && self.reference_path_blocked(p, q) {
+        if matches!(self.planner, LocalPlanner::Safe { .. })
+            && (self.reference_path_blocked(p, q) || self.sampled_motion_collides(p, q))
+        {
             self.edges.fetch_add(1, Ordering::Relaxed);
             return false;
         }
