@@ -15,7 +15,8 @@
 //! figure, from `/proc/loadavg`) before and after: the machine may be shared.
 //!
 //! `cargo bench --bench overhead -- --json` prints one JSON object; `--quick` runs 500
-//! nodes once (for CI); `--scenes a,b` picks scenes; `--with-full-checks` adds a third
+//! nodes once (for CI); `--scenes a,b` picks scenes; `--repeats n` sets the repeats (3
+//! by default, 1 with `--quick`); `--with-full-checks` adds a third
 //! run per repeat, interleaved with the others, in which every question of the monitor
 //! takes the full swept check (`visible`, no shortcut: the monitor as it was before the
 //! shortcut), reported as `monitored_full_s` and `overhead_full`. `cargo bench` passes
@@ -372,6 +373,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let (mut json_out, mut quick, mut with_full) = (false, false, false);
     let mut scenes = SCENES.map(String::from).to_vec();
+    let mut repeats_arg: Option<usize> = None;
     let mut i = 0;
     while i < args.len() {
         match args[i].as_str() {
@@ -383,9 +385,22 @@ fn main() {
                 i += 1;
                 scenes = args[i].split(',').map(String::from).collect();
             }
+            "--repeats" if i + 1 < args.len() => {
+                i += 1;
+                match args[i].parse() {
+                    Ok(n) if n > 0 => repeats_arg = Some(n),
+                    _ => {
+                        eprintln!(
+                            "overhead: --repeats wants a positive count, not {:?}",
+                            args[i]
+                        );
+                        std::process::exit(2);
+                    }
+                }
+            }
             other => {
                 eprintln!(
-                    "overhead: unknown argument {other:?} (known: --json, --quick, --with-full-checks, --scenes a,b)"
+                    "overhead: unknown argument {other:?} (known: --json, --quick, --with-full-checks, --scenes a,b, --repeats n)"
                 );
                 std::process::exit(2);
             }
@@ -393,6 +408,7 @@ fn main() {
         i += 1;
     }
     let (nodes, repeats) = if quick { (500, 1) } else { (2000, 3) };
+    let repeats = repeats_arg.unwrap_or(repeats);
     let mut per_scene = serde_json::Map::new();
     let mut overhead_max = 0.0f64;
     let mut overhead_threaded_max = 0.0f64;
