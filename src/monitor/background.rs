@@ -873,6 +873,37 @@ impl<V: Visibility + Send + 'static, S: EventSink + 'static> BackgroundMonitor<V
         Ok(value)
     }
 
+    /// Queues `call` to run on the monitor after every call sent before it, and returns
+    /// without waiting (blocking only while the queue is full, as an event call does): a
+    /// binding's own compound call (all or none over several of the monitor's calls),
+    /// applied in order with the others. It is not an event call (it takes no sequence
+    /// number) and the worker sends nothing back for it: `call` sends what it finds to
+    /// where its caller reads it. A panic in `call` ends the worker, as a panic in the
+    /// local planner does. O(1).
+    ///
+    /// # Errors
+    ///
+    /// As [`add_node`](Self::add_node).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut b = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?.spawn()?;
+    /// let (found, answers) = std::sync::mpsc::channel();
+    /// b.submit(move |m| {
+    ///     let added = m.add_node(0, &[0.5]).and_then(|()| m.add_node(1, &[0.7]));
+    ///     let _ = found.send(added.is_ok());
+    /// })?;
+    /// assert_eq!(b.figures()?.nodes, 2);
+    /// assert_eq!(answers.try_recv(), Ok(true));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn submit(
+        &mut self,
+        call: impl FnOnce(&mut Monitor<V, S>) + Send + 'static,
+    ) -> Result<(), BackgroundError> {
+        self.push(Op::Inspect(Box::new(call)))
+    }
+
     /// The figures after every call sent before ([`Monitor::figures`]). Waits for the
     /// worker.
     ///
