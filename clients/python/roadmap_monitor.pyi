@@ -19,6 +19,8 @@ Visible = Callable[[FloatArray, FloatArray], bool]
 class MonitorError(Exception):
     """The monitor's state refuses the call; the monitor is unchanged."""
 
+    call: int  # threaded=True, raised by a later call: the refused call's number
+
 class DuplicateIdError(MonitorError):
     """A node id exists already, or a removed node came back with another configuration."""
 
@@ -158,7 +160,17 @@ class Monitor:
         lower: Optional[Configuration] = None,
         upper: Optional[Configuration] = None,
         rollback: bool = True,
-    ) -> None: ...
+        threaded: bool = False,
+        queue: int = 64,
+    ) -> None:
+        """``threaded=True``: the work runs on a thread of its own (docs/background.md).
+        add_*/remove_* queue the call (argument errors raise at once); a refusal of the
+        monitor (same class and message as inline, with ``call``: the refused call's
+        number, add_*/remove_* calls counted from 0) is raised by the next add_*,
+        remove_*, checkpoint(), figures() or close() after the thread reached it, one per
+        call, oldest first; the call that raises it was made. checkpoint(), figures() and
+        the reads wait for the thread. At most ``queue`` batches of 128 calls wait; a
+        full queue blocks the call (without the GIL)."""
     @staticmethod
     def restore(
         snapshot: bytes,
@@ -168,11 +180,16 @@ class Monitor:
         lower: Optional[Configuration] = None,
         upper: Optional[Configuration] = None,
         rollback: bool = True,
+        threaded: bool = False,
+        queue: int = 64,
     ) -> Monitor: ...
     def add_node(self, id: int, q: Configuration) -> None: ...
-    def add_nodes(self, ids: Ids, qs: Configurations, edges: Optional[Pairs] = None) -> int: ...
-    def add_edge(self, a: int, b: int) -> bool: ...
-    def add_edges(self, pairs: Pairs) -> int: ...
+    def add_nodes(self, ids: Ids, qs: Configurations, edges: Optional[Pairs] = None) -> int:
+        """Edges new; threaded: edges given (queued)."""
+    def add_edge(self, a: int, b: int) -> bool:
+        """Whether new; threaded: True (queued)."""
+    def add_edges(self, pairs: Pairs) -> int:
+        """Edges new; threaded: edges given (queued)."""
     def remove_edge(self, a: int, b: int) -> None: ...
     def remove_node(self, id: int) -> None: ...
     def checkpoint(self) -> Report: ...
@@ -182,6 +199,13 @@ class Monitor:
     def snapshot(self) -> bytes: ...
     def contains_node(self, id: int) -> bool: ...
     def configuration(self, id: int) -> Optional[FloatArray]: ...
+    def close(self) -> None:
+        """Threaded: waits for the thread, joins it, goes on inline; raises the oldest
+        refusal not raised yet."""
+    def __enter__(self) -> Monitor: ...
+    def __exit__(self, exc_type: object = None, exc_value: object = None, traceback: object = None) -> bool: ...
+    @property
+    def threaded(self) -> bool: ...
     @property
     def last_report(self) -> Optional[Report]: ...
     @property

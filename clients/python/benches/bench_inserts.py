@@ -11,6 +11,13 @@ the same events, side by side in one run (rounds in rotating order, medians):
   `add_edges(pairs)` per 1,000 nodes, and the core's `add_nodes` then `add_edge` in that
   order from Rust: every edge then arrives after its newer end stopped being the newest
   node (the core's slower path for late edges);
+- `python_threaded_batch_1` / `python_threaded_batch_1000`: the same two Python paths with
+  `Monitor(..., threaded=True)`, the monitor's work on its own thread: `planner` is the
+  time in the calls (what the planner's thread pays), `end_to_end` until the monitor has
+  applied every event; `threaded_over_inline_*` is the planner's time over the inline
+  path's, within each round, and `threaded_over_inline_cpu_*` the same for the planner
+  thread's CPU time (`*_cpu_ns_per_event`: on a busy machine the wall time also counts
+  the time that other processes, and the monitor's thread, took the planner's core);
 - `sidecar_batch_1` / `sidecar_batch_1000`: the sidecar client
   (clients/python/roadmap_monitor_client.py) to a `roadmap-monitor sidecar` process,
   flushed after every event or every 1,000 events: `planner` is the time in the client's
@@ -56,37 +63,44 @@ def workload(nodes, degree, seed):
     return scene, np.arange(nodes, dtype=np.uint64), qs, np.array(pairs, dtype=np.uint64)
 
 
-def python_batch_1(scene, witnesses, ids, qs, pairs):
-    monitor = rm.Monitor(rm.MonitorConfig(4, witnesses), scene)
+def python_batch_1(scene, witnesses, ids, qs, pairs, threaded=False):
+    monitor = rm.Monitor(rm.MonitorConfig(4, witnesses), scene, threaded=threaded)
     ends = np.searchsorted(pairs[:, 1], ids, side="right").tolist()
     pair_list = pairs.tolist()
     rows = list(qs)
-    start, k = time.perf_counter_ns(), 0
+    start, cpu, k = time.perf_counter_ns(), time.thread_time_ns(), 0
     for i, q in zip(ids.tolist(), rows):
         monitor.add_node(i, q)
         while k < ends[i]:
             monitor.add_edge(pair_list[k][0], i)
             k += 1
-    elapsed = time.perf_counter_ns() - start
-    assert monitor.nodes == len(ids) and monitor.edges == len(pairs)
-    return elapsed
+    return finish(monitor, start, cpu, len(ids), len(pairs), threaded)
 
 
-def python_batch_1000(scene, witnesses, ids, qs, pairs, split=False):
-    monitor = rm.Monitor(rm.MonitorConfig(4, witnesses), scene)
+def finish(monitor, start, cpu, nodes, edges, threaded):
+    """The time in the calls; threaded, also until the monitor applied them all, and the
+    planner thread's CPU time in the calls (on a busy machine the wall time also counts
+    the time other processes took the core)."""
+    elapsed, cpu = time.perf_counter_ns() - start, time.thread_time_ns() - cpu
+    assert monitor.nodes == nodes and monitor.edges == edges  # waits for the thread
+    end_to_end = time.perf_counter_ns() - start
+    monitor.close()
+    return (elapsed, end_to_end, cpu) if threaded else (elapsed, cpu)
+
+
+def python_batch_1000(scene, witnesses, ids, qs, pairs, split=False, threaded=False):
+    monitor = rm.Monitor(rm.MonitorConfig(4, witnesses), scene, threaded=threaded)
     cuts = np.searchsorted(pairs[:, 1], np.arange(0, len(ids) + BATCH, BATCH), side="left")
     blocks = [(ids[s:s + BATCH], qs[s:s + BATCH], pairs[cuts[b]:cuts[b + 1]])
               for b, s in enumerate(range(0, len(ids), BATCH))]
-    start = time.perf_counter_ns()
+    start, cpu = time.perf_counter_ns(), time.thread_time_ns()
     for block_ids, block_qs, block_pairs in blocks:
         if split:
             monitor.add_nodes(block_ids, block_qs)
             monitor.add_edges(block_pairs)
         else:
             monitor.add_nodes(block_ids, block_qs, edges=block_pairs)
-    elapsed = time.perf_counter_ns() - start
-    assert monitor.nodes == len(ids) and monitor.edges == len(pairs)
-    return elapsed
+    return finish(monitor, start, cpu, len(ids), len(pairs), threaded)
 
 
 def rust(scene, witnesses, ids, qs, pairs, block):
@@ -165,13 +179,15 @@ def main():
         "python_batch_1": lambda r: python_batch_1(scene, witnesses, ids, qs, pairs),
         "python_batch_1000": lambda r: python_batch_1000(scene, witnesses, ids, qs, pairs),
         "python_batch_1000_split": lambda r: python_batch_1000(scene, witnesses, ids, qs, pairs, split=True),
+        "python_threaded_batch_1": lambda r: python_batch_1(scene, witnesses, ids, qs, pairs, threaded=True),
+        "python_threaded_batch_1000": lambda r: python_batch_1000(scene, witnesses, ids, qs, pairs, threaded=True),
     }
     if not args.no_sidecar:
         paths["sidecar_batch_1"] = lambda r: sidecar(binary, scene, witnesses, ids, qs, pairs, 1, r)
         paths["sidecar_batch_1000"] = lambda r: sidecar(binary, scene, witnesses, ids, qs, pairs, BATCH, r)
     # Each Python path runs right beside its Rust path (alternating which goes first); the
     # groups rotate from round to round.
-    groups = [["rust", "python_batch_1", "python_batch_1000"],
+    groups = [["rust", "python_batch_1", "python_batch_1000", "python_threaded_batch_1", "python_threaded_batch_1000"],
               ["rust_nodes_then_edges", "python_batch_1000_split"]]
     groups += [[name] for name in paths if name.startswith("sidecar")]
     times = {name: [] for name in paths}
@@ -179,13 +195,17 @@ def main():
         for group in groups[r % len(groups):] + groups[:r % len(groups)]:
             for name in (group if r % 2 == 0 else group[::-1]):
                 times[name].append(paths[name](r))
+    # Wall times, and the CPU time of the planner thread (last) of the Python paths.
+    cpu = {name: [t[-1] for t in times[name]] for name in times if name.startswith("python_") and "split" not in name}
+    for name in ("python_batch_1", "python_batch_1000", "python_batch_1000_split"):
+        times[name] = [t[0] for t in times[name]]
     out = {"nodes": len(ids), "edges": len(pairs), "events": events, "dimension": 4,
            "witnesses": len(witnesses), "rounds": rounds, "batch": BATCH}
     per_event = lambda values: round(statistics.median(values) / events, 1)
     for name in ("rust", "python_batch_1", "python_batch_1000", "rust_nodes_then_edges",
                  "python_batch_1000_split"):
         out[name + "_ns_per_event"] = per_event(times[name])
-    for name in ("sidecar_batch_1", "sidecar_batch_1000"):
+    for name in ("python_threaded_batch_1", "python_threaded_batch_1000", "sidecar_batch_1", "sidecar_batch_1000"):
         if name in times:
             out[name + "_planner_ns_per_event"] = per_event([t[0] for t in times[name]])
             out[name + "_end_to_end_ns_per_event"] = per_event([t[1] for t in times[name]])
@@ -195,6 +215,14 @@ def main():
                                     ("batch_1000_split", "python_batch_1000_split", "rust_nodes_then_edges")):
         ratios = [p / r for p, r in zip(times[python], times[rust_path])]
         out["python_over_rust_" + name] = round(statistics.median(ratios), 2)
+    for name in ("batch_1", "batch_1000"):
+        threaded, inline = "python_threaded_" + name, "python_" + name
+        ratios = [t[0] / p for t, p in zip(times[threaded], times[inline])]
+        out["threaded_over_inline_" + name] = round(statistics.median(ratios), 2)
+        ratios = [t / p for t, p in zip(cpu[threaded], cpu[inline])]
+        out["threaded_over_inline_cpu_" + name] = round(statistics.median(ratios), 2)
+        out[threaded + "_planner_cpu_ns_per_event"] = per_event(cpu[threaded])
+        out[inline + "_cpu_ns_per_event"] = per_event(cpu[inline])
     out["target_python_over_rust_batch_1000"] = 2.0
     out["meets_target"] = out["python_over_rust_batch_1000"] <= 2.0
     print(json.dumps(out))

@@ -6,7 +6,9 @@ use pyo3::exceptions::{PyException, PyValueError};
 use pyo3::prelude::*;
 use roadmap_monitor::catalogue::LoadSceneError;
 use roadmap_monitor::log::SnapshotError;
-use roadmap_monitor::{AddEdgeError, AddNodeError, BuildError, RemoveEdgeError, RemoveNodeError};
+use roadmap_monitor::{
+    AddEdgeError, AddNodeError, AddNodesError, BuildError, RemoveEdgeError, RemoveNodeError,
+};
 
 pyo3::create_exception!(
     roadmap_monitor,
@@ -65,6 +67,12 @@ pub fn snapshot_error(error: SnapshotError) -> PyErr {
 
 pub fn add_node_error(error: AddNodeError) -> PyErr {
     let message = error.to_string();
+    add_node_error_saying(&error, message)
+}
+
+/// The exception of `error` with another message. Built without the GIL (the monitor's
+/// thread makes them), as every error here.
+fn add_node_error_saying(error: &AddNodeError, message: String) -> PyErr {
     match error {
         AddNodeError::Configuration { .. } => value_error(message),
         AddNodeError::DuplicateId(_) | AddNodeError::ChangedConfiguration(_) => {
@@ -74,8 +82,26 @@ pub fn add_node_error(error: AddNodeError) -> PyErr {
     }
 }
 
+/// A refused batch: the node's exception, with the batch position in the message.
+pub fn add_nodes_error(error: AddNodesError) -> PyErr {
+    match &error {
+        AddNodesError::Node { error: node, .. } => add_node_error_saying(node, error.to_string()),
+        AddNodesError::Count { .. } => value_error(error.to_string()),
+    }
+}
+
 pub fn add_edge_error(error: AddEdgeError) -> PyErr {
     let message = error.to_string();
+    add_edge_error_saying(&error, message)
+}
+
+/// A refused edge of a batch, its message after `at` (the argument and position).
+pub fn add_edge_error_at(error: AddEdgeError, at: &str) -> PyErr {
+    let message = format!("{at}: {error}");
+    add_edge_error_saying(&error, message)
+}
+
+fn add_edge_error_saying(error: &AddEdgeError, message: String) -> PyErr {
     match error {
         AddEdgeError::UnknownNode(_) => UnknownNodeError::new_err(message),
         AddEdgeError::SelfLoop(_) => value_error(message),

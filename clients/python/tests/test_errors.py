@@ -165,7 +165,8 @@ def test_bad_scenes_and_local_planners():
         rm.Monitor(rm.MonitorConfig(2, witness_count=5), visible=lambda p, q: True)
 
 
-def test_a_callable_that_raises_reaches_the_caller_and_rolls_back():
+@pytest.mark.parametrize("threaded", [False, True])
+def test_a_callable_that_raises_reaches_the_caller_and_rolls_back(threaded):
     calls = {"n": 0, "fail_at": None}
 
     def visible(p, q):
@@ -175,7 +176,7 @@ def test_a_callable_that_raises_reaches_the_caller_and_rolls_back():
         return bool(abs(p[0] - q[0]) < 0.5)
 
     monitor = rm.Monitor(rm.MonitorConfig(2, [[0.1, 0.1], [0.9, 0.9], [0.3, 0.3]]), visible=visible,
-                         lower=[0, 0], upper=[1, 1])
+                         lower=[0, 0], upper=[1, 1], threaded=threaded)  # threaded: asked on its thread
     monitor.add_nodes([0, 1], [[0.1, 0.1], [0.2, 0.2]])
     first = monitor.checkpoint()
     monitor.add_nodes([2, 3], [[0.8, 0.8], [0.9, 0.95]])
@@ -194,8 +195,10 @@ def test_a_callable_that_raises_reaches_the_caller_and_rolls_back():
     assert second.checkpoint == first.checkpoint + 1 and second.nodes == 4
 
 
-def test_a_callable_that_raises_without_rollback_poisons():
-    monitor = rm.Monitor(rm.MonitorConfig(1, [[0.5]]), visible=lambda p, q: 1 / 0, rollback=False)
+@pytest.mark.parametrize("threaded", [False, True])
+def test_a_callable_that_raises_without_rollback_poisons(threaded):
+    monitor = rm.Monitor(rm.MonitorConfig(1, [[0.5]]), visible=lambda p, q: 1 / 0, rollback=False,
+                         threaded=threaded)
     monitor.add_node(0, [0.25])
     with pytest.raises(ZeroDivisionError):
         monitor.checkpoint()

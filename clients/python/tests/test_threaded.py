@@ -1,0 +1,360 @@
+"""`Monitor(..., threaded=True)`: the monitor's work on a thread of its own. The same random
+event streams (refused calls among them) into a threaded and an inline monitor give equal
+reports at every checkpoint, equal snapshots and equal exceptions, a refusal raised by a
+later call; close and del join the thread; a `visible` callable runs on that thread."""
+
+import faulthandler
+import gc
+import os
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import roadmap_monitor as rm
+from conftest import grow
+
+SCENE = rm.Scene("boxes-2d")
+THREAD_NAME = "roadmap-monitor"  # the worker's name, set as it starts
+
+
+@pytest.fixture(autouse=True)
+def no_hang():
+    """A deadlock fails the run with every thread's stack instead of hanging CI."""
+    faulthandler.dump_traceback_later(120, exit=True)
+    yield
+    faulthandler.cancel_dump_traceback_later()
+
+
+def worker_threads():
+    names = []
+    for task in os.listdir("/proc/self/task"):
+        try:
+            with open("/proc/self/task/%s/comm" % task) as f:
+                names.append(f.read().strip())
+        except FileNotFoundError:
+            pass  # a thread that ended meanwhile
+    return names.count(THREAD_NAME)
+
+
+def random_stream(seed, length=900):
+    """Calls as a planner's glue would make them, about one in eight refused (duplicate ids,
+    unknown nodes, NaN, wrong dimension, out of bounds, self-loops, missing edges, bad
+    batches), some refused while reading the arguments, with checkpoints and figures."""
+    rng = np.random.default_rng(seed)
+    qs = SCENE.sample_witnesses(length, seed=seed)
+    calls, nodes, edges, next_id = [], [], [], 0
+
+    def q_of(i):
+        return qs[i % len(qs)].tolist()
+
+    for step in range(length):
+        r = rng.random()
+        if r < 0.30 or len(nodes) < 3:
+            if rng.random() < 0.1 and nodes:
+                calls.append(("add_node", int(rng.choice(nodes)), q_of(next_id)))  # duplicate
+            elif rng.random() < 0.05:
+                calls.append(("add_node", next_id, [0.5, float("nan")]))
+            elif rng.random() < 0.03:
+                calls.append(("add_node", next_id, [0.5, 0.5, 0.5]))  # wrong dimension
+            elif rng.random() < 0.03:
+                calls.append(("add_node", next_id, [1.5, 0.5]))  # outside the bounds
+            else:
+                calls.append(("add_node", next_id, q_of(next_id)))
+                nodes.append(next_id)
+                next_id += 1
+        elif r < 0.55:
+            a, b = (int(x) for x in rng.choice(nodes, size=2))
+            if rng.random() < 0.08:
+                b = next_id + 1000  # unknown
+            calls.append(("add_edge", a, b))  # a == b now and then: a self-loop
+            if a != b and b in nodes:
+                edges.append((a, b))
+        elif r < 0.65:
+            n = int(rng.integers(1, 6))
+            ids = list(range(next_id, next_id + n))
+            batch_qs = [q_of(i) for i in ids]
+            pairs = [(int(rng.choice(nodes + ids[:k])), ids[k]) for k in range(n)]
+            if rng.random() < 0.15:
+                pairs.append((ids[0], next_id + 5000))  # unknown: the batch is refused
+            elif rng.random() < 0.1:
+                ids[-1] = int(rng.choice(nodes))  # a duplicate within the batch
+            calls.append(("add_nodes", np.array(ids, dtype=np.uint64), np.array(batch_qs), np.array(pairs, dtype=np.uint64)))
+            if len(pairs) == n and ids[-1] == next_id + n - 1:
+                nodes.extend(ids)
+                edges.extend(pairs)
+                next_id += n
+        elif r < 0.72:
+            pairs = [tuple(int(x) for x in rng.choice(nodes, size=2)) for _ in range(int(rng.integers(1, 4)))]
+            if rng.random() < 0.2:
+                pairs.append((nodes[0], next_id + 7000))
+            calls.append(("add_edges", pairs))
+        elif r < 0.80 and edges:
+            k = int(rng.integers(len(edges)))
+            a, b = edges[k]
+            if rng.random() < 0.8:
+                edges.pop(k)
+            calls.append(("remove_edge", b, a))  # the second time: no such edge
+        elif r < 0.84 and nodes:
+            k = int(rng.integers(len(nodes)))
+            victim = nodes[k] if rng.random() < 0.85 else next_id + 9000
+            calls.append(("remove_node", victim))
+            if victim in nodes:
+                nodes.remove(victim)
+                edges = [e for e in edges if victim not in e]
+        elif r < 0.86:
+            calls.append(("add_node", "seven", [0.5, 0.5]))  # a TypeError while reading
+        elif r < 0.87:
+            calls.append(("add_edges", np.zeros((2, 3), dtype=np.uint64)))  # a bad shape
+        elif r < 0.95:
+            calls.append(("checkpoint",))
+        else:
+            calls.append(("figures",))
+    calls.append(("checkpoint",))
+    return calls
+
+
+def drive(monitor, calls):
+    """Makes the calls; returns the reports, the exceptions as (refused call's number,
+    class, message), the final snapshot and how many exceptions a later call raised. A
+    numbered exception is about that earlier call; the call that raised it was made."""
+    numbered = ("add_node", "add_nodes", "add_edge", "add_edges", "remove_edge", "remove_node")
+    reports, refusals, order, number = [], [], [], 0
+    for call in calls:
+        name, args = call[0], call[1:]
+        this = number if name in numbered else None
+        number += name in numbered
+        try:
+            result = getattr(monitor, name)(*args)
+            if name in ("checkpoint", "figures"):
+                reports.append((name, result.to_dict()))
+        except Exception as e:
+            about = getattr(e, "call", None)
+            if about is None:
+                assert this is not None or name in ("checkpoint", "figures"), e
+                about = this
+            else:
+                assert this is None or about < this, (about, this)
+                order.append(about)
+                if name == "checkpoint":  # it took its checkpoint all the same
+                    reports.append((name, monitor.last_report.to_dict()))
+                elif name == "figures":  # the figures are lost: ask again (they are the same)
+                    while True:
+                        try:
+                            reports.append((name, monitor.figures().to_dict()))
+                            break
+                        except Exception as again:
+                            order.append(again.call)
+                            refusals.append((again.call, type(again).__name__, str(again)))
+            refusals.append((about, type(e).__name__, str(e)))
+    while True:  # close() raises what is left, one per call
+        try:
+            monitor.close()
+            break
+        except Exception as e:
+            order.append(e.call)
+            refusals.append((e.call, type(e).__name__, str(e)))
+    assert order == sorted(order), "refusals are raised oldest first"
+    return reports, sorted(refusals), monitor.snapshot(), len(order)
+
+
+@pytest.mark.parametrize("seed, queue", [(1, 1), (2, 64), (3, 2)])
+def test_a_random_stream_gives_what_inline_gives(seed, queue):
+    config = rm.MonitorConfig(2, witness_count=60, seed=seed)
+    calls = random_stream(seed)
+    inline = drive(rm.Monitor(config, SCENE), calls)
+    threaded_monitor = rm.Monitor(config, SCENE, threaded=True, queue=queue)
+    assert threaded_monitor.threaded
+    threaded = drive(threaded_monitor, calls)
+    assert threaded[3] > 50  # refusals of the monitor, raised by later calls
+    assert not threaded_monitor.threaded  # closed: inline now
+    reports, refusals, snapshot, raised_later = inline
+    assert raised_later == 0
+    assert len(reports) > 40 and reports[-1][1]["nodes"] > 150
+    kinds = {kind for _, kind, _ in refusals}
+    assert {"DuplicateIdError", "UnknownNodeError", "NoSuchEdgeError", "ValueError", "TypeError"} <= kinds, kinds
+    assert any("not finite" in message for _, _, message in refusals)
+    assert threaded[0] == reports  # every checkpoint and figures, figure for figure
+    assert threaded[1] == refusals  # the same exceptions, class and message, for the same calls
+    assert threaded[2] == snapshot
+
+
+def inline_error(*calls):
+    """The exception the inline monitor raises at the last of `calls`."""
+    monitor = rm.Monitor(rm.MonitorConfig(2, [[0.2, 0.2]]), SCENE)
+    for name, *args in calls[:-1]:
+        getattr(monitor, name)(*args)
+    name, *args = calls[-1]
+    with pytest.raises(rm.MonitorError) as raised:
+        getattr(monitor, name)(*args)
+    assert not hasattr(raised.value, "call")
+    return type(raised.value), str(raised.value)
+
+
+def test_a_refusal_is_raised_by_a_later_call_which_was_made():
+    monitor = rm.Monitor(rm.MonitorConfig(2, [[0.2, 0.2]]), SCENE, threaded=True)
+    monitor.add_node(0, [0.1, 0.1])
+    monitor.add_node(0, [0.3, 0.3])  # call 1: a duplicate, queued
+    assert monitor.add_edge(0, 9) is True  # call 2: queued; whether new is not known
+    with pytest.raises(rm.DuplicateIdError) as first:
+        monitor.checkpoint()
+    assert first.value.call == 1
+    assert (type(first.value), str(first.value)) == inline_error(("add_node", 0, [0.1, 0.1]), ("add_node", 0, [0.3, 0.3]))
+    assert monitor.last_report.checkpoint == 1 and monitor.last_report.nodes == 1  # taken all the same
+    with pytest.raises(rm.UnknownNodeError) as second:
+        monitor.add_node(1, [0.15, 0.15])  # call 3 raises call 2's refusal, and is made
+    assert second.value.call == 2
+    assert (type(second.value), str(second.value)) == inline_error(("add_node", 0, [0.1, 0.1]), ("add_edge", 0, 9))
+    assert monitor.nodes == 2 and monitor.checkpoint().nodes == 2
+    monitor.close()  # nothing left to raise
+
+
+def test_leaving_a_with_block_joins_and_raises_what_is_left():
+    with pytest.raises(rm.UnknownNodeError) as left:
+        with rm.Monitor(rm.MonitorConfig(2, [[0.2, 0.2]]), SCENE, threaded=True) as monitor:
+            monitor.add_node(0, [0.1, 0.1])
+            monitor.add_edge(0, 9)
+    assert left.value.call == 1 and not monitor.threaded
+    assert (type(left.value), str(left.value)) == inline_error(("add_node", 0, [0.1, 0.1]), ("add_edge", 0, 9))
+    with pytest.raises(KeyError, match="the block's own"):
+        with rm.Monitor(rm.MonitorConfig(2, [[0.2, 0.2]]), SCENE, threaded=True) as monitor:
+            monitor.add_edge(0, 9)
+            raise KeyError("the block's own")
+    assert not monitor.threaded
+
+
+def test_an_error_in_the_arguments_raises_at_the_call():
+    monitor = rm.Monitor(rm.MonitorConfig(2, [[0.2, 0.2]]), SCENE, threaded=True)
+    with pytest.raises(TypeError, match="expected an int") as bad:
+        monitor.add_node("zero", [0.1, 0.1])
+    assert not hasattr(bad.value, "call")
+    with pytest.raises(ValueError, match="ids has 2 entries but qs has 1 rows"):
+        monitor.add_nodes([0, 1], [[0.1, 0.1]])
+    assert monitor.nodes == 0 and monitor.figures().nodes == 0
+    with pytest.raises(ValueError, match="queue: 0 batches"):
+        rm.Monitor(rm.MonitorConfig(2, [[0.2, 0.2]]), SCENE, threaded=True, queue=0)
+
+
+def test_close_and_del_join_the_thread():
+    gc.collect()  # the monitors of earlier tests
+    before = worker_threads()
+    monitor = rm.Monitor(rm.MonitorConfig(2, witness_count=20, seed=1), SCENE, threaded=True)
+    assert monitor.nodes == 0 and worker_threads() == before + 1  # (the read waits for it to start)
+    ids, qs, edges = grow(SCENE, 200, seed=5, radius=0.15)
+    monitor.add_nodes(ids, qs, edges=edges)
+    monitor.close()
+    assert worker_threads() == before and not monitor.threaded
+    # Inline now, with everything the thread applied.
+    assert monitor.nodes == 200 and monitor.edges == len(edges)
+    monitor.add_node(500, [0.05, 0.05])
+    assert monitor.checkpoint().nodes == 201
+    monitor.close()  # again: nothing to do
+    dropped = rm.Monitor(rm.MonitorConfig(2, witness_count=20, seed=1), SCENE, threaded=True, queue=1)
+    for i in range(5000):
+        dropped.add_node(i, qs[i % 200] if i < 200 else qs[i % 200] * 0.5)
+    assert worker_threads() == before + 1  # (it took the first batches: the queue holds 1)
+    del dropped
+    gc.collect()
+    assert worker_threads() == before
+
+
+def test_restore_threaded_goes_on_as_the_original():
+    ids, qs, edges = grow(SCENE, 300, seed=8, radius=0.15)
+    config = rm.MonitorConfig(2, witness_count=50, seed=9)
+    original = rm.Monitor(config, SCENE)
+    original.add_nodes(ids[:150], qs[:150], edges=edges[edges[:, 1] < 150])
+    original.checkpoint()
+    restored = rm.Monitor.restore(original.snapshot(), SCENE, threaded=True)
+    assert restored.threaded and restored.last_report.to_dict() == original.last_report.to_dict()
+    for monitor in (original, restored):
+        monitor.add_nodes(ids[150:], qs[150:], edges=edges[edges[:, 1] >= 150])
+    assert restored.checkpoint().to_dict() == original.checkpoint().to_dict()
+    assert restored.snapshot() == original.snapshot()
+    assert restored.converged() == original.converged() and restored.should_stop() == original.should_stop()
+    assert np.array_equal(restored.configuration(7), original.configuration(7))
+    assert restored.contains_node(299) and restored.configuration(10_000) is None
+    assert "threaded" in repr(restored) and len(restored) == 300
+
+
+def reachable_in_x(p, q):
+    """A local planner in Python: a wall at x = 0.5 with a gap above y = 0.6."""
+    if (p[0] - 0.5) * (q[0] - 0.5) >= 0:
+        return True
+    return bool(p[1] > 0.6 and q[1] > 0.6)
+
+
+def test_a_visible_callable_runs_on_the_thread_and_gives_the_same_reports():
+    config = rm.MonitorConfig(2, witness_count=40, seed=3)
+    ids, qs, edges = grow(SCENE, 240, seed=4, radius=0.12)
+    asked_from = set()
+
+    def visible(p, q):
+        asked_from.add(threading.current_thread().name)
+        return reachable_in_x(p, q)
+
+    reports = {}
+    for threaded in (False, True):
+        monitor = rm.Monitor(config, visible=visible, lower=[0, 0], upper=[1, 1], threaded=threaded, queue=1)
+        got = []
+        for start in range(0, 240, 40):
+            for i in range(start, start + 40):
+                monitor.add_node(ids[i], qs[i])
+            for a, b in edges[(edges[:, 1] >= start) & (edges[:, 1] < start + 40)]:
+                monitor.add_edge(a, b)  # one call per edge: the queue of 1 batch fills
+            monitor.add_edges(edges[:5])  # repeated: all or none, nothing new
+            got.append(monitor.checkpoint().to_dict())
+        reports[threaded] = got
+    assert reports[True] == reports[False] and reports[True][-1]["oracle_calls"] > 500
+    assert reports[True][-1]["edges"] > 6 * 128
+    assert threading.main_thread().name in asked_from  # inline: on the planner's thread
+    assert len(asked_from) > 1  # threaded: on the monitor's (a thread Python did not start)
+
+
+def test_the_callables_exception_comes_first_then_the_refusal():
+    state = {"fail": False}
+
+    def visible(p, q):
+        if state["fail"]:
+            raise KeyError("planner crashed")
+        return reachable_in_x(p, q)
+
+    monitor = rm.Monitor(rm.MonitorConfig(2, [[0.1, 0.1], [0.9, 0.9]]), visible=visible,
+                         lower=[0, 0], upper=[1, 1], threaded=True)
+    monitor.add_nodes([0, 1], [[0.1, 0.1], [0.8, 0.8]])
+    monitor.add_edge(0, 77)  # call 1, refused on the thread
+    before = monitor.snapshot()
+    state["fail"] = True
+    with pytest.raises(KeyError, match="planner crashed"):
+        monitor.checkpoint()  # about the call itself: no `call`
+    assert monitor.snapshot() == before and not monitor.poisoned  # rolled back on the thread
+    state["fail"] = False
+    with pytest.raises(rm.UnknownNodeError) as late:
+        monitor.checkpoint()
+    assert late.value.call == 1 and monitor.last_report.checkpoint == 1 and monitor.last_report.nodes == 2
+    monitor.close()
+
+
+def test_other_python_threads_run_while_the_planner_waits_for_the_thread():
+    scene = rm.Scene("boxes-4d")
+    monitor = rm.Monitor(rm.MonitorConfig(4, witness_count=400, seed=1), scene, threaded=True)
+    qs = scene.sample_witnesses(20000, seed=2)
+    monitor.add_nodes(np.arange(20000), qs)
+    counter = {"n": 0, "stop": False}
+
+    def spin():
+        while not counter["stop"]:
+            counter["n"] += 1
+
+    thread = threading.Thread(target=spin)
+    thread.start()
+    try:
+        time.sleep(0.05)
+        start_count = counter["n"]
+        report = monitor.checkpoint()
+        during = counter["n"] - start_count
+    finally:
+        counter["stop"] = True
+        thread.join()
+    assert report.oracle_calls > 1_000_000
+    assert during > 1000, during
