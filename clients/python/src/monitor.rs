@@ -215,19 +215,18 @@ fn apply_chunk(core: &mut Core, chunk: Chunk) {
             if side.broken {
                 return;
             }
-            match catch_unwind(AssertUnwindSafe(|| edit.apply(core, &chunk.floats))) {
+            match edit.apply_unwinding(core, &chunk.floats) {
                 Ok(Ok(_)) => {}
                 Ok(Err(error)) => side.replies.push(Refused {
                     call: *call,
                     error,
                     poisons: None,
                 }),
-                Err(payload) => {
+                Err((error, why)) => {
                     side.broken = true;
-                    let why = format!("internal error: {}", panic_text(&*payload));
                     side.replies.push(Refused {
                         call: *call,
-                        error: internal_error(&why),
+                        error,
                         poisons: Some(why),
                     });
                 }
@@ -319,6 +318,33 @@ impl<Q: Floats> Edit<Q> {
                 .map_err(remove_edge_error),
             Edit::RemoveNode { id } => core.remove_node(*id).map(|()| 0).map_err(remove_node_error),
         }
+    }
+
+    /// [`apply`](Self::apply), and when it unwinds, the exception to raise and why the
+    /// monitor is poisoned now: a removal may ask the local planner (a split asks the
+    /// witnesses again), and a callable that raises there leaves it half done; any other
+    /// panic is a bug.
+    fn apply_unwinding(
+        &self,
+        core: &mut Core,
+        pool: &[f64],
+    ) -> Result<PyResult<u64>, (PyErr, String)> {
+        catch_unwind(AssertUnwindSafe(|| self.apply(core, pool))).map_err(|payload| {
+            let raised = payload
+                .is::<CallbackFailed>()
+                .then(|| core.visibility().callable().and_then(|c| c.take_failure()))
+                .flatten();
+            match raised {
+                Some(error) => (
+                    error,
+                    "the visible callable raised while a removal asked it".to_string(),
+                ),
+                None => {
+                    let why = format!("internal error: {}", panic_text(&*payload));
+                    (internal_error(&why), why)
+                }
+            }
+        })
     }
 
     /// What a queued call returns: every edge given counts as new.
@@ -594,15 +620,16 @@ impl Monitor {
         self.usable()?;
         match engine_of(&mut self.engine) {
             Engine::Inline(core) => {
-                match catch_unwind(AssertUnwindSafe(|| edit.apply(core, &[]))) {
+                match edit.apply_unwinding(core, &[]) {
                     Ok(result) => {
                         let added = result?;
                         // Refusals left from before a `close()`.
                         self.raise_refused(py)?;
                         Ok(added)
                     }
-                    Err(payload) => {
-                        Err(self.poison(format!("internal error: {}", panic_text(&*payload))))
+                    Err((error, why)) => {
+                        self.poisoned = Some(why);
+                        Err(error)
                     }
                 }
             }
@@ -675,13 +702,23 @@ impl Monitor {
 }
 
 impl Drop for Monitor {
-    /// Hands over the calls gathered for the monitor's thread; the worker's own drop
-    /// then applies every call and joins it (none of them calls Python, so holding the
-    /// GIL cannot deadlock).
+    /// Hands over the calls gathered for the monitor's thread and joins it once it has
+    /// applied every call, without the GIL: a queued removal may be asking a callable.
     fn drop(&mut self) {
-        if let Engine::Threaded(threaded) = engine_of(&mut self.engine) {
-            let _ = threaded.hand_over(None);
-        }
+        let Engine::Threaded(threaded) =
+            std::mem::replace(engine_of(&mut self.engine), Engine::Gone)
+        else {
+            return;
+        };
+        let mut threaded = Some(threaded);
+        let mut stop = || {
+            if let Some(mut threaded) = threaded.take() {
+                let _ = threaded.hand_over(None);
+            } // dropping the worker joins it
+        };
+        // At the interpreter's shutdown: joined with the GIL held.
+        Python::try_attach(|py| py.detach(&mut stop));
+        stop();
     }
 }
 

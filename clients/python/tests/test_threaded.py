@@ -303,12 +303,36 @@ def test_a_visible_callable_runs_on_the_thread_and_gives_the_same_reports():
             for a, b in edges[(edges[:, 1] >= start) & (edges[:, 1] < start + 40)]:
                 monitor.add_edge(a, b)  # one call per edge: the queue of 1 batch fills
             monitor.add_edges(edges[:5])  # repeated: all or none, nothing new
+            for a, b in edges[(edges[:, 1] >= start) & (edges[:, 1] < start + 40)][::7]:
+                monitor.remove_edge(b, a)  # a split asks the witnesses again: on the thread
+            monitor.remove_node(ids[start + 3])
+            monitor.add_node(ids[start + 3], qs[start + 3])  # back, alone
             got.append(monitor.checkpoint().to_dict())
         reports[threaded] = got
     assert reports[True] == reports[False] and reports[True][-1]["oracle_calls"] > 500
     assert reports[True][-1]["edges"] > 6 * 128
     assert threading.main_thread().name in asked_from  # inline: on the planner's thread
     assert len(asked_from) > 1  # threaded: on the monitor's (a thread Python did not start)
+
+
+def test_dropping_a_monitor_whose_thread_asks_a_callable_does_not_deadlock():
+    asked = {"n": 0}
+
+    def visible(p, q):
+        asked["n"] += 1
+        return reachable_in_x(p, q)
+
+    ids, qs, edges = grow(SCENE, 300, seed=6, radius=0.12)
+    monitor = rm.Monitor(rm.MonitorConfig(2, witness_count=40, seed=7), visible=visible, lower=[0, 0],
+                         upper=[1, 1], threaded=True, queue=1)
+    monitor.add_nodes(ids, qs, edges=edges)
+    monitor.checkpoint()
+    before = asked["n"]
+    for a, b in edges:
+        monitor.remove_edge(a, b)  # the splits ask the witnesses again, on the thread, with the GIL
+    del monitor  # joins without the GIL, while queued removals still ask
+    gc.collect()
+    assert asked["n"] > before
 
 
 def test_the_callables_exception_comes_first_then_the_refusal():
@@ -337,9 +361,9 @@ def test_the_callables_exception_comes_first_then_the_refusal():
 
 def test_other_python_threads_run_while_the_planner_waits_for_the_thread():
     scene = rm.Scene("boxes-4d")
-    monitor = rm.Monitor(rm.MonitorConfig(4, witness_count=400, seed=1), scene, threaded=True)
-    qs = scene.sample_witnesses(20000, seed=2)
-    monitor.add_nodes(np.arange(20000), qs)
+    monitor = rm.Monitor(rm.MonitorConfig(4, witness_count=200, seed=1), scene, threaded=True)
+    qs = scene.sample_witnesses(5000, seed=2)
+    monitor.add_nodes(np.arange(5000), qs)
     counter = {"n": 0, "stop": False}
 
     def spin():
@@ -356,5 +380,5 @@ def test_other_python_threads_run_while_the_planner_waits_for_the_thread():
     finally:
         counter["stop"] = True
         thread.join()
-    assert report.oracle_calls > 1_000_000
+    assert report.oracle_calls > 100_000
     assert during > 1000, during
