@@ -73,7 +73,9 @@ type Core = roadmap_monitor::Monitor<Space>;
 /// joins it and goes on inline with the same state; dropping the monitor joins the
 /// thread too (refusals not yet raised are then lost). A ``visible`` callable works
 /// with ``threaded=True``: it is called on the monitor's thread, which takes the GIL
-/// for each question while the planner waits in ``checkpoint()`` or ``figures()``.
+/// for each question, mostly while the planner waits in ``checkpoint()`` or
+/// ``figures()`` (a removal that splits a component asks too, queued: inline or
+/// threaded, a callable that raises there poisons the monitor).
 ///
 /// One thread at a time: a call from another thread while one runs raises
 /// ``RuntimeError`` (already borrowed).
