@@ -113,8 +113,9 @@ struct Threaded {
     chunk: Chunk,
 }
 
-/// Calls gathered on the planner's thread and handed to the monitor's thread together,
-/// so that a call allocates nothing (their configurations in one array).
+/// Calls gathered on the planner's thread and handed to the monitor's thread together:
+/// their configurations in one array, so that a one-event call hands the worker no
+/// memory of its own to free (a free on another thread is slow for the allocator).
 #[derive(Default)]
 struct Chunk {
     calls: Vec<(u64, Edit<Range<usize>>)>,
