@@ -97,6 +97,7 @@ pub struct Monitor {
 }
 
 /// Where the monitor's work runs.
+#[allow(clippy::large_enum_variant)] // one a monitor: a box would save nothing
 enum Engine {
     Inline(Core),
     Threaded(Threaded),
