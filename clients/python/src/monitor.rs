@@ -65,8 +65,9 @@ type Core = roadmap_monitor::Monitor<Space>;
 /// 1, 2, ... in the order made, raising or not). The call that raises it was made all
 /// the same (its own work is done or queued; a ``checkpoint()`` that raises it took its
 /// checkpoint: see ``last_report``). Each refusal is raised once, oldest first, one per
-/// call; ``checkpoint()``, ``figures()`` and ``close()`` see every refusal of the calls
-/// made before them. A queued ``add_edge`` returns ``True`` and a queued ``add_edges`` or
+/// call; ``checkpoint()``, ``figures()`` and ``close()`` wait, so every refusal of the
+/// calls made before them has arrived (they raise the oldest, the next calls the
+/// others). A queued ``add_edge`` returns ``True`` and a queued ``add_edges`` or
 /// ``add_nodes`` the number of edges given (whether an edge was new is not known yet).
 ///
 /// ``close()`` (or leaving a ``with`` block) waits for the thread to apply every call,
