@@ -1,6 +1,7 @@
 //! The online monitor.
 
 mod background;
+#[cfg(feature = "capi")]
 pub(crate) use background::panic_text;
 mod batch;
 mod components;
