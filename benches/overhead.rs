@@ -3,21 +3,31 @@
 //! Per scene, the PRM alone (no monitor at all) and the PRM with the monitor at its
 //! defaults, in one process: basic sampling, `knn:10`, a checkpoint every 50 nodes,
 //! 2,000 nodes, 100 uniform witnesses, the same seed. The two roadmaps are asserted
-//! equal. Each pair runs several times, alternating which goes first (the machine's speed
-//! drifts), and the medians are reported with every run in the `_runs` arrays.
+//! equal. A third variant hands the same calls to the background monitor
+//! (`Monitor::spawn`): after each step of the planner, its new nodes and edges as
+//! `Prm::add_nodes` gives them, then `request_checkpoint`.
 //!
-//! A third run per repeat, interleaved with the others, hands the same calls to the
-//! background monitor (`Monitor::spawn`): after each step of the planner, its new nodes
-//! and edges as `Prm::add_nodes` gives them, then `request_checkpoint`.
-//! `overhead_threaded` is the planner thread's wall time then over the planner alone;
-//! `threaded_total_s` adds the wait for the last reports; `threaded_equal` says whether
-//! every report equalled the inline monitor's. `load_average` is the machine's (1-minute
-//! figure, from `/proc/loadavg`) before and after: the machine may be shared.
+//! The machine's speed drifts, within a run too, so the variants grow their roadmaps in
+//! turns of one step (50 nodes), the order rotating from step to step, and each variant's
+//! time is the sum of its own steps (and its construction). After its step the threaded
+//! variant waits, untimed, until its worker has caught up, so that the worker never runs
+//! beside another variant's timed step (it runs beside its own planner's steps, as it
+//! would in a real run). Each repeat is one such run; the medians over repeats are
+//! reported with every repeat in the `_runs` arrays.
+//!
+//! `overhead` is the inline variant's wall time over the planner alone;
+//! `overhead_threaded` the planner thread's wall time with the background monitor over
+//! the planner alone; `threaded_total_s` adds the waits for the worker; `threaded_equal`
+//! says whether every report equalled the inline monitor's. For context,
+//! `overhead_cpu` is the inline ratio in CPU seconds (the whole process's, so the inline
+//! monitor's second core counts) and `overhead_threaded_cpu` the planner thread's CPU
+//! seconds over the planner alone. `load_average` is the machine's (1-minute figure, from
+//! `/proc/loadavg`) before and after: the machine may be shared.
 //!
 //! `cargo bench --bench overhead -- --json` prints one JSON object; `--quick` runs 500
 //! nodes once (for CI); `--scenes a,b` picks scenes; `--repeats n` sets the repeats (3
-//! by default, 1 with `--quick`); `--with-full-checks` adds a third
-//! run per repeat, interleaved with the others, in which every question of the monitor
+//! by default, 1 with `--quick`); `--with-full-checks` adds a fourth
+//! variant, taking its turns with the others, in which every question of the monitor
 //! takes the full swept check (`visible`, no shortcut: the monitor as it was before the
 //! shortcut), reported as `monitored_full_s` and `overhead_full`. `cargo bench` passes
 //! `--bench`, which is ignored.
@@ -25,7 +35,7 @@
 use roadmap_monitor::catalogue::{LoadedScene, load_scene};
 use roadmap_monitor::sampling::{Connect, Method, Prm, SamplerSettings, sample_nodes};
 use roadmap_monitor::space::StateSpace;
-use roadmap_monitor::{Monitor, MonitorConfig, Visibility};
+use roadmap_monitor::{BackgroundMonitor, CheckpointReport, Monitor, MonitorConfig, Visibility};
 use serde_json::{Value, json};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -90,9 +100,32 @@ impl<V: Visibility> Visibility for Timed<V> {
     }
 }
 
+/// CPU time of this process (every thread) or of the calling thread, in seconds.
+fn cpu_seconds(clock: libc::clockid_t) -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `t` is a valid timespec to write to; both clocks exist on Linux.
+    let status = unsafe { libc::clock_gettime(clock, &mut t) };
+    assert_eq!(status, 0, "clock_gettime");
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+}
+
+fn process_cpu() -> f64 {
+    cpu_seconds(libc::CLOCK_PROCESS_CPUTIME_ID)
+}
+
+fn thread_cpu() -> f64 {
+    cpu_seconds(libc::CLOCK_THREAD_CPUTIME_ID)
+}
+
 /// What one run left behind.
 struct Run {
     seconds: f64,
+    /// CPU seconds: the whole process's for the runs on one thread (alone, and inline,
+    /// whose checkpoints may use a second core), the planner thread's for the threaded run.
+    cpu_seconds: f64,
     local_planner_calls: u64,
     /// The roadmap, to check that both runs grew the same one.
     roadmap: Value,
@@ -128,114 +161,245 @@ fn prm<'a>(scene: &'a LoadedScene) -> Prm<'a, dyn StateSpace + Send + Sync> {
     .expect("basic sampling builds on every built-in scene")
 }
 
-fn alone(scene: &LoadedScene, nodes: u64) -> Run {
-    let started = Instant::now();
-    let mut prm = prm(scene);
-    while prm.nodes() < nodes {
-        prm.add_nodes_unwatched(STEP.min(nodes - prm.nodes()))
-            .expect("the sampler finds free configurations");
-    }
-    let seconds = started.elapsed().as_secs_f64();
-    Run {
-        seconds,
-        local_planner_calls: prm.local_planner_calls(),
-        roadmap: prm.roadmap_json(),
-        queries: 0,
-        query_seconds: 0.0,
-        oracle_calls: 0,
-        last: None,
-        reports: Vec::new(),
-        total_seconds: seconds,
-    }
+type Space = dyn StateSpace + Send + Sync;
+
+/// One way of growing the roadmap, advanced a step at a time so that the variants can take
+/// turns (the machine's speed drifts within a run too).
+enum Grower<'a> {
+    /// The PRM alone, no monitor at all.
+    Alone(Prm<'a, Space>),
+    /// The PRM with the monitor inline, every checkpoint taken (a stop is not obeyed).
+    Inline {
+        prm: Prm<'a, Space>,
+        monitor: Monitor<&'a Timed<&'a Space>>,
+        timed: &'a Timed<&'a Space>,
+        reports: Vec<Value>,
+        last: Option<Value>,
+        oracle_calls: u64,
+    },
+    /// The PRM handing each step's nodes and edges to the background monitor, in the order
+    /// `Prm::add_nodes` gives them (each node, then its edges), then `request_checkpoint`.
+    Threaded {
+        prm: Prm<'a, Space>,
+        monitor: BackgroundMonitor<Arc<Space>>,
+        handed: usize,
+        neighbours: Vec<u64>,
+        reports: Vec<CheckpointReport>,
+        /// Wall seconds spent waiting for the worker after the timed steps.
+        waited: f64,
+    },
 }
 
-fn monitored(scene: &LoadedScene, witnesses: &[Vec<f64>], nodes: u64, full: bool) -> Run {
-    let space: &(dyn StateSpace + Send + Sync) = &*scene.space;
-    let timed = Timed::new(space, full);
-    let started = Instant::now();
-    let config = MonitorConfig::builder(space.state_dimension())
+fn config(space: &Space, witnesses: &[Vec<f64>]) -> MonitorConfig {
+    MonitorConfig::builder(space.state_dimension())
         .witnesses(witnesses.to_vec())
         .build()
-        .expect("the default config with sampled witnesses is valid");
-    let mut monitor = Monitor::new(config, &timed).expect("the witnesses lie in the scene");
-    let mut prm = prm(scene);
-    let mut last = None;
-    let mut reports = Vec::new();
-    // Every checkpoint is taken, but a stop is not obeyed: both runs grow `nodes` nodes.
-    while prm.nodes() < nodes {
-        let record = prm
-            .step(STEP.min(nodes - prm.nodes()), &mut monitor)
-            .expect("the sampler finds free configurations");
-        reports.push(record.report.to_json());
-        last = Some(record.report);
-    }
-    let seconds = started.elapsed().as_secs_f64();
-    let last = last.expect("at least one step");
-    Run {
-        seconds,
-        local_planner_calls: prm.local_planner_calls(),
-        roadmap: prm.roadmap_json(),
-        queries: timed.calls.load(Ordering::Relaxed),
-        query_seconds: timed.nanos.load(Ordering::Relaxed) as f64 * 1e-9,
-        oracle_calls: last.oracle_calls,
-        last: Some(last.to_json()),
-        reports,
-        total_seconds: seconds,
-    }
+        .expect("the default config with sampled witnesses is valid")
 }
 
-/// The planner with the background monitor: after each step, the step's nodes and edges
-/// go to the handle in the order `Prm::add_nodes` gives them (each node, then its edges),
-/// and a checkpoint is requested; the planner never waits for a report.
-fn threaded(scene: &LoadedScene, witnesses: &[Vec<f64>], nodes: u64) -> Run {
-    let space: Arc<dyn StateSpace + Send + Sync> = Arc::clone(&scene.space);
-    let started = Instant::now();
-    let config = MonitorConfig::builder(space.state_dimension())
-        .witnesses(witnesses.to_vec())
-        .build()
-        .expect("the default config with sampled witnesses is valid");
-    let mut monitor = Monitor::new(config, space)
-        .expect("the witnesses lie in the scene")
-        .spawn()
-        .expect("a thread for the monitor");
-    let mut prm = prm(scene);
-    let (mut handed, mut neighbours) = (0usize, Vec::new());
-    while prm.nodes() < nodes {
-        let first = prm.nodes();
-        prm.add_nodes_unwatched(STEP.min(nodes - prm.nodes()))
-            .expect("the sampler finds free configurations");
-        let edges = &prm.edges()[handed..];
-        let mut k = 0;
-        for id in first..prm.nodes() {
-            let q = prm.configuration(id).expect("a node of the driver");
-            monitor.add_node(id, q).expect("the monitor takes the node");
-            neighbours.clear();
-            while k < edges.len() && edges[k].1 == id {
-                neighbours.push(edges[k].0);
-                k += 1;
-            }
-            monitor
-                .add_edges(id, &neighbours)
-                .expect("the monitor takes the edges");
+impl<'a> Grower<'a> {
+    fn alone(scene: &'a LoadedScene) -> Self {
+        Grower::Alone(prm(scene))
+    }
+
+    fn inline(scene: &'a LoadedScene, witnesses: &[Vec<f64>], timed: &'a Timed<&'a Space>) -> Self {
+        let monitor = Monitor::new(config(&*scene.space, witnesses), timed)
+            .expect("the witnesses lie in the scene");
+        Grower::Inline {
+            prm: prm(scene),
+            monitor,
+            timed,
+            reports: Vec::new(),
+            last: None,
+            oracle_calls: 0,
         }
-        handed = prm.edges().len();
-        monitor.request_checkpoint().expect("the worker is alive");
     }
-    let seconds = started.elapsed().as_secs_f64();
-    let reports = monitor.wait_reports().expect("every report");
-    let total_seconds = started.elapsed().as_secs_f64();
-    let last = reports.last().expect("at least one step");
-    Run {
-        seconds,
-        local_planner_calls: prm.local_planner_calls(),
-        roadmap: prm.roadmap_json(),
-        queries: 0,
-        query_seconds: 0.0,
-        oracle_calls: last.oracle_calls,
-        last: Some(last.to_json()),
-        reports: reports.iter().map(|r| r.to_json()).collect(),
-        total_seconds,
+
+    fn threaded(scene: &'a LoadedScene, witnesses: &[Vec<f64>]) -> Self {
+        let space: Arc<Space> = Arc::clone(&scene.space);
+        let monitor = Monitor::new(config(&*scene.space, witnesses), space)
+            .expect("the witnesses lie in the scene")
+            .spawn()
+            .expect("a thread for the monitor");
+        Grower::Threaded {
+            prm: prm(scene),
+            monitor,
+            handed: 0,
+            neighbours: Vec::new(),
+            reports: Vec::new(),
+            waited: 0.0,
+        }
     }
+
+    fn prm(&self) -> &Prm<'a, Space> {
+        match self {
+            Grower::Alone(prm) | Grower::Inline { prm, .. } | Grower::Threaded { prm, .. } => prm,
+        }
+    }
+
+    /// Grows `count` nodes: the part of a run that is timed.
+    fn step(&mut self, count: u64) {
+        match self {
+            Grower::Alone(prm) => {
+                prm.add_nodes_unwatched(count)
+                    .expect("the sampler finds free configurations");
+            }
+            Grower::Inline {
+                prm,
+                monitor,
+                reports,
+                last,
+                oracle_calls,
+                ..
+            } => {
+                let record = prm
+                    .step(count, monitor)
+                    .expect("the sampler finds free configurations");
+                reports.push(record.report.to_json());
+                *oracle_calls = record.report.oracle_calls;
+                *last = Some(record.report.to_json());
+            }
+            Grower::Threaded {
+                prm,
+                monitor,
+                handed,
+                neighbours,
+                ..
+            } => {
+                let first = prm.nodes();
+                prm.add_nodes_unwatched(count)
+                    .expect("the sampler finds free configurations");
+                let edges = &prm.edges()[*handed..];
+                let mut k = 0;
+                for id in first..prm.nodes() {
+                    let q = prm.configuration(id).expect("a node of the driver");
+                    monitor.add_node(id, q).expect("the monitor takes the node");
+                    neighbours.clear();
+                    while k < edges.len() && edges[k].1 == id {
+                        neighbours.push(edges[k].0);
+                        k += 1;
+                    }
+                    monitor
+                        .add_edges(id, neighbours)
+                        .expect("the monitor takes the edges");
+                }
+                *handed = prm.edges().len();
+                monitor.request_checkpoint().expect("the worker is alive");
+            }
+        }
+    }
+
+    /// Untimed, after a step: the background monitor's worker catches up, so that it never
+    /// runs beside another variant's timed step.
+    fn settle(&mut self) {
+        if let Grower::Threaded {
+            monitor,
+            reports,
+            waited,
+            ..
+        } = self
+        {
+            let started = Instant::now();
+            reports.extend(monitor.wait_reports().expect("every report"));
+            *waited += started.elapsed().as_secs_f64();
+        }
+    }
+
+    fn finish(self, seconds: f64, cpu_seconds: f64) -> Run {
+        let prm = self.prm();
+        let (local_planner_calls, roadmap) = (prm.local_planner_calls(), prm.roadmap_json());
+        let mut run = Run {
+            seconds,
+            cpu_seconds,
+            local_planner_calls,
+            roadmap,
+            queries: 0,
+            query_seconds: 0.0,
+            oracle_calls: 0,
+            last: None,
+            reports: Vec::new(),
+            total_seconds: seconds,
+        };
+        match self {
+            Grower::Alone(_) => {}
+            Grower::Inline {
+                timed,
+                reports,
+                last,
+                oracle_calls,
+                ..
+            } => {
+                run.queries = timed.calls.load(Ordering::Relaxed);
+                run.query_seconds = timed.nanos.load(Ordering::Relaxed) as f64 * 1e-9;
+                run.oracle_calls = oracle_calls;
+                run.last = last;
+                run.reports = reports;
+            }
+            Grower::Threaded {
+                reports, waited, ..
+            } => {
+                let last = reports.last().expect("at least one step");
+                run.oracle_calls = last.oracle_calls;
+                run.last = Some(last.to_json());
+                run.reports = reports.iter().map(|r| r.to_json()).collect();
+                run.total_seconds = seconds + waited;
+            }
+        }
+        run
+    }
+}
+
+/// Grows the variants in turns of one step each, the order rotating from step to step,
+/// timing each variant's construction and steps (wall and CPU) apart: alone, inline,
+/// threaded and, with `full`, inline with full checks. Returns their runs in that order.
+fn lockstep(
+    scene: &LoadedScene,
+    witnesses: &[Vec<f64>],
+    nodes: u64,
+    full: bool,
+    turn: usize,
+) -> Vec<Run> {
+    let space: &Space = &*scene.space;
+    let (timed, timed_full) = (Timed::new(space, false), Timed::new(space, true));
+    let variants = if full { 4 } else { 3 };
+    let mut growers: Vec<Option<Grower<'_>>> = (0..variants).map(|_| None).collect();
+    let mut seconds = vec![0.0f64; variants];
+    let mut cpu = vec![0.0f64; variants];
+    let mut step = 0usize;
+    loop {
+        let mut grew = false;
+        for k in 0..variants {
+            let v = (turn + step + k) % variants;
+            // CPU time: the process's for the runs on the planner's thread (the inline
+            // monitor's checkpoints may use a second core), the planner thread's own
+            // with the background monitor.
+            let clock: fn() -> f64 = if v == 2 { thread_cpu } else { process_cpu };
+            let (started, cpu_before) = (Instant::now(), clock());
+            let grower = growers[v].get_or_insert_with(|| match v {
+                0 => Grower::alone(scene),
+                1 => Grower::inline(scene, witnesses, &timed),
+                2 => Grower::threaded(scene, witnesses),
+                _ => Grower::inline(scene, witnesses, &timed_full),
+            });
+            let left = nodes - grower.prm().nodes();
+            if left > 0 {
+                grower.step(STEP.min(left));
+                grew = true;
+            }
+            cpu[v] += clock() - cpu_before;
+            seconds[v] += started.elapsed().as_secs_f64();
+            grower.settle();
+        }
+        step += 1;
+        if !grew {
+            break;
+        }
+    }
+    growers
+        .into_iter()
+        .enumerate()
+        .map(|(v, g)| g.expect("every variant ran").finish(seconds[v], cpu[v]))
+        .collect()
 }
 
 /// The 1-minute load average of the machine.
@@ -278,21 +442,12 @@ fn scene_figures(name: &str, nodes: u64, repeats: usize, with_full: bool) -> Val
     let (mut full_s, mut overhead_full) = (Vec::new(), Vec::new());
     let (mut threaded_s, mut threaded_total_s, mut overhead_threaded) =
         (Vec::new(), Vec::new(), Vec::new());
+    let (mut overhead_cpu, mut overhead_threaded_cpu) = (Vec::new(), Vec::new());
     let mut threaded_equal = true;
     let mut reference: Option<(Run, Run)> = None;
     for repeat in 0..repeats {
-        // Alone, monitored, threaded and (optionally) monitored with full checks, in an
-        // order that rotates from one repeat to the next.
-        let variants = if with_full { 4 } else { 3 };
-        let (mut a, mut m, mut t, mut full) = (None, None, None, None);
-        for k in 0..variants {
-            match (repeat + k) % variants {
-                0 => a = Some(alone(&scene, nodes)),
-                1 => m = Some(monitored(&scene, &witnesses, nodes, false)),
-                2 => t = Some(threaded(&scene, &witnesses, nodes)),
-                _ => full = Some(monitored(&scene, &witnesses, nodes, true)),
-            }
-        }
+        let mut runs = lockstep(&scene, &witnesses, nodes, with_full, repeat).into_iter();
+        let (a, m, t, full) = (runs.next(), runs.next(), runs.next(), runs.next());
         let (a, m, t) = (
             a.expect("ran alone"),
             m.expect("ran monitored"),
@@ -303,6 +458,8 @@ fn scene_figures(name: &str, nodes: u64, repeats: usize, with_full: bool) -> Val
         threaded_s.push(t.seconds);
         threaded_total_s.push(t.total_seconds);
         overhead_threaded.push(t.seconds / a.seconds);
+        overhead_threaded_cpu.push(t.cpu_seconds / a.cpu_seconds);
+        overhead_cpu.push(m.cpu_seconds / a.cpu_seconds);
         if let Some(f) = full {
             assert_eq!(f.roadmap, m.roadmap, "{name}: the roadmaps differ");
             assert_eq!(f.last, m.last, "{name}: the shortcut changed a figure");
@@ -350,6 +507,10 @@ fn scene_figures(name: &str, nodes: u64, repeats: usize, with_full: bool) -> Val
         "threaded_s_runs": r(&threaded_s),
         "overhead_threaded_runs": overhead_threaded.iter().map(|&x| round(x, 3)).collect::<Vec<_>>(),
         "threaded_equal": threaded_equal,
+        "overhead_cpu": round(median(&overhead_cpu), 3),
+        "overhead_cpu_runs": overhead_cpu.iter().map(|&x| round(x, 3)).collect::<Vec<_>>(),
+        "overhead_threaded_cpu": round(median(&overhead_threaded_cpu), 3),
+        "overhead_threaded_cpu_runs": overhead_threaded_cpu.iter().map(|&x| round(x, 3)).collect::<Vec<_>>(),
         "figures": {
             "nodes": last["nodes"], "edges": last["edges"], "components": last["components"],
             "coverage": last["coverage"], "connectivity": last["connectivity"],
@@ -412,6 +573,7 @@ fn main() {
     let mut per_scene = serde_json::Map::new();
     let mut overhead_max = 0.0f64;
     let mut overhead_threaded_max = 0.0f64;
+    let (mut overhead_cpu_max, mut overhead_threaded_cpu_max) = (0.0f64, 0.0f64);
     let mut threaded_equal = true;
     let load_before = load_average();
     for name in &scenes {
@@ -419,6 +581,9 @@ fn main() {
         overhead_max = overhead_max.max(figures["overhead"].as_f64().unwrap_or(0.0));
         overhead_threaded_max =
             overhead_threaded_max.max(figures["overhead_threaded"].as_f64().unwrap_or(0.0));
+        overhead_cpu_max = overhead_cpu_max.max(figures["overhead_cpu"].as_f64().unwrap_or(0.0));
+        overhead_threaded_cpu_max =
+            overhead_threaded_cpu_max.max(figures["overhead_threaded_cpu"].as_f64().unwrap_or(0.0));
         threaded_equal &= figures["threaded_equal"].as_bool().unwrap_or(false);
         if !json_out {
             eprintln!("{name}: {figures}");
@@ -438,6 +603,8 @@ fn main() {
         "overhead_threaded_max": round(overhead_threaded_max, 3),
         "target_overhead_threaded_max": TARGET_OVERHEAD_THREADED_MAX,
         "threaded_equal": threaded_equal,
+        "overhead_cpu_max": round(overhead_cpu_max, 3),
+        "overhead_threaded_cpu_max": round(overhead_threaded_cpu_max, 3),
         "load_average": [load_before, load_average()],
         "cores": std::thread::available_parallelism().map_or(0, |n| n.get()),
     });
