@@ -2,9 +2,8 @@
 
 use super::method::{Method, SamplerSettings};
 use super::probe::Probe;
-use super::skeleton::{Attempt, Sampler};
+use super::skeleton::{Attempt, Prepare, Sampler};
 use crate::space::StateSpace;
-use rand_chacha::ChaCha8Rng;
 
 /// BasicPRM (Kavraki, Svestka, Latombe and Overmars, *Probabilistic roadmaps for path
 /// planning in high-dimensional configuration spaces*, IEEE Trans. Robot. Automat.
@@ -30,30 +29,17 @@ pub type BasicSampler<'a, S> = Sampler<'a, S, Uniform>;
 /// Uniform sampling: nothing to keep between attempts.
 pub struct Uniform;
 
-impl<'a, S: StateSpace + ?Sized> BasicSampler<'a, S> {
-    /// A uniform sampler over `space`. O(d).
-    ///
-    /// ```
-    /// use roadmap_monitor::sampling::{BasicSampler, Method, NodeSampler, SamplerSettings};
-    /// let space = roadmap_monitor::space::BoxesSpace::unit(2);
-    /// let sampler = BasicSampler::new(&space, &SamplerSettings::default());
-    /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Basic, 0));
-    /// ```
-    pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        Sampler::build(space, settings, |_| Uniform)
+impl Prepare for Uniform {
+    fn prepare(_: usize, _: &SamplerSettings) -> Self {
+        Uniform
     }
 }
 
 impl Attempt for Uniform {
     const METHOD: Method = Method::Basic;
 
-    fn attempt<S: StateSpace + ?Sized>(
-        &mut self,
-        p: &mut Probe<'_, S>,
-        rng: &mut ChaCha8Rng,
-        q: &mut [f64],
-    ) -> bool {
-        p.uniform(rng, q);
+    fn attempt<S: StateSpace + ?Sized>(&mut self, p: &mut Probe<'_, S>, q: &mut [f64]) -> bool {
+        p.uniform(q);
         p.is_valid(q)
     }
 }

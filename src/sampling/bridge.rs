@@ -2,9 +2,8 @@
 
 use super::method::{Method, SamplerSettings};
 use super::probe::{GaussianPair, Probe};
-use super::skeleton::{Attempt, Sampler};
+use super::skeleton::{Attempt, Prepare, Sampler};
 use crate::space::StateSpace;
-use rand_chacha::ChaCha8Rng;
 
 /// Bridge-Test (Hsu, Jiang, Reif and Sun, *The bridge test for sampling narrow passages
 /// with probabilistic roadmap planners*, ICRA 2003): two colliding ends a Gaussian
@@ -40,32 +39,17 @@ pub type BridgeSampler<'a, S> = Sampler<'a, S, BridgeTest>;
 /// The bridge test's spread and its two ends.
 pub struct BridgeTest(GaussianPair);
 
-impl<'a, S: StateSpace + ?Sized> BridgeSampler<'a, S> {
-    /// A bridge-test sampler over `space`. O(d).
-    ///
-    /// ```
-    /// use roadmap_monitor::sampling::{BridgeSampler, Method, NodeSampler, SamplerSettings};
-    /// let space = roadmap_monitor::space::BoxesSpace::unit(2);
-    /// let sampler = BridgeSampler::new(&space, &SamplerSettings::default());
-    /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Bridge, 0));
-    /// ```
-    pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        Sampler::build(space, settings, |d| {
-            BridgeTest(GaussianPair::new(settings.bridge_sigma, d))
-        })
+impl Prepare for BridgeTest {
+    fn prepare(dimension: usize, settings: &SamplerSettings) -> Self {
+        Self(GaussianPair::new(settings.bridge_sigma, dimension))
     }
 }
 
 impl Attempt for BridgeTest {
     const METHOD: Method = Method::Bridge;
 
-    fn attempt<S: StateSpace + ?Sized>(
-        &mut self,
-        p: &mut Probe<'_, S>,
-        rng: &mut ChaCha8Rng,
-        q: &mut [f64],
-    ) -> bool {
-        if !p.gaussian_pair(rng, &mut self.0) {
+    fn attempt<S: StateSpace + ?Sized>(&mut self, p: &mut Probe<'_, S>, q: &mut [f64]) -> bool {
+        if !p.gaussian_pair(&mut self.0) {
             return false;
         }
         let GaussianPair {

@@ -2,9 +2,8 @@
 
 use super::method::{Method, SamplerSettings};
 use super::probe::{GaussianPair, Probe};
-use super::skeleton::{Attempt, Sampler};
+use super::skeleton::{Attempt, Prepare, Sampler};
 use crate::space::StateSpace;
-use rand_chacha::ChaCha8Rng;
 
 /// GaussPRM (Boor, Overmars and van der Stappen, *The Gaussian sampling strategy for
 /// probabilistic roadmap planners*, ICRA 1999): a uniform configuration and a partner at a
@@ -38,32 +37,17 @@ pub type GaussianSampler<'a, S> = Sampler<'a, S, Gaussian>;
 /// Gaussian sampling's spread, a configuration and its partner.
 pub struct Gaussian(GaussianPair);
 
-impl<'a, S: StateSpace + ?Sized> GaussianSampler<'a, S> {
-    /// A Gaussian sampler over `space`. O(d).
-    ///
-    /// ```
-    /// use roadmap_monitor::sampling::{GaussianSampler, Method, NodeSampler, SamplerSettings};
-    /// let space = roadmap_monitor::space::BoxesSpace::unit(2);
-    /// let sampler = GaussianSampler::new(&space, &SamplerSettings::default());
-    /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Gauss, 0));
-    /// ```
-    pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        Sampler::build(space, settings, |d| {
-            Gaussian(GaussianPair::new(settings.gauss_sigma, d))
-        })
+impl Prepare for Gaussian {
+    fn prepare(dimension: usize, settings: &SamplerSettings) -> Self {
+        Self(GaussianPair::new(settings.gauss_sigma, dimension))
     }
 }
 
 impl Attempt for Gaussian {
     const METHOD: Method = Method::Gauss;
 
-    fn attempt<S: StateSpace + ?Sized>(
-        &mut self,
-        p: &mut Probe<'_, S>,
-        rng: &mut ChaCha8Rng,
-        q: &mut [f64],
-    ) -> bool {
-        if !p.gaussian_pair(rng, &mut self.0) {
+    fn attempt<S: StateSpace + ?Sized>(&mut self, p: &mut Probe<'_, S>, q: &mut [f64]) -> bool {
+        if !p.gaussian_pair(&mut self.0) {
             return false;
         }
         let GaussianPair { first, second, .. } = &self.0;

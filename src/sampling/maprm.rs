@@ -1,11 +1,10 @@
 //! MAPRM: medial-axis sampling by clearance hill climbing.
 
 use super::method::{Method, SampleError, SamplerSettings};
-use super::obprm::step_out;
+use super::obprm::{ray_steps, step_out};
 use super::probe::Probe;
 use super::skeleton::{Attempt, Sampler};
 use crate::space::StateSpace;
-use rand_chacha::ChaCha8Rng;
 
 /// MAPRM (Wilmarth, Amato and Stiller, *MAPRM: A probabilistic roadmap planner with
 /// sampling on the medial axis of the free space*, ICRA 1999): uniform samples, free or
@@ -83,7 +82,7 @@ impl<'a, S: StateSpace + ?Sized> MedialAxisSampler<'a, S> {
         }
         Ok(Sampler::build(space, settings, |d| MedialAxis {
             step: settings.maprm_step,
-            push_steps: ((d as f64).sqrt() / settings.maprm_step).ceil() as u32 + 1,
+            push_steps: ray_steps(d, settings.maprm_step),
             max_climb: settings.maprm_max_steps,
             walls: settings.bounds_as_walls,
             start: vec![0.0; d],
@@ -108,33 +107,20 @@ fn clearance<S: StateSpace + ?Sized>(p: &mut Probe<'_, S>, q: &[f64], walls: boo
 impl Attempt for MedialAxis {
     const METHOD: Method = Method::Maprm;
 
-    fn attempt<S: StateSpace + ?Sized>(
-        &mut self,
-        p: &mut Probe<'_, S>,
-        rng: &mut ChaCha8Rng,
-        q: &mut [f64],
-    ) -> bool {
-        let Self {
-            step,
-            push_steps,
-            max_climb,
-            walls,
-            start,
-            direction,
-            scratch,
-            gradient,
-        } = self;
-        let (h, walls) = (*step, *walls);
-        p.uniform(rng, q);
+    fn attempt<S: StateSpace + ?Sized>(&mut self, p: &mut Probe<'_, S>, q: &mut [f64]) -> bool {
+        let (h, walls, scratch, gradient) =
+            (self.step, self.walls, &mut self.scratch, &mut self.gradient);
+        p.uniform(q);
         if !p.is_valid(q) {
-            start.copy_from_slice(q);
-            p.direction(rng, direction);
-            if !step_out(p, start, direction, h, *push_steps, scratch, q) {
+            self.start.copy_from_slice(q);
+            p.direction(&mut self.direction);
+            let (start, direction) = (&self.start, &self.direction);
+            if !step_out(p, start, direction, h, self.push_steps, scratch, q) {
                 return false;
             }
         }
         let mut here = clearance(p, q, walls);
-        for _ in 0..*max_climb {
+        for _ in 0..self.max_climb {
             // Central differences, in extent units so that every axis weighs alike.
             let mut norm = 0.0;
             for i in 0..q.len() {

@@ -2,9 +2,8 @@
 
 use super::method::{Method, SamplerSettings};
 use super::probe::Probe;
-use super::skeleton::{Attempt, Sampler};
+use super::skeleton::{Attempt, Prepare, Sampler};
 use crate::space::StateSpace;
-use rand_chacha::ChaCha8Rng;
 
 /// OBPRM (Amato, Bayazit, Dale, Jones and Vallejo, *OBPRM: An obstacle-based PRM for 3D
 /// workspaces*, WAFR 1998): from a colliding configuration, step along a random
@@ -46,27 +45,24 @@ pub struct ObstacleBased {
     middle: Vec<f64>,
 }
 
-impl<'a, S: StateSpace + ?Sized> ObstacleSampler<'a, S> {
-    /// An OBPRM sampler over `space`. O(d).
-    ///
-    /// ```
-    /// use roadmap_monitor::sampling::{ObstacleSampler, Method, NodeSampler, SamplerSettings};
-    /// let space = roadmap_monitor::space::BoxesSpace::unit(2);
-    /// let sampler = ObstacleSampler::new(&space, &SamplerSettings::default());
-    /// assert_eq!((sampler.method(), sampler.counts().nodes), (Method::Obprm, 0));
-    /// ```
-    pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        Sampler::build(space, settings, |d| ObstacleBased {
+impl Prepare for ObstacleBased {
+    fn prepare(d: usize, settings: &SamplerSettings) -> Self {
+        Self {
             step: settings.obprm_step,
             bisections: settings.obprm_bisections,
-            // A ray of unit length in extent units leaves the bounds within sqrt(d) of them.
-            max_steps: ((d as f64).sqrt() / settings.obprm_step).ceil() as u32 + 1,
+            max_steps: ray_steps(d, settings.obprm_step),
             seed: vec![0.0; d],
             direction: vec![0.0; d],
             last_colliding: vec![0.0; d],
             middle: vec![0.0; d],
-        })
+        }
     }
+}
+
+/// Steps of length `step` that take a ray of unit length in extent units out of the
+/// bounds, from anywhere in them (within `sqrt(d)`), and one more.
+pub(crate) fn ray_steps(d: usize, step: f64) -> u32 {
+    ((d as f64).sqrt() / step).ceil() as u32 + 1
 }
 
 /// Walks from the colliding `seed` along `direction` in steps of `step` until a valid
@@ -101,38 +97,26 @@ pub(crate) fn step_out<S: StateSpace + ?Sized>(
 impl Attempt for ObstacleBased {
     const METHOD: Method = Method::Obprm;
 
-    fn attempt<S: StateSpace + ?Sized>(
-        &mut self,
-        p: &mut Probe<'_, S>,
-        rng: &mut ChaCha8Rng,
-        q: &mut [f64],
-    ) -> bool {
-        let Self {
-            step,
-            bisections,
-            max_steps,
-            seed,
-            direction,
-            last_colliding,
-            middle,
-        } = self;
-        p.uniform(rng, seed);
-        if p.is_valid(seed) {
+    fn attempt<S: StateSpace + ?Sized>(&mut self, p: &mut Probe<'_, S>, q: &mut [f64]) -> bool {
+        p.uniform(&mut self.seed);
+        if p.is_valid(&self.seed) {
             return false;
         }
-        p.direction(rng, direction);
-        if !step_out(p, seed, direction, *step, *max_steps, last_colliding, q) {
+        p.direction(&mut self.direction);
+        let (seed, direction, last) = (&self.seed, &self.direction, &mut self.last_colliding);
+        if !step_out(p, seed, direction, self.step, self.max_steps, last, q) {
             return false;
         }
-        // Bisect the last step: `q` stays free, `last_colliding` stays colliding.
-        for _ in 0..*bisections {
+        // Bisect the last step: `q` stays free, `last` stays colliding.
+        let middle = &mut self.middle;
+        for _ in 0..self.bisections {
             for i in 0..q.len() {
-                middle[i] = 0.5 * (q[i] + last_colliding[i]);
+                middle[i] = 0.5 * (q[i] + last[i]);
             }
             if p.is_valid(middle) {
                 q.copy_from_slice(middle);
             } else {
-                last_colliding.copy_from_slice(middle);
+                last.copy_from_slice(middle);
             }
         }
         true

@@ -1,42 +1,35 @@
 //! The counting view of a space that every sampler works through.
 
-use super::method::{SampleCounts, SamplerSettings};
+use super::method::SampleCounts;
 use crate::space::StateSpace;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
-/// Wraps a space, counts every validity check and clearance query a sampler makes, and
-/// offers the small geometric moves the samplers share (the space's uniform draw, Gaussian and
-/// directional offsets scaled per axis by the extent of the bounds).
-pub struct Probe<'a, S: ?Sized> {
-    pub(crate) space: &'a S,
-    pub(crate) counts: SampleCounts,
+/// A sampler's view of its space during one call: counts every validity check and
+/// clearance query, draws from the call's rng, and offers the small geometric moves the
+/// samplers share (the space's uniform draw, Gaussian and directional offsets scaled per axis
+/// by the extent of the bounds).
+pub struct Probe<'p, S: ?Sized> {
+    pub(super) space: &'p S,
+    pub(super) rng: &'p mut ChaCha8Rng,
+    pub(super) counts: &'p mut SampleCounts,
     /// Extent `upper - lower` of each axis: offsets are drawn in units of it.
-    extent: Vec<f64>,
+    pub(super) extent: &'p [f64],
     /// Keep only nodes the local planner accepts standing still at.
-    local_planner_check: bool,
+    pub(super) local_planner_check: bool,
 }
 
-impl<'a, S: StateSpace + ?Sized> Probe<'a, S> {
-    pub(crate) fn new(space: &'a S, settings: &SamplerSettings) -> Self {
-        let extent = space
-            .lower()
-            .iter()
-            .zip(space.upper())
-            .map(|(lo, hi)| hi - lo)
-            .collect();
-        Self {
-            space,
-            counts: SampleCounts::default(),
-            extent,
-            local_planner_check: settings.local_planner_check,
-        }
-    }
+/// The extent `upper - lower` of each axis of `space`. O(d).
+pub(super) fn extent<S: StateSpace + ?Sized>(space: &S) -> Vec<f64> {
+    space
+        .lower()
+        .iter()
+        .zip(space.upper())
+        .map(|(lo, hi)| hi - lo)
+        .collect()
+}
 
-    pub(crate) fn dimension(&self) -> usize {
-        self.extent.len()
-    }
-
+impl<S: StateSpace + ?Sized> Probe<'_, S> {
     /// One collision-detection call (the paper's #CD NodeGen).
     pub(crate) fn is_valid(&mut self, q: &[f64]) -> bool {
         self.counts.validity_checks += 1;
@@ -79,44 +72,38 @@ impl<'a, S: StateSpace + ?Sized> Probe<'a, S> {
     /// A configuration drawn uniformly from the space: the space's own
     /// [`sample_uniform`](StateSpace::sample_uniform) (rotations uniform over SO(3) in the
     /// robot scenes). No validity check.
-    pub(crate) fn uniform(&self, rng: &mut ChaCha8Rng, out: &mut [f64]) {
-        self.space.sample_uniform(rng, out);
+    pub(crate) fn uniform(&mut self, out: &mut [f64]) {
+        self.space.sample_uniform(self.rng, out);
     }
 
     /// `out = q + N(0, (sigma * extent_i)^2)` on each axis.
-    pub(crate) fn gaussian_offset(
-        &self,
-        rng: &mut ChaCha8Rng,
-        q: &[f64],
-        sigma: f64,
-        out: &mut [f64],
-    ) {
+    pub(crate) fn gaussian_offset(&mut self, q: &[f64], sigma: f64, out: &mut [f64]) {
         for i in 0..q.len() {
-            out[i] = q[i] + standard_normal(rng) * sigma * self.extent[i];
+            out[i] = q[i] + standard_normal(self.rng) * sigma * self.extent[i];
         }
     }
 
     /// Draws `pair.first` uniformly and `pair.second` at a Gaussian offset from it (the
     /// first half of both Gaussian sampling and the bridge test); false when the second
     /// leaves the bounds. No validity check.
-    pub(crate) fn gaussian_pair(&self, rng: &mut ChaCha8Rng, pair: &mut GaussianPair) -> bool {
-        self.uniform(rng, &mut pair.first);
-        self.gaussian_offset(rng, &pair.first, pair.sigma, &mut pair.second);
+    pub(crate) fn gaussian_pair(&mut self, pair: &mut GaussianPair) -> bool {
+        self.uniform(&mut pair.first);
+        self.gaussian_offset(&pair.first, pair.sigma, &mut pair.second);
         self.in_bounds(&pair.second)
     }
 
     /// A random direction, uniform on the unit sphere, then stretched by the extents so
     /// that a step of `t` moves about `t` of the bounds on each axis.
-    pub(crate) fn direction(&self, rng: &mut ChaCha8Rng, out: &mut [f64]) {
+    pub(crate) fn direction(&mut self, out: &mut [f64]) {
         loop {
             let mut norm = 0.0;
             for x in out.iter_mut() {
-                *x = standard_normal(rng);
+                *x = standard_normal(self.rng);
                 norm += *x * *x;
             }
             let norm = norm.sqrt();
             if norm > 1e-12 {
-                for (x, e) in out.iter_mut().zip(&self.extent) {
+                for (x, e) in out.iter_mut().zip(self.extent) {
                     *x *= e / norm;
                 }
                 return;

@@ -2,7 +2,7 @@
 //! local planner's check. A method states only what one attempt does.
 
 use super::method::{Method, NodeSampler, SampleCounts, SampleError, SamplerSettings};
-use super::probe::Probe;
+use super::probe::{Probe, extent};
 use crate::space::StateSpace;
 use rand_chacha::ChaCha8Rng;
 
@@ -27,7 +27,11 @@ use rand_chacha::ChaCha8Rng;
 /// # Ok::<(), SampleError>(())
 /// ```
 pub struct Sampler<'a, S: ?Sized, M> {
-    probe: Probe<'a, S>,
+    space: &'a S,
+    counts: SampleCounts,
+    /// Extent `upper - lower` of each axis: offsets are drawn in units of it.
+    extent: Vec<f64>,
+    local_planner_check: bool,
     max_attempts: u64,
     method: M,
 }
@@ -38,13 +42,14 @@ pub trait Attempt {
     const METHOD: Method;
 
     /// One attempt: true when it wrote a node to `q` (the local planner's check comes
-    /// after). Every query goes through `probe`, which counts it.
-    fn attempt<S: StateSpace + ?Sized>(
-        &mut self,
-        probe: &mut Probe<'_, S>,
-        rng: &mut ChaCha8Rng,
-        q: &mut [f64],
-    ) -> bool;
+    /// after). Every query and draw goes through `p`, which counts the queries.
+    fn attempt<S: StateSpace + ?Sized>(&mut self, p: &mut Probe<'_, S>, q: &mut [f64]) -> bool;
+}
+
+/// A method whose sampler cannot fail to build: its settings and scratch for a dimension.
+pub trait Prepare: Attempt {
+    /// The method's state for configurations of `dimension` values under `settings`. O(d).
+    fn prepare(dimension: usize, settings: &SamplerSettings) -> Self;
 }
 
 impl<'a, S: StateSpace + ?Sized, M: Attempt> Sampler<'a, S, M> {
@@ -55,13 +60,35 @@ impl<'a, S: StateSpace + ?Sized, M: Attempt> Sampler<'a, S, M> {
         settings: &SamplerSettings,
         method: impl FnOnce(usize) -> M,
     ) -> Self {
-        let probe = Probe::new(space, settings);
-        let method = method(probe.dimension());
+        let extent = extent(space);
+        let method = method(extent.len());
         Self {
-            probe,
+            space,
+            counts: SampleCounts::default(),
+            extent,
+            local_planner_check: settings.local_planner_check,
             max_attempts: settings.max_attempts,
             method,
         }
+    }
+}
+
+impl<'a, S: StateSpace + ?Sized, M: Prepare> Sampler<'a, S, M> {
+    /// A sampler over `space` by the method `M`, with the method's settings from
+    /// `settings`; no query is made. O(d). (MAPRM's
+    /// [`MedialAxisSampler::new`](super::MedialAxisSampler) can fail: it needs a space
+    /// that answers clearance queries.)
+    ///
+    /// ```
+    /// use roadmap_monitor::sampling::{BridgeSampler, GaussianSampler, Method, NodeSampler, SamplerSettings};
+    /// let space = roadmap_monitor::space::BoxesSpace::unit(2);
+    /// let settings = SamplerSettings::default();
+    /// let bridge = BridgeSampler::new(&space, &settings);
+    /// assert_eq!((bridge.method(), bridge.counts().nodes), (Method::Bridge, 0));
+    /// assert_eq!(GaussianSampler::new(&space, &settings).method(), Method::Gauss);
+    /// ```
+    pub fn new(space: &'a S, settings: &SamplerSettings) -> Self {
+        Self::build(space, settings, |d| M::prepare(d, settings))
     }
 }
 
@@ -71,31 +98,33 @@ impl<S: StateSpace + ?Sized, M: Attempt> NodeSampler for Sampler<'_, S, M> {
     }
 
     fn generate(&mut self, rng: &mut ChaCha8Rng, out: &mut [f64]) -> Result<(), SampleError> {
-        let Self {
-            probe,
-            max_attempts,
-            method,
-        } = self;
-        if out.len() != probe.dimension() {
+        if out.len() != self.extent.len() {
             return Err(SampleError::WrongLength {
-                expected: probe.dimension(),
+                expected: self.extent.len(),
                 got: out.len(),
             });
         }
-        for _ in 0..*max_attempts {
+        let mut probe = Probe {
+            space: self.space,
+            rng,
+            counts: &mut self.counts,
+            extent: &self.extent,
+            local_planner_check: self.local_planner_check,
+        };
+        for _ in 0..self.max_attempts {
             probe.counts.attempts += 1;
-            if method.attempt(probe, rng, out) && probe.accepts(out) {
+            if self.method.attempt(&mut probe, out) && probe.accepts(out) {
                 probe.counts.nodes += 1;
                 return Ok(());
             }
         }
         Err(SampleError::GaveUp {
             method: M::METHOD,
-            attempts: *max_attempts,
+            attempts: self.max_attempts,
         })
     }
 
     fn counts(&self) -> SampleCounts {
-        self.probe.counts
+        self.counts
     }
 }
