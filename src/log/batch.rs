@@ -1,11 +1,94 @@
 //! The pending events of a recorder, encoded and gathered until they are written as one
-//! record (binary log) or one message (MCAP): the batching both recorders share.
+//! record (binary log) or one message (MCAP): the batching both recorders share, and the
+//! one [`EventRecorder`] over it.
 
-use super::event_recorder::{DEFAULT_BATCH_BYTES, RecordError};
+use super::event_recorder::{DEFAULT_BATCH_BYTES, EventRecorder, RecordError};
 use super::format::{
     MAX_RECORD_BYTES, TAG_EDGE, encode_edges_from, encode_event, encode_node, encode_pair,
 };
 use crate::event::EventRef;
+use crate::report::CheckpointReport;
+
+/// A recorder that gathers its events in an [`EventBatch`]: a format states only how it
+/// writes a batch, how it flushes its sink and what it keeps of a checkpoint's report, and
+/// records through the one [`EventRecorder`] implementation below.
+pub trait BatchedRecorder {
+    /// The pending events.
+    fn batch(&self) -> &EventBatch;
+
+    /// The pending events and the writer of a batch in this format: given the batch's
+    /// bytes (frame room first) and the index of its first event.
+    fn batch_and_writer(
+        &mut self,
+    ) -> (
+        &mut EventBatch,
+        impl FnMut(&mut [u8], u64) -> Result<(), RecordError> + '_,
+    );
+
+    /// Flushes the sink, once the pending events are written.
+    fn flush_sink(&mut self) -> Result<(), RecordError>;
+
+    /// Writes what the format keeps of the report of the checkpoint event at `log_time`,
+    /// once that event is written. Nothing by default (a replay computes reports again).
+    fn write_report(
+        &mut self,
+        log_time: u64,
+        report: &CheckpointReport,
+    ) -> Result<(), RecordError> {
+        let _ = (log_time, report);
+        Ok(())
+    }
+
+    /// Writes the pending events as one batch (nothing when there are none).
+    fn write_batch(&mut self) -> Result<(), RecordError> {
+        let (batch, write) = self.batch_and_writer();
+        batch.write(write)
+    }
+}
+
+/// Events go into batches of about the batch size; a checkpoint event writes its batch and
+/// flushes the sink, after the format's record of the report when it comes with one.
+impl<R: BatchedRecorder> EventRecorder for R {
+    #[inline]
+    fn record_ref(&mut self, event: EventRef<'_>) -> Result<(), RecordError> {
+        let (batch, write) = self.batch_and_writer();
+        batch.event(event, write)?;
+        if event == EventRef::Checkpoint {
+            return self.flush();
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn record_node(&mut self, id: u64, q: &[f64]) -> Result<(), RecordError> {
+        let (batch, write) = self.batch_and_writer();
+        batch.node(id, q, write)
+    }
+
+    #[inline]
+    fn record_edges(&mut self, a: u64, others: &[u64]) -> Result<(), RecordError> {
+        let (batch, write) = self.batch_and_writer();
+        batch.edges(a, others, write)
+    }
+
+    fn record_checkpoint(&mut self, report: &CheckpointReport) -> Result<(), RecordError> {
+        let log_time = self.batch().events();
+        let (batch, write) = self.batch_and_writer();
+        batch.event(EventRef::Checkpoint, write)?;
+        self.write_batch()?;
+        self.write_report(log_time, report)?;
+        self.flush()
+    }
+
+    fn flush(&mut self) -> Result<(), RecordError> {
+        self.write_batch()?;
+        self.flush_sink()
+    }
+
+    fn events(&self) -> u64 {
+        self.batch().events()
+    }
+}
 
 /// Edges from one node encoded together at most: 4.5 MB, so that any number of edges
 /// fits in records.
@@ -19,7 +102,7 @@ const EDGES_PER_PIECE: usize = 500_000;
 /// than a record may be, and when the recorder flushes. A batch is dropped after its
 /// write whether the write succeeded or not, so a failed write loses only its own events.
 #[derive(Debug)]
-pub(super) struct EventBatch {
+pub struct EventBatch {
     /// `frame` bytes of room, then the encoded events.
     buffer: Vec<u8>,
     frame: usize,

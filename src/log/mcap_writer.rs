@@ -2,12 +2,11 @@
 //! stream in the binary log's payload encoding, one JSON message per checkpoint, and the
 //! run's settings as a metadata record.
 
-use super::batch::EventBatch;
-use super::event_recorder::{EventRecorder, RecordError};
+use super::batch::{BatchedRecorder, EventBatch};
+use super::event_recorder::RecordError;
 use super::format::LogHeader;
 use super::sync_file::{self, SyncFile};
 use crate::config::PortableConfig;
-use crate::event::EventRef;
 use crate::report::{CheckpointReport, FieldKind};
 use mcap::records::{MessageHeader, Metadata};
 use std::collections::BTreeMap;
@@ -313,8 +312,41 @@ impl<W: Write + Seek> McapRecorder<W> {
         self.checkpoint_messages
     }
 
-    /// The batch and the writer of its messages (one message of the event channel, at
-    /// the log time of its first event).
+    /// Writes the summary section and the closing magic, and gives the sink back.
+    ///
+    /// # Errors
+    ///
+    /// [`RecordError::Mcap`] when writing fails.
+    ///
+    /// ```
+    /// # use roadmap_monitor::{log::{LogHeader, McapRecorder}, MonitorConfig};
+    /// let r = McapRecorder::in_memory(&LogHeader::new(MonitorConfig::builder(1).build()?))?;
+    /// let bytes = r.finish()?.into_inner();
+    /// assert!(bytes.ends_with(b"\x89MCAP0\r\n"));
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn finish(mut self) -> Result<W, RecordError> {
+        self.write_batch()?;
+        let mut writer = self
+            .writer
+            .take()
+            .expect("the writer is there until finish");
+        let events = self.batch.events();
+        writer.finish().map_err(mcap_error(events))?;
+        let mut sink = writer.into_inner();
+        sink.flush().map_err(|e| mcap_error(events)(e.into()))?;
+        Ok(sink)
+    }
+}
+
+/// Each batch is one message of the event channel, at the log time of its first event; a
+/// checkpoint's report is one message of the checkpoint channel, at its event's, and its
+/// flush closes the MCAP chunk.
+impl<W: Write + Seek> BatchedRecorder for McapRecorder<W> {
+    fn batch(&self) -> &EventBatch {
+        &self.batch
+    }
+
     #[inline]
     fn batch_and_writer(
         &mut self,
@@ -347,69 +379,18 @@ impl<W: Write + Seek> McapRecorder<W> {
         (batch, write)
     }
 
-    /// Writes the pending events as one message of the event channel.
-    fn write_batch(&mut self) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.write(write)
-    }
-
-    /// Writes the summary section and the closing magic, and gives the sink back.
-    ///
-    /// # Errors
-    ///
-    /// [`RecordError::Mcap`] when writing fails.
-    ///
-    /// ```
-    /// # use roadmap_monitor::{log::{LogHeader, McapRecorder}, MonitorConfig};
-    /// let r = McapRecorder::in_memory(&LogHeader::new(MonitorConfig::builder(1).build()?))?;
-    /// let bytes = r.finish()?.into_inner();
-    /// assert!(bytes.ends_with(b"\x89MCAP0\r\n"));
-    /// # Ok::<(), Box<dyn std::error::Error>>(())
-    /// ```
-    pub fn finish(mut self) -> Result<W, RecordError> {
-        self.write_batch()?;
-        let mut writer = self
-            .writer
-            .take()
-            .expect("the writer is there until finish");
-        let events = self.batch.events();
-        writer.finish().map_err(mcap_error(events))?;
-        let mut sink = writer.into_inner();
-        sink.flush().map_err(|e| mcap_error(events)(e.into()))?;
-        Ok(sink)
-    }
-}
-
-impl<W: Write + Seek> EventRecorder for McapRecorder<W> {
-    #[inline]
-    fn record_ref(&mut self, event: EventRef<'_>) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.event(event, write)?;
-        if event == EventRef::Checkpoint {
-            return self.flush();
+    fn flush_sink(&mut self) -> Result<(), RecordError> {
+        match self.writer.as_mut() {
+            Some(writer) => writer.flush().map_err(mcap_error(self.batch.events())),
+            None => Ok(()),
         }
-        Ok(())
     }
 
-    #[inline]
-    fn record_node(&mut self, id: u64, q: &[f64]) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.node(id, q, write)
-    }
-
-    #[inline]
-    fn record_edges(&mut self, a: u64, others: &[u64]) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.edges(a, others, write)
-    }
-
-    /// The checkpoint event, then its report on the checkpoint channel at the event's
-    /// index, then a flush.
-    fn record_checkpoint(&mut self, report: &CheckpointReport) -> Result<(), RecordError> {
-        let log_time = self.batch.events();
-        let (batch, write) = self.batch_and_writer();
-        batch.event(EventRef::Checkpoint, write)?;
-        self.write_batch()?;
+    fn write_report(
+        &mut self,
+        log_time: u64,
+        report: &CheckpointReport,
+    ) -> Result<(), RecordError> {
         let json = report.to_json().to_string();
         let header = MessageHeader {
             channel_id: self.checkpoints_channel,
@@ -423,20 +404,7 @@ impl<W: Write + Seek> EventRecorder for McapRecorder<W> {
                 .map_err(mcap_error(log_time))?;
         }
         self.checkpoint_messages += 1;
-        self.flush()
-    }
-
-    /// Writes the pending events as a message, closes the chunk and flushes the sink.
-    fn flush(&mut self) -> Result<(), RecordError> {
-        self.write_batch()?;
-        match self.writer.as_mut() {
-            Some(writer) => writer.flush().map_err(mcap_error(self.batch.events())),
-            None => Ok(()),
-        }
-    }
-
-    fn events(&self) -> u64 {
-        self.batch.events()
+        Ok(())
     }
 }
 

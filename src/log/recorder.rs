@@ -1,13 +1,12 @@
 //! The binary event log's recorder.
 
-use super::batch::EventBatch;
+use super::batch::{BatchedRecorder, EventBatch};
 use super::event_recorder::{EventRecorder, RecordError};
 use super::format::{self, FRAME_BYTES, HeaderBody, LOG_MAGIC, LOG_VERSION, LogHeader};
 use super::reader::{LogError, LogReader, ReadLog};
 use super::sync_file::{self, SyncFile};
 use crate::config::PortableConfig;
 use crate::event::{Event, EventRef};
-use crate::report::CheckpointReport;
 use std::fmt;
 use std::fs::File;
 use std::io::{self, Seek, SeekFrom, Write};
@@ -36,6 +35,20 @@ use std::path::{Path, PathBuf};
 /// let log = LogReader::new(&bytes[..])?.read_all();
 /// assert_eq!(log.events, vec![Event::Node { id: 0, q: vec![0.5] }, Event::Checkpoint]);
 /// assert!(log.stop.is_none());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+///
+/// The binary log keeps no reports (a replay computes them again): a checkpoint, with or
+/// without its report, is its event, written with its record, and a flush.
+///
+/// ```
+/// # use roadmap_monitor::{log::{EventRecorder, LogHeader, Recorder}, EventRef, MonitorConfig};
+/// let mut r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
+/// r.record_node(3, &[0.5])?;
+/// r.record_edges(3, &[1, 2])?; // stored together, read back as two edge events
+/// assert_eq!((r.events(), r.records()), (3, 0));
+/// r.record_ref(EventRef::Checkpoint)?;
+/// assert_eq!((r.events(), r.records()), (4, 1));
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 #[derive(Debug)]
@@ -307,8 +320,14 @@ impl<W: Write> Recorder<W> {
         self.flush()?;
         Ok(self.sink.take().expect("the sink is there until finish"))
     }
+}
 
-    /// The batch and the writer of its records (frame, CRC, one `write_all`).
+/// Each batch is a record: its frame (length, CRC32) and one `write_all`.
+impl<W: Write> BatchedRecorder for Recorder<W> {
+    fn batch(&self) -> &EventBatch {
+        &self.batch
+    }
+
     #[inline]
     fn batch_and_writer(
         &mut self,
@@ -340,52 +359,9 @@ impl<W: Write> Recorder<W> {
         };
         (batch, write)
     }
-}
 
-/// Events go into records of about the batch size; a checkpoint writes its record and
-/// flushes the sink (the binary log keeps no reports: a replay computes them again).
-///
-/// ```
-/// # use roadmap_monitor::{log::{EventRecorder, LogHeader, Recorder}, EventRef, MonitorConfig};
-/// let mut r = Recorder::new(Vec::new(), &LogHeader::new(MonitorConfig::builder(1).build()?))?;
-/// r.record_node(3, &[0.5])?;
-/// r.record_edges(3, &[1, 2])?; // stored together, read back as two edge events
-/// assert_eq!((r.events(), r.records()), (3, 0));
-/// r.record_ref(EventRef::Checkpoint)?;
-/// assert_eq!((r.events(), r.records()), (4, 1));
-/// # Ok::<(), Box<dyn std::error::Error>>(())
-/// ```
-impl<W: Write> EventRecorder for Recorder<W> {
-    #[inline]
-    fn record_ref(&mut self, event: EventRef<'_>) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.event(event, write)?;
-        if event == EventRef::Checkpoint {
-            return self.flush();
-        }
-        Ok(())
-    }
-
-    #[inline]
-    fn record_node(&mut self, id: u64, q: &[f64]) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.node(id, q, write)
-    }
-
-    #[inline]
-    fn record_edges(&mut self, a: u64, others: &[u64]) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.edges(a, others, write)
-    }
-
-    fn record_checkpoint(&mut self, _report: &CheckpointReport) -> Result<(), RecordError> {
-        self.record_ref(EventRef::Checkpoint)
-    }
-
-    /// Writes the pending events as a record and flushes the sink (a [`SyncFile`] syncs).
-    fn flush(&mut self) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.write(write)?;
+    /// Flushes the sink (a [`SyncFile`] syncs).
+    fn flush_sink(&mut self) -> Result<(), RecordError> {
         let offset = self.offset;
         match self.sink.as_mut() {
             Some(sink) => sink
@@ -393,10 +369,6 @@ impl<W: Write> EventRecorder for Recorder<W> {
                 .map_err(|source| RecordError::Write { offset, source }),
             None => Ok(()),
         }
-    }
-
-    fn events(&self) -> u64 {
-        self.batch.events()
     }
 }
 
