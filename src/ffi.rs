@@ -26,7 +26,7 @@
 //! Everything here is `unsafe extern "C"`: the caller promises that each non-null pointer
 //! points at as many valid values as the call's counts say.
 
-use crate::report::{CheckpointNumbers, fit_text};
+use crate::report::{CheckpointNumbers, STOPPED_BY_LEN, text_field};
 use crate::space::{AlignedBox, BoundedVisibility};
 use crate::{
     AddEdgeError, AddNodeError, AddNodesError, BuildError, CheckpointReport, ConfigurationError,
@@ -50,9 +50,6 @@ pub use sidecar::{RmConnectOptions, rm_connect_options_default, rm_monitor_conne
 /// handle (`rm_monitor_connect`, statuses 14 to 19). Version 3: the report's numbers end
 /// with `ruled_out_chance` and `quiet_nodes` (an `rm_checkpoint` of 312 bytes).
 pub const RM_CAPI_VERSION: u32 = 3;
-
-/// The room for `stopped_by` in [`RmCheckpoint`], with its terminating NUL.
-pub const RM_STOPPED_BY_LEN: usize = 128;
 
 /// What a call of the C ABI did.
 #[repr(C)]
@@ -174,20 +171,16 @@ pub struct RmCheckpoint {
     pub converged: c_int,
     /// 1 when a criterion (convergence or a limit) says stop; then `stopped_by` names it.
     pub stopped: c_int,
-    /// The name of the criterion that holds, NUL-terminated (cut at a character boundary
-    /// to at most 127 bytes), or "".
-    pub stopped_by: [c_char; RM_STOPPED_BY_LEN],
+    /// The name of the criterion that holds, or "": always NUL-terminated, a longer name
+    /// cut at a character boundary.
+    pub stopped_by: [c_char; STOPPED_BY_LEN],
 }
 
 impl RmCheckpoint {
     /// Names the criterion that says stop.
     fn stop_by(&mut self, name: &str) {
         self.stopped = 1;
-        self.stopped_by = [0; RM_STOPPED_BY_LEN];
-        let name = fit_text(name, RM_STOPPED_BY_LEN - 1);
-        for (slot, &byte) in self.stopped_by.iter_mut().zip(name.as_bytes()) {
-            *slot = byte as c_char;
-        }
+        self.stopped_by = text_field(name).map(|byte: u8| byte as c_char);
     }
 }
 
@@ -197,7 +190,7 @@ impl From<&CheckpointReport> for RmCheckpoint {
             numbers: r.numbers,
             converged: r.converged as c_int,
             stopped: 0,
-            stopped_by: [0; RM_STOPPED_BY_LEN],
+            stopped_by: [0; STOPPED_BY_LEN],
         };
         if let Some(name) = &r.stopped_by {
             out.stop_by(name);

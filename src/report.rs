@@ -371,9 +371,34 @@ impl<'de> Visitor<'de> for Leaves {
     }
 }
 
-/// `text` cut to at most `bytes` bytes at a character boundary: the one rule by which a
-/// name or message goes into a fixed text field (the C ABI's, the wire's).
-pub(crate) fn fit_text(text: &str, bytes: usize) -> &str {
+/// The room for the name of the criterion that holds in a report of fixed size (the C
+/// ABI's `rm_checkpoint`, the wire's `ReportRecord`), its terminating NUL included: names
+/// of up to 127 bytes arrive whole.
+///
+/// ```
+/// assert_eq!(roadmap_monitor::client::STOPPED_BY_LEN, 128);
+/// ```
+pub const STOPPED_BY_LEN: usize = 128;
+
+/// `text` as a text field of `N` bytes, the one rule for every fixed-size text of a report
+/// (the C ABI's, the wire's): UTF-8 cut at a character boundary to at most `N - 1` bytes,
+/// then NUL bytes to the end, so that the field is always a C string. O(N).
+pub(crate) fn text_field<const N: usize>(text: &str) -> [u8; N] {
+    let mut field = [0; N];
+    let text = fit_text(text, N.saturating_sub(1));
+    field[..text.len()].copy_from_slice(text.as_bytes());
+    field
+}
+
+/// The text of a field [`text_field`] wrote: up to its first NUL (the whole field when a
+/// peer sent none), invalid UTF-8 replaced. O(length).
+pub(crate) fn field_text(field: &[u8]) -> String {
+    let end = field.iter().position(|&b| b == 0).unwrap_or(field.len());
+    String::from_utf8_lossy(&field[..end]).into_owned()
+}
+
+/// `text` cut to at most `bytes` bytes at a character boundary.
+fn fit_text(text: &str, bytes: usize) -> &str {
     let mut end = text.len().min(bytes);
     while !text.is_char_boundary(end) {
         end -= 1;
@@ -408,6 +433,20 @@ mod tests {
         assert_eq!(fit_text("spec3b", 40), "spec3b");
         assert_eq!(fit_text("é", 1), "");
         assert_eq!(fit_text("aé", 2), "a");
+    }
+
+    #[test]
+    fn a_text_field_is_always_terminated() {
+        let field: [u8; 5] = text_field("abcé");
+        assert_eq!(field, *b"abc\0\0");
+        assert_eq!(field_text(&field), "abc");
+        let field: [u8; 5] = text_field("abcd");
+        assert_eq!(
+            (field, field_text(&field)),
+            (*b"abcd\0", "abcd".to_string())
+        );
+        assert_eq!(field_text(b"abcde"), "abcde", "a peer's unterminated field");
+        assert_eq!(field_text(&text_field::<0>("abc")), "");
     }
 
     /// The numbers are 8 bytes each with no padding, in the order `report_fields` gives,

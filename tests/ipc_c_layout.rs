@@ -314,10 +314,13 @@ fn c_header_compiles_as_cpp_with_iceoryx2_type_names() {
     let source = dir.join("names.cpp");
     std::fs::write(
         &source,
-        "#include \"roadmap_monitor.h\"\n#include <cstring>\n\
-         static_assert(sizeof(rm_node_word) == 8, \"node word\");\n\
-         static_assert(sizeof(rm_report_record) == 576, \"report\");\n\
-         int main() { return std::strcmp(rm_node_word::IOX2_TYPE_NAME, \"roadmap_monitor::NodeWord\"); }\n",
+        format!(
+            "#include \"roadmap_monitor.h\"\n#include <cstring>\n\
+             static_assert(sizeof(rm_node_word) == 8, \"node word\");\n\
+             static_assert(sizeof(rm_report_record) == {}, \"report\");\n\
+             int main() {{ return std::strcmp(rm_node_word::IOX2_TYPE_NAME, \"roadmap_monitor::NodeWord\"); }}\n",
+            size_of::<ReportRecord>()
+        ),
     )
     .unwrap();
     let binary = dir.join("names");

@@ -48,13 +48,14 @@
 // Version of the record layouts and service set; a [`Hello`] of another version is
 // refused. Version 2 packs node batches into [`NodeWord`]s (version 1 sent fixed
 // 272-byte node records); version 3 embeds the core's report numbers in the
-// [`ReportRecord`]; version 4 adds `ruled_out_chance` and `quiet_nodes` to them (a
-// 576-byte record).
+// [`ReportRecord`]; version 4 adds `ruled_out_chance` and `quiet_nodes` to them;
+// version 5 gives `stopped_by` the C ABI's room ([`STOPPED_BY_LEN`], 128 bytes) and
+// terminates every text field (a 640-byte record).
 //
 // ```
-// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 4);
+// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 5);
 // ```
-#define RM_PROTOCOL_VERSION 4
+#define RM_PROTOCOL_VERSION 5
 
 // [`BatchHeader::kind`]: the records are insertions.
 //
@@ -153,13 +154,6 @@
 // assert_eq!(roadmap_monitor::client::STATUS_BUSY, 5);
 // ```
 #define RM_STATUS_BUSY 5
-
-// Length of [`ReportRecord::stopped_by`].
-//
-// ```
-// assert_eq!(roadmap_monitor::client::STOPPED_BY_LEN, 64);
-// ```
-#define RM_STOPPED_BY_LEN 64
 
 // Length of [`ReportRecord::message`].
 //
@@ -363,9 +357,10 @@ typedef struct rm_hello {
 } rm_hello;
 
 // What the monitor says back: the report's numbers, `converged`, the criterion
-// that stopped it, and counts of rejected input. 576 bytes.
+// that stopped it, and counts of rejected input. 640 bytes.
 //
-// Text fields are UTF-8, padded with NUL bytes (a full field has no NUL).
+// Text fields are UTF-8, cut at a character boundary and always NUL-terminated (a field
+// a peer sends without a NUL reads whole).
 //
 // ```
 // let r = roadmap_monitor::client::ReportRecord::default();

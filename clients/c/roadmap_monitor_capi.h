@@ -63,9 +63,6 @@ typedef enum rm_status {
 // with `ruled_out_chance` and `quiet_nodes` (an `rm_checkpoint` of 312 bytes).
 #define RM_CAPI_VERSION 3
 
-// The room for `stopped_by` in [`RmCheckpoint`], with its terminating NUL.
-#define RM_STOPPED_BY_LEN 128
-
 // A monitor behind the C ABI, in this process or a sidecar session: opaque to C.
 typedef struct rm_monitor rm_monitor;
 
@@ -125,8 +122,8 @@ typedef struct rm_checkpoint {
   int converged;
   // 1 when a criterion (convergence or a limit) says stop; then `stopped_by` names it.
   int stopped;
-  // The name of the criterion that holds, NUL-terminated (cut at a character boundary
-  // to at most 127 bytes), or "".
+  // The name of the criterion that holds, or "": always NUL-terminated, a longer name
+  // cut at a character boundary.
   char stopped_by[RM_STOPPED_BY_LEN];
 } rm_checkpoint;
 

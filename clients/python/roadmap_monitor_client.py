@@ -33,7 +33,7 @@ import time
 import iceoryx2 as iox2
 
 MAX_DIMENSION = 32
-PROTOCOL_VERSION = 4
+PROTOCOL_VERSION = 5
 BATCH_ADD = 1
 BATCH_REMOVE = 2
 CONTROL_CHECKPOINT = 1
@@ -50,6 +50,8 @@ REPORT_BUFFER = 16
 ANSWER_BUFFER = 16
 MAX_PORTS = 4
 MAX_REPORT_SUBSCRIBERS = 16
+STOPPED_BY_LEN = 128
+MESSAGE_LEN = 256
 
 
 def _named(name):
@@ -191,8 +193,8 @@ class ReportRecord(ctypes.Structure):
             ("status", ctypes.c_uint32),
             ("converged", ctypes.c_uint32),
             ("dimension", ctypes.c_uint32),
-            ("stopped_by", ctypes.c_uint8 * 64),
-            ("message", ctypes.c_uint8 * 256),
+            ("stopped_by", ctypes.c_uint8 * STOPPED_BY_LEN),
+            ("message", ctypes.c_uint8 * MESSAGE_LEN),
         ]
     )
 

@@ -54,17 +54,16 @@ mod records;
 mod stream;
 
 pub use crate::event::{EventRef, EventSink, NoSink};
+pub use crate::report::STOPPED_BY_LEN;
 #[cfg(feature = "ipc")]
 pub(crate) use api::{Batcher, Transport};
 pub use api::{Batching, MonitorClient, SendError, WaitError};
 pub use inprocess::{InProcessClient, InProcessOptions};
-#[cfg(feature = "ipc")]
-pub(crate) use records::write_text;
 pub use records::{
     BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_CHECKPOINT, CONTROL_GOODBYE, ControlRecord,
     EdgeRecord, Hello, MAX_DIMENSION, MESSAGE_LEN, NodeWord, PROTOCOL_VERSION, REPORT_ACCEPTED,
     REPORT_CHECKPOINT, REPORT_FINAL, REPORT_REFUSED, ReportRecord, STATUS_BAD_WITNESSES,
     STATUS_BUSY, STATUS_DIMENSION_MISMATCH, STATUS_OK, STATUS_PROTOCOL_MISMATCH,
-    STATUS_SCENE_MISMATCH, STOPPED_BY_LEN, WitnessRecord, node_batch_words,
+    STATUS_SCENE_MISMATCH, WitnessRecord, node_batch_words,
 };
 pub use stream::{Control, RejectedCounts, StreamMonitor, StreamReport};

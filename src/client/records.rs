@@ -2,7 +2,7 @@
 //! the `ipc` feature, the iceoryx2 wire (where they carry `ZeroCopySend` and a stable type
 //! name so that C, C++ and Python can match them).
 
-use crate::report::{CheckpointNumbers, fit_text};
+use crate::report::{CheckpointNumbers, STOPPED_BY_LEN, field_text};
 #[cfg(feature = "ipc")]
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -21,13 +21,14 @@ pub const MAX_DIMENSION: usize = 32;
 /// Version of the record layouts and service set; a [`Hello`] of another version is
 /// refused. Version 2 packs node batches into [`NodeWord`]s (version 1 sent fixed
 /// 272-byte node records); version 3 embeds the core's report numbers in the
-/// [`ReportRecord`]; version 4 adds `ruled_out_chance` and `quiet_nodes` to them (a
-/// 576-byte record).
+/// [`ReportRecord`]; version 4 adds `ruled_out_chance` and `quiet_nodes` to them;
+/// version 5 gives `stopped_by` the C ABI's room ([`STOPPED_BY_LEN`], 128 bytes) and
+/// terminates every text field (a 640-byte record).
 ///
 /// ```
-/// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 4);
+/// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 5);
 /// ```
-pub const PROTOCOL_VERSION: u32 = 4;
+pub const PROTOCOL_VERSION: u32 = 5;
 
 /// One 8-byte word of a node batch: a node id, or the bits of one configuration value
 /// (`f64::to_bits`). The `nodes` stream's payload is a slice of these.
@@ -375,12 +376,6 @@ pub const STATUS_BAD_WITNESSES: u32 = 4;
 /// ```
 pub const STATUS_BUSY: u32 = 5;
 
-/// Length of [`ReportRecord::stopped_by`].
-///
-/// ```
-/// assert_eq!(roadmap_monitor::client::STOPPED_BY_LEN, 64);
-/// ```
-pub const STOPPED_BY_LEN: usize = 64;
 /// Length of [`ReportRecord::message`].
 ///
 /// ```
@@ -389,9 +384,10 @@ pub const STOPPED_BY_LEN: usize = 64;
 pub const MESSAGE_LEN: usize = 256;
 
 /// What the monitor says back: the report's numbers, `converged`, the criterion
-/// that stopped it, and counts of rejected input. 576 bytes.
+/// that stopped it, and counts of rejected input. 640 bytes.
 ///
-/// Text fields are UTF-8, padded with NUL bytes (a full field has no NUL).
+/// Text fields are UTF-8, cut at a character boundary and always NUL-terminated (a field
+/// a peer sends without a NUL reads whole).
 ///
 /// ```
 /// let r = roadmap_monitor::client::ReportRecord::default();
@@ -460,19 +456,6 @@ impl Default for ReportRecord {
     }
 }
 
-/// Copies `text` into a NUL-padded field, cut by [`fit_text`] when too long.
-pub(crate) fn write_text(field: &mut [u8], text: &str) {
-    field.fill(0);
-    let text = fit_text(text, field.len());
-    field[..text.len()].copy_from_slice(text.as_bytes());
-}
-
-/// The text of a NUL-padded field (invalid UTF-8 is replaced).
-pub(crate) fn read_text(field: &[u8]) -> String {
-    let end = field.iter().position(|&b| b == 0).unwrap_or(field.len());
-    String::from_utf8_lossy(&field[..end]).into_owned()
-}
-
 impl ReportRecord {
     /// The name of the criterion that holds, or `None`.
     ///
@@ -481,7 +464,7 @@ impl ReportRecord {
     /// assert!(r.stopped_by_name().is_none());
     /// ```
     pub fn stopped_by_name(&self) -> Option<String> {
-        let name = read_text(&self.stopped_by);
+        let name = field_text(&self.stopped_by);
         (!name.is_empty()).then_some(name)
     }
 
@@ -491,7 +474,7 @@ impl ReportRecord {
     /// assert_eq!(roadmap_monitor::client::ReportRecord::default().message_text(), "");
     /// ```
     pub fn message_text(&self) -> String {
-        read_text(&self.message)
+        field_text(&self.message)
     }
 }
 
@@ -511,16 +494,6 @@ mod tests {
             offset_of!(ReportRecord, accepted_events),
             offset_of!(ReportRecord, stopped_by),
         );
-        assert_eq!((PROTOCOL_VERSION, layout), (4, (576, 8, 184, 256)));
-    }
-
-    #[test]
-    fn text_fields_are_cut_at_a_character_boundary() {
-        let mut field = [0xffu8; 4];
-        write_text(&mut field, "abcé");
-        assert_eq!(field, *b"abc\0");
-        assert_eq!(read_text(&field), "abc");
-        write_text(&mut field, "abcd");
-        assert_eq!(read_text(&field), "abcd");
+        assert_eq!((PROTOCOL_VERSION, layout), (5, (640, 8, 184, 256)));
     }
 }

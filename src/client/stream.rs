@@ -4,9 +4,10 @@
 use super::records::{
     BATCH_ADD, BATCH_REMOVE, BatchHeader, CONTROL_CHECKPOINT, CONTROL_GOODBYE, ControlRecord,
     EdgeRecord, MAX_DIMENSION, NodeWord, REPORT_CHECKPOINT, ReportRecord, STATUS_OK,
-    node_batch_words, write_text,
+    node_batch_words,
 };
 use crate::event::{EventRef, EventSink, NoSink};
+use crate::report::text_field;
 use crate::{CheckpointNumbers, CheckpointReport, EventError, Monitor, Visibility};
 
 /// How much input a stream's receiver refused, by kind.
@@ -103,14 +104,8 @@ impl StreamReport {
             dimension: dimension as u32,
             ..ReportRecord::default()
         };
-        write_text(
-            &mut record.stopped_by,
-            self.report.stopped_by.as_deref().unwrap_or(""),
-        );
-        write_text(
-            &mut record.message,
-            self.last_rejection.as_deref().unwrap_or(""),
-        );
+        record.stopped_by = text_field(self.report.stopped_by.as_deref().unwrap_or(""));
+        record.message = text_field(self.last_rejection.as_deref().unwrap_or(""));
         record
     }
 

@@ -9,8 +9,9 @@ use crate::client::{
     BatchHeader, CONTROL_GOODBYE, Control, ControlRecord, EdgeRecord, EventSink, Hello, NodeWord,
     PROTOCOL_VERSION, REPORT_ACCEPTED, REPORT_CHECKPOINT, REPORT_FINAL, REPORT_REFUSED,
     ReportRecord, STATUS_BAD_WITNESSES, STATUS_BUSY, STATUS_DIMENSION_MISMATCH,
-    STATUS_PROTOCOL_MISMATCH, STATUS_SCENE_MISMATCH, StreamMonitor, StreamReport, write_text,
+    STATUS_PROTOCOL_MISMATCH, STATUS_SCENE_MISMATCH, StreamMonitor, StreamReport,
 };
+use crate::report::text_field;
 use crate::space::StateSpace;
 use crate::{BuildError, Criterion, Monitor, MonitorConfig, UsableBasis};
 use iceoryx2::prelude::*;
@@ -609,7 +610,7 @@ impl Sidecar {
             sidecar_node_low: self.node_id.1,
             ..ReportRecord::default()
         };
-        write_text(&mut record.message, why);
+        record.message = text_field(why);
         let _ = self.ports.answer.send_copy(record);
         let _ = self
             .ports
