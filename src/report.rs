@@ -150,6 +150,10 @@ pub struct CheckpointNumbers {
     /// Nodes added since the last checkpoint that made progress (0 at one that did).
     #[serde(default)]
     pub quiet_nodes: u64,
+    /// Witnesses that see no node of the roadmap, of any component: free configurations
+    /// the planner's sampler has not come near.
+    #[serde(default)]
+    pub witness_unreached: u64,
 }
 
 /// The numbers before the first checkpoint: the figures of the empty roadmap, nothing
@@ -170,6 +174,7 @@ impl Default for CheckpointNumbers {
             oracle_calls: 0,
             ruled_out_chance: 1.0,
             quiet_nodes: 0,
+            witness_unreached: 0,
         }
     }
 }
