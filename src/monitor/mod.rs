@@ -1322,6 +1322,7 @@ impl<V: Visibility, S: EventSink> Monitor<V, S> {
                 oracle_calls: self.oracle_calls,
                 ruled_out_chance: evidence.ruled_out_chance,
                 quiet_nodes: evidence.quiet_nodes,
+                witness_unreached,
             },
             converged: verdict.converged,
             stopped_by: verdict.stopped_by,
