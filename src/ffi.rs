@@ -48,8 +48,9 @@ pub use sidecar::{RmConnectOptions, rm_connect_options_default, rm_monitor_conne
 /// The version of this ABI: [`rm_abi_version`] returns it; the header defines
 /// `RM_CAPI_VERSION` to the same number. Version 2: the in-process calls and the sidecar
 /// handle (`rm_monitor_connect`, statuses 14 to 19). Version 3: the report's numbers end
-/// with `ruled_out_chance` and `quiet_nodes` (an `rm_checkpoint` of 312 bytes).
-pub const RM_CAPI_VERSION: u32 = 3;
+/// with `ruled_out_chance` and `quiet_nodes` (an `rm_checkpoint` of 312 bytes). Version 4:
+/// then `witness_unreached` (320 bytes).
+pub const RM_CAPI_VERSION: u32 = 4;
 
 /// What a call of the C ABI did.
 #[repr(C)]
@@ -1211,7 +1212,7 @@ mod tests {
             offset_of!(RmCheckpoint, converged),
             size_of::<RmFigures>(),
         );
-        assert_eq!((RM_CAPI_VERSION, layout), (3, (312, 176, 120)));
+        assert_eq!((RM_CAPI_VERSION, layout), (4, (320, 184, 120)));
     }
 
     #[test]

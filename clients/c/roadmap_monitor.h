@@ -50,7 +50,8 @@
 // 272-byte node records); version 3 embeds the core's report numbers in the
 // [`ReportRecord`]; version 4 adds `ruled_out_chance` and `quiet_nodes` to them;
 // version 5 gives `stopped_by` the C ABI's room ([`STOPPED_BY_LEN`], 128 bytes) and
-// terminates every text field (a 640-byte record).
+// terminates every text field, and the numbers gain `witness_unreached` (a 648-byte
+// record).
 //
 // ```
 // assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 5);
@@ -357,7 +358,7 @@ typedef struct rm_hello {
 } rm_hello;
 
 // What the monitor says back: the report's numbers, `converged`, the criterion
-// that stopped it, and counts of rejected input. 640 bytes.
+// that stopped it, and counts of rejected input. 648 bytes.
 //
 // Text fields are UTF-8, cut at a character boundary and always NUL-terminated (a field
 // a peer sends without a NUL reads whole).

@@ -60,8 +60,9 @@ typedef enum rm_status {
 // The version of this ABI: [`rm_abi_version`] returns it; the header defines
 // `RM_CAPI_VERSION` to the same number. Version 2: the in-process calls and the sidecar
 // handle (`rm_monitor_connect`, statuses 14 to 19). Version 3: the report's numbers end
-// with `ruled_out_chance` and `quiet_nodes` (an `rm_checkpoint` of 312 bytes).
-#define RM_CAPI_VERSION 3
+// with `ruled_out_chance` and `quiet_nodes` (an `rm_checkpoint` of 312 bytes). Version 4:
+// then `witness_unreached` (320 bytes).
+#define RM_CAPI_VERSION 4
 
 // A monitor behind the C ABI, in this process or a sidecar session: opaque to C.
 typedef struct rm_monitor rm_monitor;

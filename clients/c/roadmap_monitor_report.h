@@ -103,6 +103,9 @@ typedef struct rm_checkpoint_numbers {
   double ruled_out_chance;
   // Nodes added since the last checkpoint that made progress (0 at one that did).
   uint64_t quiet_nodes;
+  // Witnesses that see no node of the roadmap, of any component: free configurations
+  // the planner's sampler has not come near.
+  uint64_t witness_unreached;
 } rm_checkpoint_numbers;
 
 #endif  /* ROADMAP_MONITOR_REPORT_H */

@@ -136,6 +136,7 @@ class Report:
     oracle_calls: int
     ruled_out_chance: float
     quiet_nodes: int
+    witness_unreached: int
     converged: bool
     stopped_by: Optional[str]
     @property

@@ -163,6 +163,7 @@ class CheckpointNumbers(ctypes.Structure):
         ("oracle_calls", ctypes.c_uint64),
         ("ruled_out_chance", ctypes.c_double),
         ("quiet_nodes", ctypes.c_uint64),
+        ("witness_unreached", ctypes.c_uint64),
     ]
 
 

@@ -23,7 +23,8 @@ pub const MAX_DIMENSION: usize = 32;
 /// 272-byte node records); version 3 embeds the core's report numbers in the
 /// [`ReportRecord`]; version 4 adds `ruled_out_chance` and `quiet_nodes` to them;
 /// version 5 gives `stopped_by` the C ABI's room ([`STOPPED_BY_LEN`], 128 bytes) and
-/// terminates every text field (a 640-byte record).
+/// terminates every text field, and the numbers gain `witness_unreached` (a 648-byte
+/// record).
 ///
 /// ```
 /// assert_eq!(roadmap_monitor::client::PROTOCOL_VERSION, 5);
@@ -384,7 +385,7 @@ pub const STATUS_BUSY: u32 = 5;
 pub const MESSAGE_LEN: usize = 256;
 
 /// What the monitor says back: the report's numbers, `converged`, the criterion
-/// that stopped it, and counts of rejected input. 640 bytes.
+/// that stopped it, and counts of rejected input. 648 bytes.
 ///
 /// Text fields are UTF-8, cut at a character boundary and always NUL-terminated (a field
 /// a peer sends without a NUL reads whole).
@@ -494,6 +495,6 @@ mod tests {
             offset_of!(ReportRecord, accepted_events),
             offset_of!(ReportRecord, stopped_by),
         );
-        assert_eq!((PROTOCOL_VERSION, layout), (5, (640, 8, 184, 256)));
+        assert_eq!((PROTOCOL_VERSION, layout), (5, (648, 8, 192, 264)));
     }
 }

@@ -96,7 +96,8 @@ static void print_report(const rm_checkpoint *c) {
            "\"coverage_low\": %.17g, \"coverage_high\": %.17g, \"connectivity_low\": %.17g, "
            "\"connectivity_high\": %.17g, \"revealing\": %llu, \"trapped\": %llu, "
            "\"new_nodes\": %llu, \"oracle_calls\": %llu, \"ruled_out_chance\": %.17g, "
-           "\"quiet_nodes\": %llu, \"converged\": %s, \"stopped_by\": ",
+           "\"quiet_nodes\": %llu, \"witness_unreached\": %llu, \"converged\": %s, "
+           "\"stopped_by\": ",
            (unsigned long long)c->numbers.checkpoint, (unsigned long long)f->nodes,
            (unsigned long long)f->edges, (unsigned long long)f->components,
            (unsigned long long)f->usable_components, (unsigned long long)f->largest_component,
@@ -106,7 +107,7 @@ static void print_report(const rm_checkpoint *c) {
            (unsigned long long)c->numbers.revealing, (unsigned long long)c->numbers.trapped,
            (unsigned long long)c->numbers.new_nodes, (unsigned long long)c->numbers.oracle_calls,
            c->numbers.ruled_out_chance, (unsigned long long)c->numbers.quiet_nodes,
-           c->converged ? "true" : "false");
+           (unsigned long long)c->numbers.witness_unreached, c->converged ? "true" : "false");
     if (c->stopped) printf("\"%s\"}}\n", c->stopped_by); else printf("null}}\n");
 }
 
