@@ -9,24 +9,14 @@ use super::format::{
 use crate::event::EventRef;
 use crate::report::CheckpointReport;
 
-/// A recorder that gathers its events in an [`EventBatch`]: a format states only how it
-/// writes a batch, how it flushes its sink and what it keeps of a checkpoint's report, and
-/// records through the one [`EventRecorder`] implementation below.
-pub trait BatchedRecorder {
-    /// The pending events.
-    fn batch(&self) -> &EventBatch;
+/// How a format writes what a batched recorder gathers: a batch of events, its sink's
+/// flush, and what it keeps of a checkpoint's report.
+pub trait BatchFormat {
+    /// Writes one batch: its bytes (frame room first) and the index of its first event.
+    fn write_batch(&mut self, batch: &mut [u8], first: u64) -> Result<(), RecordError>;
 
-    /// The pending events and the writer of a batch in this format: given the batch's
-    /// bytes (frame room first) and the index of its first event.
-    fn batch_and_writer(
-        &mut self,
-    ) -> (
-        &mut EventBatch,
-        impl FnMut(&mut [u8], u64) -> Result<(), RecordError> + '_,
-    );
-
-    /// Flushes the sink, once the pending events are written.
-    fn flush_sink(&mut self) -> Result<(), RecordError>;
+    /// Flushes the sink, `events` events recorded so far (the pending ones written).
+    fn flush(&mut self, events: u64) -> Result<(), RecordError>;
 
     /// Writes what the format keeps of the report of the checkpoint event at `log_time`,
     /// once that event is written. Nothing by default (a replay computes reports again).
@@ -38,11 +28,24 @@ pub trait BatchedRecorder {
         let _ = (log_time, report);
         Ok(())
     }
+}
+
+/// A recorder that gathers its events in an [`EventBatch`] and writes them in its
+/// [`BatchFormat`]: it records through the one [`EventRecorder`] implementation below.
+pub trait BatchedRecorder {
+    /// What writes the batches.
+    type Format: BatchFormat;
+
+    /// The pending events.
+    fn batch(&self) -> &EventBatch;
+
+    /// The pending events and what writes them.
+    fn parts(&mut self) -> (&mut EventBatch, &mut Self::Format);
 
     /// Writes the pending events as one batch (nothing when there are none).
-    fn write_batch(&mut self) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.write(write)
+    fn write_pending(&mut self) -> Result<(), RecordError> {
+        let (batch, format) = self.parts();
+        batch.write(format)
     }
 }
 
@@ -51,8 +54,8 @@ pub trait BatchedRecorder {
 impl<R: BatchedRecorder> EventRecorder for R {
     #[inline]
     fn record_ref(&mut self, event: EventRef<'_>) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.event(event, write)?;
+        let (batch, format) = self.parts();
+        batch.event(event, format)?;
         if event == EventRef::Checkpoint {
             return self.flush();
         }
@@ -61,28 +64,29 @@ impl<R: BatchedRecorder> EventRecorder for R {
 
     #[inline]
     fn record_node(&mut self, id: u64, q: &[f64]) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.node(id, q, write)
+        let (batch, format) = self.parts();
+        batch.node(id, q, format)
     }
 
     #[inline]
     fn record_edges(&mut self, a: u64, others: &[u64]) -> Result<(), RecordError> {
-        let (batch, write) = self.batch_and_writer();
-        batch.edges(a, others, write)
+        let (batch, format) = self.parts();
+        batch.edges(a, others, format)
     }
 
     fn record_checkpoint(&mut self, report: &CheckpointReport) -> Result<(), RecordError> {
-        let log_time = self.batch().events();
-        let (batch, write) = self.batch_and_writer();
-        batch.event(EventRef::Checkpoint, write)?;
-        self.write_batch()?;
-        self.write_report(log_time, report)?;
-        self.flush()
+        let (batch, format) = self.parts();
+        let log_time = batch.events();
+        batch.event(EventRef::Checkpoint, format)?;
+        batch.write(format)?;
+        format.write_report(log_time, report)?;
+        format.flush(batch.events())
     }
 
     fn flush(&mut self) -> Result<(), RecordError> {
-        self.write_batch()?;
-        self.flush_sink()
+        let (batch, format) = self.parts();
+        batch.write(format)?;
+        format.flush(batch.events())
     }
 
     fn events(&self) -> u64 {
@@ -97,8 +101,7 @@ const EDGES_PER_PIECE: usize = 500_000;
 /// Encoded events waiting to be written, behind room for the record's frame.
 ///
 /// Each recording call books its event(s) here; a batch is handed to the recorder's
-/// writer (a closure given the bytes, frame room first, and the index of the batch's
-/// first event) once it reaches the batch size, before an event would make it larger
+/// [`BatchFormat`] once it reaches the batch size, before an event would make it larger
 /// than a record may be, and when the recorder flushes. A batch is dropped after its
 /// write whether the write succeeded or not, so a failed write loses only its own events.
 #[derive(Debug)]
@@ -148,11 +151,11 @@ impl EventBatch {
     pub(super) fn event(
         &mut self,
         event: EventRef<'_>,
-        mut write: impl FnMut(&mut [u8], u64) -> Result<(), RecordError>,
+        format: &mut impl BatchFormat,
     ) -> Result<(), RecordError> {
         let start = self.buffer.len();
         encode_event(&mut self.buffer, event);
-        self.book(start, 1, &mut write)
+        self.book(start, 1, format)
     }
 
     /// Books a node event without building an [`EventRef`]. O(dimension), amortized.
@@ -161,11 +164,11 @@ impl EventBatch {
         &mut self,
         id: u64,
         q: &[f64],
-        mut write: impl FnMut(&mut [u8], u64) -> Result<(), RecordError>,
+        format: &mut impl BatchFormat,
     ) -> Result<(), RecordError> {
         let start = self.buffer.len();
         encode_node(&mut self.buffer, id, q);
-        self.book(start, 1, &mut write)
+        self.book(start, 1, format)
     }
 
     /// Books one edge event from `a` to each of `others`, stored together (in about half
@@ -176,31 +179,28 @@ impl EventBatch {
         &mut self,
         a: u64,
         others: &[u64],
-        mut write: impl FnMut(&mut [u8], u64) -> Result<(), RecordError>,
+        format: &mut impl BatchFormat,
     ) -> Result<(), RecordError> {
         if let [b] = others {
             let start = self.buffer.len();
             encode_pair(&mut self.buffer, TAG_EDGE, a, *b);
-            return self.book(start, 1, &mut write);
+            return self.book(start, 1, format);
         }
         for piece in others.chunks(EDGES_PER_PIECE) {
             let start = self.buffer.len();
             encode_edges_from(&mut self.buffer, a, piece);
-            self.book(start, piece.len() as u64, &mut write)?;
+            self.book(start, piece.len() as u64, format)?;
         }
         Ok(())
     }
 
-    /// Hands the pending events to `write` (nothing when there are none) and empties the
+    /// Hands the pending events to `format` (nothing when there are none) and empties the
     /// batch.
-    pub(super) fn write(
-        &mut self,
-        mut write: impl FnMut(&mut [u8], u64) -> Result<(), RecordError>,
-    ) -> Result<(), RecordError> {
+    pub(super) fn write(&mut self, format: &mut impl BatchFormat) -> Result<(), RecordError> {
         if self.payload_len() == 0 {
             return Ok(());
         }
-        let result = write(&mut self.buffer, self.first);
+        let result = format.write_batch(&mut self.buffer, self.first);
         self.buffer.truncate(self.frame);
         self.first = self.events;
         result
@@ -214,7 +214,7 @@ impl EventBatch {
         &mut self,
         start: usize,
         count: u64,
-        write: &mut impl FnMut(&mut [u8], u64) -> Result<(), RecordError>,
+        format: &mut impl BatchFormat,
     ) -> Result<(), RecordError> {
         let bytes = self.buffer.len() - start;
         if bytes > MAX_RECORD_BYTES as usize {
@@ -223,12 +223,12 @@ impl EventBatch {
         }
         if self.payload_len() > MAX_RECORD_BYTES as usize {
             let tail = self.buffer.split_off(start);
-            self.write(&mut *write)?;
+            self.write(format)?;
             self.buffer.extend_from_slice(&tail);
         }
         self.events += count;
         if self.payload_len() >= self.batch_bytes {
-            self.write(write)?;
+            self.write(format)?;
         }
         Ok(())
     }

@@ -2,7 +2,7 @@
 //! stream in the binary log's payload encoding, one JSON message per checkpoint, and the
 //! run's settings as a metadata record.
 
-use super::batch::{BatchedRecorder, EventBatch};
+use super::batch::{BatchFormat, BatchedRecorder, EventBatch};
 use super::event_recorder::RecordError;
 use super::format::LogHeader;
 use super::sync_file::{self, SyncFile};
@@ -132,11 +132,16 @@ pub(crate) fn header_metadata(header: &LogHeader) -> Result<BTreeMap<String, Str
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub struct McapRecorder<W: Write + Seek> {
+    /// The events message being filled.
+    batch: EventBatch,
+    out: McapChannels<W>,
+}
+
+/// The MCAP writer and its two channels, with the messages written to each.
+pub struct McapChannels<W: Write + Seek> {
     writer: Option<mcap::Writer<W>>,
     events_channel: u16,
     checkpoints_channel: u16,
-    /// The events message being filled.
-    batch: EventBatch,
     event_messages: u32,
     checkpoint_messages: u32,
 }
@@ -145,8 +150,8 @@ impl<W: Write + Seek> fmt::Debug for McapRecorder<W> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("McapRecorder")
             .field("events", &self.batch.events())
-            .field("event_messages", &self.event_messages)
-            .field("checkpoint_messages", &self.checkpoint_messages)
+            .field("event_messages", &self.out.event_messages)
+            .field("checkpoint_messages", &self.out.checkpoint_messages)
             .finish()
     }
 }
@@ -262,12 +267,14 @@ impl<W: Write + Seek> McapRecorder<W> {
             .map_err(&error)?;
         writer.flush().map_err(&error)?;
         Ok(Self {
-            writer: Some(writer),
-            events_channel,
-            checkpoints_channel,
             batch: EventBatch::new(0, 0),
-            event_messages: 0,
-            checkpoint_messages: 0,
+            out: McapChannels {
+                writer: Some(writer),
+                events_channel,
+                checkpoints_channel,
+                event_messages: 0,
+                checkpoint_messages: 0,
+            },
         })
     }
 
@@ -297,7 +304,7 @@ impl<W: Write + Seek> McapRecorder<W> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn event_messages(&self) -> u32 {
-        self.event_messages
+        self.out.event_messages
     }
 
     /// Messages written to the checkpoint channel so far. O(1).
@@ -309,7 +316,7 @@ impl<W: Write + Seek> McapRecorder<W> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn checkpoint_messages(&self) -> u32 {
-        self.checkpoint_messages
+        self.out.checkpoint_messages
     }
 
     /// Writes the summary section and the closing magic, and gives the sink back.
@@ -326,8 +333,9 @@ impl<W: Write + Seek> McapRecorder<W> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn finish(mut self) -> Result<W, RecordError> {
-        self.write_batch()?;
+        self.write_pending()?;
         let mut writer = self
+            .out
             .writer
             .take()
             .expect("the writer is there until finish");
@@ -339,49 +347,42 @@ impl<W: Write + Seek> McapRecorder<W> {
     }
 }
 
-/// Each batch is one message of the event channel, at the log time of its first event; a
-/// checkpoint's report is one message of the checkpoint channel, at its event's, and its
-/// flush closes the MCAP chunk.
 impl<W: Write + Seek> BatchedRecorder for McapRecorder<W> {
+    type Format = McapChannels<W>;
+
     fn batch(&self) -> &EventBatch {
         &self.batch
     }
 
+    fn parts(&mut self) -> (&mut EventBatch, &mut McapChannels<W>) {
+        (&mut self.batch, &mut self.out)
+    }
+}
+
+/// Each batch is one message of the event channel, at the log time of its first event; a
+/// checkpoint's report is one message of the checkpoint channel, at its event's, and a
+/// flush closes the MCAP chunk.
+impl<W: Write + Seek> BatchFormat for McapChannels<W> {
     #[inline]
-    fn batch_and_writer(
-        &mut self,
-    ) -> (
-        &mut EventBatch,
-        impl FnMut(&mut [u8], u64) -> Result<(), RecordError> + '_,
-    ) {
-        let Self {
-            writer,
-            events_channel,
-            batch,
-            event_messages,
-            ..
-        } = self;
-        let write = move |message: &mut [u8], first: u64| {
-            let header = MessageHeader {
-                channel_id: *events_channel,
-                sequence: *event_messages,
-                log_time: first,
-                publish_time: first,
-            };
-            if let Some(writer) = writer.as_mut() {
-                writer
-                    .write_to_known_channel(&header, message)
-                    .map_err(mcap_error(first))?;
-            }
-            *event_messages += 1;
-            Ok(())
+    fn write_batch(&mut self, message: &mut [u8], first: u64) -> Result<(), RecordError> {
+        let header = MessageHeader {
+            channel_id: self.events_channel,
+            sequence: self.event_messages,
+            log_time: first,
+            publish_time: first,
         };
-        (batch, write)
+        if let Some(writer) = self.writer.as_mut() {
+            writer
+                .write_to_known_channel(&header, message)
+                .map_err(mcap_error(first))?;
+        }
+        self.event_messages += 1;
+        Ok(())
     }
 
-    fn flush_sink(&mut self) -> Result<(), RecordError> {
+    fn flush(&mut self, events: u64) -> Result<(), RecordError> {
         match self.writer.as_mut() {
-            Some(writer) => writer.flush().map_err(mcap_error(self.batch.events())),
+            Some(writer) => writer.flush().map_err(mcap_error(events)),
             None => Ok(()),
         }
     }
@@ -410,9 +411,9 @@ impl<W: Write + Seek> BatchedRecorder for McapRecorder<W> {
 
 impl<W: Write + Seek> Drop for McapRecorder<W> {
     fn drop(&mut self) {
-        if self.writer.is_some() {
+        if self.out.writer.is_some() {
             // The mcap writer's own drop then writes the summary.
-            let _ = self.write_batch();
+            let _ = self.write_pending();
         }
     }
 }

@@ -1,6 +1,6 @@
 //! The binary event log's recorder.
 
-use super::batch::{BatchedRecorder, EventBatch};
+use super::batch::{BatchFormat, BatchedRecorder, EventBatch};
 use super::event_recorder::{EventRecorder, RecordError};
 use super::format::{self, FRAME_BYTES, HeaderBody, LOG_MAGIC, LOG_VERSION, LogHeader};
 use super::reader::{LogError, LogReader, ReadLog};
@@ -53,9 +53,15 @@ use std::path::{Path, PathBuf};
 /// ```
 #[derive(Debug)]
 pub struct Recorder<W: Write> {
-    sink: Option<W>,
     /// The record being filled: room for its frame, then the payload.
     batch: EventBatch,
+    out: LogRecords<W>,
+}
+
+/// Where a binary log's records go, and how many bytes and records have gone there.
+#[derive(Debug)]
+pub struct LogRecords<W> {
+    sink: Option<W>,
     /// Bytes written to the sink so far.
     offset: u64,
     records: u64,
@@ -142,10 +148,12 @@ impl Recorder<SyncFile> {
         file.seek(SeekFrom::Start(offset)).map_err(cut)?;
         file.sync_data().map_err(cut)?;
         let recorder = Self {
-            sink: Some(SyncFile::new(file)),
             batch: EventBatch::new(FRAME_BYTES, log.events.len() as u64),
-            offset,
-            records: log.records,
+            out: LogRecords {
+                sink: Some(SyncFile::new(file)),
+                offset,
+                records: log.records,
+            },
         };
         Ok((recorder, log))
     }
@@ -234,10 +242,12 @@ impl<W: Write> Recorder<W> {
             .and_then(|()| sink.flush())
             .map_err(|source| RecordError::Write { offset: 0, source })?;
         Ok(Self {
-            sink: Some(sink),
             batch: EventBatch::new(FRAME_BYTES, 0),
-            offset: bytes.len() as u64,
-            records: 0,
+            out: LogRecords {
+                sink: Some(sink),
+                offset: bytes.len() as u64,
+                records: 0,
+            },
         })
     }
 
@@ -288,7 +298,7 @@ impl<W: Write> Recorder<W> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn bytes_written(&self) -> u64 {
-        self.offset
+        self.out.offset
     }
 
     /// Records written so far.
@@ -300,7 +310,7 @@ impl<W: Write> Recorder<W> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn records(&self) -> u64 {
-        self.records
+        self.out.records
     }
 
     /// Writes the pending events, flushes, and gives the sink back.
@@ -318,55 +328,53 @@ impl<W: Write> Recorder<W> {
     /// ```
     pub fn finish(mut self) -> Result<W, RecordError> {
         self.flush()?;
-        Ok(self.sink.take().expect("the sink is there until finish"))
+        Ok(self
+            .out
+            .sink
+            .take()
+            .expect("the sink is there until finish"))
     }
 }
 
-/// Each batch is a record: its frame (length, CRC32) and one `write_all`.
 impl<W: Write> BatchedRecorder for Recorder<W> {
+    type Format = LogRecords<W>;
+
     fn batch(&self) -> &EventBatch {
         &self.batch
     }
 
+    fn parts(&mut self) -> (&mut EventBatch, &mut LogRecords<W>) {
+        (&mut self.batch, &mut self.out)
+    }
+}
+
+/// Each batch is a record: its frame (length, CRC32) and one `write_all`.
+impl<W: Write> BatchFormat for LogRecords<W> {
     #[inline]
-    fn batch_and_writer(
-        &mut self,
-    ) -> (
-        &mut EventBatch,
-        impl FnMut(&mut [u8], u64) -> Result<(), RecordError> + '_,
-    ) {
-        let Self {
-            sink,
-            batch,
-            offset,
-            records,
-        } = self;
-        let write = move |record: &mut [u8], _first: u64| {
-            let length = record.len() - FRAME_BYTES;
-            let crc = crc32fast::hash(&record[FRAME_BYTES..]);
-            record[..4].copy_from_slice(&(length as u32).to_le_bytes());
-            record[4..8].copy_from_slice(&crc.to_le_bytes());
-            if let Some(sink) = sink.as_mut() {
-                sink.write_all(record)
-                    .map_err(|source| RecordError::Write {
-                        offset: *offset,
-                        source,
-                    })?;
-            }
-            *offset += record.len() as u64;
-            *records += 1;
-            Ok(())
-        };
-        (batch, write)
+    fn write_batch(&mut self, record: &mut [u8], _first: u64) -> Result<(), RecordError> {
+        let length = record.len() - FRAME_BYTES;
+        let crc = crc32fast::hash(&record[FRAME_BYTES..]);
+        record[..4].copy_from_slice(&(length as u32).to_le_bytes());
+        record[4..8].copy_from_slice(&crc.to_le_bytes());
+        if let Some(sink) = self.sink.as_mut() {
+            sink.write_all(record)
+                .map_err(|source| RecordError::Write {
+                    offset: self.offset,
+                    source,
+                })?;
+        }
+        self.offset += record.len() as u64;
+        self.records += 1;
+        Ok(())
     }
 
     /// Flushes the sink (a [`SyncFile`] syncs).
-    fn flush_sink(&mut self) -> Result<(), RecordError> {
-        let offset = self.offset;
+    fn flush(&mut self, _events: u64) -> Result<(), RecordError> {
         match self.sink.as_mut() {
-            Some(sink) => sink
-                .flush()
-                .map_err(|source| RecordError::Write { offset, source }),
+            Some(sink) => sink.flush().map_err(|source| RecordError::Write {
+                offset: self.offset,
+                source,
+            }),
             None => Ok(()),
         }
     }
@@ -374,7 +382,7 @@ impl<W: Write> BatchedRecorder for Recorder<W> {
 
 impl<W: Write> Drop for Recorder<W> {
     fn drop(&mut self) {
-        if self.sink.is_some() {
+        if self.out.sink.is_some() {
             let _ = self.flush();
         }
     }
