@@ -287,17 +287,23 @@ impl Batcher {
         Ok(())
     }
 
-    pub(crate) fn flush<T: Transport>(
+    /// One client call: `send` on the batches, then the transport's end of the call (a
+    /// wake-up at most, once per call), whatever `send` returned.
+    pub(crate) fn call<T: Transport, R>(
         &mut self,
         t: &mut T,
-        blocking: bool,
-    ) -> Result<(), SendError> {
-        let result = self.send_pending(t, blocking);
+        send: impl FnOnce(&mut Self, &mut T) -> Result<R, SendError>,
+    ) -> Result<R, SendError> {
+        let result = send(self, t);
         t.end_of_call();
         result
     }
 
-    fn send_pending<T: Transport>(&mut self, t: &mut T, blocking: bool) -> Result<(), SendError> {
+    pub(crate) fn send_pending<T: Transport>(
+        &mut self,
+        t: &mut T,
+        blocking: bool,
+    ) -> Result<(), SendError> {
         if t.gone() {
             return Err(SendError::Disconnected);
         }
@@ -307,20 +313,7 @@ impl Batcher {
         self.send_edges(t, blocking)
     }
 
-    pub(crate) fn node<T: Transport>(
-        &mut self,
-        t: &mut T,
-        kind: u32,
-        id: u64,
-        q: &[f64],
-        blocking: bool,
-    ) -> Result<(), SendError> {
-        let result = self.push_node(t, kind, id, q, blocking);
-        t.end_of_call();
-        result
-    }
-
-    fn push_node<T: Transport>(
+    pub(crate) fn push_node<T: Transport>(
         &mut self,
         t: &mut T,
         kind: u32,
@@ -362,20 +355,7 @@ impl Batcher {
         Ok(())
     }
 
-    pub(crate) fn edge<T: Transport>(
-        &mut self,
-        t: &mut T,
-        kind: u32,
-        a: u64,
-        b: u64,
-        blocking: bool,
-    ) -> Result<(), SendError> {
-        let result = self.push_edge(t, kind, a, b, blocking);
-        t.end_of_call();
-        result
-    }
-
-    fn push_edge<T: Transport>(
+    pub(crate) fn push_edge<T: Transport>(
         &mut self,
         t: &mut T,
         kind: u32,
@@ -401,17 +381,7 @@ impl Batcher {
         Ok(())
     }
 
-    pub(crate) fn checkpoint<T: Transport>(
-        &mut self,
-        t: &mut T,
-        blocking: bool,
-    ) -> Result<u64, SendError> {
-        let result = self.send_checkpoint(t, blocking);
-        t.end_of_call();
-        result
-    }
-
-    fn send_checkpoint<T: Transport>(
+    pub(crate) fn send_checkpoint<T: Transport>(
         &mut self,
         t: &mut T,
         blocking: bool,
@@ -432,19 +402,7 @@ impl Batcher {
     }
 
     #[cfg_attr(not(feature = "ipc"), allow(dead_code))]
-    pub(crate) fn control<T: Transport>(
-        &mut self,
-        t: &mut T,
-        kind: u32,
-        blocking: bool,
-    ) -> Result<(), SendError> {
-        let result = self.send_control(t, kind, blocking);
-        t.end_of_call();
-        result
-    }
-
-    #[cfg_attr(not(feature = "ipc"), allow(dead_code))]
-    fn send_control<T: Transport>(
+    pub(crate) fn send_control<T: Transport>(
         &mut self,
         t: &mut T,
         kind: u32,

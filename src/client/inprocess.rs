@@ -254,7 +254,9 @@ impl<V: Visibility + Send + 'static> InProcessClient<V> {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn close(mut self) -> Option<Monitor<V>> {
-        let _ = self.batcher.flush(&mut self.transport, true);
+        let _ = self.batcher.call(&mut self.transport, |batches, t| {
+            batches.send_pending(t, true)
+        });
         self.transport.commands = None;
         self.worker.take()?.join().ok()
     }
@@ -262,7 +264,9 @@ impl<V: Visibility + Send + 'static> InProcessClient<V> {
 
 impl<V: Visibility + Send + 'static> Drop for InProcessClient<V> {
     fn drop(&mut self) {
-        let _ = self.batcher.flush(&mut self.transport, true);
+        let _ = self.batcher.call(&mut self.transport, |batches, t| {
+            batches.send_pending(t, true)
+        });
         // Closing the channel ends the thread once it has drained the queue.
         self.transport.commands = None;
     }

@@ -9,40 +9,54 @@
 macro_rules! forward_to_batcher {
     () => {
         fn add_node(&mut self, id: u64, q: &[f64]) -> Result<(), SendError> {
-            self.batcher
-                .node(&mut self.transport, BATCH_ADD, id, q, true)
+            self.batcher.call(&mut self.transport, |batches, t| {
+                batches.push_node(t, BATCH_ADD, id, q, true)
+            })
         }
         fn try_add_node(&mut self, id: u64, q: &[f64]) -> Result<(), SendError> {
-            self.batcher
-                .node(&mut self.transport, BATCH_ADD, id, q, false)
+            self.batcher.call(&mut self.transport, |batches, t| {
+                batches.push_node(t, BATCH_ADD, id, q, false)
+            })
         }
         fn add_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
-            self.batcher
-                .edge(&mut self.transport, BATCH_ADD, a, b, true)
+            self.batcher.call(&mut self.transport, |batches, t| {
+                batches.push_edge(t, BATCH_ADD, a, b, true)
+            })
         }
         fn try_add_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
-            self.batcher
-                .edge(&mut self.transport, BATCH_ADD, a, b, false)
+            self.batcher.call(&mut self.transport, |batches, t| {
+                batches.push_edge(t, BATCH_ADD, a, b, false)
+            })
         }
         fn remove_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
-            self.batcher
-                .edge(&mut self.transport, BATCH_REMOVE, a, b, true)
+            self.batcher.call(&mut self.transport, |batches, t| {
+                batches.push_edge(t, BATCH_REMOVE, a, b, true)
+            })
         }
         fn remove_node(&mut self, id: u64) -> Result<(), SendError> {
-            self.batcher
-                .node(&mut self.transport, BATCH_REMOVE, id, &[], true)
+            self.batcher.call(&mut self.transport, |batches, t| {
+                batches.push_node(t, BATCH_REMOVE, id, &[], true)
+            })
         }
         fn checkpoint(&mut self) -> Result<u64, SendError> {
-            self.batcher.checkpoint(&mut self.transport, true)
+            self.batcher.call(&mut self.transport, |batches, t| {
+                batches.send_checkpoint(t, true)
+            })
         }
         fn try_checkpoint(&mut self) -> Result<u64, SendError> {
-            self.batcher.checkpoint(&mut self.transport, false)
+            self.batcher.call(&mut self.transport, |batches, t| {
+                batches.send_checkpoint(t, false)
+            })
         }
         fn flush(&mut self) -> Result<(), SendError> {
-            self.batcher.flush(&mut self.transport, true)
+            self.batcher.call(&mut self.transport, |batches, t| {
+                batches.send_pending(t, true)
+            })
         }
         fn try_flush(&mut self) -> Result<(), SendError> {
-            self.batcher.flush(&mut self.transport, false)
+            self.batcher.call(&mut self.transport, |batches, t| {
+                batches.send_pending(t, false)
+            })
         }
     };
 }

@@ -435,9 +435,9 @@ impl SidecarClient {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn close(mut self) -> Result<(), SendError> {
-        let result = self
-            .batcher
-            .control(&mut self.transport, CONTROL_GOODBYE, true);
+        let result = self.batcher.call(&mut self.transport, |batches, t| {
+            batches.send_control(t, CONTROL_GOODBYE, true)
+        });
         self.transport.disconnected = true;
         result
     }
@@ -457,9 +457,9 @@ impl SidecarClient {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn close_now(mut self) -> Result<(), SendError> {
-        let result = self
-            .batcher
-            .control(&mut self.transport, CONTROL_GOODBYE, false);
+        let result = self.batcher.call(&mut self.transport, |batches, t| {
+            batches.send_control(t, CONTROL_GOODBYE, false)
+        });
         self.transport.disconnected = true;
         result
     }
@@ -483,13 +483,14 @@ impl SidecarClient {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn try_remove_edge(&mut self, a: u64, b: u64) -> Result<(), SendError> {
-        self.batcher.flush(&mut self.transport, false)?;
+        self.batcher.call(&mut self.transport, |batches, t| {
+            batches.send_pending(t, false)
+        })?;
         // Nothing is pending now, so a full buffer can only have refused the removal's
         // own batch, which stays queued.
-        match self
-            .batcher
-            .edge(&mut self.transport, BATCH_REMOVE, a, b, false)
-        {
+        match self.batcher.call(&mut self.transport, |batches, t| {
+            batches.push_edge(t, BATCH_REMOVE, a, b, false)
+        }) {
             Err(SendError::Full) => Ok(()),
             other => other,
         }
@@ -510,11 +511,12 @@ impl SidecarClient {
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn try_remove_node(&mut self, id: u64) -> Result<(), SendError> {
-        self.batcher.flush(&mut self.transport, false)?;
-        match self
-            .batcher
-            .node(&mut self.transport, BATCH_REMOVE, id, &[], false)
-        {
+        self.batcher.call(&mut self.transport, |batches, t| {
+            batches.send_pending(t, false)
+        })?;
+        match self.batcher.call(&mut self.transport, |batches, t| {
+            batches.push_node(t, BATCH_REMOVE, id, &[], false)
+        }) {
             Err(SendError::Full) => Ok(()),
             other => other,
         }
@@ -543,9 +545,9 @@ impl SidecarClient {
 impl Drop for SidecarClient {
     fn drop(&mut self) {
         if !self.transport.disconnected {
-            let _ = self
-                .batcher
-                .control(&mut self.transport, CONTROL_GOODBYE, true);
+            let _ = self.batcher.call(&mut self.transport, |batches, t| {
+                batches.send_control(t, CONTROL_GOODBYE, true)
+            });
         }
     }
 }
