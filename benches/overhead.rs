@@ -165,6 +165,7 @@ type Space = dyn StateSpace + Send + Sync;
 
 /// One way of growing the roadmap, advanced a step at a time so that the variants can take
 /// turns (the machine's speed drifts within a run too).
+#[allow(clippy::large_enum_variant)] // a few values a run, never moved: a box buys nothing
 enum Grower<'a> {
     /// The PRM alone, no monitor at all.
     Alone(Prm<'a, Space>),
