@@ -38,6 +38,18 @@ def worker_threads():
     return names.count(THREAD_NAME)
 
 
+def settled_worker_threads(expected, seconds=2.0):
+    """The worker threads once the count is ``expected`` or ``seconds`` have passed: a
+    joined thread's /proc entry may outlive the join by a moment (the kernel wakes the
+    joiner before it removes the task)."""
+    deadline = time.monotonic() + seconds
+    count = worker_threads()
+    while count != expected and time.monotonic() < deadline:
+        time.sleep(0.01)
+        count = worker_threads()
+    return count
+
+
 def random_stream(seed, length=900):
     """Calls as a planner's glue would make them, about one in eight refused (duplicate ids,
     unknown nodes, NaN, wrong dimension, out of bounds, self-loops, missing edges, bad
@@ -244,7 +256,7 @@ def test_close_and_del_join_the_thread():
     ids, qs, edges = grow(SCENE, 200, seed=5, radius=0.15)
     monitor.add_nodes(ids, qs, edges=edges)
     monitor.close()
-    assert worker_threads() == before and not monitor.threaded
+    assert settled_worker_threads(before) == before and not monitor.threaded
     # Inline now, with everything the thread applied.
     assert monitor.nodes == 200 and monitor.edges == len(edges)
     monitor.add_node(500, [0.05, 0.05])
@@ -256,7 +268,7 @@ def test_close_and_del_join_the_thread():
     assert worker_threads() == before + 1  # (it took the first batches: the queue holds 1)
     del dropped
     gc.collect()
-    assert worker_threads() == before
+    assert settled_worker_threads(before) == before
 
 
 def test_restore_threaded_goes_on_as_the_original():
