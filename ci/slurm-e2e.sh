@@ -82,6 +82,9 @@ AccountingStorageType=accounting_storage/none
 SelectType=select/cons_tres
 SelectTypeParameters=CR_CPU
 SchedulerType=sched/backfill
+# Test pending jobs every second, not every minute: a one-node cluster frees a CPU
+# without another event to start the next task on it.
+SchedulerParameters=sched_interval=1
 MpiDefault=none
 ReturnToService=2
 StateSaveLocation=$WORK/state
