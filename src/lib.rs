@@ -115,7 +115,7 @@ pub use event::{Event, EventRef, EventSink, NoSink};
 pub use monitor::{AddNodesError, Configurations};
 pub use monitor::{
     BATCH_EVENTS, BackgroundError, BackgroundMonitor, DEFAULT_QUEUE_BATCHES, Refusal, RefusedCall,
-    WORKER_NICE,
+    WORKER_NICE, panic_text,
 };
 pub use monitor::{Monitor, Snapshot, SnapshotError};
 pub use report::{CheckpointDetails, CheckpointReport, Figures};

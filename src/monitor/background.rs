@@ -982,8 +982,15 @@ impl<V: Visibility + Send + 'static, S: EventSink + 'static> Drop for Background
     }
 }
 
-/// The message of a panic's payload.
-pub(crate) fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+/// The message of a panic's payload (as `std::panic::catch_unwind` gives it): its text when
+/// it is a `&str` or a `String`, a fixed sentence otherwise. For bindings that turn a caught
+/// panic into an error of their own. O(message length).
+///
+/// ```
+/// let caught = std::panic::catch_unwind(|| panic!("no {}", "luck")).unwrap_err();
+/// assert_eq!(roadmap_monitor::panic_text(&*caught), "no luck");
+/// ```
+pub fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
     if let Some(s) = payload.downcast_ref::<&str>() {
         (*s).to_string()
     } else if let Some(s) = payload.downcast_ref::<String>() {

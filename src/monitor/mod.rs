@@ -1,8 +1,6 @@
 //! The online monitor.
 
 mod background;
-#[cfg(feature = "capi")]
-pub(crate) use background::panic_text;
 mod batch;
 mod components;
 mod edges;
@@ -11,7 +9,7 @@ mod knowledge;
 mod snapshot;
 pub use background::{
     BATCH_EVENTS, BackgroundError, BackgroundMonitor, DEFAULT_QUEUE_BATCHES, Refusal, RefusedCall,
-    WORKER_NICE,
+    WORKER_NICE, panic_text,
 };
 pub use batch::{AddNodesError, Configurations};
 pub use snapshot::{SNAPSHOT_MAGIC, SNAPSHOT_VERSION, Snapshot, SnapshotError};

@@ -15,7 +15,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use roadmap_monitor::log::Snapshot;
 use roadmap_monitor::{
-    AddEdgeError, BATCH_EVENTS, BackgroundError, BackgroundMonitor, Configurations,
+    AddEdgeError, BATCH_EVENTS, BackgroundError, BackgroundMonitor, Configurations, panic_text,
 };
 use std::cell::RefCell;
 use std::collections::{HashMap, VecDeque};
@@ -512,16 +512,6 @@ fn guarded<T>(
             Err(Failure::Raised { error, poisoned })
         }
         Err(payload) => Err(Failure::Panicked(panic_text(&*payload))),
-    }
-}
-
-fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
-    if let Some(s) = payload.downcast_ref::<&str>() {
-        (*s).to_string()
-    } else if let Some(s) = payload.downcast_ref::<String>() {
-        s.clone()
-    } else {
-        "unknown panic payload".to_string()
     }
 }
 
