@@ -249,8 +249,8 @@ def test_an_error_in_the_arguments_raises_at_the_call():
 
 
 def test_close_and_del_join_the_thread():
-    gc.collect()  # the monitors of earlier tests
-    before = worker_threads()
+    gc.collect()  # the monitors of earlier tests: their joined threads may linger a moment
+    before = settled_worker_threads(0)
     monitor = rm.Monitor(rm.MonitorConfig(2, witness_count=20, seed=1), SCENE, threaded=True)
     assert monitor.nodes == 0 and worker_threads() == before + 1  # (the read waits for it to start)
     ids, qs, edges = grow(SCENE, 200, seed=5, radius=0.15)
