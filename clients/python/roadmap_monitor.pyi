@@ -1,7 +1,7 @@
 """Online roadmap-quality metrics and convergence verdicts for sampling-based motion
 planners, in the planner's own process (docs/python.md)."""
 
-from typing import Callable, Optional, Sequence, Tuple, Union
+from typing import Callable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -194,6 +194,13 @@ class Monitor:
     def remove_edge(self, a: int, b: int) -> None: ...
     def remove_node(self, id: int) -> None: ...
     def checkpoint(self) -> Report: ...
+    def request_checkpoint(self) -> None:
+        """Threaded: queued, without waiting; inline: taken now. Its report comes
+        through next_report() or wait_reports()."""
+    def next_report(self) -> Optional[Report]:
+        """The oldest requested report that has arrived, or None; never waits."""
+    def wait_reports(self) -> List[Report]:
+        """Waits for every requested checkpoint; the reports not taken yet."""
     def figures(self) -> Figures: ...
     def converged(self) -> bool: ...
     def should_stop(self) -> bool: ...

@@ -15,7 +15,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use roadmap_monitor::log::Snapshot;
 use roadmap_monitor::{
-    AddEdgeError, BATCH_EVENTS, BackgroundError, BackgroundMonitor, Configurations, panic_text,
+    AddEdgeError, BATCH_EVENTS, BackgroundError, BackgroundMonitor, CheckpointReport,
+    Configurations, panic_text,
 };
 use std::cell::RefCell;
 use std::collections::{HashMap, VecDeque};
@@ -61,8 +62,9 @@ type Core = roadmap_monitor::Monitor<Space>;
 /// the thread, which changes nothing, as inline: the exception (same class, same message)
 /// is raised by the next ``add_*``, ``remove_*``, ``checkpoint()``, ``figures()`` or
 /// ``close()`` after the thread got to the refused call, with the attribute ``call``: the
-/// refused call's number (the monitor's ``add_*`` and ``remove_*`` calls are numbered 0,
-/// 1, 2, ... in the order made, raising or not). The call that raises it was made all
+/// refused call's number (the monitor's ``add_*``, ``remove_*`` and
+/// ``request_checkpoint()`` calls are numbered 0, 1, 2, ... in the order made, raising or
+/// not). The call that raises it was made all
 /// the same (its own work is done or queued; a ``checkpoint()`` that raises it took its
 /// checkpoint: see ``last_report``). Each refusal is raised once, oldest first, one per
 /// call; ``checkpoint()``, ``figures()`` and ``close()`` wait, so every refusal of the
@@ -77,6 +79,12 @@ type Core = roadmap_monitor::Monitor<Space>;
 /// for each question, mostly while the planner waits in ``checkpoint()`` or
 /// ``figures()`` (a removal that splits a component asks too, queued: inline or
 /// threaded, a callable that raises there poisons the monitor).
+///
+/// ``request_checkpoint()`` queues a checkpoint without waiting for it (inline it is taken
+/// at once); ``next_report()`` gives the oldest report that has arrived, or ``None``, and
+/// ``wait_reports()`` waits for them all. A planner that checks ``next_report()`` now and
+/// then goes on sampling while the thread catches up, and stops on the report's
+/// ``stopped_by``.
 ///
 /// One thread at a time: a call from another thread while one runs raises
 /// ``RuntimeError`` (already borrowed).
@@ -95,6 +103,8 @@ pub struct Monitor {
     /// Refusals of queued calls that the thread reported and no call raised yet, oldest
     /// first.
     refused: VecDeque<Refused>,
+    /// Reports of requested checkpoints that arrived and were not taken, oldest first.
+    reports: VecDeque<CheckpointReport>,
 }
 
 /// Where the monitor's work runs.
@@ -120,8 +130,15 @@ struct Threaded {
 /// memory of its own to free (a free on another thread is slow for the allocator).
 #[derive(Default)]
 struct Chunk {
-    calls: Vec<(u64, Edit<Range<usize>>)>,
+    calls: Vec<(u64, Queued)>,
     floats: Vec<f64>,
+}
+
+/// A call gathered for the monitor's thread.
+enum Queued {
+    Edit(Edit<Range<usize>>),
+    /// `request_checkpoint()`: its report goes to the replies.
+    Checkpoint,
 }
 
 /// Floats a chunk holds before it is handed over early (batches of many nodes).
@@ -136,7 +153,7 @@ impl Threaded {
         edit: Edit<&[f64]>,
     ) -> Result<(), BackgroundError> {
         let edit = edit.into_chunk(&mut self.chunk.floats);
-        self.chunk.calls.push((call, edit));
+        self.chunk.calls.push((call, Queued::Edit(edit)));
         if self.chunk.calls.len() >= BATCH_EVENTS || self.chunk.floats.len() >= CHUNK_FLOATS {
             self.hand_over(Some(py))?;
         }
@@ -176,24 +193,46 @@ struct Replies {
     /// Whether `refused` holds any (changed under its lock): the planner's thread reads
     /// this, not the lock, at each call.
     arrived: AtomicBool,
+    /// The reports of requested checkpoints, oldest first.
+    reports: Mutex<Vec<CheckpointReport>>,
+    /// Whether `reports` holds any (changed under its lock), as `arrived`.
+    reported: AtomicBool,
 }
 
 impl Replies {
     fn push(&self, refused: Refused) {
-        let mut waiting = self.refused.lock().unwrap_or_else(PoisonError::into_inner);
-        waiting.push(refused);
-        self.arrived.store(true, Ordering::Release);
+        push_flagged(&self.refused, &self.arrived, refused);
     }
 
     /// Moves what arrived to `into`, oldest first.
     fn take(&self, into: &mut VecDeque<Refused>) {
-        if !self.arrived.load(Ordering::Acquire) {
-            return;
-        }
-        let mut waiting = self.refused.lock().unwrap_or_else(PoisonError::into_inner);
-        into.extend(waiting.drain(..));
-        self.arrived.store(false, Ordering::Release);
+        drain_flagged(&self.refused, &self.arrived, into);
     }
+
+    fn report(&self, report: CheckpointReport) {
+        push_flagged(&self.reports, &self.reported, report);
+    }
+
+    /// Moves the reports that arrived to `into`, oldest first.
+    fn take_reports(&self, into: &mut VecDeque<CheckpointReport>) {
+        drain_flagged(&self.reports, &self.reported, into);
+    }
+}
+
+fn push_flagged<T>(waiting: &Mutex<Vec<T>>, flag: &AtomicBool, value: T) {
+    let mut waiting = waiting.lock().unwrap_or_else(PoisonError::into_inner);
+    waiting.push(value);
+    flag.store(true, Ordering::Release);
+}
+
+/// Moves what `waiting` holds to `into` when `flag` says it holds any.
+fn drain_flagged<T>(waiting: &Mutex<Vec<T>>, flag: &AtomicBool, into: &mut VecDeque<T>) {
+    if !flag.load(Ordering::Acquire) {
+        return;
+    }
+    let mut waiting = waiting.lock().unwrap_or_else(PoisonError::into_inner);
+    into.extend(waiting.drain(..));
+    flag.store(false, Ordering::Release);
 }
 
 /// The monitor's thread's own side of its replies, so that a queued call touches no
@@ -201,6 +240,8 @@ impl Replies {
 /// the cores at every call).
 struct WorkerSide {
     replies: Arc<Replies>,
+    /// The monitor's `rollback`, for a queued checkpoint whose callable raises.
+    rollback: bool,
     /// A queued call panicked (a bug): the calls queued after it are skipped.
     broken: bool,
 }
@@ -216,10 +257,28 @@ fn apply_chunk(core: &mut Core, chunk: Chunk) {
         let Some(side) = side.as_mut() else {
             return;
         };
-        for (call, edit) in &chunk.calls {
+        for (call, queued) in &chunk.calls {
             if side.broken {
                 return;
             }
+            let edit = match queued {
+                Queued::Edit(edit) => edit,
+                Queued::Checkpoint => {
+                    match guarded(core, side.rollback, |core| core.checkpoint()) {
+                        Ok(report) => side.replies.report(report),
+                        Err(failure) => {
+                            let (error, poisons) = failure.raised();
+                            side.broken = poisons.is_some();
+                            side.replies.push(Refused {
+                                call: *call,
+                                error,
+                                poisons,
+                            });
+                        }
+                    }
+                    continue;
+                }
+            };
             match edit.apply_unwinding(core, &chunk.floats) {
                 Ok(Ok(_)) => {}
                 Ok(Err(error)) => side.replies.push(Refused {
@@ -485,6 +544,23 @@ enum Failure {
     Panicked(String),
 }
 
+impl Failure {
+    /// The exception to raise, and why the monitor is poisoned when it is.
+    fn raised(self) -> (PyErr, Option<String>) {
+        match self {
+            Failure::Raised { error, poisoned } => {
+                let why = poisoned
+                    .then(|| format!("the visible callable raised {error} with rollback=False"));
+                (error, why)
+            }
+            Failure::Panicked(text) => {
+                let why = format!("internal error: {text}");
+                (internal_error(&why), Some(why))
+            }
+        }
+    }
+}
+
 /// Runs `call`, which may ask a Python callable; when the callable raises, the monitor
 /// goes back to as it was before (`rollback`) or is left for the caller to poison.
 fn guarded<T>(
@@ -542,6 +618,7 @@ impl Monitor {
             let replies = Arc::<Replies>::default();
             let side = WorkerSide {
                 replies: Arc::clone(&replies),
+                rollback,
                 broken: false,
             };
             worker
@@ -563,6 +640,7 @@ impl Monitor {
             poisoned: None,
             calls: 0,
             refused: VecDeque::new(),
+            reports: VecDeque::new(),
         })
     }
 
@@ -584,17 +662,11 @@ impl Monitor {
     }
 
     fn failed(&mut self, failure: Failure) -> PyErr {
-        match failure {
-            Failure::Raised { error, poisoned } => {
-                if poisoned {
-                    self.poisoned = Some(format!(
-                        "the visible callable raised {error} with rollback=False"
-                    ));
-                }
-                error
-            }
-            Failure::Panicked(text) => self.poison(format!("internal error: {text}")),
+        let (error, poisons) = failure.raised();
+        if poisons.is_some() {
+            self.poisoned = poisons;
         }
+        error
     }
 
     /// Raises the oldest refusal of a queued call that no call raised yet, if any.
@@ -909,6 +981,64 @@ impl Monitor {
         Report::new(py, &report)
     }
 
+    /// Asks for a checkpoint after every call made before it. Threaded, without waiting:
+    /// the call is queued and the planner goes on while the monitor's thread takes it
+    /// (a callable that raises there, or the refusal of an earlier call, is raised by a
+    /// later call, as a refused ``add_*``). Inline, the checkpoint is taken now, as
+    /// ``checkpoint()``. Either way its report comes through ``next_report()`` or
+    /// ``wait_reports()``. Numbered as the ``add_*`` and ``remove_*`` calls are.
+    fn request_checkpoint(&mut self, py: Python<'_>) -> PyResult<()> {
+        self.usable()?;
+        let call = self.number();
+        let rollback = self.rollback;
+        match engine_of(&mut self.engine) {
+            Engine::Inline(core) => {
+                let taken = py.detach(|| guarded(core, rollback, |core| core.checkpoint()));
+                let report = taken.map_err(|failure| self.failed(failure))?;
+                self.reports.push_back(report);
+            }
+            Engine::Threaded(threaded) => {
+                threaded.replies.take(&mut self.refused);
+                threaded.chunk.calls.push((call, Queued::Checkpoint));
+                if let Err(error) = threaded.hand_over(Some(py)) {
+                    return Err(self.worker_gone(error));
+                }
+            }
+            Engine::Gone => return Err(PoisonedError::new_err("the monitor's thread is gone")),
+        }
+        self.raise_refused(py)
+    }
+
+    /// The oldest report of a ``request_checkpoint()`` that has arrived and was not taken,
+    /// or ``None``; never waits. O(size of a report).
+    fn next_report(&mut self, py: Python<'_>) -> PyResult<Option<Report>> {
+        self.usable()?;
+        if let Engine::Threaded(threaded) = engine_of(&mut self.engine) {
+            threaded.replies.take_reports(&mut self.reports);
+        }
+        self.reports
+            .pop_front()
+            .map(|report| Report::new(py, &report))
+            .transpose()
+    }
+
+    /// Waits for every requested checkpoint (threaded: for the monitor's thread to apply
+    /// every call made before) and returns the reports not taken yet, oldest first. Raises
+    /// the oldest refusal not raised yet instead, as ``checkpoint()``; the reports then
+    /// wait for the next call.
+    fn wait_reports(&mut self, py: Python<'_>) -> PyResult<Vec<Report>> {
+        self.usable()?;
+        self.read(py, |_| ())?;
+        if let Engine::Threaded(threaded) = engine_of(&mut self.engine) {
+            threaded.replies.take_reports(&mut self.reports);
+        }
+        self.raise_refused(py)?;
+        self.reports
+            .drain(..)
+            .map(|report| Report::new(py, &report))
+            .collect()
+    }
+
     /// The figures of the roadmap now, without closing a checkpoint. Asks the witnesses
     /// about the nodes added since the last read, without the GIL (threaded: waits for
     /// the monitor's thread).
@@ -990,6 +1120,7 @@ impl Monitor {
             match finished {
                 Ok((core, replies)) => {
                     replies.take(&mut self.refused);
+                    replies.take_reports(&mut self.reports);
                     *engine_of(&mut self.engine) = Engine::Inline(core);
                 }
                 Err(error) => return Err(self.worker_gone(error)),

@@ -1,7 +1,8 @@
 """`Monitor(..., threaded=True)`: the monitor's work on a thread of its own. The same random
-event streams (refused calls among them) into a threaded and an inline monitor give equal
-reports at every checkpoint, equal snapshots and equal exceptions, a refusal raised by a
-later call; close and del join the thread; a `visible` callable runs on that thread."""
+event streams (refused calls and requested checkpoints among them) into a threaded and an
+inline monitor give equal reports at every checkpoint, equal snapshots and equal
+exceptions, a refusal raised by a later call; a requested checkpoint does not wait; close
+and del join the thread; a `visible` callable runs on that thread."""
 
 import faulthandler
 import gc
@@ -119,8 +120,12 @@ def random_stream(seed, length=900):
             calls.append(("add_node", "seven", [0.5, 0.5]))  # a TypeError while reading
         elif r < 0.87:
             calls.append(("add_edges", np.zeros((2, 3), dtype=np.uint64)))  # a bad shape
-        elif r < 0.95:
+        elif r < 0.92:
             calls.append(("checkpoint",))
+        elif r < 0.95:
+            calls.append(("request_checkpoint",))
+        elif r < 0.97:
+            calls.append(("next_report",))
         else:
             calls.append(("figures",))
     calls.append(("checkpoint",))
@@ -128,11 +133,13 @@ def random_stream(seed, length=900):
 
 
 def drive(monitor, calls):
-    """Makes the calls; returns the reports, the exceptions as (refused call's number,
-    class, message), the final snapshot and how many exceptions a later call raised. A
-    numbered exception is about that earlier call; the call that raised it was made."""
-    numbered = ("add_node", "add_nodes", "add_edge", "add_edges", "remove_edge", "remove_node")
-    reports, refusals, order, number = [], [], [], 0
+    """Makes the calls; returns the reports (those of requested checkpoints after the
+    others), the exceptions as (refused call's number, class, message), the final snapshot
+    and how many exceptions a later call raised. A numbered exception is about that
+    earlier call; the call that raised it was made."""
+    numbered = ("add_node", "add_nodes", "add_edge", "add_edges", "remove_edge", "remove_node",
+                "request_checkpoint")
+    reports, requested, refusals, order, number = [], [], [], [], 0
     for call in calls:
         name, args = call[0], call[1:]
         this = number if name in numbered else None
@@ -141,6 +148,8 @@ def drive(monitor, calls):
             result = getattr(monitor, name)(*args)
             if name in ("checkpoint", "figures"):
                 reports.append((name, result.to_dict()))
+            elif name == "next_report" and result is not None:
+                requested.append(result.to_dict())
         except Exception as e:
             about = getattr(e, "call", None)
             if about is None:
@@ -160,6 +169,18 @@ def drive(monitor, calls):
                             order.append(again.call)
                             refusals.append((again.call, type(again).__name__, str(again)))
             refusals.append((about, type(e).__name__, str(e)))
+    while True:  # the requested reports not taken yet; a refusal raised instead waits its turn
+        try:
+            requested.extend(r.to_dict() for r in monitor.wait_reports())
+            break
+        except Exception as e:
+            order.append(e.call)
+            refusals.append((e.call, type(e).__name__, str(e)))
+    assert monitor.next_report() is None and monitor.wait_reports() == []
+    numbers = sorted([r["checkpoint"] for name, r in reports if name == "checkpoint"] + [r["checkpoint"] for r in requested])
+    assert numbers == list(range(1, len(numbers) + 1)), "every checkpoint reported once"
+    assert [r["checkpoint"] for r in requested] == sorted(r["checkpoint"] for r in requested)
+    reports = reports + [("requested", r) for r in requested]
     while True:  # close() raises what is left, one per call
         try:
             monitor.close()
@@ -183,7 +204,8 @@ def test_a_random_stream_gives_what_inline_gives(seed, queue):
     assert not threaded_monitor.threaded  # closed: inline now
     reports, refusals, snapshot, raised_later = inline
     assert raised_later == 0
-    assert len(reports) > 40 and reports[-1][1]["nodes"] > 150
+    assert len(reports) > 40 and [r for name, r in reports if name == "checkpoint"][-1]["nodes"] > 150
+    assert sum(name == "requested" for name, _ in reports) > 15
     kinds = {kind for _, kind, _ in refusals}
     assert {"DuplicateIdError", "UnknownNodeError", "NoSuchEdgeError", "ValueError", "TypeError"} <= kinds, kinds
     assert any("not finite" in message for _, _, message in refusals)
@@ -368,6 +390,64 @@ def test_the_callables_exception_comes_first_then_the_refusal():
     with pytest.raises(rm.UnknownNodeError) as late:
         monitor.checkpoint()
     assert late.value.call == 1 and monitor.last_report.checkpoint == 1 and monitor.last_report.nodes == 2
+    monitor.close()
+
+
+def test_a_requested_checkpoint_does_not_wait_for_the_thread():
+    """The thread is held inside the callable until the planner has gone on: the request
+    returned, and its report arrives once the thread is let go."""
+    go = threading.Event()
+    go.set()  # drawing the witnesses asks too
+
+    def visible(p, q):
+        go.wait(60)
+        return reachable_in_x(p, q)
+
+    ids, qs, edges = grow(SCENE, 120, seed=11, radius=0.15)
+    config = rm.MonitorConfig(2, witness_count=30, seed=12)
+    inline = rm.Monitor(config, visible=lambda p, q: reachable_in_x(p, q), lower=[0, 0], upper=[1, 1])
+    monitor = rm.Monitor(config, visible=visible, lower=[0, 0], upper=[1, 1], threaded=True)
+    go.clear()
+    for m in (inline, monitor):
+        m.add_nodes(ids[:60], qs[:60], edges=edges[edges[:, 1] < 60])
+        m.request_checkpoint()
+        m.add_nodes(ids[60:], qs[60:], edges=edges[edges[:, 1] >= 60])
+        m.request_checkpoint()
+    assert monitor.next_report() is None  # the thread is still at the first questions
+    go.set()
+    expected = [inline.next_report().to_dict(), inline.next_report().to_dict()]
+    assert inline.next_report() is None and [r["checkpoint"] for r in expected] == [1, 2]
+    assert [r.to_dict() for r in monitor.wait_reports()] == expected
+    assert monitor.last_report.to_dict() == expected[1] and expected[1]["oracle_calls"] > 100
+    monitor.close()
+
+
+@pytest.mark.parametrize("rollback", [True, False])
+def test_a_callable_raising_in_a_requested_checkpoint_is_raised_by_a_later_call(rollback):
+    state = {"fail": False}
+
+    def visible(p, q):
+        if state["fail"]:
+            raise KeyError("planner crashed")
+        return reachable_in_x(p, q)
+
+    monitor = rm.Monitor(rm.MonitorConfig(2, [[0.1, 0.1], [0.9, 0.9]]), visible=visible, lower=[0, 0],
+                         upper=[1, 1], rollback=rollback, threaded=True)
+    monitor.add_nodes([0, 1], [[0.1, 0.1], [0.8, 0.8]])  # call 0
+    before = monitor.snapshot()
+    state["fail"] = True
+    monitor.request_checkpoint()  # call 1: queued, it raises on the thread
+    with pytest.raises(KeyError, match="planner crashed") as late:
+        monitor.wait_reports()
+    assert late.value.call == 1 and monitor.poisoned == (not rollback)
+    state["fail"] = False
+    if rollback:
+        assert monitor.snapshot() == before and monitor.wait_reports() == [] and monitor.last_report is None
+        monitor.request_checkpoint()
+        assert [r.checkpoint for r in monitor.wait_reports()] == [1]
+    else:
+        with pytest.raises(rm.PoisonedError):
+            monitor.next_report()
     monitor.close()
 
 
