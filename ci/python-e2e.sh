@@ -52,6 +52,9 @@ EXAMPLE="$ROOT/examples/python/ompl_prm_inprocess.py"
 timeout 300 "$PY" "$EXAMPLE" --scene "$WORK/scene.json" --witness-count 200 --witness-seed 1 --seed 7 --slice 10 \
     --reports "$WORK/inprocess.jsonl" > "$WORK/inprocess.json" 2> "$WORK/inprocess.err" \
     || { tail -n 5 "$WORK/inprocess.err"; fail "the in-process example did not stop on the monitor's word"; }
+timeout 300 "$PY" "$EXAMPLE" --scene "$WORK/scene.json" --witness-count 200 --witness-seed 1 --seed 7 --slice 10 \
+    --threaded --reports "$WORK/threaded.jsonl" > "$WORK/threaded.json" 2> "$WORK/threaded.err" \
+    || { tail -n 5 "$WORK/threaded.err"; fail "the threaded example did not stop on the monitor's word"; }
 SERVICE="ci-python-e2e-$$"
 "$BIN" sidecar --scene "$WORK/scene.json" --witness-count 200 --seed 1 --service "$SERVICE" --once \
     > /dev/null 2> "$WORK/sidecar.err" &
@@ -86,13 +89,24 @@ if r["nodes"] != r["milestones"] or r["edges"] != r["ompl_edges"]:
                     % (r["nodes"], r["edges"], r["milestones"], r["ompl_edges"]))
 if len(common) < 20:
     failures.append("only %d fields in common: %s" % (len(common), common))
+# Threaded, checkpoints not waited for: the same reports, the stop read a slice or more later.
+t = json.load(open(os.path.join(work, "threaded.json")))
+threaded = [json.loads(l) for l in open(os.path.join(work, "threaded.jsonl"))]
+if threaded[:len(a)] != a:
+    failures.append("the threaded run's first %d reports differ from the inline run's" % len(a))
+if t["first_stop_checkpoint"] != r["first_stop_checkpoint"] or t["checkpoints"] < r["checkpoints"]:
+    failures.append("threaded: first stop at checkpoint %s of %s, inline at %s of %s"
+                    % (t["first_stop_checkpoint"], t["checkpoints"], r["first_stop_checkpoint"], r["checkpoints"]))
+if t["nodes"] != t["milestones"] or t["edges"] != t["ompl_edges"] or t["checkpoints"] != len(threaded):
+    failures.append("threaded: the last report does not hold every milestone and edge: %s" % t)
 if failures:
     print("python-e2e: OMPL in process against the sidecar: FAILED: " + "; ".join(failures))
     print("0 passed, 1 failed")
     sys.exit(1)
 print("python-e2e: OMPL PRM in process and over the sidecar: %d checkpoints, %d fields each, equal; "
-      "stopped by %s at %d milestones, %d edges (monitor %.3f s of %.3f s in process)"
-      % (len(a), len(common), r["stopped_by"], r["milestones"], r["ompl_edges"], r["monitor_seconds"], r["seconds"]))
+      "stopped by %s at %d milestones, %d edges (monitor %.3f s of %.3f s in process); threaded: "
+      "the same reports, stopped %d checkpoint(s) later" % (len(a), len(common), r["stopped_by"], r["milestones"],
+      r["ompl_edges"], r["monitor_seconds"], r["seconds"], t["checkpoints"] - r["checkpoints"]))
 print("1 passed, 0 failed")
 PY
 

@@ -14,8 +14,13 @@ scaffolding is that of `ompl_prm.py`, which streams the same roadmap to a sideca
 With `--sidecar SERVICE` the same planner streams to a `roadmap-monitor sidecar --scene
 scene.json --witness-count N --seed S --service SERVICE` process through the sidecar client
 instead: on the same seeds both routes give the same reports, figure for figure
-(ci/python-e2e.sh checks it). `--reports FILE` writes every checkpoint's report as JSON
-lines. Prints one JSON object at the end.
+(ci/python-e2e.sh checks it). With `--threaded` the monitor works on a thread of its own
+(`Monitor(..., threaded=True)`): after each slice the planner queues the slice and asks for a
+checkpoint without waiting (`request_checkpoint()`), takes the reports that have arrived
+(`next_report()`) and goes on sampling; it stops on the first report that says stop, which
+may come a slice or more later than inline. The reports are those of the inline run,
+checkpoint for checkpoint. `--reports FILE` writes every checkpoint's report as JSON lines.
+Prints one JSON object at the end.
 """
 
 import argparse
@@ -35,24 +40,34 @@ from ompl_prm import RecordingSampler, free_state, load_boxes, make_validity  # 
 
 
 class InProcess:
-    """The monitor in this process, asking the scene in Rust."""
-
-    where = "process"
+    """The monitor in this process, asking the scene in Rust (threaded: on its own thread)."""
 
     def __init__(self, args, dimension):
         import roadmap_monitor as rm
 
         config = rm.MonitorConfig(dimension, witness_count=args.witness_count,
                                   seed=args.witness_seed, criterion=args.criterion)
-        self.monitor = rm.Monitor(config, args.scene)
+        self.threaded = args.threaded
+        self.where = "thread" if self.threaded else "process"
+        self.monitor = rm.Monitor(config, args.scene, threaded=self.threaded)
 
     def send(self, ids, qs, edges):
+        """The reports that have arrived, and whether one says stop."""
         self.monitor.add_nodes(ids, qs, edges=edges)  # each node with its edges: one call
-        report = self.monitor.checkpoint()
-        return report.to_dict(), self.monitor.should_stop()
+        if not self.threaded:
+            report = self.monitor.checkpoint()
+            return [report.to_dict()], self.monitor.should_stop()
+        self.monitor.request_checkpoint()  # queued: the planner goes on
+        arrived = []
+        while (report := self.monitor.next_report()) is not None:
+            arrived.append(report.to_dict())
+        return arrived, any(r["stopped_by"] is not None for r in arrived)
 
     def close(self):
-        pass
+        """The reports still to come (every requested checkpoint's), the thread joined."""
+        rest = [r.to_dict() for r in self.monitor.wait_reports()] if self.threaded else []
+        self.monitor.close()
+        return rest
 
 
 class Sidecar:
@@ -72,10 +87,11 @@ class Sidecar:
         for a, b in edges.tolist():
             self.client.add_edge(a, b)
         report = self.client.wait_for_report(self.client.checkpoint(), timeout=30.0)
-        return report, report["stopped_by"] is not None
+        return [report], report["stopped_by"] is not None
 
     def close(self):
         self.client.close()
+        return []
 
 
 def main():
@@ -88,6 +104,8 @@ def main():
     parser.add_argument("--slice", type=int, default=50, help="milestones per checkpoint")
     parser.add_argument("--max-seconds", type=float, default=60.0)
     parser.add_argument("--sidecar", metavar="SERVICE", help="stream to this sidecar instead")
+    parser.add_argument("--threaded", action="store_true",
+                        help="the monitor in process on a thread of its own, checkpoints not waited for")
     parser.add_argument("--reports", help="write every checkpoint's report here, as JSON lines")
     args = parser.parse_args()
     ou.RNG.setSeed(args.seed)
@@ -141,18 +159,22 @@ def main():
                                 for v in range(len(ids)) for w in data.getEdges(v)} - sent_edges)
             sent_edges.update(new_edges)
             tic = time.perf_counter()
-            report, stop = monitor.send(np.arange(sent_nodes, len(milestones), dtype=np.uint64),
+            arrived, stop = monitor.send(np.arange(sent_nodes, len(milestones), dtype=np.uint64),
                                         np.array(milestones[sent_nodes:], dtype=np.float64).reshape(-1, d),
                                         np.array(new_edges, dtype=np.uint64).reshape(-1, 2))
             monitor_seconds += time.perf_counter() - tic
             sent_nodes = len(milestones)
-            reports.append(report)
-            print("checkpoint %d: %d nodes, %d edges, coverage %.3f, connectivity %.3f%s"
-                  % (report["checkpoint"], report["nodes"], report["edges"], report["coverage"],
-                     report["connectivity"], ", stop: %s" % report["stopped_by"] if stop else ""),
-                  file=sys.stderr)
+            for report in arrived:
+                reports.append(report)
+                print("checkpoint %d: %d nodes, %d edges, coverage %.3f, connectivity %.3f%s"
+                      % (report["checkpoint"], report["nodes"], report["edges"], report["coverage"],
+                         report["connectivity"],
+                         ", stop: %s" % report["stopped_by"] if report["stopped_by"] else ""),
+                      file=sys.stderr)
     finally:
-        monitor.close()
+        tic = time.perf_counter()
+        reports.extend(monitor.close())
+        monitor_seconds += time.perf_counter() - tic
     if args.reports:
         with open(args.reports, "w") as f:
             for r in reports:
@@ -165,6 +187,8 @@ def main():
         "nodes": last.get("nodes"),
         "edges": last.get("edges"),
         "checkpoints": len(reports),
+        # The checkpoint whose report first said stop (threaded: the planner read it later).
+        "first_stop_checkpoint": next((r["checkpoint"] for r in reports if r["stopped_by"]), None),
         "converged": bool(last.get("converged")),
         "stopped_by": last.get("stopped_by"),
         "seconds": round(time.monotonic() - start, 3),
