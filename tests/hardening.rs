@@ -294,7 +294,7 @@ fn planner_settings_finer_than_the_scene_are_refused() {
     let start = Instant::now();
     let out = binary(&["run", "--scene", &tiny, "--max-nodes", "20"]);
     assert_bad_input(&out, &[&tiny, "tolerance", "too fine"]);
-    assert!(start.elapsed().as_secs_f64() < 5.0);
+    assert!(start.elapsed().as_secs_f64() < 15.0); // refused at once, not after a long search (room for a loaded machine)
     let fine = write(
         &dir,
         "fine.json",

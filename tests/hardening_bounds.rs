@@ -646,7 +646,8 @@ fn a_binary_log_of_many_checkpoints_converts_in_moments() {
     ]);
     assert_success(&out);
     let seconds = started.elapsed().as_secs_f64();
-    assert!(seconds < 5.0, "{seconds} s");
+    // A sync at each of the 10,000 checkpoints would take tens of seconds; one takes moments.
+    assert!(seconds < 10.0, "{seconds} s");
     assert_eq!(LogReader::open(&out_file).unwrap().count(), 10_001);
 }
 

@@ -136,7 +136,8 @@ fn killed_planner_is_noticed_and_the_once_sidecar_exits_after_a_final_report() {
     );
     let status = sidecar.wait_exit(WAIT).expect("the sidecar exits");
     assert!(status.success(), "{status:?}");
-    let stderr: Vec<String> = sidecar.stderr.try_iter().collect();
+    // Every line: the process is gone, so its reader ends at the end of the stream.
+    let stderr: Vec<String> = sidecar.stderr.iter().collect();
     assert!(
         stderr.iter().any(|l| l.contains("the planner died")),
         "{stderr:?}"

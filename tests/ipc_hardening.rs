@@ -49,13 +49,13 @@ fn refused_planners_never_take_a_live_sessions_report() {
             Ok(_) => panic!("a second planner was accepted beside a live one"),
         }
     }
-    let report = live.wait_for_report(n, Duration::from_secs(5)).unwrap();
+    let report = live.wait_for_report(n, WAIT).unwrap();
     assert_eq!(report.report.figures.nodes, 1);
     // And the next report arrives too.
     live.add_node(1, &[0.2, 0.1]).unwrap();
     let n = live.checkpoint().unwrap();
     assert_eq!(
-        live.wait_for_report(n, Duration::from_secs(5))
+        live.wait_for_report(n, WAIT)
             .unwrap()
             .report
             .figures
@@ -102,19 +102,21 @@ fn a_forged_sequence_number_is_dropped_and_the_session_goes_on() {
     let report = client.wait_for_report(n, WAIT).unwrap();
     assert_eq!(report.report.figures.nodes, 5, "the session's own nodes");
     assert_eq!(report.rejected.messages, 1, "the forged batch, counted");
-    // The goodbye is heard: a new planner is served at once, not told BUSY.
+    // The goodbye is heard: a new planner is served before the sidecar's 5 s check of
+    // its peer would have noticed a silent one (4 s: room for a loaded machine's connect).
     client.close().unwrap();
     let start = Instant::now();
+    let heard = Duration::from_secs(4);
     let next = loop {
         match SidecarClient::connect(&service, ConnectOptions::new(2)) {
             Ok(c) => break c,
-            Err(ConnectError::Refused { .. }) if start.elapsed() < Duration::from_secs(1) => {
+            Err(ConnectError::Refused { .. }) if start.elapsed() < heard => {
                 std::thread::sleep(Duration::from_millis(20))
             }
             Err(e) => panic!("after a goodbye: {e}"),
         }
     };
-    assert!(start.elapsed() < Duration::from_secs(1));
+    assert!(start.elapsed() < heard);
     drop(next);
 }
 

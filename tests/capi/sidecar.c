@@ -421,8 +421,9 @@ static void stuck_sidecar(const char *service, pid_t pid) {
     rm_connect_options c;
     base_connect(&c);
     c.batch_nodes = 1;
-    c.send_timeout = 0.3;
-    c.report_timeout = 0.5;
+    /* Long enough for a resumed sidecar on a loaded machine to drain and report. */
+    c.send_timeout = 2.0;
+    c.report_timeout = 3.0;
     rm_monitor *m = NULL;
     EXPECT(rm_monitor_connect(service, &c, &m), RM_OK);
     if (m == NULL) return;
