@@ -229,29 +229,35 @@ set -e
 [ ! -e "$WORK/broken.db" ] || fail "a refused merge wrote a database"
 
 say "a task killed midway, then the array resubmitted"
-KILL=$WORK/killed
-JOB=$(sbatch --parsable --array=0-$((TASKS - 1)) --cpus-per-task=1 \
-  --output="$WORK/tasks/killed-%a.out" \
-  --export=ALL,SWEEP_GRID="$GRID",SWEEP_OUT="$KILL",ROADMAP_MONITOR="$BIN" \
-  examples/slurm/sweep.sbatch)
-for _ in $(seq 600); do
-  [ "$(ls "$KILL/shard-0-of-4" 2>/dev/null | grep -c '^run-')" -ge 1 ] && break
-  sleep 0.1
-done
-scancel --signal=KILL "${JOB}_0"
-for _ in $(seq 600); do
-  [ -z "$(squeue -h -j "$JOB" 2>/dev/null)" ] && break
-  sleep 0.2
-done
 PER_SHARD=$((RUNS / TASKS))
-DONE0=$(ls "$KILL/shard-0-of-4" | grep -c '^run-' || true)
+# The kill must land between shard 0's first and last run; on a loaded machine it may come
+# too late, and the array is then run again in a fresh directory (three tries).
+for TRY in 1 2 3; do
+  KILL=$WORK/killed$TRY
+  JOB=$(sbatch --parsable --array=0-$((TASKS - 1)) --cpus-per-task=1 \
+    --output="$WORK/tasks/killed$TRY-%a.out" \
+    --export=ALL,SWEEP_GRID="$GRID",SWEEP_OUT="$KILL",ROADMAP_MONITOR="$BIN" \
+    examples/slurm/sweep.sbatch)
+  for _ in $(seq 3000); do
+    [ "$(ls "$KILL/shard-0-of-4" 2>/dev/null | grep -c '^run-')" -ge 1 ] && break
+    sleep 0.02
+  done
+  scancel --signal=KILL "${JOB}_0"
+  for _ in $(seq 600); do
+    [ -z "$(squeue -h -j "$JOB" 2>/dev/null)" ] && break
+    sleep 0.2
+  done
+  DONE0=$(ls "$KILL/shard-0-of-4" | grep -c '^run-' || true)
+  [ "$DONE0" -ge 1 ] && [ "$DONE0" -lt "$PER_SHARD" ] && break
+  say "try $TRY: the kill came when shard 0 held $DONE0 of $PER_SHARD runs"
+done
 [ "$DONE0" -ge 1 ] && [ "$DONE0" -lt "$PER_SHARD" ] ||
   fail "the kill did not land midway: shard 0 holds $DONE0 of $PER_SHARD runs"
 BEFORE=$(ls "$KILL"/shard-*-of-4 | grep -c '^run-' || true)
 say "killed task 0 after $DONE0 of its $PER_SHARD runs; $BEFORE of $RUNS runs finished"
 array "$KILL" >/dev/null
 for i in $(seq 0 $((TASKS - 1))); do
-  cp "$WORK/tasks/killed-$i.out" "$WORK/tasks/rerun-$i.out"
+  cp "$WORK/tasks/$(basename "$KILL")-$i.out" "$WORK/tasks/rerun-$i.out"
 done
 tasks_ran rerun
 REDONE=$(cat "$WORK"/tasks/rerun-*.out | python3 -c "import json,sys; print(sum(json.loads(l)['recorded'] for l in sys.stdin if 'recorded' in l))")
