@@ -55,6 +55,11 @@ run_case() {
 converged=$(run_case converged --seed 1)
 python3 -c 'import json,sys; d=json.loads(sys.argv[1]); assert d["stopped_by"] == "confident", d' "$converged" \
     || fail "the default run did not stop by the confident rule: $converged"
+# On the monitor's thread, one checkpoint in flight: the same figures as eval's at the end,
+# the stop read one slice later.
+threaded=$(run_case threaded --seed 1 --threaded)
+python3 -c 'import json,sys; t,c=json.loads(sys.argv[1]),json.loads(sys.argv[2]); assert t["monitor_in"] == "thread" and t["stopped_by"] == "confident" and t["checkpoints"] == c["checkpoints"] + 1, (t, c)' "$threaded" "$converged" \
+    || fail "the threaded run: $threaded"
 capped=$(run_case capped --criterion none --max-nodes 40 --slice 10 --seed 5 --witnesses 300)
 python3 -c 'import json,sys; d=json.loads(sys.argv[1]); assert d["stopped_by"] == "node_cap" and d["figures"]["coverage"] < 1, d' "$capped" \
     || fail "the capped run: $capped"

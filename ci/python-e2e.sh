@@ -89,12 +89,12 @@ if r["nodes"] != r["milestones"] or r["edges"] != r["ompl_edges"]:
                     % (r["nodes"], r["edges"], r["milestones"], r["ompl_edges"]))
 if len(common) < 20:
     failures.append("only %d fields in common: %s" % (len(common), common))
-# Threaded, checkpoints not waited for: the same reports, the stop read a slice or more later.
+# Threaded, one checkpoint in flight: the same reports, the stop read one slice later.
 t = json.load(open(os.path.join(work, "threaded.json")))
 threaded = [json.loads(l) for l in open(os.path.join(work, "threaded.jsonl"))]
 if threaded[:len(a)] != a:
     failures.append("the threaded run's first %d reports differ from the inline run's" % len(a))
-if t["first_stop_checkpoint"] != r["first_stop_checkpoint"] or t["checkpoints"] < r["checkpoints"]:
+if t["first_stop_checkpoint"] != r["first_stop_checkpoint"] or t["checkpoints"] != r["checkpoints"] + 1:
     failures.append("threaded: first stop at checkpoint %s of %s, inline at %s of %s"
                     % (t["first_stop_checkpoint"], t["checkpoints"], r["first_stop_checkpoint"], r["checkpoints"]))
 if t["nodes"] != t["milestones"] or t["edges"] != t["ompl_edges"] or t["checkpoints"] != len(threaded):

@@ -49,8 +49,9 @@ pub use sidecar::{RmConnectOptions, rm_connect_options_default, rm_monitor_conne
 /// `RM_CAPI_VERSION` to the same number. Version 2: the in-process calls and the sidecar
 /// handle (`rm_monitor_connect`, statuses 14 to 19). Version 3: the report's numbers end
 /// with `ruled_out_chance` and `quiet_nodes` (an `rm_checkpoint` of 312 bytes). Version 4:
-/// then `witness_unreached` (320 bytes).
-pub const RM_CAPI_VERSION: u32 = 4;
+/// then `witness_unreached` (320 bytes). Version 5: a checkpoint asked for without waiting
+/// (`rm_monitor_request_checkpoint`, `rm_monitor_latest_report`).
+pub const RM_CAPI_VERSION: u32 = 5;
 
 /// What a call of the C ABI did.
 #[repr(C)]
@@ -292,6 +293,12 @@ trait Handle {
     /// The report, and a refusal to return beside it when the report is still worth
     /// reading (a sidecar that refused input only it could judge).
     fn checkpoint(&mut self) -> Result<(RmCheckpoint, Option<Refusal>), Refusal>;
+    /// Asks for a checkpoint without waiting for its report where the work runs elsewhere
+    /// (queued for the thread, sent to the sidecar); in process it is taken now.
+    fn request_checkpoint(&mut self) -> Outcome;
+    /// The newest report that has arrived, never waiting, with a refusal to return beside
+    /// it as [`checkpoint`](Self::checkpoint) has.
+    fn latest_report(&mut self) -> Result<Option<(RmCheckpoint, Option<Refusal>)>, Refusal>;
     fn figures(&mut self) -> Result<RmFigures, Refusal>;
     /// Nodes, edges, visibility queries.
     fn counts(&mut self) -> [u64; 3];
@@ -846,6 +853,15 @@ impl Handle for Local {
         let report = self.asking(|monitor| monitor.checkpoint())?;
         Ok((RmCheckpoint::from(&report), None))
     }
+    fn request_checkpoint(&mut self) -> Outcome {
+        self.asking(|monitor| monitor.checkpoint()).map(drop)
+    }
+    fn latest_report(&mut self) -> Result<Option<(RmCheckpoint, Option<Refusal>)>, Refusal> {
+        Ok(self
+            .monitor
+            .last_report()
+            .map(|report| (RmCheckpoint::from(report), None)))
+    }
     fn figures(&mut self) -> Result<RmFigures, Refusal> {
         self.asking(|monitor| monitor.figures())
     }
@@ -1066,6 +1082,68 @@ pub unsafe extern "C" fn rm_monitor_checkpoint(
     })
 }
 
+/// Asks for a checkpoint after every call made before it, without waiting for its report
+/// where the monitor's work runs elsewhere: on a threaded handle it is queued and the
+/// planner goes on while the thread takes it (O(1), blocking only while the queue is full);
+/// on a sidecar handle it is sent (waiting at most `send_timeout` for room); in process it
+/// is taken now, as [`rm_monitor_checkpoint`]. Its report comes through
+/// [`rm_monitor_latest_report`]; [`rm_monitor_should_stop`] and [`rm_monitor_converged`]
+/// then read it.
+///
+/// Errors: as [`rm_monitor_checkpoint`] but `RM_ERR_REJECTED` (on a threaded handle, the
+/// refusal of an earlier call, the request queued all the same; a callback failure on
+/// the thread comes back at a later call).
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_request_checkpoint(monitor: *mut RmMonitor) -> RmStatus {
+    // SAFETY: the caller's promise.
+    guarded(|| unsafe { with_handle(monitor, |h| h.request_checkpoint()) })
+}
+
+/// The newest report that has arrived (of a checkpoint waited for or requested) into
+/// `*out`, and `*arrived` = 1; `*arrived` = 0 and `*out` untouched when none has. Never
+/// waits. O(1).
+///
+/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_PANIC`; on a sidecar handle
+/// `RM_ERR_WRONG_THREAD`, and `RM_ERR_REJECTED` with `*out` and `*arrived` written (as
+/// [`rm_monitor_checkpoint`]). On any other error nothing is written.
+///
+/// # Safety
+///
+/// `monitor` is a live handle or null; `out` and `arrived` are null or writable.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn rm_monitor_latest_report(
+    monitor: *mut RmMonitor,
+    out: *mut RmCheckpoint,
+    arrived: *mut c_int,
+) -> RmStatus {
+    guarded(|| {
+        // SAFETY: the caller's promise.
+        let latest = unsafe {
+            with_handle(monitor, |h| {
+                if out.is_null() || arrived.is_null() {
+                    return Err(refuse(RmStatus::Null, "out or arrived is null"));
+                }
+                h.latest_report()
+            })?
+        };
+        let Some((report, refusal)) = latest else {
+            // SAFETY: checked non-null; the caller's promise.
+            unsafe { arrived.write(0) };
+            return Ok(());
+        };
+        // SAFETY: checked non-null; the caller's promise.
+        unsafe {
+            out.write(report);
+            arrived.write(1);
+        }
+        refusal.map_or(Ok(()), Err)
+    })
+}
+
 /// The figures now into `*out`, without closing a checkpoint. Asks the callback about the
 /// witnesses of nodes added since the last read. In process only: a sidecar computes
 /// figures at checkpoints.
@@ -1212,7 +1290,7 @@ mod tests {
             offset_of!(RmCheckpoint, converged),
             size_of::<RmFigures>(),
         );
-        assert_eq!((RM_CAPI_VERSION, layout), (4, (320, 184, 120)));
+        assert_eq!((RM_CAPI_VERSION, layout), (5, (320, 184, 120)));
     }
 
     #[test]

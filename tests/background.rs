@@ -461,6 +461,7 @@ mod c_abi {
     use roadmap_monitor::ffi::*;
     use std::ffi::{CStr, c_int, c_void};
     use std::mem::MaybeUninit;
+    use std::sync::atomic::{AtomicBool, Ordering};
 
     /// The unit square with a wall at x = 0.5 (a door below y = 0.3).
     unsafe extern "C" fn visible(_: *mut c_void, p: *const f64, q: *const f64, d: usize) -> c_int {
@@ -476,6 +477,22 @@ mod c_abi {
     }
 
     fn create(threaded: bool) -> *mut RmMonitor {
+        create_with(threaded, Some(visible))
+    }
+
+    /// While set, [`held`] waits before it answers.
+    static HOLD: AtomicBool = AtomicBool::new(false);
+
+    /// [`visible`], once [`HOLD`] is clear.
+    unsafe extern "C" fn held(user: *mut c_void, p: *const f64, q: *const f64, d: usize) -> c_int {
+        while HOLD.load(Ordering::Acquire) {
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        // SAFETY: as the library called this one.
+        unsafe { visible(user, p, q, d) }
+    }
+
+    fn create_with(threaded: bool, visible: RmVisibleFn) -> *mut RmMonitor {
         let witnesses = [0.2, 0.2, 0.8, 0.8, 0.8, 0.1];
         let mut options = MaybeUninit::<RmOptions>::uninit();
         // SAFETY: a writable options struct; then every pointer in it is valid.
@@ -483,7 +500,7 @@ mod c_abi {
             assert_eq!(rm_options_default(options.as_mut_ptr()), RmStatus::Ok);
             let mut options = options.assume_init();
             options.dimension = 2;
-            options.visible = Some(visible);
+            options.visible = visible;
             options.witnesses = witnesses.as_ptr();
             options.witness_count = 3;
             let mut out = std::ptr::null_mut();
@@ -537,5 +554,82 @@ mod c_abi {
         assert_eq!(threaded.0[39], RmStatus::Ok);
         assert_eq!(*threaded.0.last().unwrap(), RmStatus::UnknownNode);
         assert!(threaded.2.contains("call 39 was refused"), "{}", threaded.2);
+    }
+
+    /// The newest report that has arrived, if any (`rm_monitor_latest_report`).
+    fn latest(m: *mut RmMonitor) -> Option<RmCheckpoint> {
+        let mut report = MaybeUninit::<RmCheckpoint>::uninit();
+        let mut arrived: c_int = 7;
+        // SAFETY: a live handle; writable out-parameters.
+        let status = unsafe { rm_monitor_latest_report(m, report.as_mut_ptr(), &mut arrived) };
+        assert_eq!(status, RmStatus::Ok, "{}", last_error());
+        assert!(arrived == 0 || arrived == 1);
+        // SAFETY: written when it arrived.
+        (arrived == 1).then(|| unsafe { report.assume_init() })
+    }
+
+    #[test]
+    fn a_requested_checkpoint_does_not_wait_and_its_report_arrives() {
+        let (inline, threaded) = (create(false), create_with(true, Some(held)));
+        let mut expected = Vec::new();
+        // SAFETY: live handles; valid pointers.
+        unsafe {
+            assert!(latest(threaded).is_none() && latest(inline).is_none());
+            HOLD.store(true, Ordering::Release);
+            for m in [inline, threaded] {
+                for id in 0..12u64 {
+                    let q = [(id % 4) as f64 / 4.0 + 0.05, (id / 4) as f64 / 3.0 + 0.05];
+                    assert_eq!(rm_monitor_add_node(m, id, q.as_ptr(), 2), RmStatus::Ok);
+                    if id > 0 {
+                        let edge = rm_monitor_add_edge(m, id - 1, id, std::ptr::null_mut());
+                        assert_eq!(edge, RmStatus::Ok);
+                    }
+                    if id == 5 || id == 11 {
+                        assert_eq!(rm_monitor_request_checkpoint(m), RmStatus::Ok);
+                        if m == inline {
+                            // Its callback is not held: taken at once.
+                            expected.push(latest(m).expect("taken at once in process").numbers);
+                        }
+                    }
+                }
+            }
+            // The worker is held at its first question: nothing has arrived.
+            assert!(latest(threaded).is_none());
+            let mut stop: c_int = 7;
+            assert_eq!(rm_monitor_should_stop(threaded, &mut stop), RmStatus::Ok);
+            assert_eq!(stop, 0);
+            HOLD.store(false, Ordering::Release);
+            let start = std::time::Instant::now();
+            let mut seen = Vec::new();
+            while seen
+                .last()
+                .is_none_or(|r: &RmCheckpoint| r.numbers.checkpoint < 2)
+            {
+                assert!(start.elapsed().as_secs() < 20, "the reports did not arrive");
+                if let Some(r) = latest(threaded)
+                    && seen
+                        .last()
+                        .is_none_or(|l: &RmCheckpoint| l.numbers.checkpoint < r.numbers.checkpoint)
+                {
+                    seen.push(r);
+                }
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            }
+            assert_eq!(
+                seen.last().unwrap().numbers,
+                expected[1],
+                "the inline handle's report"
+            );
+            if seen.len() == 2 {
+                assert_eq!(seen[0].numbers, expected[0]);
+            }
+            assert!(expected[1].oracle_calls > 0 && expected[1].figures.nodes == 12);
+            assert_eq!(
+                rm_monitor_request_checkpoint(std::ptr::null_mut()),
+                RmStatus::Null
+            );
+            rm_monitor_free(inline);
+            rm_monitor_free(threaded);
+        }
     }
 }

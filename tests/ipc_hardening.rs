@@ -55,11 +55,7 @@ fn refused_planners_never_take_a_live_sessions_report() {
     live.add_node(1, &[0.2, 0.1]).unwrap();
     let n = live.checkpoint().unwrap();
     assert_eq!(
-        live.wait_for_report(n, WAIT)
-            .unwrap()
-            .report
-            .figures
-            .nodes,
+        live.wait_for_report(n, WAIT).unwrap().report.figures.nodes,
         2
     );
 }

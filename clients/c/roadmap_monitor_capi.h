@@ -61,8 +61,9 @@ typedef enum rm_status {
 // `RM_CAPI_VERSION` to the same number. Version 2: the in-process calls and the sidecar
 // handle (`rm_monitor_connect`, statuses 14 to 19). Version 3: the report's numbers end
 // with `ruled_out_chance` and `quiet_nodes` (an `rm_checkpoint` of 312 bytes). Version 4:
-// then `witness_unreached` (320 bytes).
-#define RM_CAPI_VERSION 4
+// then `witness_unreached` (320 bytes). Version 5: a checkpoint asked for without waiting
+// (`rm_monitor_request_checkpoint`, `rm_monitor_latest_report`).
+#define RM_CAPI_VERSION 5
 
 // A monitor behind the C ABI, in this process or a sidecar session: opaque to C.
 typedef struct rm_monitor rm_monitor;
@@ -325,6 +326,38 @@ rm_status rm_monitor_remove_node(struct rm_monitor *monitor, uint64_t id);
 //
 // `monitor` is a live handle or null; `out` is null or writable.
 rm_status rm_monitor_checkpoint(struct rm_monitor *monitor, struct rm_checkpoint *out);
+
+// Asks for a checkpoint after every call made before it, without waiting for its report
+// where the monitor's work runs elsewhere: on a threaded handle it is queued and the
+// planner goes on while the thread takes it (O(1), blocking only while the queue is full);
+// on a sidecar handle it is sent (waiting at most `send_timeout` for room); in process it
+// is taken now, as [`rm_monitor_checkpoint`]. Its report comes through
+// [`rm_monitor_latest_report`]; [`rm_monitor_should_stop`] and [`rm_monitor_converged`]
+// then read it.
+//
+// Errors: as [`rm_monitor_checkpoint`] but `RM_ERR_REJECTED` (on a threaded handle, the
+// refusal of an earlier call, the request queued all the same; a callback failure on
+// the thread comes back at a later call).
+//
+// # Safety
+//
+// `monitor` is a live handle or null.
+rm_status rm_monitor_request_checkpoint(struct rm_monitor *monitor);
+
+// The newest report that has arrived (of a checkpoint waited for or requested) into
+// `*out`, and `*arrived` = 1; `*arrived` = 0 and `*out` untouched when none has. Never
+// waits. O(1).
+//
+// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_PANIC`; on a sidecar handle
+// `RM_ERR_WRONG_THREAD`, and `RM_ERR_REJECTED` with `*out` and `*arrived` written (as
+// [`rm_monitor_checkpoint`]). On any other error nothing is written.
+//
+// # Safety
+//
+// `monitor` is a live handle or null; `out` and `arrived` are null or writable.
+rm_status rm_monitor_latest_report(struct rm_monitor *monitor,
+                                   struct rm_checkpoint *out,
+                                   int *arrived);
 
 // The figures now into `*out`, without closing a checkpoint. Asks the callback about the
 // witnesses of nodes added since the last read. In process only: a sidecar computes

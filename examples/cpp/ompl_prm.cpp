@@ -7,6 +7,14 @@
 // and after each slice the new vertices and edges of PRM's graph are streamed to the
 // monitor and a checkpoint is taken.
 //
+// With --threaded the monitor works on a thread of its own (rm_monitor_create_threaded):
+// after each slice the planner queues the slice and asks for a checkpoint without waiting
+// (rm_monitor_request_checkpoint), and goes on growing while the thread takes it. One
+// checkpoint is in flight at most: before asking for the next, the planner reads the
+// previous one's report (rm_monitor_latest_report), waiting only if the thread is still
+// at it, so it stops one slice later than in process, on the same reports. At the end it
+// waits for the last slice's report.
+//
 // With --sidecar SERVICE the same calls go to a `roadmap-monitor sidecar --scene boxes-2d
 // --service SERVICE` process instead (rm_monitor_connect rather than rm_monitor_create).
 // Its visibility is the scene's own BoxesSpace, the very function the MotionValidator below
@@ -37,6 +45,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <thread>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -191,12 +200,17 @@ struct Args {
     double max_seconds = 60.0;
     std::string out;
     std::string sidecar;  // empty: the monitor in process
+    bool threaded = false;  // in process, on the monitor's own thread
 };
 
 Args parse(int argc, char **argv) {
     Args a;
     for (int i = 1; i < argc; i++) {
         std::string flag = argv[i];
+        if (flag == "--threaded") {
+            a.threaded = true;
+            continue;
+        }
         if (i + 1 >= argc) {
             std::fprintf(stderr, "ompl_prm: %s needs a value\n", flag.c_str());
             std::exit(2);
@@ -219,6 +233,10 @@ Args parse(int argc, char **argv) {
             std::fprintf(stderr, "ompl_prm: %s: %s is not a number\n", flag.c_str(), v.c_str());
             std::exit(2);
         }
+    }
+    if (a.threaded && !a.sidecar.empty()) {
+        std::fprintf(stderr, "ompl_prm: --threaded is for the monitor in process, not --sidecar\n");
+        std::exit(2);
     }
     if (a.slice == 0) {
         std::fprintf(stderr, "ompl_prm: --slice must be at least 1\n");
@@ -275,7 +293,12 @@ int main(int argc, char **argv) {
         options.seed = args.seed;
         options.criterion = args.criterion.c_str();
         options.node_cap = args.max_nodes;
-        timed([&] { check(rm_monitor_create(&options, &monitor), "rm_monitor_create"); });
+        timed([&] {
+            if (args.threaded)
+                check(rm_monitor_create_threaded(&options, &monitor), "rm_monitor_create_threaded");
+            else
+                check(rm_monitor_create(&options, &monitor), "rm_monitor_create");
+        });
     } else {
         // The sidecar's scene, witnesses and criterion; the bounds are checked at each call.
         rm_connect_options options;
@@ -301,6 +324,16 @@ int main(int argc, char **argv) {
     auto state_of = boost::get(og::PRM::vertex_state_t(), graph);
     size_t streamed = 0;  // vertices of PRM's graph already sent
     rm_checkpoint report{};
+    uint64_t requested = 0;  // checkpoints asked for without waiting (--threaded)
+    // The report of checkpoint `number` (none for 0) into `report`, polled until it arrives.
+    auto report_of = [&](uint64_t number) {
+        for (;;) {
+            int arrived = 0;
+            check(rm_monitor_latest_report(monitor, &report, &arrived), "rm_monitor_latest_report");
+            if (report.numbers.checkpoint >= number) return;
+            std::this_thread::sleep_for(std::chrono::microseconds(100));
+        }
+    };
     std::vector<uint64_t> ids;
     std::vector<double> qs;
     std::vector<uint64_t> neighbours;
@@ -338,11 +371,20 @@ int main(int argc, char **argv) {
         streamed = n;
         int should_stop = 0;
         timed([&] {
-            check(rm_monitor_checkpoint(monitor, &report), "rm_monitor_checkpoint");
+            if (args.threaded) {
+                report_of(requested);  // the previous slice's, taken while PRM grew this one
+                // Queued: the thread takes it while PRM grows the next slice.
+                check(rm_monitor_request_checkpoint(monitor), "rm_monitor_request_checkpoint");
+                requested++;
+            } else {
+                check(rm_monitor_checkpoint(monitor, &report), "rm_monitor_checkpoint");
+            }
             check(rm_monitor_should_stop(monitor, &should_stop), "rm_monitor_should_stop");
         });
         monitor_says_stop = should_stop != 0;
     }
+    // Threaded: the report of the last slice, once the thread has taken it.
+    timed([&] { report_of(requested); });
     const double solve_seconds = std::chrono::duration<double>(Clock::now() - solve_start).count();
 
     ob::PlannerData data(si);
@@ -406,7 +448,8 @@ int main(int argc, char **argv) {
         (unsigned long long)report.numbers.quiet_nodes, report.converged ? "true" : "false",
         report.stopped ? ("\"" + std::string(report.stopped_by) + "\"").c_str() : "null",
         args.sidecar.empty() ? ("\"" + args.criterion + "\"").c_str() : "null",
-        args.sidecar.empty() ? "process" : "sidecar", number(monitor_seconds).c_str(),
+        args.threaded ? "thread" : args.sidecar.empty() ? "process" : "sidecar",
+        number(monitor_seconds).c_str(),
         number(solve_seconds).c_str(),
         number(solve_seconds > 0 ? monitor_seconds / solve_seconds : 0).c_str());
     rm_monitor_free(monitor);

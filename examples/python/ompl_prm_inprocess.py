@@ -16,10 +16,11 @@ scene.json --witness-count N --seed S --service SERVICE` process through the sid
 instead: on the same seeds both routes give the same reports, figure for figure
 (ci/python-e2e.sh checks it). With `--threaded` the monitor works on a thread of its own
 (`Monitor(..., threaded=True)`): after each slice the planner queues the slice and asks for a
-checkpoint without waiting (`request_checkpoint()`), takes the reports that have arrived
-(`next_report()`) and goes on sampling; it stops on the first report that says stop, which
-may come a slice or more later than inline. The reports are those of the inline run,
-checkpoint for checkpoint. `--reports FILE` writes every checkpoint's report as JSON lines.
+checkpoint without waiting (`request_checkpoint()`), and goes on sampling while the thread
+takes it. One checkpoint is in flight at most: before queuing the next slice the planner
+takes the previous one's report (`wait_reports()`, which waits only if the thread is still
+at it), so it stops one slice later than inline, on the same reports, checkpoint for
+checkpoint. `--reports FILE` writes every checkpoint's report as JSON lines.
 Prints one JSON object at the end.
 """
 
@@ -53,14 +54,14 @@ class InProcess:
 
     def send(self, ids, qs, edges):
         """The reports that have arrived, and whether one says stop."""
-        self.monitor.add_nodes(ids, qs, edges=edges)  # each node with its edges: one call
         if not self.threaded:
+            self.monitor.add_nodes(ids, qs, edges=edges)  # each node with its edges: one call
             report = self.monitor.checkpoint()
             return [report.to_dict()], self.monitor.should_stop()
+        # The previous slice's report, taken while the planner grew this slice.
+        arrived = [r.to_dict() for r in self.monitor.wait_reports()]
+        self.monitor.add_nodes(ids, qs, edges=edges)  # queued
         self.monitor.request_checkpoint()  # queued: the planner goes on
-        arrived = []
-        while (report := self.monitor.next_report()) is not None:
-            arrived.append(report.to_dict())
         return arrived, any(r["stopped_by"] is not None for r in arrived)
 
     def close(self):

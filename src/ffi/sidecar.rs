@@ -19,7 +19,7 @@ use super::{
     Handle, Outcome, Refusal, RmCheckpoint, RmFigures, RmMonitor, RmStatus, add_edge_refusal,
     add_node_refusal, add_nodes_refusal, bounds, guarded, refuse, remove_edge_refusal, slice,
 };
-use crate::client::{Batching, MAX_DIMENSION, MonitorClient, SendError, WaitError};
+use crate::client::{Batching, MAX_DIMENSION, MonitorClient, SendError, StreamReport, WaitError};
 use crate::ipc::{ConnectError, ConnectOptions, SidecarClient};
 use crate::space::AlignedBox;
 use crate::{Configurations, Monitor, MonitorConfig, RemoveNodeError, Visibility};
@@ -296,6 +296,31 @@ impl Remote {
             .expect("the client lives until the handle is dropped")
     }
 
+    /// The C form of a report received: `node_cap` applied as in process, and the refusal
+    /// of what the sidecar rejected since the report before.
+    fn received(&mut self, report: &StreamReport) -> (RmCheckpoint, Option<Refusal>) {
+        let mut out = RmCheckpoint::from(&report.report);
+        // `criterion | node_cap` in process: the criterion's name when both hold.
+        if out.stopped == 0 && self.node_cap > 0 && out.numbers.figures.nodes >= self.node_cap {
+            out.stop_by("node_cap");
+        }
+        self.oracle_calls = report.report.oracle_calls;
+        self.last = Some(out);
+        let rejected = report.rejected.total();
+        let refusal = (rejected > self.rejected_seen).then(|| {
+            let fresh = rejected - self.rejected_seen;
+            refuse(
+                RmStatus::Rejected,
+                format!(
+                    "the sidecar refused {fresh} record(s) since the previous checkpoint (last: {}); the report is of the roadmap it accepted",
+                    report.last_rejection.as_deref().unwrap_or("no reason given")
+                ),
+            )
+        });
+        self.rejected_seen = rejected;
+        (out, refusal)
+    }
+
     fn gone(&self) -> Refusal {
         refuse(
             RmStatus::Disconnected,
@@ -460,26 +485,14 @@ impl Handle for Remote {
                 ));
             }
         };
-        let mut out = RmCheckpoint::from(&report.report);
-        // `criterion | node_cap` in process: the criterion's name when both hold.
-        if out.stopped == 0 && self.node_cap > 0 && out.numbers.figures.nodes >= self.node_cap {
-            out.stop_by("node_cap");
-        }
-        self.oracle_calls = report.report.oracle_calls;
-        self.last = Some(out);
-        let rejected = report.rejected.total();
-        let refusal = (rejected > self.rejected_seen).then(|| {
-            let fresh = rejected - self.rejected_seen;
-            refuse(
-                RmStatus::Rejected,
-                format!(
-                    "the sidecar refused {fresh} record(s) since the previous checkpoint (last: {}); the report is of the roadmap it accepted",
-                    report.last_rejection.as_deref().unwrap_or("no reason given")
-                ),
-            )
-        });
-        self.rejected_seen = rejected;
-        Ok((out, refusal))
+        Ok(self.received(&report))
+    }
+    fn request_checkpoint(&mut self) -> Outcome {
+        self.sending(|c| c.try_checkpoint()).map(drop)
+    }
+    fn latest_report(&mut self) -> Result<Option<(RmCheckpoint, Option<Refusal>)>, Refusal> {
+        let latest = self.client().latest_report();
+        Ok(latest.map(|report| self.received(&report)))
     }
     fn figures(&mut self) -> Result<RmFigures, Refusal> {
         Err(refuse(

@@ -120,6 +120,17 @@ impl Handle for Threaded {
             Err(e) => Err(self.refusal(e)),
         }
     }
+    fn request_checkpoint(&mut self) -> Outcome {
+        let sent = self.monitor.request_checkpoint();
+        self.sent(sent)
+    }
+    /// Whatever arrived; the refusals of earlier calls wait for the next call that sends.
+    fn latest_report(&mut self) -> Result<Option<(RmCheckpoint, Option<Refusal>)>, Refusal> {
+        Ok(self
+            .monitor
+            .last_report()
+            .map(|report| (RmCheckpoint::from(report), None)))
+    }
     fn figures(&mut self) -> Result<RmFigures, Refusal> {
         self.monitor.figures().map_err(|e| self.refusal(e))
     }

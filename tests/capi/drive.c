@@ -222,6 +222,13 @@ static void bad_calls(rm_monitor *m) {
     EXPECT(rm_monitor_remove_node(m, 123456), RM_ERR_UNKNOWN_NODE);
     EXPECT(rm_monitor_remove_node(NULL, 1), RM_ERR_NULL);
     EXPECT(rm_monitor_checkpoint(m, NULL), RM_ERR_NULL);
+    EXPECT(rm_monitor_request_checkpoint(NULL), RM_ERR_NULL);
+    rm_checkpoint untouched;
+    int arrived = 7;
+    EXPECT(rm_monitor_latest_report(m, NULL, &arrived), RM_ERR_NULL);
+    EXPECT(rm_monitor_latest_report(m, &untouched, NULL), RM_ERR_NULL);
+    EXPECT(rm_monitor_latest_report(NULL, &untouched, &arrived), RM_ERR_NULL);
+    CHECK(arrived == 7);
     EXPECT(rm_monitor_checkpoint(NULL, NULL), RM_ERR_NULL);
     EXPECT(rm_monitor_figures(m, NULL), RM_ERR_NULL);
     EXPECT(rm_monitor_converged(m, NULL), RM_ERR_NULL);
@@ -235,6 +242,8 @@ static void bad_calls(rm_monitor *m) {
 /* Streams a PRM-like roadmap: batches of nodes, each joined to the visible ones within
  * 0.25, a removal now and then, a checkpoint per batch. Returns the monitor's last
  * report in *last. */
+static int same(const rm_checkpoint *a, const rm_checkpoint *b);
+
 static void stream(rm_monitor *m, int rounds, int print, rm_checkpoint *last) {
     static double qs[2000][2];
     int n = 0;
@@ -305,7 +314,18 @@ static void stream(rm_monitor *m, int rounds, int print, rm_checkpoint *last) {
         }
         rm_figures before;
         EXPECT(rm_monitor_figures(m, &before), RM_OK);
-        EXPECT(rm_monitor_checkpoint(m, last), RM_OK);
+        int arrived = 7;
+        if (round % 2 == 1) {
+            /* Asked for without waiting: in process it is taken at once. */
+            EXPECT(rm_monitor_request_checkpoint(m), RM_OK);
+            EXPECT(rm_monitor_latest_report(m, last, &arrived), RM_OK);
+            CHECK(arrived == 1);
+        } else {
+            EXPECT(rm_monitor_checkpoint(m, last), RM_OK);
+            rm_checkpoint latest;
+            EXPECT(rm_monitor_latest_report(m, &latest, &arrived), RM_OK);
+            CHECK(arrived == 1 && same(&latest, last));
+        }
         CHECK(before.nodes == last->numbers.figures.nodes && before.coverage == last->numbers.figures.coverage);
         if (print) {
             printf("{\"op\": \"checkpoint\"}\n");

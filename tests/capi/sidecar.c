@@ -95,6 +95,21 @@ static double now(void) {
     return t.tv_sec + t.tv_nsec * 1e-9;
 }
 
+/* The report of checkpoint `number` or a later one through rm_monitor_latest_report,
+ * polled for 20 s at most: the status it came with (RM_ERR_TIMEOUT when it did not). */
+static rm_status latest_of(rm_monitor *m, uint64_t number, rm_checkpoint *out) {
+    double deadline = now() + 20.0;
+    for (;;) {
+        int arrived = 0;
+        rm_status status = rm_monitor_latest_report(m, out, &arrived);
+        if (status != RM_OK && status != RM_ERR_REJECTED) return status;
+        if (arrived && out->numbers.checkpoint >= number) return status;
+        if (now() > deadline) return RM_ERR_TIMEOUT;
+        struct timespec pause = {0, 1000000};
+        nanosleep(&pause, NULL);
+    }
+}
+
 /* {"refused": message} with the message escaped as a JSON string. */
 static void print_refusal(const char *message) {
     printf("{\"refused\": \"");
@@ -355,8 +370,18 @@ static void same_as_in_process(const char *service) {
             BOTH(rm_monitor_add_nodes(m, again, qs[5], 1, 2), RM_OK);
         }
         rm_checkpoint a, b;
-        EXPECT(rm_monitor_checkpoint(local, &a), RM_OK);
-        EXPECT(rm_monitor_checkpoint(remote, &b), RM_OK);
+        if (round % 2 == 1) {
+            /* Asked for without waiting: the sidecar's report arrives later. */
+            int arrived = 0;
+            EXPECT(rm_monitor_request_checkpoint(local), RM_OK);
+            EXPECT(rm_monitor_latest_report(local, &a, &arrived), RM_OK);
+            CHECK(arrived == 1);
+            EXPECT(rm_monitor_request_checkpoint(remote), RM_OK);
+            EXPECT(latest_of(remote, a.numbers.checkpoint, &b), RM_OK);
+        } else {
+            EXPECT(rm_monitor_checkpoint(local, &a), RM_OK);
+            EXPECT(rm_monitor_checkpoint(remote, &b), RM_OK);
+        }
         if (!same(&a, &b))
             printf("FAIL checkpoint %d: in process %llu nodes, coverage %.17g, oracle %llu, "
                    "stopped_by '%s'; sidecar %llu nodes, coverage %.17g, oracle %llu, '%s'\n",
@@ -395,6 +420,10 @@ static void only_the_sidecar_judges(const char *service) {
     rm_monitor *m = NULL;
     EXPECT(rm_monitor_connect(service, &c, &m), RM_OK);
     if (m == NULL) return;
+    rm_checkpoint r;
+    int arrived = 7;
+    EXPECT(rm_monitor_latest_report(m, &r, &arrived), RM_OK);
+    CHECK(arrived == 0); /* none yet in this session */
     size_t witnesses = 0;
     EXPECT(rm_monitor_witnesses(m, NULL, 0, &witnesses), RM_OK);
     CHECK(witnesses == 25); /* the sidecar's --witness-count */
@@ -403,7 +432,6 @@ static void only_the_sidecar_judges(const char *service) {
     double inside[2] = {0.05, 0.05}, outside[2] = {1.5, 0.5};
     EXPECT(rm_monitor_add_node(m, 1, inside, 2), RM_OK);
     EXPECT(rm_monitor_add_node(m, 2, outside, 2), RM_OK);
-    rm_checkpoint r;
     memset(&r, 0, sizeof r);
     EXPECT(rm_monitor_checkpoint(m, &r), RM_ERR_REJECTED);
     CHECK(strstr(rm_last_error(), "refused 1 record") != NULL);
@@ -411,6 +439,13 @@ static void only_the_sidecar_judges(const char *service) {
     CHECK(r.numbers.checkpoint == 1 && r.numbers.figures.nodes == 1 && r.numbers.figures.witnesses == 25);
     EXPECT(rm_monitor_checkpoint(m, &r), RM_OK); /* each refusal is told once */
     CHECK(r.numbers.checkpoint == 2);
+    /* The same through a checkpoint not waited for: the report with the refusal, once. */
+    EXPECT(rm_monitor_add_node(m, 3, outside, 2), RM_OK);
+    EXPECT(rm_monitor_request_checkpoint(m), RM_OK);
+    EXPECT(latest_of(m, 3, &r), RM_ERR_REJECTED);
+    CHECK(strstr(rm_last_error(), "refused 1 record") != NULL && r.numbers.checkpoint == 3);
+    EXPECT(rm_monitor_latest_report(m, &r, &arrived), RM_OK);
+    CHECK(arrived == 1 && r.numbers.checkpoint == 3);
     rm_monitor_free(m);
 }
 

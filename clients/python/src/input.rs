@@ -115,7 +115,7 @@ pub fn pairs(value: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<(u64, u64)>> 
     if let Ok(array) = value.cast::<PyUntypedArray>() {
         let shape = array.shape().to_vec();
         let empty = shape.iter().product::<usize>() == 0 && shape.len() <= 2;
-        if !(shape.len() == 2 && shape[1] == 2) && !empty {
+        if !(empty || shape.len() == 2 && shape[1] == 2) {
             return Err(value_error(format!(
                 "{what}: shape {shape:?}, expected (n, 2)"
             )));
