@@ -1090,9 +1090,9 @@ pub unsafe extern "C" fn rm_monitor_checkpoint(
 /// [`rm_monitor_latest_report`]; [`rm_monitor_should_stop`] and [`rm_monitor_converged`]
 /// then read it.
 ///
-/// Errors: as [`rm_monitor_checkpoint`] but `RM_ERR_REJECTED` (on a threaded handle, the
-/// refusal of an earlier call, the request queued all the same; a callback failure on
-/// the thread comes back at a later call).
+/// Errors: as [`rm_monitor_checkpoint`] except `RM_ERR_REJECTED`; on a threaded handle
+/// also the status of an earlier call's refusal (the request queued all the same), and a
+/// callback failure on the thread comes back at a later call, poisoning the handle.
 ///
 /// # Safety
 ///
@@ -1107,9 +1107,12 @@ pub unsafe extern "C" fn rm_monitor_request_checkpoint(monitor: *mut RmMonitor) 
 /// `*out`, and `*arrived` = 1; `*arrived` = 0 and `*out` untouched when none has. Never
 /// waits. O(1).
 ///
-/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_PANIC`; on a sidecar handle
-/// `RM_ERR_WRONG_THREAD`, and `RM_ERR_REJECTED` with `*out` and `*arrived` written (as
-/// [`rm_monitor_checkpoint`]). On any other error nothing is written.
+/// Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_PANIC`; on a threaded handle
+/// `RM_ERR_CALLBACK` or `RM_ERR_PANIC` once its thread has stopped (the handle is then
+/// poisoned); on a sidecar handle `RM_ERR_DISCONNECTED`, `RM_ERR_WRONG_THREAD`, and
+/// `RM_ERR_REJECTED` with `*out` and `*arrived` written (as [`rm_monitor_checkpoint`]). On
+/// any other error nothing is written, so a planner polling for a report learns of a dead
+/// monitor.
 ///
 /// # Safety
 ///

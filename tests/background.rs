@@ -632,4 +632,40 @@ mod c_abi {
             rm_monitor_free(threaded);
         }
     }
+
+    /// A local planner that always fails.
+    unsafe extern "C" fn failing(_: *mut c_void, _: *const f64, _: *const f64, _: usize) -> c_int {
+        -3
+    }
+
+    #[test]
+    fn polling_for_a_report_learns_that_the_thread_stopped() {
+        let m = create_with(true, Some(failing));
+        // SAFETY: a live handle; valid pointers.
+        unsafe {
+            for id in 0..3u64 {
+                let q = [0.1 + 0.1 * id as f64, 0.1];
+                assert_eq!(rm_monitor_add_node(m, id, q.as_ptr(), 2), RmStatus::Ok);
+            }
+            assert_eq!(rm_monitor_request_checkpoint(m), RmStatus::Ok);
+            let start = std::time::Instant::now();
+            let status = loop {
+                let mut report = MaybeUninit::<RmCheckpoint>::uninit();
+                let mut arrived: c_int = 7;
+                match rm_monitor_latest_report(m, report.as_mut_ptr(), &mut arrived) {
+                    RmStatus::Ok => assert_eq!(arrived, 0, "no report of a failed checkpoint"),
+                    status => break status,
+                }
+                assert!(start.elapsed().as_secs() < 20, "the failure was never told");
+                std::thread::sleep(std::time::Duration::from_millis(1));
+            };
+            assert_eq!(status, RmStatus::Callback, "{}", last_error());
+            assert!(last_error().contains("error -3"), "{}", last_error());
+            let mut arrived: c_int = 7;
+            let mut report = MaybeUninit::<RmCheckpoint>::uninit();
+            let again = rm_monitor_latest_report(m, report.as_mut_ptr(), &mut arrived);
+            assert_eq!((again, arrived), (RmStatus::Poisoned, 7));
+            rm_monitor_free(m);
+        }
+    }
 }

@@ -325,12 +325,19 @@ int main(int argc, char **argv) {
     size_t streamed = 0;  // vertices of PRM's graph already sent
     rm_checkpoint report{};
     uint64_t requested = 0;  // checkpoints asked for without waiting (--threaded)
-    // The report of checkpoint `number` (none for 0) into `report`, polled until it arrives.
+    // The report of checkpoint `number` (none for 0) into `report`, polled until it arrives
+    // (a monitor that stopped makes the call fail; a minute bounds the rest).
     auto report_of = [&](uint64_t number) {
+        const auto give_up = Clock::now() + std::chrono::seconds(60);
         for (;;) {
             int arrived = 0;
             check(rm_monitor_latest_report(monitor, &report, &arrived), "rm_monitor_latest_report");
             if (report.numbers.checkpoint >= number) return;
+            if (Clock::now() > give_up) {
+                std::fprintf(stderr, "ompl_prm: no report of checkpoint %llu within a minute\n",
+                             (unsigned long long)number);
+                std::exit(1);
+            }
             std::this_thread::sleep_for(std::chrono::microseconds(100));
         }
     };
@@ -373,18 +380,20 @@ int main(int argc, char **argv) {
         timed([&] {
             if (args.threaded) {
                 report_of(requested);  // the previous slice's, taken while PRM grew this one
+                // Its verdict, read before the next request (whose report may come at once).
+                should_stop = report.stopped;
                 // Queued: the thread takes it while PRM grows the next slice.
                 check(rm_monitor_request_checkpoint(monitor), "rm_monitor_request_checkpoint");
                 requested++;
             } else {
                 check(rm_monitor_checkpoint(monitor, &report), "rm_monitor_checkpoint");
+                check(rm_monitor_should_stop(monitor, &should_stop), "rm_monitor_should_stop");
             }
-            check(rm_monitor_should_stop(monitor, &should_stop), "rm_monitor_should_stop");
         });
         monitor_says_stop = should_stop != 0;
     }
     // Threaded: the report of the last slice, once the thread has taken it.
-    timed([&] { report_of(requested); });
+    if (args.threaded) timed([&] { report_of(requested); });
     const double solve_seconds = std::chrono::duration<double>(Clock::now() - solve_start).count();
 
     ob::PlannerData data(si);

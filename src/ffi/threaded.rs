@@ -125,7 +125,13 @@ impl Handle for Threaded {
         self.sent(sent)
     }
     /// Whatever arrived; the refusals of earlier calls wait for the next call that sends.
+    /// A stopped worker is said here too, or a planner polling for a report would wait
+    /// forever.
     fn latest_report(&mut self) -> Result<Option<(RmCheckpoint, Option<Refusal>)>, Refusal> {
+        let alive = self.monitor.check_alive();
+        self.sent(alive)?;
+        // The handle reads the newest only: the queue of reports would grow for the run.
+        while self.monitor.next_report().is_some() {}
         Ok(self
             .monitor
             .last_report()

@@ -744,6 +744,24 @@ impl<V: Visibility + Send + 'static, S: EventSink + 'static> BackgroundMonitor<V
         self.take_refusals()
     }
 
+    /// Whether the worker still runs, without waiting: what it sent back is taken first,
+    /// so its reports stay readable after it stopped. O(replies arrived).
+    ///
+    /// # Errors
+    ///
+    /// [`BackgroundError::WorkerPanicked`] once the worker has stopped (it panicked).
+    ///
+    /// ```
+    /// # use roadmap_monitor::{space::BoxesSpace, Monitor, MonitorConfig};
+    /// let mut b = Monitor::new(MonitorConfig::builder(1).build()?, BoxesSpace::unit(1))?.spawn()?;
+    /// assert!(b.check_alive().is_ok());
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn check_alive(&mut self) -> Result<(), BackgroundError> {
+        self.drain_replies();
+        self.alive()
+    }
+
     /// The oldest report of a requested checkpoint that has arrived and was not taken,
     /// without waiting. O(1).
     ///

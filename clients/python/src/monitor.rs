@@ -60,16 +60,16 @@ type Core = roadmap_monitor::Monitor<Space>;
 /// ``UnknownNodeError``, ``NoSuchEdgeError``, ``RoadmapFullError``, and the
 /// ``ValueError`` of a NaN, a wrong dimension, out of bounds or a self-loop) is found on
 /// the thread, which changes nothing, as inline: the exception (same class, same message)
-/// is raised by the next ``add_*``, ``remove_*``, ``checkpoint()``, ``figures()`` or
-/// ``close()`` after the thread got to the refused call, with the attribute ``call``: the
-/// refused call's number (the monitor's ``add_*``, ``remove_*`` and
-/// ``request_checkpoint()`` calls are numbered 0, 1, 2, ... in the order made, raising or
-/// not). The call that raises it was made all
+/// is raised by the next ``add_*``, ``remove_*``, ``checkpoint()``,
+/// ``request_checkpoint()``, ``wait_reports()``, ``figures()`` or ``close()`` after the
+/// thread got to the refused call, with the attribute ``call``: the refused call's number
+/// (the monitor's ``add_*``, ``remove_*`` and ``request_checkpoint()`` calls are numbered
+/// 0, 1, 2, ... in the order made, raising or not). The call that raises it was made all
 /// the same (its own work is done or queued; a ``checkpoint()`` that raises it took its
 /// checkpoint: see ``last_report``). Each refusal is raised once, oldest first, one per
-/// call; ``checkpoint()``, ``figures()`` and ``close()`` wait, so every refusal of the
-/// calls made before them has arrived (they raise the oldest, the next calls the
-/// others). A queued ``add_edge`` returns ``True`` and a queued ``add_edges`` or
+/// call; ``checkpoint()``, ``figures()``, ``wait_reports()`` and ``close()`` wait, so
+/// every refusal of the calls made before them has arrived (they raise the oldest, the
+/// next calls the others). A queued ``add_edge`` returns ``True`` and a queued ``add_edges`` or
 /// ``add_nodes`` the number of edges given (whether an edge was new is not known yet).
 ///
 /// ``close()`` (or leaving a ``with`` block) waits for the thread to apply every call,
@@ -98,7 +98,8 @@ pub struct Monitor {
     config: roadmap_monitor::MonitorConfig,
     rollback: bool,
     poisoned: Option<String>,
-    /// `add_*` and `remove_*` calls made so far: the number of the next.
+    /// `add_*`, `remove_*` and `request_checkpoint()` calls made so far: the number of the
+    /// next.
     calls: u64,
     /// Refusals of queued calls that the thread reported and no call raised yet, oldest
     /// first.
@@ -242,13 +243,20 @@ struct WorkerSide {
     replies: Arc<Replies>,
     /// The monitor's `rollback`, for a queued checkpoint whose callable raises.
     rollback: bool,
-    /// A queued call panicked (a bug): the calls queued after it are skipped.
+    /// A queued call left the monitor unusable (it panicked, or a callable raised with
+    /// `rollback=False`): the calls queued after it are skipped.
     broken: bool,
 }
 
 thread_local! {
     /// Set on a monitor's thread by the first call it runs.
     static WORKER_SIDE: RefCell<Option<WorkerSide>> = const { RefCell::new(None) };
+}
+
+/// Whether a call queued before left the monitor unusable (on the monitor's thread; false
+/// elsewhere): what comes after it is not run on its half-done state.
+fn worker_broken() -> bool {
+    WORKER_SIDE.with_borrow(|side| side.as_ref().is_some_and(|side| side.broken))
 }
 
 /// Applies a chunk of calls on the monitor's thread; refusals go to the replies.
@@ -303,7 +311,8 @@ fn apply_chunk(core: &mut Core, chunk: Chunk) {
 struct Refused {
     call: u64,
     error: PyErr,
-    /// Set when the call panicked (a bug): raising it poisons the monitor.
+    /// Set when the call left the monitor unusable (a panic, or a callable that raised
+    /// with `rollback=False`): raising it poisons the monitor, saying why.
     poisons: Option<String>,
 }
 
@@ -644,7 +653,7 @@ impl Monitor {
         })
     }
 
-    /// The number of an `add_*` or `remove_*` call being made.
+    /// The number of an `add_*`, `remove_*` or `request_checkpoint()` call being made.
     fn number(&mut self) -> u64 {
         self.calls += 1;
         self.calls - 1
@@ -667,6 +676,16 @@ impl Monitor {
             self.poisoned = poisons;
         }
         error
+    }
+
+    /// The monitor's thread skips every call after one that left the monitor unusable: the
+    /// refusals up to that one, oldest first (raising it poisons the monitor).
+    fn raise_broken(&mut self, py: Python<'_>) -> PyErr {
+        match self.raise_refused(py) {
+            Err(error) => error,
+            Ok(()) => self
+                .poison("internal error: the monitor's thread stopped without saying why".into()),
+        }
     }
 
     /// Raises the oldest refusal of a queued call that no call raised yet, if any.
@@ -729,13 +748,14 @@ impl Monitor {
             Engine::Threaded(threaded) => {
                 let asked = py.detach(|| {
                     threaded.hand_over(None)?;
-                    threaded
-                        .worker
-                        .inspect(move |core| guarded(core, rollback, call))
+                    threaded.worker.inspect(move |core| {
+                        (!worker_broken()).then(|| guarded(core, rollback, call))
+                    })
                 });
                 threaded.replies.take(&mut self.refused);
                 match asked {
-                    Ok(outcome) => outcome,
+                    Ok(Some(outcome)) => outcome,
+                    Ok(None) => return Err(self.raise_broken(py)),
                     Err(error) => return Err(self.worker_gone(error)),
                 }
             }
@@ -747,7 +767,8 @@ impl Monitor {
     }
 
     /// Reads the monitor (threaded: after every call made before, waiting for the
-    /// thread, without the GIL). Raises no refusal.
+    /// thread, without the GIL). Raises no refusal, but the one that left the monitor's
+    /// thread unusable (its state is not read then).
     fn read<T: Send + 'static>(
         &mut self,
         py: Python<'_>,
@@ -758,10 +779,16 @@ impl Monitor {
             Engine::Threaded(threaded) => {
                 let read = py.detach(|| {
                     threaded.hand_over(None)?;
-                    threaded.worker.inspect(move |core| look(core))
+                    threaded
+                        .worker
+                        .inspect(move |core| (!worker_broken()).then(|| look(core)))
                 });
                 threaded.replies.take(&mut self.refused);
-                read.map_err(|error| self.worker_gone(error))
+                match read {
+                    Ok(Some(value)) => Ok(value),
+                    Ok(None) => Err(self.raise_broken(py)),
+                    Err(error) => Err(self.worker_gone(error)),
+                }
             }
             Engine::Gone => Err(PoisonedError::new_err("the monitor's thread is gone")),
         }
@@ -1010,9 +1037,9 @@ impl Monitor {
     }
 
     /// The oldest report of a ``request_checkpoint()`` that has arrived and was not taken,
-    /// or ``None``; never waits. O(size of a report).
+    /// or ``None``; never waits. Reports that arrived before a failure poisoned the monitor
+    /// stay readable. O(size of a report).
     fn next_report(&mut self, py: Python<'_>) -> PyResult<Option<Report>> {
-        self.usable()?;
         if let Engine::Threaded(threaded) = engine_of(&mut self.engine) {
             threaded.replies.take_reports(&mut self.reports);
         }

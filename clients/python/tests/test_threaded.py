@@ -446,8 +446,37 @@ def test_a_callable_raising_in_a_requested_checkpoint_is_raised_by_a_later_call(
         monitor.request_checkpoint()
         assert [r.checkpoint for r in monitor.wait_reports()] == [1]
     else:
+        assert monitor.next_report() is None  # reports that arrived stay readable: none here
         with pytest.raises(rm.PoisonedError):
-            monitor.next_report()
+            monitor.request_checkpoint()
+    monitor.close()
+
+
+def test_after_a_queued_checkpoint_poisons_no_read_runs_on_its_state():
+    """With rollback=False the monitor is half done after the callable raised: the calls
+    that wait for the thread raise the callable's exception, then PoisonedError."""
+    state = {"fail": False}
+
+    def visible(p, q):
+        if state["fail"]:
+            raise KeyError("planner crashed")
+        return reachable_in_x(p, q)
+
+    monitor = rm.Monitor(rm.MonitorConfig(2, [[0.1, 0.1], [0.9, 0.9]]), visible=visible, lower=[0, 0],
+                         upper=[1, 1], rollback=False, threaded=True)
+    monitor.add_nodes([0, 1], [[0.1, 0.1], [0.8, 0.8]])  # call 0
+    monitor.request_checkpoint()  # call 1
+    assert [r.checkpoint for r in monitor.wait_reports()] == [1]
+    monitor.add_nodes([2, 3], [[0.2, 0.1], [0.7, 0.8]])  # call 2
+    state["fail"] = True
+    monitor.request_checkpoint()  # call 3: the callable raises on the thread
+    monitor.add_node(4, [0.3, 0.1])  # call 4: skipped by the thread
+    with pytest.raises(KeyError, match="planner crashed") as raised:
+        monitor.figures()  # would read the half-done state
+    assert raised.value.call == 3 and monitor.poisoned
+    for read in (lambda: monitor.nodes, lambda: monitor.last_report, monitor.snapshot, monitor.figures):
+        with pytest.raises(rm.PoisonedError):
+            read()
     monitor.close()
 
 
