@@ -318,6 +318,15 @@ def reachable_in_x(p, q):
     return bool(p[1] > 0.6 and q[1] > 0.6)
 
 
+def crashing_while(state):
+    """`reachable_in_x`, raising KeyError while ``state["fail"]`` is set."""
+    def visible(p, q):
+        if state["fail"]:
+            raise KeyError("planner crashed")
+        return reachable_in_x(p, q)
+    return visible
+
+
 def test_a_visible_callable_runs_on_the_thread_and_gives_the_same_reports():
     config = rm.MonitorConfig(2, witness_count=40, seed=3)
     ids, qs, edges = grow(SCENE, 240, seed=4, radius=0.12)
@@ -371,11 +380,7 @@ def test_dropping_a_monitor_whose_thread_asks_a_callable_does_not_deadlock():
 
 def test_the_callables_exception_comes_first_then_the_refusal():
     state = {"fail": False}
-
-    def visible(p, q):
-        if state["fail"]:
-            raise KeyError("planner crashed")
-        return reachable_in_x(p, q)
+    visible = crashing_while(state)
 
     monitor = rm.Monitor(rm.MonitorConfig(2, [[0.1, 0.1], [0.9, 0.9]]), visible=visible,
                          lower=[0, 0], upper=[1, 1], threaded=True)
@@ -425,11 +430,7 @@ def test_a_requested_checkpoint_does_not_wait_for_the_thread():
 @pytest.mark.parametrize("rollback", [True, False])
 def test_a_callable_raising_in_a_requested_checkpoint_is_raised_by_a_later_call(rollback):
     state = {"fail": False}
-
-    def visible(p, q):
-        if state["fail"]:
-            raise KeyError("planner crashed")
-        return reachable_in_x(p, q)
+    visible = crashing_while(state)
 
     monitor = rm.Monitor(rm.MonitorConfig(2, [[0.1, 0.1], [0.9, 0.9]]), visible=visible, lower=[0, 0],
                          upper=[1, 1], rollback=rollback, threaded=True)
@@ -456,11 +457,7 @@ def test_after_a_queued_checkpoint_poisons_no_read_runs_on_its_state():
     """With rollback=False the monitor is half done after the callable raised: the calls
     that wait for the thread raise the callable's exception, then PoisonedError."""
     state = {"fail": False}
-
-    def visible(p, q):
-        if state["fail"]:
-            raise KeyError("planner crashed")
-        return reachable_in_x(p, q)
+    visible = crashing_while(state)
 
     monitor = rm.Monitor(rm.MonitorConfig(2, [[0.1, 0.1], [0.9, 0.9]]), visible=visible, lower=[0, 0],
                          upper=[1, 1], rollback=False, threaded=True)
