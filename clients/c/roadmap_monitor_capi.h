@@ -346,7 +346,7 @@ rm_status rm_monitor_request_checkpoint(struct rm_monitor *monitor);
 
 // The newest report that has arrived (of a checkpoint waited for or requested) into
 // `*out`, and `*arrived` = 1; `*arrived` = 0 and `*out` untouched when none has. Never
-// waits. O(1).
+// waits. O(reports arrived since the call before).
 //
 // Errors: `RM_ERR_NULL`, `RM_ERR_POISONED`, `RM_ERR_PANIC`; on a threaded handle
 // `RM_ERR_CALLBACK` or `RM_ERR_PANIC` once its thread has stopped (the handle is then

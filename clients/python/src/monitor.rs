@@ -69,8 +69,9 @@ type Core = roadmap_monitor::Monitor<Space>;
 /// checkpoint: see ``last_report``). Each refusal is raised once, oldest first, one per
 /// call; ``checkpoint()``, ``figures()``, ``wait_reports()`` and ``close()`` wait, so
 /// every refusal of the calls made before them has arrived (they raise the oldest, the
-/// next calls the others). A queued ``add_edge`` returns ``True`` and a queued ``add_edges`` or
-/// ``add_nodes`` the number of edges given (whether an edge was new is not known yet).
+/// next calls the others). A queued ``add_edge`` returns ``True`` and a queued
+/// ``add_edges`` or ``add_nodes`` the number of edges given (whether an edge was new is
+/// not known yet).
 ///
 /// ``close()`` (or leaving a ``with`` block) waits for the thread to apply every call,
 /// joins it and goes on inline with the same state; dropping the monitor joins the
